@@ -1,0 +1,53 @@
+// Shared test helpers: seeded randomness, temporary folders, running tools,
+// synthetic reconstructions, geometric matchers.
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Core>
+#include <random>
+#include <string>
+
+#include "lib/geometry/rigid3d.h"
+#include "lib/scene/reconstruction.h"
+
+namespace mvg::test {
+
+constexpr double kTolerance = 1e-12;
+constexpr double kLooseTolerance = 1e-8;
+
+// A generator seeded from the running test's full name, so a failure
+// reproduces exactly.
+std::mt19937_64 TestRng();
+
+// Uniform in [lo, hi].
+double Uniform(std::mt19937_64& rng, double lo, double hi);
+Eigen::Quaterniond RandomRotation(std::mt19937_64& rng);
+Rigid3d RandomRigid3d(std::mt19937_64& rng, double translation_scale = 1.0);
+
+// A fresh empty folder under the build's temp area, named after the test.
+std::string MakeTempDir();
+
+// Runs a shell command; returns its exit status, stdout and stderr.
+struct CommandResult {
+  int exit_code = -1;
+  std::string out;
+  std::string err;
+};
+CommandResult RunCommand(const std::string& command);
+// MVG_BIN_DIR/mvg-NAME.
+std::string ToolPath(const std::string& name);
+// True when `colmap` is on the PATH.
+bool HaveColmap();
+// MVG_DATA_DIR/relative.
+std::string DataPath(const std::string& relative);
+
+// A random but valid reconstruction: `num_images` images of several camera
+// models looking at `num_points` points, with noise-free observations plus
+// some 2D points without a 3D point.
+Reconstruction RandomReconstruction(std::mt19937_64& rng, int num_images, int num_points);
+
+std::string ReadFile(const std::string& path);
+void WriteFile(const std::string& path, const std::string& content);
+
+}  // namespace mvg::test
