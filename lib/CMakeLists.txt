@@ -24,8 +24,15 @@ add_library(mvg_io
   io/ply.cc)
 target_link_libraries(mvg_io PUBLIC mvg_scene mvg_util)
 
+# More formats register themselves in io/*.cmake (target_sources(mvg_io ...)),
+# one fragment per area so that parallel work does not collide here.
+file(GLOB MVG_IO_FRAGMENTS ${CMAKE_CURRENT_SOURCE_DIR}/io/*.cmake)
+foreach(fragment ${MVG_IO_FRAGMENTS})
+  include(${fragment})
+endforeach()
+
 # Later layers add themselves here when their folder has a CMakeLists.txt.
-foreach(layer solvers robust optim features sfm calib)
+foreach(layer solvers robust optim twoview features sfm calib)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${layer}/CMakeLists.txt)
     add_subdirectory(${layer})
   endif()
