@@ -144,6 +144,7 @@ int Main(int argc, char** argv) {
   CLI::App app(kDescription, "mvg-model");
   app.footer(kFooter);
   app.require_subcommand(1);
+  app.fallthrough();  // --quiet etc. work after the subcommand too.
   app.set_version_flag("--version", std::string("mvg-model ") + MVG_VERSION);
   bool quiet = false, verbose = false;
   app.add_flag("-q,--quiet", quiet, "Print nothing but errors on stderr");

@@ -41,7 +41,9 @@ Eigen::Quaterniond NormalizedQuaternion(double w, double x, double y, double z,
     fail("quaternion (" + FormatDouble(w) + ", " + FormatDouble(x) + ", " + FormatDouble(y) +
          ", " + FormatDouble(z) + ") is not unit (norm " + FormatDouble(norm) + ")");
   }
-  q.coeffs() /= norm;
+  // Already-unit quaternions are kept bit-exact, so that reading what we
+  // wrote gives back the same numbers; only rounding-off ones are normalized.
+  if (std::abs(norm - 1) > 1e-12) q.coeffs() /= norm;
   return q;
 }
 

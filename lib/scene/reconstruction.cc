@@ -124,9 +124,17 @@ double Reconstruction::ReprojectionErrorPx(const Point3D& point3D,
 
 void Reconstruction::UpdatePointErrors() {
   for (auto& [id, point3D] : points3D) {
+    // Observations behind their camera (possible in unoptimized problems)
+    // have no reprojection error; the mean is over the others.
     double sum = 0;
-    for (const TrackElement& element : point3D.track) sum += ReprojectionErrorPx(point3D, element);
-    point3D.error = point3D.track.empty() ? -1 : sum / point3D.track.size();
+    size_t count = 0;
+    for (const TrackElement& element : point3D.track) {
+      const double error = ReprojectionErrorPx(point3D, element);
+      if (!std::isfinite(error)) continue;
+      sum += error;
+      ++count;
+    }
+    point3D.error = count == 0 ? -1 : sum / count;
   }
 }
 
@@ -162,7 +170,12 @@ ReconstructionStats Reconstruction::ComputeStats() const {
       if (!images.count(element.image_id)) continue;
       const Image& image = images.at(element.image_id);
       if (element.point2D_idx >= image.points2D.size() || !cameras.count(image.camera_id)) continue;
-      errors.push_back(ReprojectionErrorPx(point3D, element));
+      const double error = ReprojectionErrorPx(point3D, element);
+      if (std::isfinite(error)) {
+        errors.push_back(error);
+      } else {
+        ++stats.num_observations_behind_camera;
+      }
     }
   }
   if (!errors.empty()) {
@@ -178,7 +191,8 @@ ReconstructionStats Reconstruction::ComputeStats() const {
 
 namespace {
 bool Near(double a, double b, double tolerance) {
-  if (tolerance == 0) return a == b || (std::isnan(a) && std::isnan(b));
+  if (a == b) return true;  // Also equal infinities.
+  if (tolerance == 0) return std::isnan(a) && std::isnan(b);
   return std::abs(a - b) <= tolerance * std::max(1.0, std::max(std::abs(a), std::abs(b)));
 }
 }  // namespace

@@ -68,6 +68,8 @@ struct ReconstructionStats {
   double mean_reprojection_error_px = 0;  // Recomputed from the geometry.
   double median_reprojection_error_px = 0;
   double mean_stored_error_px = 0;  // Mean of Point3D::error where known.
+  // Observations of points behind their camera, left out of the errors.
+  size_t num_observations_behind_camera = 0;
 };
 
 class Reconstruction {

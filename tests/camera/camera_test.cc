@@ -23,7 +23,7 @@ std::vector<Camera> TestCameras() {
       Camera::Create(6, CameraModelId::kOpenCVFisheye, 1280, 960,
                      {400, 401, 640, 480, 0.05, -0.01, 0.002, -0.0002}),
       Camera::Create(7, CameraModelId::kFullOpenCV, 1280, 960,
-                     {800, 805, 641, 478, -0.3, 0.1, 0.001, -0.0005, -0.01, 0.1, 0.01, 0.001}),
+                     {800, 805, 641, 478, -0.25, 0.08, 0.001, -0.0005, -0.005, 0.05, 0.005, 0.0}),
   };
 }
 

@@ -42,7 +42,8 @@ TEST(Rotation, RotationErrorIsSignInvariantAndPreciseAtSmallAngles) {
   EXPECT_LT(RotationErrorDeg(q, minus_q), 1e-6);
   const double angle_rad = 1e-9;
   const Eigen::Quaterniond q2 = q * Eigen::Quaterniond(Eigen::AngleAxisd(angle_rad, Eigen::Vector3d::UnitZ()));
-  EXPECT_NEAR(RotationErrorDeg(q, q2), RadToDeg(angle_rad), 1e-15);
+  // acos would round this to 0 or to ~1e-6 deg; atan2 keeps 6 digits.
+  EXPECT_NEAR(RotationErrorDeg(q, q2), RadToDeg(angle_rad), 1e-6 * RadToDeg(angle_rad));
   EXPECT_NEAR(RotationErrorDeg(Eigen::Matrix3d::Identity(),
                                Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitX()).toRotationMatrix()),
               90.0, 1e-9);

@@ -47,7 +47,10 @@ TEST(Bal, ConvertedModelReproducesBalProjection) {
   for (double& x : cams) file >> x;
   for (double& x : pts) file >> x;
   const Reconstruction r = ReadBalOrDie(path);
-  for (size_t i = 0; i < no; i += 97) {
+  // The problem is before optimization: 31 of its observations are of points
+  // behind their camera (BAL's P.z >= 0), and must be behind ours too.
+  int behind = 0;
+  for (size_t i = 0; i < no; ++i) {
     const auto& [c, p, u, v] = obs[i];
     const double* cam = &cams[9 * c];
     const Eigen::Vector3d X(pts[3 * p], pts[3 * p + 1], pts[3 * p + 2]);
@@ -60,10 +63,15 @@ TEST(Bal, ConvertedModelReproducesBalProjection) {
     const Image& image = r.images.at(c + 1);
     const Camera& camera = r.cameras.at(image.camera_id);
     const auto xy = camera.ImgFromCam(image.cam_from_world * r.points3D.at(p + 1).xyz);
-    ASSERT_TRUE(xy) << "point behind the converted camera";
+    EXPECT_EQ(bool(xy), P.z() < 0);
+    if (!xy) {
+      ++behind;
+      continue;
+    }
     EXPECT_NEAR(xy->x() - camera.PrincipalPointX(), bal_uv.x(), 1e-6);
     EXPECT_NEAR(camera.PrincipalPointY() - xy->y(), bal_uv.y(), 1e-6);
   }
+  EXPECT_EQ(behind, 31);
 }
 
 TEST(Bal, RoundTrip) {
@@ -75,14 +83,17 @@ TEST(Bal, RoundTrip) {
   std::vector<std::string> differences;
   EXPECT_TRUE(ReconstructionsEqual(original, again, 1e-12, &differences))
       << (differences.empty() ? "" : differences.front());
-  // And writing it once more gives the same bytes.
-  ASSERT_TRUE(WriteBal(again, dir + "/out2.txt", &error)) << error;
-  EXPECT_EQ(test::ReadFile(dir + "/out.txt"), test::ReadFile(dir + "/out2.txt"));
+  // Writing the same model twice gives the same bytes (determinism). A second
+  // round trip is equal only to 1e-12: angle-axis -> quaternion -> angle-axis
+  // and u + cx - cx each move the last bits.
+  ASSERT_TRUE(WriteBal(original, dir + "/out2.txt", &error)) << error;
+  EXPECT_TRUE(test::ReadFile(dir + "/out.txt") == test::ReadFile(dir + "/out2.txt"));
 }
 
 TEST(Bal, RejectsCamerasItCannotRepresent) {
   auto rng = test::TestRng();
-  const Reconstruction r = test::RandomReconstruction(rng, 3, 10);  // Has PINHOLE fx != fy.
+  Reconstruction r = test::RandomReconstruction(rng, 3, 10);
+  r.cameras[2] = Camera::CreateDefault(2, CameraModelId::kOpenCV, 500, 640, 480);
   std::string error;
   EXPECT_FALSE(WriteBal(r, test::MakeTempDir() + "/x.txt", &error));
   EXPECT_NE(error.find("BAL cannot represent camera"), std::string::npos) << error;
@@ -105,8 +116,8 @@ TEST(Bal, BadInput) {
   expect_error(good.substr(0, good.size() / 2), "unexpected end of file");
   expect_error("1 1 1\n0 5 1 2\n", "point_index 5 out of range");
   expect_error("1 1 1\n3 0 1 2\n", "camera_index 3 out of range");
-  expect_error("1 1 1\n0 0 1 x\n", "bad6.txt:2: y is not a number: 'x'");
-  expect_error("1 1 1\n0 0 1 2\n0\n0\n0\n0\n0\n0\n500\n0\n0\n1\nnan\n1\n", "bad7.txt:13: parameter is not finite");
+  expect_error("1 1 1\n0 0 1 x\n", "bad5.txt:2: y is not a number: 'x'");
+  expect_error("1 1 1\n0 0 1 2\n0\n0\n0\n0\n0\n0\n500\n0\n0\n1\nnan\n1\n", "bad6.txt:13: parameter is not finite");
   expect_error(good + "1.0\n", "trailing data");
   expect_error("1 1 1\n0 0 1 2\n0\n0\n0\n0\n0\n0\n-5\n0\n0\n1\n1\n1\n", "non-positive focal length");
   Reconstruction r;

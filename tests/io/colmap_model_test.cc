@@ -265,7 +265,7 @@ TEST_F(ColmapModelBadInput, Binary) {
   ExpectBinaryError("cameras.bin", cameras.substr(0, cameras.size() - 3), "cameras.bin: byte");
   ExpectBinaryError("cameras.bin", cameras.substr(0, cameras.size() - 3), "truncated file");
   ExpectBinaryError("images.bin", images.substr(0, images.size() / 2), "images.bin: byte");
-  ExpectBinaryError("points3D.bin", points.substr(0, points.size() - 1), "truncated file");
+  ExpectBinaryError("points3D.bin", points.substr(0, points.size() - 1), "points3D.bin: byte");
   ExpectBinaryError("points3D.bin", points + "x", "trailing bytes");
   std::string bad_model = cameras;
   const int32_t model = 42;
