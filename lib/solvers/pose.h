@@ -43,7 +43,7 @@ int SelectPoseByFourthPoint(const std::vector<Rigid3d>& cams_from_world,
 
 // EPnP: the world points as barycentric combinations of 4 control points
 // (centroid + principal axes), or 3 when the points are coplanar (smallest
-// principal extent below 1e-6 of the largest... see pose.cc), the 2N x 12
+// principal standard deviation below 1e-4 of the largest), the 2N x 12
 // (or 2N x 9) system of the camera-frame control points from the tangent-plane
 // constraints of each ray, betas for null-space dimensions 1..4 (1..3 planar)
 // from the control-point distances, Gauss-Newton on the betas, R, t by
