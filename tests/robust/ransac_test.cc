@@ -238,8 +238,12 @@ TEST(LoRansac, Sim3dWithProsacAndScores) {
     EXPECT_LT(RotationErrorDeg(report->model.rotation, b_from_a.rotation), 0.1);
     EXPECT_EQ(report->support.num_inliers, 90u);
   }
-  // PROSAC finds the model within far fewer trials on well-ranked data.
-  EXPECT_LT(prosac.num_trials, uniform.num_trials);
+  // On well-ranked data PROSAC's first sample is the three best-scored
+  // items, all inliers here, so one trial suffices.
+  options.max_num_trials = 1;
+  const auto one_trial = LoRansac<Sim3dEstimator>(options).Estimate(X, Y, &scores);
+  EXPECT_TRUE(one_trial.success);
+  EXPECT_EQ(one_trial.support.num_inliers, 90u);
 }
 
 }  // namespace
