@@ -434,6 +434,55 @@ bool ReadColmapModelBinary(const std::string& dir, Reconstruction* reconstructio
   return ReadModelImpl(dir, reconstruction, error, true);
 }
 
+bool ReadColmapCameras(const std::string& path, std::map<camera_t, Camera>* cameras,
+                       std::string* error) {
+  Reconstruction result;
+  try {
+    const bool binary = path.size() >= 4 && path.compare(path.size() - 4, 4, ".bin") == 0;
+    if (binary) {
+      ReadCamerasBinary(path, &result);
+    } else {
+      ReadCamerasText(path, &result);
+    }
+  } catch (const ParseError& e) {
+    *error = e.what();
+    return false;
+  }
+  if (result.cameras.empty()) {
+    *error = path + ": no cameras";
+    return false;
+  }
+  *cameras = std::move(result.cameras);
+  return true;
+}
+
+namespace {
+void WriteCamerasTextTo(std::ostream& stream, const std::map<camera_t, Camera>& cameras,
+                        const std::string& comment) {
+  stream.precision(17);
+  if (!comment.empty()) stream << "# " << comment << "\n";
+  stream << "# Camera list with one line of data per camera:\n"
+         << "#   CAMERA_ID, MODEL, WIDTH, HEIGHT, PARAMS[]\n"
+         << "# Number of cameras: " << cameras.size() << "\n";
+  for (const auto& [id, camera] : cameras) {
+    stream << id << " " << camera.ModelName() << " " << camera.width << " " << camera.height;
+    for (double p : camera.params) stream << " " << p;
+    stream << "\n";
+  }
+}
+}  // namespace
+
+bool WriteColmapCamerasText(const std::map<camera_t, Camera>& cameras, const std::string& path,
+                            std::string* error, const std::string& comment) {
+  AtomicFile file(path);
+  if (!file.ok()) {
+    *error = "cannot write " + path + ": " + std::strerror(errno);
+    return false;
+  }
+  WriteCamerasTextTo(file.stream(), cameras, comment);
+  return file.Commit(error);
+}
+
 bool WriteColmapModel(const Reconstruction& reconstruction, const std::string& dir,
                       ModelFormat format, std::string* error, const std::string& comment) {
   if (!DirExists(dir)) {
@@ -492,16 +541,7 @@ bool WriteColmapModel(const Reconstruction& reconstruction, const std::string& d
     }
   } else {
     const std::string header = comment.empty() ? "" : "# " + comment + "\n";
-    std::ostream& cameras = cameras_file.stream();
-    cameras.precision(17);
-    cameras << header << "# Camera list with one line of data per camera:\n"
-            << "#   CAMERA_ID, MODEL, WIDTH, HEIGHT, PARAMS[]\n"
-            << "# Number of cameras: " << reconstruction.cameras.size() << "\n";
-    for (const auto& [id, camera] : reconstruction.cameras) {
-      cameras << id << " " << camera.ModelName() << " " << camera.width << " " << camera.height;
-      for (double p : camera.params) cameras << " " << p;
-      cameras << "\n";
-    }
+    WriteCamerasTextTo(cameras_file.stream(), reconstruction.cameras, comment);
     const size_t num_observations = reconstruction.NumObservations();
     const double mean_observations_per_image =
         reconstruction.images.empty() ? 0.0 : double(num_observations) / reconstruction.images.size();

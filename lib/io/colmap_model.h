@@ -31,4 +31,12 @@ std::string DetectColmapModelFormat(const std::string& dir);
 bool WriteColmapModel(const Reconstruction& reconstruction, const std::string& dir,
                       ModelFormat format, std::string* error, const std::string& comment = "");
 
+// A cameras file on its own (cameras.txt or cameras.bin, by extension), as
+// calibration writes it and the two-view tools read it. Same layout and
+// errors as within a model.
+bool ReadColmapCameras(const std::string& path, std::map<camera_t, Camera>* cameras,
+                       std::string* error);
+bool WriteColmapCamerasText(const std::map<camera_t, Camera>& cameras, const std::string& path,
+                            std::string* error, const std::string& comment = "");
+
 }  // namespace mvg

@@ -295,3 +295,30 @@ TEST(ColmapModelWrite, FailsCleanlyWithoutTouchingOutputs) {
 
 }  // namespace
 }  // namespace mvg
+
+namespace mvg {
+namespace {
+
+TEST(ColmapCameras, StandaloneFileRoundTripAndErrors) {
+  auto rng = test::TestRng();
+  const Reconstruction r = test::RandomReconstruction(rng, 2, 5);
+  const std::string dir = test::MakeTempDir();
+  std::string error;
+  ASSERT_TRUE(WriteColmapCamerasText(r.cameras, dir + "/cameras.txt", &error, "test")) << error;
+  std::map<camera_t, Camera> cameras;
+  ASSERT_TRUE(ReadColmapCameras(dir + "/cameras.txt", &cameras, &error)) << error;
+  ASSERT_EQ(cameras.size(), r.cameras.size());
+  for (const auto& [id, camera] : r.cameras) EXPECT_EQ(cameras.at(id).params, camera.params);
+  // The same bytes as the cameras file of a whole model.
+  ASSERT_TRUE(WriteColmapModel(r, dir, ModelFormat::kText, &error, "test")) << error;
+  ASSERT_TRUE(ReadColmapCameras(dir + "/cameras.txt", &cameras, &error)) << error;
+  test::WriteFile(dir + "/bad.txt", "# only comments\n");
+  EXPECT_FALSE(ReadColmapCameras(dir + "/bad.txt", &cameras, &error));
+  EXPECT_NE(error.find("no cameras"), std::string::npos) << error;
+  test::WriteFile(dir + "/bad2.txt", "1 OPENCV 640 480 1 2 3\n");
+  EXPECT_FALSE(ReadColmapCameras(dir + "/bad2.txt", &cameras, &error));
+  EXPECT_NE(error.find("bad2.txt:1: OPENCV takes 8 params"), std::string::npos) << error;
+}
+
+}  // namespace
+}  // namespace mvg
