@@ -1,0 +1,158 @@
+// Ceres cost functors shared by the refiners (and by bundle adjustment when
+// it lands in this layer). Each states its residual and parameter-block
+// layout. Rotations are Eigen quaternions in Eigen's memory order
+// (x, y, z, w), so Rigid3d::rotation.coeffs().data() is the parameter block
+// and ceres::EigenQuaternionManifold is its manifold.
+#pragma once
+
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include "lib/camera/camera.h"
+#include "lib/camera/models.h"
+
+namespace mvg {
+
+// Pixel reprojection error of a world point through cam_from_world and a
+// camera model: r = ImgFromCam(params, R X + t) - xy_observed (2 residuals).
+// Parameter blocks: [0] cam_from_world rotation (4, x y z w), [1]
+// cam_from_world translation (3), [2] point3D_in_world (3), [3] camera
+// params (CameraModel::kNumParams, COLMAP order). Points that cannot be
+// projected (behind the camera) make the evaluation fail, so Ceres rejects
+// the step.
+template <typename CameraModel>
+struct ReprojectionErrorCost {
+  explicit ReprojectionErrorCost(const Eigen::Vector2d& xy) : xy_(xy) {}
+
+  template <typename T>
+  bool operator()(const T* rotation, const T* translation, const T* point3D, const T* params,
+                  T* residuals) const {
+    const Eigen::Map<const Eigen::Quaternion<T>> q(rotation);
+    const Eigen::Map<const Eigen::Matrix<T, 3, 1>> t(translation);
+    const Eigen::Map<const Eigen::Matrix<T, 3, 1>> X(point3D);
+    const Eigen::Matrix<T, 3, 1> p = q * X + t;
+    T x, y;
+    if (!CameraModel::ImgFromCam(params, p[0], p[1], p[2], &x, &y)) return false;
+    residuals[0] = x - T(xy_.x());
+    residuals[1] = y - T(xy_.y());
+    return true;
+  }
+
+  static ceres::CostFunction* Create(const Eigen::Vector2d& xy) {
+    return new ceres::AutoDiffCostFunction<ReprojectionErrorCost, 2, 4, 3, 3,
+                                           CameraModel::kNumParams>(
+        new ReprojectionErrorCost(xy));
+  }
+
+ private:
+  Eigen::Vector2d xy_;
+};
+
+// ReprojectionErrorCost for a runtime model id; throws std::invalid_argument
+// for an unknown model.
+ceres::CostFunction* CreateReprojectionErrorCost(CameraModelId model_id, const Eigen::Vector2d& xy);
+
+// Sampson error of the epipolar constraint x2^T E x1 = 0 on the normalized
+// image plane, E = [t]_x R for cam2_from_cam1 = (R, t):
+// r = x2^T E x1 / sqrt((E x1)_1^2 + (E x1)_2^2 + (E^T x2)_1^2 + (E^T x2)_2^2)
+// with x_i = [p_i, 1] (1 residual, in normalized units).
+// Parameter blocks: [0] cam2_from_cam1 rotation (4, x y z w), [1] its
+// translation direction (3, on ceres::SphereManifold<3>: |t| = 1 is the gauge).
+struct SampsonEssentialCost {
+  SampsonEssentialCost(const Eigen::Vector2d& p1, const Eigen::Vector2d& p2) : p1_(p1), p2_(p2) {}
+
+  template <typename T>
+  bool operator()(const T* rotation, const T* translation, T* residual) const {
+    const Eigen::Map<const Eigen::Quaternion<T>> q(rotation);
+    const Eigen::Matrix<T, 3, 3> R = q.toRotationMatrix();
+    Eigen::Matrix<T, 3, 3> tx;
+    tx << T(0), -translation[2], translation[1], translation[2], T(0), -translation[0],
+        -translation[1], translation[0], T(0);
+    const Eigen::Matrix<T, 3, 3> E = tx * R;
+    const Eigen::Matrix<T, 3, 1> x1(T(p1_.x()), T(p1_.y()), T(1));
+    const Eigen::Matrix<T, 3, 1> x2(T(p2_.x()), T(p2_.y()), T(1));
+    residual[0] = SampsonResidual(E, x1, x2);
+    return true;
+  }
+
+  template <typename T>
+  static T SampsonResidual(const Eigen::Matrix<T, 3, 3>& M, const Eigen::Matrix<T, 3, 1>& x1,
+                           const Eigen::Matrix<T, 3, 1>& x2) {
+    const Eigen::Matrix<T, 3, 1> Mx1 = M * x1;
+    const Eigen::Matrix<T, 3, 1> Mtx2 = M.transpose() * x2;
+    const T denom = Mx1[0] * Mx1[0] + Mx1[1] * Mx1[1] + Mtx2[0] * Mtx2[0] + Mtx2[1] * Mtx2[1];
+    // sqrt of 0 has no derivative; a zero denominator means a zero numerator.
+    if (camera_internal::ScalarOf(denom) <= 0) return T(0);
+    return x2.dot(Mx1) / sqrt(denom);
+  }
+
+  static ceres::CostFunction* Create(const Eigen::Vector2d& p1, const Eigen::Vector2d& p2) {
+    return new ceres::AutoDiffCostFunction<SampsonEssentialCost, 1, 4, 3>(
+        new SampsonEssentialCost(p1, p2));
+  }
+
+ private:
+  Eigen::Vector2d p1_, p2_;
+};
+
+// Sampson error (pixels) of x2^T F x1 = 0 with F on the rank-2 manifold:
+// F = U diag(1, s, 0) V^T, U and V rotations.
+// Parameter blocks: [0] U (4, quaternion x y z w), [1] V (4, quaternion),
+// [2] s (1). (Bartoli & Sturm, "Nonlinear estimation of the fundamental
+// matrix with minimal parameters", PAMI 2004, orthonormal representation.)
+struct SampsonFundamentalCost {
+  SampsonFundamentalCost(const Eigen::Vector2d& p1, const Eigen::Vector2d& p2) : p1_(p1), p2_(p2) {}
+
+  template <typename T>
+  static Eigen::Matrix<T, 3, 3> F(const T* u, const T* v, const T* s) {
+    const Eigen::Matrix<T, 3, 3> U = Eigen::Map<const Eigen::Quaternion<T>>(u).toRotationMatrix();
+    const Eigen::Matrix<T, 3, 3> V = Eigen::Map<const Eigen::Quaternion<T>>(v).toRotationMatrix();
+    return U.col(0) * V.col(0).transpose() + s[0] * U.col(1) * V.col(1).transpose();
+  }
+
+  template <typename T>
+  bool operator()(const T* u, const T* v, const T* s, T* residual) const {
+    const Eigen::Matrix<T, 3, 1> x1(T(p1_.x()), T(p1_.y()), T(1));
+    const Eigen::Matrix<T, 3, 1> x2(T(p2_.x()), T(p2_.y()), T(1));
+    residual[0] = SampsonEssentialCost::SampsonResidual<T>(F(u, v, s), x1, x2);
+    return true;
+  }
+
+  static ceres::CostFunction* Create(const Eigen::Vector2d& p1, const Eigen::Vector2d& p2) {
+    return new ceres::AutoDiffCostFunction<SampsonFundamentalCost, 1, 4, 4, 1>(
+        new SampsonFundamentalCost(p1, p2));
+  }
+
+ private:
+  Eigen::Vector2d p1_, p2_;
+};
+
+// Transfer error x2 - dehomog(H x1) in image 2 (2 residuals, the input's
+// units). Parameter block: [0] H (9, column-major as Eigen::Matrix3d stores
+// it, on ceres::SphereManifold<9>: the projective scale is the gauge).
+struct HomographyTransferCost {
+  HomographyTransferCost(const Eigen::Vector2d& p1, const Eigen::Vector2d& p2) : p1_(p1), p2_(p2) {}
+
+  template <typename T>
+  bool operator()(const T* h, T* residuals) const {
+    const Eigen::Map<const Eigen::Matrix<T, 3, 3>> H(h);
+    const Eigen::Matrix<T, 3, 1> x2 = H * Eigen::Matrix<T, 3, 1>(T(p1_.x()), T(p1_.y()), T(1));
+    if (camera_internal::ScalarOf(x2[2]) == 0) return false;
+    residuals[0] = x2[0] / x2[2] - T(p2_.x());
+    residuals[1] = x2[1] / x2[2] - T(p2_.y());
+    return true;
+  }
+
+  static ceres::CostFunction* Create(const Eigen::Vector2d& p1, const Eigen::Vector2d& p2) {
+    return new ceres::AutoDiffCostFunction<HomographyTransferCost, 2, 9>(
+        new HomographyTransferCost(p1, p2));
+  }
+
+ private:
+  Eigen::Vector2d p1_, p2_;
+};
+
+}  // namespace mvg
