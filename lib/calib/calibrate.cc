@@ -1,0 +1,398 @@
+#include "lib/calib/calibrate.h"
+
+#include <ceres/ceres.h>
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+
+#include "lib/geometry/rotation.h"
+#include "lib/solvers/calibration.h"
+#include "lib/solvers/resection.h"
+
+namespace mvg {
+namespace {
+
+// Reprojection of a target point. Parameter blocks, in order:
+//   cam_from_target rotation, Eigen quaternion coefficients (x, y, z, w) [4],
+//   cam_from_target translation [3],
+//   camera params in the model's COLMAP order [Model::kNumParams].
+// With aspect > 0, fy is taken as aspect * fx (params[1] is held constant).
+template <typename Model>
+struct TargetReprojectionCost {
+  TargetReprojectionCost(const Eigen::Vector2d& observed_px, const Eigen::Vector3d& point_in_target,
+                         double aspect)
+      : observed_px(observed_px), point_in_target(point_in_target), aspect(aspect) {}
+
+  template <typename T>
+  bool operator()(const T* rotation_coeffs, const T* translation, const T* params, T* residuals) const {
+    const Eigen::Map<const Eigen::Quaternion<T>> rotation(rotation_coeffs);
+    const Eigen::Map<const Eigen::Matrix<T, 3, 1>> t(translation);
+    const Eigen::Matrix<T, 3, 1> point_in_cam = rotation * point_in_target.cast<T>() + t;
+    T tied[Model::kNumParams];
+    for (int i = 0; i < Model::kNumParams; ++i) tied[i] = params[i];
+    if (aspect > 0) tied[1] = T(aspect) * params[0];
+    T x, y;
+    if (!Model::ImgFromCam(tied, point_in_cam[0], point_in_cam[1], point_in_cam[2], &x, &y)) {
+      return false;
+    }
+    residuals[0] = x - T(observed_px.x());
+    residuals[1] = y - T(observed_px.y());
+    return true;
+  }
+
+  const Eigen::Vector2d observed_px;
+  const Eigen::Vector3d point_in_target;
+  const double aspect;
+};
+
+bool IsPlanar(const std::vector<CalibrationView>& views) {
+  for (const CalibrationView& view : views) {
+    for (const Eigen::Vector3d& X : view.target_points) {
+      if (X.z() != 0) return false;
+    }
+  }
+  return true;
+}
+
+// Params of the model from a pinhole K, zero distortion.
+Camera CameraFromK(const CalibrationOptions& options, const Eigen::Matrix3d& K) {
+  Camera camera = Camera::CreateDefault(1, options.model_id, 0.5 * (K(0, 0) + K(1, 1)),
+                                        options.width, options.height);
+  if (camera.NumFocalParams() == 2) {
+    camera.params[0] = K(0, 0);
+    camera.params[1] = K(1, 1);
+  }
+  if (!options.fix_principal_point) {
+    camera.params[camera.NumFocalParams()] = K(0, 2);
+    camera.params[camera.NumFocalParams() + 1] = K(1, 2);
+  }
+  return camera;
+}
+
+std::vector<int> ConstantParams(const CalibrationOptions& options, const Camera& camera) {
+  std::vector<int> constant;
+  const int nf = camera.NumFocalParams();
+  if (options.fix_aspect_ratio && nf == 2) constant.push_back(1);
+  if (options.fix_principal_point) {
+    constant.push_back(nf);
+    constant.push_back(nf + 1);
+  }
+  if (options.zero_tangential &&
+      (options.model_id == CameraModelId::kOpenCV || options.model_id == CameraModelId::kFullOpenCV)) {
+    constant.push_back(6);
+    constant.push_back(7);
+  }
+  return constant;
+}
+
+template <typename Model>
+ceres::CostFunction* MakeCost(const Eigen::Vector2d& observed, const Eigen::Vector3d& X, double aspect) {
+  return new ceres::AutoDiffCostFunction<TargetReprojectionCost<Model>, 2, 4, 3, Model::kNumParams>(
+      new TargetReprojectionCost<Model>(observed, X, aspect));
+}
+
+struct Refinement {
+  bool converged = false;
+  int num_iterations = 0;
+  std::vector<double> stddevs;
+};
+
+// One Levenberg-Marquardt run over the inliers. Poses are eliminated by the
+// Schur complement (each touches only the intrinsics), so the reduced system
+// is as small as the camera's params.
+Refinement Refine(const std::vector<CalibrationView>& views, const std::vector<std::vector<char>>& inliers,
+                  const CalibrationOptions& options, Camera* camera, std::vector<Rigid3d>* cams_from_target,
+                  bool compute_covariance) {
+  ceres::Problem::Options problem_options;
+  problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  ceres::Problem problem(problem_options);
+  ceres::EigenQuaternionManifold quaternion_manifold;
+  const int nf = camera->NumFocalParams();
+  const double aspect = options.fix_aspect_ratio && nf == 2 ? camera->params[1] / camera->params[0] : 0;
+  double* params = camera->params.data();
+  size_t num_residuals = 0;
+  for (size_t v = 0; v < views.size(); ++v) {
+    Rigid3d& cam_from_target = (*cams_from_target)[v];
+    for (size_t k = 0; k < views[v].points2D_px.size(); ++k) {
+      if (!inliers[v][k]) continue;
+      ceres::CostFunction* cost = nullptr;
+      VisitCameraModel(camera->model_id, [&](auto model) {
+        cost = MakeCost<decltype(model)>(views[v].points2D_px[k], views[v].target_points[k], aspect);
+      });
+      problem.AddResidualBlock(cost, nullptr, cam_from_target.rotation.coeffs().data(),
+                               cam_from_target.translation.data(), params);
+      num_residuals += 2;
+    }
+    if (problem.HasParameterBlock(cam_from_target.rotation.coeffs().data())) {
+      problem.SetManifold(cam_from_target.rotation.coeffs().data(), &quaternion_manifold);
+    }
+  }
+  const std::vector<int> constant = ConstantParams(options, *camera);
+  std::unique_ptr<ceres::SubsetManifold> subset;
+  if (!constant.empty()) {
+    subset = std::make_unique<ceres::SubsetManifold>(camera->params.size(), constant);
+    problem.SetManifold(params, subset.get());
+  }
+  ceres::Solver::Options solver_options;
+  solver_options.linear_solver_type = ceres::DENSE_SCHUR;
+  solver_options.max_num_iterations = options.max_iterations;
+  solver_options.function_tolerance = 1e-15;
+  solver_options.gradient_tolerance = 1e-15;
+  solver_options.parameter_tolerance = 1e-15;
+  solver_options.num_threads = 1;  // Bit-identical results whatever --threads is.
+  solver_options.logging_type = ceres::SILENT;
+  ceres::Solver::Summary summary;
+  ceres::Solve(solver_options, &problem, &summary);
+  if (aspect > 0) camera->params[1] = aspect * camera->params[0];
+  Refinement refinement;
+  refinement.converged = summary.IsSolutionUsable();
+  refinement.num_iterations = static_cast<int>(summary.iterations.size());
+  refinement.stddevs.assign(camera->params.size(), 0.0);
+  if (compute_covariance && refinement.converged) {
+    ceres::Covariance::Options covariance_options;
+    covariance_options.algorithm_type = ceres::DENSE_SVD;
+    covariance_options.null_space_rank = -1;
+    ceres::Covariance covariance(covariance_options);
+    const std::vector<std::pair<const double*, const double*>> blocks = {{params, params}};
+    if (covariance.Compute(blocks, &problem)) {
+      const int n = static_cast<int>(camera->params.size());
+      Eigen::MatrixXd cov(n, n);
+      covariance.GetCovarianceBlock(params, params, cov.data());
+      // Ceres assumes unit-variance residuals; scale by the estimated variance.
+      const int dof = static_cast<int>(num_residuals) - problem.NumEffectiveParameters();
+      const double variance = dof > 0 ? 2 * summary.final_cost / dof : 0;
+      for (int i = 0; i < n; ++i) refinement.stddevs[i] = std::sqrt(std::max(0.0, cov(i, i) * variance));
+      if (aspect > 0) refinement.stddevs[1] = aspect * refinement.stddevs[0];
+    }
+  }
+  return refinement;
+}
+
+void ComputeResiduals(const std::vector<CalibrationView>& views, const Camera& camera,
+                      const std::vector<Rigid3d>& cams_from_target, CalibrationResult* result) {
+  result->residuals_px.assign(views.size(), {});
+  for (size_t v = 0; v < views.size(); ++v) {
+    for (size_t k = 0; k < views[v].points2D_px.size(); ++k) {
+      const auto xy = camera.ImgFromCam(cams_from_target[v] * views[v].target_points[k]);
+      const double inf = std::numeric_limits<double>::infinity();
+      result->residuals_px[v].push_back(xy ? Eigen::Vector2d(*xy - views[v].points2D_px[k])
+                                           : Eigen::Vector2d(inf, inf));
+    }
+  }
+}
+
+double RmsOverInliers(const CalibrationResult& result, std::vector<double>* per_view) {
+  double sum = 0;
+  size_t count = 0;
+  per_view->assign(result.residuals_px.size(), 0);
+  for (size_t v = 0; v < result.residuals_px.size(); ++v) {
+    double view_sum = 0;
+    size_t view_count = 0;
+    for (size_t k = 0; k < result.residuals_px[v].size(); ++k) {
+      if (!result.inlier_masks[v][k]) continue;
+      view_sum += result.residuals_px[v][k].squaredNorm();
+      ++view_count;
+    }
+    (*per_view)[v] = view_count ? std::sqrt(view_sum / view_count) : 0;
+    sum += view_sum;
+    count += view_count;
+  }
+  return count ? std::sqrt(sum / count) : 0;
+}
+
+bool InitializePlanar(const std::vector<CalibrationView>& views, const CalibrationOptions& options,
+                      Camera* camera, std::vector<Rigid3d>* cams_from_target, std::string* error) {
+  std::vector<std::vector<Eigen::Vector2d>> points2D(views.size()), target_xy(views.size());
+  for (size_t v = 0; v < views.size(); ++v) {
+    points2D[v] = views[v].points2D_px;
+    for (const Eigen::Vector3d& X : views[v].target_points) target_xy[v].push_back(X.head<2>());
+  }
+  Eigen::Matrix3d K;
+  if (!CalibrateZhang(points2D, target_xy, &K, cams_from_target, /*zero_skew=*/true) ||
+      !K.allFinite()) {
+    *error = "degenerate view set: Zhang's method found no calibration (are all target planes "
+             "parallel, or the board moved without tilting?)";
+    return false;
+  }
+  // Zhang's closed form can return a K for nearly parallel planes that is
+  // pure noise; require the planes to spread in orientation.
+  double spread_deg = 0;
+  for (size_t a = 0; a < cams_from_target->size(); ++a) {
+    for (size_t b = a + 1; b < cams_from_target->size(); ++b) {
+      const Eigen::Vector3d na = (*cams_from_target)[a].rotation * Eigen::Vector3d::UnitZ();
+      const Eigen::Vector3d nb = (*cams_from_target)[b].rotation * Eigen::Vector3d::UnitZ();
+      spread_deg = std::max(spread_deg, AngleBetweenDeg(na, nb));
+    }
+  }
+  if (spread_deg < options.min_plane_spread_deg) {
+    *error = "degenerate view set: all target planes are within " + std::to_string(spread_deg) +
+             " degrees of each other; tilt the board between views";
+    return false;
+  }
+  *camera = CameraFromK(options, K);
+  return true;
+}
+
+bool InitializeDlt(const std::vector<CalibrationView>& views, const CalibrationOptions& options,
+                   Camera* camera, std::vector<Rigid3d>* cams_from_target, std::string* error) {
+  std::vector<Eigen::Matrix3d> Ks;
+  cams_from_target->assign(views.size(), Rigid3d());
+  for (size_t v = 0; v < views.size(); ++v) {
+    Eigen::Matrix3x4d P;
+    Eigen::Matrix3d K;
+    if (!ResectionDlt(views[v].points2D_px, views[v].target_points, &P) ||
+        !DecomposeProjectionMatrix(P, &K, &(*cams_from_target)[v])) {
+      *error = "view " + views[v].name + ": DLT resectioning failed (are its target points coplanar?)";
+      return false;
+    }
+    Ks.push_back(K);
+  }
+  // The element-wise median of the per-view K is robust to one poor view.
+  Eigen::Matrix3d K = Eigen::Matrix3d::Identity();
+  for (int i = 0; i < 2; ++i) {
+    for (int j = i; j < 3; ++j) {
+      std::vector<double> values;
+      for (const Eigen::Matrix3d& Kv : Ks) values.push_back(Kv(i, j));
+      std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
+      K(i, j) = values[values.size() / 2];
+    }
+  }
+  *camera = CameraFromK(options, K);
+  return true;
+}
+
+}  // namespace
+
+bool CalibrationOptions::Check(std::string* error) const {
+  if (NumParamsOfModel(model_id) < 0) {
+    *error = "unknown camera model";
+    return false;
+  }
+  if (width == 0 || height == 0) {
+    *error = "image size must be positive";
+    return false;
+  }
+  if (outlier_threshold_px < 0 || max_outlier_rounds < 0 || max_iterations <= 0) {
+    *error = "outlier threshold, rounds and iterations must be non-negative";
+    return false;
+  }
+  return true;
+}
+
+CalibrationResult Calibrate(const std::vector<CalibrationView>& views, const CalibrationOptions& options) {
+  CalibrationResult result;
+  if (!options.Check(&result.error)) return result;
+  const bool planar = IsPlanar(views);
+  const size_t min_points = planar ? 4 : 6;
+  for (const CalibrationView& view : views) {
+    if (view.points2D_px.size() != view.target_points.size()) {
+      result.error = "view " + view.name + ": " + std::to_string(view.points2D_px.size()) +
+                     " image points but " + std::to_string(view.target_points.size()) + " target points";
+      return result;
+    }
+    if (view.points2D_px.size() < min_points) {
+      result.error = "view " + view.name + " has " + std::to_string(view.points2D_px.size()) +
+                     " points, fewer than the " + std::to_string(min_points) + " needed";
+      return result;
+    }
+    for (size_t k = 0; k < view.points2D_px.size(); ++k) {
+      if (!view.points2D_px[k].allFinite() || !view.target_points[k].allFinite()) {
+        result.error = "view " + view.name + " point " + std::to_string(k) + " is not finite";
+        return result;
+      }
+    }
+  }
+  const size_t min_views = planar ? 3 : 1;
+  if (views.size() < min_views) {
+    result.error = "need at least " + std::to_string(min_views) + (planar ? " views of a planar target" : " view") +
+                   ", got " + std::to_string(views.size());
+    return result;
+  }
+  Camera camera;
+  std::vector<Rigid3d> cams_from_target;
+  const bool initialized = planar ? InitializePlanar(views, options, &camera, &cams_from_target, &result.error)
+                                  : InitializeDlt(views, options, &camera, &cams_from_target, &result.error);
+  if (!initialized) return result;
+  result.initialization = planar ? "zhang" : "dlt";
+  result.inlier_masks.assign(views.size(), {});
+  for (size_t v = 0; v < views.size(); ++v) result.inlier_masks[v].assign(views[v].points2D_px.size(), 1);
+  ComputeResiduals(views, camera, cams_from_target, &result);
+  result.initial_rms_px = RmsOverInliers(result, &result.view_rms_px);
+
+  Refinement refinement;
+  for (int round = 0;; ++round) {
+    const bool last = round >= options.max_outlier_rounds;
+    refinement = Refine(views, result.inlier_masks, options, &camera, &cams_from_target, false);
+    result.num_iterations += refinement.num_iterations;
+    if (!refinement.converged) {
+      result.error = "refinement failed to converge";
+      return result;
+    }
+    ComputeResiduals(views, camera, cams_from_target, &result);
+    if (last) break;
+    // Reject corners far beyond the inlier noise level.
+    std::vector<double> norms;
+    for (size_t v = 0; v < views.size(); ++v) {
+      for (size_t k = 0; k < views[v].points2D_px.size(); ++k) {
+        if (result.inlier_masks[v][k]) norms.push_back(result.residuals_px[v][k].norm());
+      }
+    }
+    std::nth_element(norms.begin(), norms.begin() + norms.size() / 2, norms.end());
+    const double sigma = norms[norms.size() / 2] / 1.1774;
+    const double threshold = options.outlier_threshold_px > 0
+                                 ? options.outlier_threshold_px
+                                 : std::max(options.min_outlier_threshold_px, 5 * sigma);
+    bool changed = false;
+    for (size_t v = 0; v < views.size(); ++v) {
+      for (size_t k = 0; k < views[v].points2D_px.size(); ++k) {
+        const double norm = result.residuals_px[v][k].norm();
+        if (result.inlier_masks[v][k] && !(norm <= threshold)) {
+          result.inlier_masks[v][k] = 0;
+          changed = true;
+        }
+      }
+    }
+    if (!changed) break;
+  }
+  // Covariance at the final solution.
+  refinement = Refine(views, result.inlier_masks, options, &camera, &cams_from_target, true);
+  ComputeResiduals(views, camera, cams_from_target, &result);
+  result.param_stddevs = refinement.stddevs;
+  for (size_t v = 0; v < views.size(); ++v) {
+    for (size_t k = 0; k < views[v].points2D_px.size(); ++k) {
+      if (!result.inlier_masks[v][k]) {
+        result.rejected.push_back({v, k, result.residuals_px[v][k].norm()});
+      } else {
+        ++result.num_inliers;
+      }
+    }
+  }
+  result.rms_px = RmsOverInliers(result, &result.view_rms_px);
+  result.camera = camera;
+  result.cams_from_target = cams_from_target;
+  const std::string problem = camera.Validate();
+  if (!problem.empty()) {
+    result.error = "calibration produced an invalid camera: " + problem;
+    return result;
+  }
+  result.success = true;
+  return result;
+}
+
+double MaxProjectionDifferencePx(const Camera& a, const Camera& b, double step_px) {
+  double max_difference = 0;
+  for (double y = 0;; y = std::min<double>(y + step_px, a.height)) {
+    for (double x = 0;; x = std::min<double>(x + step_px, a.width)) {
+      const Eigen::Vector2d xy(x, y);
+      const auto projected = b.ImgFromCam(a.CamFromImg(xy));
+      max_difference = std::max(max_difference, projected ? (*projected - xy).norm()
+                                                          : std::numeric_limits<double>::infinity());
+      if (x >= a.width) break;
+    }
+    if (y >= a.height) break;
+  }
+  return max_difference;
+}
+
+}  // namespace mvg

@@ -1,0 +1,23 @@
+// Chessboard corner detection (OpenCV), in COLMAP's pixel convention.
+#pragma once
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+#include <vector>
+
+#include "lib/calib/target.h"
+
+namespace mvg {
+
+// Finds the board's inner corners with cv::findChessboardCornersSB (falling
+// back to cv::findChessboardCorners + cornerSubPix), and returns them in
+// ChessboardSpec::CornerPoints() order, converted from OpenCV's pixel centres
+// (first pixel at (0, 0)) to COLMAP's (first pixel at (0.5, 0.5)).
+// The order is made stable across views: of the two orders OpenCV may give a
+// board (the second is the first rotated by 180 degrees), the one whose
+// first corner is nearer the image's top-left is kept.
+// Returns false when the board is not found completely.
+bool DetectChessboard(const cv::Mat& image, const ChessboardSpec& spec,
+                      std::vector<Eigen::Vector2d>* corners_px);
+
+}  // namespace mvg

@@ -1,0 +1,332 @@
+#include "lib/calib/calibrate.h"
+
+#include <gtest/gtest.h>
+
+#include <opencv2/calib3d.hpp>
+
+#include "lib/calib/chessboard.h"
+#include "lib/calib/target.h"
+#include "tests/calib/synthetic_board.h"
+
+namespace mvg {
+namespace {
+
+const ChessboardSpec kBoard{9, 6, 0.04};
+
+Camera TrueOpenCV() {
+  return Camera::Create(1, CameraModelId::kOpenCV, 1280, 960,
+                        {1000, 1002, 645.3, 478.2, -0.22, 0.06, 0.0008, -0.0005});
+}
+Camera TrueFisheye() {
+  return Camera::Create(1, CameraModelId::kOpenCVFisheye, 1280, 960,
+                        {420, 421, 641.2, 481.7, 0.03, -0.01, 0.002, -0.0003});
+}
+
+CalibrationOptions OptionsFor(const Camera& camera) {
+  CalibrationOptions options;
+  options.model_id = camera.model_id;
+  options.width = camera.width;
+  options.height = camera.height;
+  return options;
+}
+
+// The acceptance bar: focal within 0.1%, principal point within 0.5 px,
+// projection within 0.1 px of truth over the whole image.
+void ExpectNearTruth(const Camera& truth, const Camera& estimate) {
+  EXPECT_NEAR(estimate.FocalLengthX(), truth.FocalLengthX(), 1e-3 * truth.FocalLengthX());
+  EXPECT_NEAR(estimate.FocalLengthY(), truth.FocalLengthY(), 1e-3 * truth.FocalLengthY());
+  EXPECT_NEAR(estimate.PrincipalPointX(), truth.PrincipalPointX(), 0.5);
+  EXPECT_NEAR(estimate.PrincipalPointY(), truth.PrincipalPointY(), 0.5);
+  EXPECT_LT(MaxProjectionDifferencePx(truth, estimate), 0.1);
+}
+
+TEST(Calibrate, ExactDataRecoversTruthExactly) {
+  auto rng = test::TestRng();
+  const Camera truth = TrueOpenCV();
+  std::vector<Rigid3d> poses;
+  const auto views = test::SyntheticViews(rng, truth, kBoard, 10, 0.0, 0.4, 1.2, &poses);
+  const CalibrationResult result = Calibrate(views, OptionsFor(truth));
+  ASSERT_TRUE(result.success) << result.error;
+  EXPECT_EQ(result.initialization, "zhang");
+  EXPECT_LT(result.rms_px, 1e-6);
+  for (size_t i = 0; i < truth.params.size(); ++i) {
+    EXPECT_NEAR(result.camera.params[i], truth.params[i], 1e-6 * std::max(1.0, std::abs(truth.params[i]))) << i;
+  }
+  for (size_t v = 0; v < poses.size(); ++v) {
+    EXPECT_LT(RotationErrorDeg(result.cams_from_target[v].rotation, poses[v].rotation), 1e-6);
+    EXPECT_LT((result.cams_from_target[v].translation - poses[v].translation).norm(), 1e-8);
+  }
+  EXPECT_TRUE(result.rejected.empty());
+}
+
+TEST(Calibrate, OpenCVModelWithNoiseMeetsAcceptance) {
+  auto rng = test::TestRng();
+  const Camera truth = TrueOpenCV();
+  std::vector<Rigid3d> poses;
+  const auto views = test::SyntheticViews(rng, truth, kBoard, 20, 0.2, 0.4, 1.2, &poses);
+  const CalibrationResult result = Calibrate(views, OptionsFor(truth));
+  ASSERT_TRUE(result.success) << result.error;
+  ExpectNearTruth(truth, result.camera);
+  // RMS of 2D Gaussian noise with sigma 0.2 px per axis is 0.2 * sqrt(2).
+  EXPECT_NEAR(result.rms_px, 0.2 * std::sqrt(2.0), 0.02);
+  // The standard deviations are honest: the truth is within 4 sigma.
+  for (size_t i = 0; i < truth.params.size(); ++i) {
+    ASSERT_GT(result.param_stddevs[i], 0) << i;
+    EXPECT_LT(std::abs(result.camera.params[i] - truth.params[i]), 4 * result.param_stddevs[i]) << i;
+  }
+  std::printf("OPENCV 20 views, 0.2 px: f err %.4f%%, pp err (%.3f, %.3f) px, max proj diff %.4f px, RMS %.4f\n",
+              100 * std::abs(result.camera.FocalLengthX() / truth.FocalLengthX() - 1),
+              result.camera.PrincipalPointX() - truth.PrincipalPointX(),
+              result.camera.PrincipalPointY() - truth.PrincipalPointY(),
+              MaxProjectionDifferencePx(truth, result.camera), result.rms_px);
+}
+
+TEST(Calibrate, FisheyeModelWithNoiseMeetsAcceptance) {
+  auto rng = test::TestRng();
+  const Camera truth = TrueFisheye();
+  std::vector<Rigid3d> poses;
+  const auto views = test::SyntheticViews(rng, truth, kBoard, 20, 0.2, 0.25, 0.7, &poses);
+  const CalibrationResult result = Calibrate(views, OptionsFor(truth));
+  ASSERT_TRUE(result.success) << result.error;
+  ExpectNearTruth(truth, result.camera);
+  std::printf("OPENCV_FISHEYE 20 views, 0.2 px: f err %.4f%%, pp err (%.3f, %.3f) px, max proj diff %.4f px\n",
+              100 * std::abs(result.camera.FocalLengthX() / truth.FocalLengthX() - 1),
+              result.camera.PrincipalPointX() - truth.PrincipalPointX(),
+              result.camera.PrincipalPointY() - truth.PrincipalPointY(),
+              MaxProjectionDifferencePx(truth, result.camera));
+}
+
+// Beside cv::calibrateCamera on the same corners: RMS equal within 1%, our
+// parameters at least as close to the truth.
+TEST(Calibrate, AgreesWithOpenCVCalibrateCamera) {
+  auto rng = test::TestRng();
+  const Camera truth = TrueOpenCV();
+  std::vector<Rigid3d> poses;
+  const auto views = test::SyntheticViews(rng, truth, kBoard, 20, 0.2, 0.4, 1.2, &poses);
+  const CalibrationResult ours = Calibrate(views, OptionsFor(truth));
+  ASSERT_TRUE(ours.success) << ours.error;
+  std::vector<std::vector<cv::Point3f>> object_points;
+  std::vector<std::vector<cv::Point2f>> image_points;
+  for (const CalibrationView& view : views) {
+    object_points.emplace_back();
+    image_points.emplace_back();
+    for (size_t k = 0; k < view.points2D_px.size(); ++k) {
+      object_points.back().emplace_back(view.target_points[k].x(), view.target_points[k].y(), 0);
+      // OpenCV's first pixel centre is (0, 0).
+      image_points.back().emplace_back(view.points2D_px[k].x() - 0.5, view.points2D_px[k].y() - 0.5);
+    }
+  }
+  cv::Mat K, dist;
+  std::vector<cv::Mat> rvecs, tvecs;
+  const double cv_rms = cv::calibrateCamera(object_points, image_points, cv::Size(1280, 960), K, dist, rvecs, tvecs,
+                                            0, cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 200, 1e-15));
+  const Camera theirs = Camera::Create(
+      1, CameraModelId::kOpenCV, 1280, 960,
+      {K.at<double>(0, 0), K.at<double>(1, 1), K.at<double>(0, 2) + 0.5, K.at<double>(1, 2) + 0.5,
+       dist.at<double>(0), dist.at<double>(1), dist.at<double>(2), dist.at<double>(3)});
+  EXPECT_NEAR(ours.rms_px, cv_rms, 0.01 * cv_rms);
+  const double our_proj = MaxProjectionDifferencePx(truth, ours.camera);
+  const double their_proj = MaxProjectionDifferencePx(truth, theirs);
+  const double our_f = std::abs(ours.camera.FocalLengthX() - truth.FocalLengthX());
+  const double their_f = std::abs(theirs.FocalLengthX() - truth.FocalLengthX());
+  std::printf("RMS ours %.6f OpenCV %.6f; |f - f_true| ours %.4f OpenCV %.4f; max proj diff ours %.4f OpenCV %.4f\n",
+              ours.rms_px, cv_rms, our_f, their_f, our_proj, their_proj);
+  // Both minimize the same cost: the solutions agree, so "at least as close"
+  // holds up to the optimizers' tolerances.
+  EXPECT_LE(our_f, their_f + 1e-3);
+  EXPECT_LE(our_proj, their_proj + 1e-3);
+}
+
+TEST(Calibrate, RejectsOutlyingCornersAndReportsThem) {
+  auto rng = test::TestRng();
+  const Camera truth = TrueOpenCV();
+  std::vector<Rigid3d> poses;
+  auto views = test::SyntheticViews(rng, truth, kBoard, 15, 0.1, 0.4, 1.2, &poses);
+  const std::vector<std::pair<size_t, size_t>> corrupted = {{0, 3}, {4, 17}, {9, 40}, {12, 53}};
+  for (const auto& [v, k] : corrupted) views[v].points2D_px[k] += Eigen::Vector2d(4.0, -3.0);
+  const CalibrationResult result = Calibrate(views, OptionsFor(truth));
+  ASSERT_TRUE(result.success) << result.error;
+  ASSERT_EQ(result.rejected.size(), corrupted.size());
+  for (size_t i = 0; i < corrupted.size(); ++i) {
+    EXPECT_EQ(result.rejected[i].view, corrupted[i].first);
+    EXPECT_EQ(result.rejected[i].index, corrupted[i].second);
+    EXPECT_NEAR(result.rejected[i].residual_px, 5.0, 0.5);
+  }
+  ExpectNearTruth(truth, result.camera);
+}
+
+TEST(Calibrate, FixedParametersStayFixed) {
+  auto rng = test::TestRng();
+  const Camera truth = Camera::Create(1, CameraModelId::kOpenCV, 1280, 960, {1000, 1000, 640, 480, -0.2, 0.05, 0, 0});
+  std::vector<Rigid3d> poses;
+  const auto views = test::SyntheticViews(rng, truth, kBoard, 12, 0.1, 0.4, 1.2, &poses);
+  CalibrationOptions options = OptionsFor(truth);
+  options.zero_tangential = true;
+  options.fix_principal_point = true;
+  options.fix_aspect_ratio = true;
+  const CalibrationResult result = Calibrate(views, options);
+  ASSERT_TRUE(result.success) << result.error;
+  EXPECT_EQ(result.camera.params[6], 0.0);
+  EXPECT_EQ(result.camera.params[7], 0.0);
+  EXPECT_EQ(result.camera.PrincipalPointX(), 640.0);
+  EXPECT_EQ(result.camera.PrincipalPointY(), 480.0);
+  EXPECT_EQ(result.param_stddevs[6], 0.0);
+  EXPECT_EQ(result.param_stddevs[2], 0.0);
+  ExpectNearTruth(truth, result.camera);
+}
+
+TEST(Calibrate, EveryModelFitsItsOwnData) {
+  auto rng = test::TestRng();
+  for (const Camera& truth :
+       {Camera::Create(1, CameraModelId::kSimplePinhole, 800, 600, {700, 400.5, 299.5}),
+        Camera::Create(1, CameraModelId::kPinhole, 800, 600, {700, 705, 410, 290}),
+        Camera::Create(1, CameraModelId::kSimpleRadial, 800, 600, {700, 400, 300, -0.1}),
+        Camera::Create(1, CameraModelId::kRadial, 800, 600, {700, 400, 300, -0.15, 0.04}),
+        Camera::Create(1, CameraModelId::kFullOpenCV, 800, 600,
+                       {700, 705, 410, 290, -0.2, 0.05, 0.0005, -0.0003, -0.003, 0.01, 0.001, 0.0})}) {
+    std::vector<Rigid3d> poses;
+    const auto views = test::SyntheticViews(rng, truth, kBoard, 15, 0.05, 0.35, 1.0, &poses);
+    const CalibrationResult result = Calibrate(views, OptionsFor(truth));
+    ASSERT_TRUE(result.success) << truth.ModelName() << ": " << result.error;
+    EXPECT_NEAR(result.camera.MeanFocalLength(), truth.MeanFocalLength(), 1e-3 * truth.MeanFocalLength())
+        << truth.ModelName();
+    EXPECT_LT(MaxProjectionDifferencePx(truth, result.camera), 0.1) << truth.ModelName();
+  }
+}
+
+TEST(Calibrate, DegenerateSetsAreClearErrors) {
+  auto rng = test::TestRng();
+  const Camera truth = TrueOpenCV();
+  std::vector<Rigid3d> poses;
+  auto views = test::SyntheticViews(rng, truth, kBoard, 2, 0.1, 0.4, 1.2, &poses);
+  CalibrationResult result = Calibrate(views, OptionsFor(truth));
+  EXPECT_FALSE(result.success);
+  EXPECT_NE(result.error.find("at least 3 views"), std::string::npos) << result.error;
+  // All boards parallel to each other: pure translations of one pose.
+  views.clear();
+  const Rigid3d base(Eigen::Quaterniond::Identity(), Eigen::Vector3d(-0.16, -0.1, 0.8));
+  for (int v = 0; v < 6; ++v) {
+    const Rigid3d pose(base.rotation, base.translation + Eigen::Vector3d(0.03 * v, -0.02 * v, 0.05 * v));
+    CalibrationView view;
+    view.name = "parallel_" + std::to_string(v);
+    view.target_points = kBoard.CornerPoints();
+    for (const auto& X : view.target_points) view.points2D_px.push_back(*truth.ImgFromCam(pose * X));
+    views.push_back(view);
+  }
+  result = Calibrate(views, OptionsFor(truth));
+  EXPECT_FALSE(result.success);
+  EXPECT_NE(result.error.find("degenerate"), std::string::npos) << result.error;
+  // Too few points and non-finite input.
+  views = test::SyntheticViews(rng, truth, kBoard, 5, 0.1, 0.4, 1.2, &poses);
+  views[2].points2D_px.resize(3);
+  views[2].target_points.resize(3);
+  result = Calibrate(views, OptionsFor(truth));
+  EXPECT_FALSE(result.success);
+  EXPECT_NE(result.error.find("fewer than the 4 needed"), std::string::npos) << result.error;
+  views = test::SyntheticViews(rng, truth, kBoard, 5, 0.1, 0.4, 1.2, &poses);
+  views[1].points2D_px[0].x() = std::numeric_limits<double>::quiet_NaN();
+  result = Calibrate(views, OptionsFor(truth));
+  EXPECT_FALSE(result.success);
+  EXPECT_NE(result.error.find("not finite"), std::string::npos) << result.error;
+}
+
+// Non-planar target: two perpendicular boards (an open box corner) seen in
+// a few views; DLT initializes and the refinement recovers K, R, t.
+TEST(Calibrate, DltPathRecoversIntrinsicsAndPoses) {
+  auto rng = test::TestRng();
+  const Camera truth = Camera::Create(1, CameraModelId::kOpenCV, 1280, 960,
+                                      {1000, 1002, 645.3, 478.2, -0.05, 0.01, 0.0003, -0.0002});
+  std::vector<Eigen::Vector3d> target;
+  for (int i = 0; i < 8; ++i) {
+    for (int j = 0; j < 6; ++j) {
+      target.emplace_back(0.04 * i + 0.04, 0.04 * j, 0);      // Floor plane z = 0.
+      target.emplace_back(0, 0.04 * j, 0.04 * i + 0.04);      // Wall plane x = 0.
+    }
+  }
+  std::normal_distribution<double> noise(0, 0.2);
+  std::vector<CalibrationView> views;
+  std::vector<Rigid3d> poses;
+  for (int v = 0; v < 4; ++v) {
+    // Look at the box corner from a direction between the two planes.
+    const double azimuth = DegToRad(30 + 10 * v);
+    const Eigen::Vector3d center_in_target(0.9 * std::cos(azimuth), -0.3 - 0.1 * v, 0.9 * std::sin(azimuth));
+    const Eigen::Vector3d look_at(0.15, 0.1, 0.15);
+    const Eigen::Vector3d z = (look_at - center_in_target).normalized();
+    const Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitY()).normalized();
+    Eigen::Matrix3d target_from_cam_rotation;
+    target_from_cam_rotation << x, z.cross(x), z;
+    const Rigid3d cam_from_target = Rigid3d(target_from_cam_rotation, center_in_target).Inverse();
+    poses.push_back(cam_from_target);
+    CalibrationView view;
+    view.name = "box_" + std::to_string(v);
+    for (const auto& X : target) {
+      const auto xy = truth.ImgFromCam(cam_from_target * X);
+      ASSERT_TRUE(xy);
+      ASSERT_TRUE(xy->x() > 0 && xy->y() > 0 && xy->x() < 1280 && xy->y() < 960) << xy->transpose();
+      view.target_points.push_back(X);
+      view.points2D_px.push_back(*xy + Eigen::Vector2d(noise(rng), noise(rng)));
+    }
+    views.push_back(view);
+  }
+  const CalibrationResult result = Calibrate(views, OptionsFor(truth));
+  ASSERT_TRUE(result.success) << result.error;
+  EXPECT_EQ(result.initialization, "dlt");
+  ExpectNearTruth(truth, result.camera);
+  for (size_t v = 0; v < poses.size(); ++v) {
+    EXPECT_LT(RotationErrorDeg(result.cams_from_target[v].rotation, poses[v].rotation), 0.05);
+    EXPECT_LT((result.cams_from_target[v].translation - poses[v].translation).norm(), 1e-3);
+  }
+}
+
+TEST(BoardSpec, ParsesAndRejects) {
+  std::string error;
+  const auto spec = ParseBoardSpec("chessboard:9x6:0.025", &error);
+  ASSERT_TRUE(spec) << error;
+  EXPECT_EQ(spec->cols, 9);
+  EXPECT_EQ(spec->rows, 6);
+  EXPECT_EQ(spec->square, 0.025);
+  const auto points = spec->CornerPoints();
+  ASSERT_EQ(points.size(), 54u);
+  EXPECT_EQ(points[1], Eigen::Vector3d(0.025, 0, 0));  // OpenCV's row-major order.
+  EXPECT_EQ(points[9], Eigen::Vector3d(0, 0.025, 0));
+  for (const char* bad : {"chessboard:9x6", "chess:9x6:0.1", "chessboard:9by6:0.1", "chessboard:1x6:0.1",
+                          "chessboard:9x6:-1", "chessboard:9x6:abc", "chessboard:x6:0.1"}) {
+    EXPECT_FALSE(ParseBoardSpec(bad, &error)) << bad;
+    EXPECT_FALSE(error.empty());
+  }
+}
+
+// Detection on rasterized images: corners within 0.1 px of the exact truth
+// after the OpenCV-to-COLMAP pixel conversion, in a stable order.
+TEST(DetectChessboard, FindsCornersWithinATenthOfAPixel) {
+  auto rng = test::TestRng();
+  const Camera camera = Camera::Create(1, CameraModelId::kOpenCV, 640, 480, {520, 521, 322.2, 239.1, -0.15, 0.03, 0, 0});
+  const test::BoardRasterizer rasterizer(camera, 4);
+  double max_error = 0;
+  for (int v = 0; v < 4; ++v) {
+    const Rigid3d pose = test::RandomBoardPose(rng, camera, kBoard, 0.45, 0.9, 40, 40);
+    const cv::Mat image = rasterizer.Render(kBoard, pose);
+    std::vector<Eigen::Vector2d> corners;
+    ASSERT_TRUE(DetectChessboard(image, kBoard, &corners)) << "view " << v;
+    const auto target = kBoard.CornerPoints();
+    // The detector may label the board rotated by 180 degrees (a symmetric
+    // relabelling); compare against whichever order the truth takes.
+    std::vector<Eigen::Vector2d> truth;
+    for (const auto& X : target) truth.push_back(*camera.ImgFromCam(pose * X));
+    if ((corners.front() - truth.front()).norm() > (corners.front() - truth.back()).norm()) {
+      std::reverse(truth.begin(), truth.end());
+    }
+    for (size_t k = 0; k < corners.size(); ++k) max_error = std::max(max_error, (corners[k] - truth[k]).norm());
+    // Stable order: the first corner is nearer the top-left than the last.
+    EXPECT_LT(corners.front().sum(), corners.back().sum());
+  }
+  std::printf("max corner error %.4f px\n", max_error);
+  EXPECT_LT(max_error, 0.1);
+  // No board: not found, no corners.
+  std::vector<Eigen::Vector2d> corners;
+  EXPECT_FALSE(DetectChessboard(cv::Mat(480, 640, CV_8UC1, cv::Scalar(128)), kBoard, &corners));
+  EXPECT_TRUE(corners.empty());
+}
+
+}  // namespace
+}  // namespace mvg

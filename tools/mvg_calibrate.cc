@@ -1,0 +1,339 @@
+// mvg-calibrate: camera calibration from chessboard images or from 2D-3D
+// correspondence files.
+#include <dirent.h>
+
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <thread>
+
+#include "lib/calib/calibrate.h"
+#include "lib/calib/chessboard.h"
+#include "lib/calib/plots.h"
+#include "lib/calib/target.h"
+#include "lib/io/colmap_model.h"
+#include "lib/util/atomic_file.h"
+#include "lib/util/progress.h"
+#include "lib/util/text.h"
+#include "tools/tool_common.h"
+
+namespace mvg {
+namespace {
+
+constexpr const char* kDescription =
+    "Calibrate a camera from views of a known target. From images: detects a chessboard in "
+    "every image of --images (views without a complete board are reported and skipped). From "
+    "a correspondence file: planar targets (all Z = 0) are initialized by Zhang's method, 3D "
+    "targets by DLT resectioning. Then Levenberg-Marquardt over all intrinsics of the chosen "
+    "COLMAP camera model and all target poses, rejecting single outlying corners. Writes the "
+    "camera as COLMAP cameras.txt, a JSON report, and optionally residual and distortion plots.";
+
+constexpr const char* kFooter = R"(Examples:
+  mvg-calibrate --images calib/ --board chessboard:9x6:0.025 --model OPENCV \
+      --out cameras.txt --report report.json --plots plots/
+  mvg-calibrate --images fisheye/ --board chessboard:8x5:0.04 --model OPENCV_FISHEYE --out cameras.txt
+  mvg-calibrate --correspondences corners.txt --image-size 1280x960 --model PINHOLE --out cameras.txt
+
+Correspondence file: one "VIEW X Y Z x y" a line (target point in metres, pixel in COLMAP's
+convention: top-left corner (0,0), first pixel centre (0.5,0.5)); '#' starts a comment.
+Exit status: 0 on success, 1 on bad input or a failed calibration, 2 on bad usage.)";
+
+struct Input {
+  std::vector<CalibrationView> views;
+  std::vector<std::pair<std::string, std::string>> skipped;  // name, reason
+  uint64_t width = 0, height = 0;
+};
+
+bool HasImageExtension(const std::string& name) {
+  const size_t dot = name.find_last_of('.');
+  if (dot == std::string::npos) return false;
+  std::string ext = name.substr(dot + 1);
+  std::transform(ext.begin(), ext.end(), ext.begin(), ::tolower);
+  return ext == "png" || ext == "jpg" || ext == "jpeg" || ext == "tif" || ext == "tiff" || ext == "bmp" ||
+         ext == "pgm" || ext == "ppm";
+}
+
+std::vector<std::string> ListImages(const std::string& dir) {
+  RequireDir(dir, "--images folder");
+  std::vector<std::string> names;
+  DIR* handle = opendir(dir.c_str());
+  if (!handle) throw ToolError("cannot read folder " + dir);
+  while (const dirent* entry = readdir(handle)) {
+    const std::string name = entry->d_name;
+    if (HasImageExtension(name) && IsFile(dir + "/" + name)) names.push_back(name);
+  }
+  closedir(handle);
+  std::sort(names.begin(), names.end());
+  if (names.empty()) throw ToolError("no images (png, jpg, tif, bmp, pgm, ppm) in " + dir);
+  return names;
+}
+
+Input DetectInImages(const std::string& dir, const ChessboardSpec& board, int num_threads) {
+  const std::vector<std::string> names = ListImages(dir);
+  struct Slot {
+    bool read = false, found = false;
+    int width = 0, height = 0;
+    std::vector<Eigen::Vector2d> corners;
+  };
+  std::vector<Slot> slots(names.size());
+  std::atomic<size_t> next{0}, done{0};
+  Progress progress("detecting chessboards", names.size());
+  auto worker = [&] {
+    for (size_t i = next++; i < names.size(); i = next++) {
+      const cv::Mat image = cv::imread(dir + "/" + names[i], cv::IMREAD_GRAYSCALE);
+      Slot& slot = slots[i];
+      if (!image.empty()) {
+        slot.read = true;
+        slot.width = image.cols;
+        slot.height = image.rows;
+        slot.found = DetectChessboard(image, board, &slot.corners);
+      }
+      ++done;
+    }
+  };
+  // Each image is its own job and lands in its own slot: the result does not
+  // depend on the number of threads.
+  std::vector<std::thread> threads;
+  for (int t = 1; t < num_threads; ++t) threads.emplace_back(worker);
+  worker();
+  for (std::thread& thread : threads) thread.join();
+  progress.Update(done);
+  Input input;
+  const std::vector<Eigen::Vector3d> target = board.CornerPoints();
+  for (size_t i = 0; i < names.size(); ++i) {
+    const Slot& slot = slots[i];
+    if (!slot.read) throw ToolError("cannot read image " + dir + "/" + names[i]);
+    if (input.width == 0) {
+      input.width = slot.width;
+      input.height = slot.height;
+    } else if (uint64_t(slot.width) != input.width || uint64_t(slot.height) != input.height) {
+      throw ToolError("image " + dir + "/" + names[i] + " is " + std::to_string(slot.width) + "x" +
+                      std::to_string(slot.height) + ", the others " + std::to_string(input.width) + "x" +
+                      std::to_string(input.height));
+    }
+    if (!slot.found) {
+      input.skipped.push_back({names[i], "no complete " + std::to_string(board.cols) + "x" +
+                                             std::to_string(board.rows) + " chessboard found"});
+      continue;
+    }
+    input.views.push_back({names[i], slot.corners, target});
+  }
+  return input;
+}
+
+Input ReadCorrespondences(const std::string& path, uint64_t width, uint64_t height) {
+  RequireFile(path, "--correspondences file");
+  Input input;
+  input.width = width;
+  input.height = height;
+  std::map<std::string, size_t> index;
+  try {
+    TextReader reader(path);
+    std::vector<std::string> tokens;
+    while (reader.NextTokens(&tokens)) {
+      if (tokens.size() != 6) reader.Fail("expected VIEW X Y Z x y, got " + std::to_string(tokens.size()) + " fields");
+      auto it = index.find(tokens[0]);
+      if (it == index.end()) {
+        it = index.emplace(tokens[0], input.views.size()).first;
+        input.views.push_back({tokens[0], {}, {}});
+      }
+      CalibrationView& view = input.views[it->second];
+      view.target_points.emplace_back(reader.ToDouble(tokens[1], "X"), reader.ToDouble(tokens[2], "Y"),
+                                      reader.ToDouble(tokens[3], "Z"));
+      view.points2D_px.emplace_back(reader.ToDouble(tokens[4], "x"), reader.ToDouble(tokens[5], "y"));
+    }
+  } catch (const ParseError& e) {
+    throw ToolError(e.what());
+  }
+  if (input.views.empty()) throw ToolError(path + ": no correspondences");
+  return input;
+}
+
+std::vector<std::string> ParamNames(CameraModelId model_id) {
+  std::vector<std::string> names;
+  std::string info = ParamsInfoOfModel(model_id);
+  size_t start = 0;
+  while (start < info.size()) {
+    size_t end = info.find(", ", start);
+    if (end == std::string::npos) end = info.size();
+    names.push_back(info.substr(start, end - start));
+    start = end + 2;
+  }
+  return names;
+}
+
+nlohmann::json Report(const Input& input, const CalibrationResult& result, const CalibrationOptions& options) {
+  nlohmann::json report;
+  report["tool"] = "mvg-calibrate";
+  report["version"] = MVG_VERSION;
+  report["command"] = CommandLine();
+  report["model"] = result.camera.ModelName();
+  report["width"] = result.camera.width;
+  report["height"] = result.camera.height;
+  report["param_names"] = ParamNames(result.camera.model_id);
+  report["params"] = result.camera.params;
+  report["param_stddevs"] = result.param_stddevs;
+  report["rms_px"] = result.rms_px;
+  report["initial_rms_px"] = result.initial_rms_px;
+  report["initialization"] = result.initialization;
+  report["iterations"] = result.num_iterations;
+  report["num_views"] = input.views.size();
+  report["num_inliers"] = result.num_inliers;
+  report["fixed"] = {{"aspect_ratio", options.fix_aspect_ratio},
+                     {"tangential_zero", options.zero_tangential},
+                     {"principal_point", options.fix_principal_point}};
+  nlohmann::json views = nlohmann::json::array();
+  for (size_t v = 0; v < input.views.size(); ++v) {
+    const Rigid3d& pose = result.cams_from_target[v];
+    size_t rejected = 0;
+    for (char inlier : result.inlier_masks[v]) rejected += !inlier;
+    views.push_back({{"name", input.views[v].name},
+                     {"rms_px", result.view_rms_px[v]},
+                     {"num_corners", input.views[v].points2D_px.size()},
+                     {"num_rejected", rejected},
+                     {"cam_from_target",
+                      {{"qw", pose.rotation.w()}, {"qx", pose.rotation.x()}, {"qy", pose.rotation.y()},
+                       {"qz", pose.rotation.z()}, {"tx", pose.translation.x()}, {"ty", pose.translation.y()},
+                       {"tz", pose.translation.z()}}}});
+  }
+  report["views"] = views;
+  nlohmann::json rejected = nlohmann::json::array();
+  for (const RejectedCorner& corner : result.rejected) {
+    rejected.push_back({{"view", input.views[corner.view].name}, {"corner", corner.index},
+                        {"residual_px", corner.residual_px}});
+  }
+  report["rejected"] = rejected;
+  nlohmann::json skipped = nlohmann::json::array();
+  for (const auto& [name, reason] : input.skipped) skipped.push_back({{"name", name}, {"reason", reason}});
+  report["skipped_views"] = skipped;
+  return report;
+}
+
+void PrintSummary(const Input& input, const CalibrationResult& result) {
+  if (Verbosity() < 1) return;
+  const std::vector<std::string> names = ParamNames(result.camera.model_id);
+  std::fprintf(stderr, "%s %llux%llu, %zu views, %zu corners (%zu rejected), initialized by %s\n",
+               result.camera.ModelName().c_str(), (unsigned long long)result.camera.width,
+               (unsigned long long)result.camera.height, input.views.size(),
+               result.num_inliers + result.rejected.size(), result.rejected.size(), result.initialization.c_str());
+  for (size_t i = 0; i < names.size(); ++i) {
+    std::fprintf(stderr, "  %-3s = %14.6f  +- %.6f\n", names[i].c_str(), result.camera.params[i],
+                 result.param_stddevs[i]);
+  }
+  std::fprintf(stderr, "RMS reprojection error %.4f px (initial %.4f px), %d iterations\n", result.rms_px,
+               result.initial_rms_px, result.num_iterations);
+  if (Verbosity() >= 2) {
+    for (size_t v = 0; v < input.views.size(); ++v) {
+      std::fprintf(stderr, "  view %-30s RMS %.4f px\n", input.views[v].name.c_str(), result.view_rms_px[v]);
+    }
+  }
+  for (const RejectedCorner& corner : result.rejected) {
+    std::fprintf(stderr, "  rejected corner %zu of %s (residual %.3f px)\n", corner.index,
+                 input.views[corner.view].name.c_str(), corner.residual_px);
+  }
+  for (const auto& [name, reason] : input.skipped) std::fprintf(stderr, "  skipped %s: %s\n", name.c_str(), reason.c_str());
+}
+
+int Main(int argc, char** argv) {
+  SetCommandLine(argc, argv);
+  CLI::App app(kDescription, "mvg-calibrate");
+  app.footer(kFooter);
+  app.set_version_flag("--version", std::string("mvg-calibrate ") + MVG_VERSION);
+  std::string images_dir, board_text, correspondences, image_size, model_name = "OPENCV", out, report_path, plots_dir;
+  CalibrationOptions options;
+  int threads = 0, camera_id = 1;
+  bool quiet = false, verbose = false;
+  auto* images_opt = app.add_option("--images", images_dir, "Folder of calibration images (sorted by name)");
+  app.add_option("--board", board_text, "Target: chessboard:COLSxROWS:SQUARE, inner corners as OpenCV's "
+                                        "patternSize, square in metres (needed with --images)");
+  auto* corr_opt = app.add_option("--correspondences", correspondences,
+                                  "Text file of VIEW X Y Z x y lines, instead of --images")
+                       ->excludes(images_opt);
+  app.add_option("--image-size", image_size, "WxH of the images (needed with --correspondences)");
+  app.add_option("--model", model_name, "Camera model: " + AllCameraModelNames() + " (default: OPENCV)");
+  app.add_option("--out", out, "Output cameras.txt (COLMAP text)")->required();
+  app.add_option("--report", report_path, "Output JSON report: params and standard deviations, RMS, "
+                                          "per-view RMS and target poses, rejected corners, skipped views");
+  app.add_option("--plots", plots_dir, "Folder for residuals.png and distortion.png (created if missing)");
+  app.add_option("--camera-id", camera_id, "CAMERA_ID written to cameras.txt (default: 1)")->check(CLI::PositiveNumber);
+  app.add_flag("--fix-aspect-ratio", options.fix_aspect_ratio, "Keep fy / fx at its initial value (two-focal models)");
+  app.add_flag("--zero-tangential", options.zero_tangential, "Fix p1 = p2 = 0 (OPENCV, FULL_OPENCV)");
+  app.add_flag("--fix-principal-point", options.fix_principal_point, "Fix cx, cy at the image centre");
+  app.add_option("--outlier-threshold", options.outlier_threshold_px,
+                 "Reject corners with a larger residual, px (default: 0 = max(0.25, 5 sigma))")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--outlier-rounds", options.max_outlier_rounds, "Rounds of outlier rejection (default: 3)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--threads", threads, "Threads for detection (default: 0 = all cores)")->check(CLI::NonNegativeNumber);
+  app.add_flag("-q,--quiet", quiet, "Print nothing but errors on stderr");
+  app.add_flag("-v,--verbose", verbose, "Also print per-view RMS");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    if (e.get_exit_code() != 0) std::fprintf(stderr, "error: ");
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+  SetVerbosity(quiet ? 0 : verbose ? 2 : 1);
+  return RunTool([&] {
+    const auto model_id = CameraModelIdFromName(model_name);
+    if (!model_id) throw ToolError("unknown camera model: " + model_name, "known: " + AllCameraModelNames());
+    options.model_id = *model_id;
+    if (threads == 0) threads = std::max(1u, std::thread::hardware_concurrency());
+    const auto start = std::chrono::steady_clock::now();
+    Input input;
+    if (!corr_opt->empty()) {
+      unsigned long long w = 0, h = 0;
+      char x = 0, extra = 0;
+      if (image_size.empty() || std::sscanf(image_size.c_str(), "%llu%c%llu%c", &w, &x, &h, &extra) != 3 || x != 'x' ||
+          w == 0 || h == 0) {
+        throw ToolError("--image-size must be WxH (e.g. 1280x960) with --correspondences, got '" + image_size + "'");
+      }
+      input = ReadCorrespondences(correspondences, w, h);
+    } else {
+      if (images_dir.empty()) throw ToolError("give --images DIR --board ... or --correspondences FILE");
+      if (board_text.empty()) throw ToolError("--board is needed with --images", "e.g. --board chessboard:9x6:0.025");
+      std::string error;
+      const auto board = ParseBoardSpec(board_text, &error);
+      if (!board) throw ToolError("--board: " + error);
+      input = DetectInImages(images_dir, *board, threads);
+    }
+    const double detection_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    options.width = input.width;
+    options.height = input.height;
+    Log(1, "%zu views with a target, %zu skipped (%.2f s)\n", input.views.size(), input.skipped.size(), detection_s);
+    CalibrationResult result = Calibrate(input.views, options);
+    if (!result.success) {
+      for (const auto& [name, reason] : input.skipped) Log(1, "skipped %s: %s\n", name.c_str(), reason.c_str());
+      throw ToolError("calibration failed: " + result.error);
+    }
+    const double total_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    result.camera.camera_id = static_cast<camera_t>(camera_id);
+    PrintSummary(input, result);
+    std::string error;
+    if (!plots_dir.empty()) {
+      EnsureDir(plots_dir);
+      if (!WriteResidualPlot(plots_dir + "/residuals.png", input.views, result, &error) ||
+          !WriteDistortionPlot(plots_dir + "/distortion.png", result.camera, &error)) {
+        throw ToolError(error);
+      }
+    }
+    if (!report_path.empty()) {
+      if (!WriteFileAtomic(report_path, Report(input, result, options).dump(2) + "\n", &error)) throw ToolError(error);
+    }
+    if (!WriteColmapCamerasText({{result.camera.camera_id, result.camera}}, out, &error, WrittenBy("mvg-calibrate"))) {
+      throw ToolError(error);
+    }
+    Log(1, "wrote %s (%.2f s in all, %.2f s calibrating)\n", out.c_str(), total_s, total_s - detection_s);
+    return 0;
+  });
+}
+
+}  // namespace
+}  // namespace mvg
+
+int main(int argc, char** argv) { return mvg::Main(argc, argv); }
