@@ -1,0 +1,386 @@
+#include "synth/gl_renderer.h"
+
+#define GL_GLEXT_PROTOTYPES 1
+#include <GL/osmesa.h>
+#include <GL/glext.h>
+
+#include <cstdlib>
+#include <cstring>
+
+namespace mvg::synth {
+namespace {
+
+constexpr const char* kVertexShader = R"(#version 450 core
+layout(location = 0) in vec3 a_position_in_world;
+layout(location = 1) in vec2 a_uv;
+layout(location = 2) in vec4 a_color;
+uniform mat4 u_cam_from_world;
+uniform mat4 u_clip_from_cam;
+out vec2 v_uv;
+out vec4 v_color;
+out vec3 v_position_in_cam;
+void main() {
+  vec4 position_in_cam = u_cam_from_world * vec4(a_position_in_world, 1.0);
+  v_position_in_cam = position_in_cam.xyz;
+  v_uv = a_uv;
+  v_color = a_color;
+  gl_Position = u_clip_from_cam * position_in_cam;
+}
+)";
+
+// Attachment 0: colour; attachment 1: camera-frame z, interpolated
+// perspective-correctly from the vertices, i.e. exact for the plane of each
+// triangle up to float rounding.
+constexpr const char* kFragmentShader = R"(#version 450 core
+in vec2 v_uv;
+in vec4 v_color;
+in vec3 v_position_in_cam;
+uniform vec4 u_base_color_factor;
+uniform int u_has_texture;
+uniform int u_lighting;
+uniform sampler2D u_texture;
+layout(location = 0) out vec4 o_color;
+layout(location = 1) out float o_depth;
+void main() {
+  vec4 color = u_base_color_factor * v_color;
+  if (u_has_texture != 0) color *= texture(u_texture, v_uv);
+  if (u_lighting != 0) {
+    vec3 normal = normalize(cross(dFdx(v_position_in_cam), dFdy(v_position_in_cam)));
+    float lambert = abs(dot(normal, normalize(v_position_in_cam)));
+    color.rgb *= 0.25 + 0.75 * lambert;
+  }
+  o_color = vec4(color.rgb, 1.0);
+  o_depth = v_position_in_cam.z;
+}
+)";
+
+std::string GlErrorString(GLenum code) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof(buffer), "0x%04x", code);
+  return buffer;
+}
+
+bool CheckGl(const char* what, std::string* error) {
+  const GLenum code = glGetError();
+  if (code == GL_NO_ERROR) return true;
+  *error = std::string("OpenGL error ") + GlErrorString(code) + " in " + what;
+  return false;
+}
+
+GLuint CompileShader(GLenum type, const char* source, std::string* error) {
+  const GLuint shader = glCreateShader(type);
+  glShaderSource(shader, 1, &source, nullptr);
+  glCompileShader(shader);
+  GLint ok = 0;
+  glGetShaderiv(shader, GL_COMPILE_STATUS, &ok);
+  if (!ok) {
+    char log[2048] = {0};
+    glGetShaderInfoLog(shader, sizeof(log) - 1, nullptr, log);
+    *error = std::string("shader compilation failed: ") + log;
+    glDeleteShader(shader);
+    return 0;
+  }
+  return shader;
+}
+
+struct GpuMesh {
+  GLuint vao = 0, vbo = 0, ebo = 0;
+  GLsizei num_indices = 0;
+  bool has_uvs = false, has_colors = false;
+  Eigen::Vector4f base_color_factor = Eigen::Vector4f::Ones();
+  int texture = -1;
+};
+
+}  // namespace
+
+struct GlRenderer::Impl {
+  OSMesaContext context = nullptr;
+  // Not every 4.5 entry point is exported by libOSMesa; these come from
+  // OSMesaGetProcAddress.
+  PFNGLCLIPCONTROLPROC clip_control = nullptr;
+  std::vector<uint8_t> dummy_buffer = std::vector<uint8_t>(4 * 4 * 4);
+  GLuint program = 0;
+  GLint loc_cam_from_world = -1, loc_clip_from_cam = -1, loc_factor = -1, loc_has_texture = -1,
+        loc_lighting = -1, loc_texture = -1;
+  GLuint fbo = 0, color_rb = 0, depth_value_rb = 0, depth_rb = 0;
+  int fbo_width = 0, fbo_height = 0;
+  std::vector<GpuMesh> meshes;
+  std::vector<GLuint> textures;
+  Eigen::Vector3f background = Eigen::Vector3f::Zero();
+
+  void ReleaseScene() {
+    for (GpuMesh& mesh : meshes) {
+      glDeleteVertexArrays(1, &mesh.vao);
+      glDeleteBuffers(1, &mesh.vbo);
+      glDeleteBuffers(1, &mesh.ebo);
+    }
+    meshes.clear();
+    if (!textures.empty()) glDeleteTextures(static_cast<GLsizei>(textures.size()), textures.data());
+    textures.clear();
+  }
+
+  bool EnsureFramebuffer(int width, int height, std::string* error) {
+    if (fbo != 0 && width == fbo_width && height == fbo_height) return true;
+    if (fbo == 0) {
+      glGenFramebuffers(1, &fbo);
+      glGenRenderbuffers(1, &color_rb);
+      glGenRenderbuffers(1, &depth_value_rb);
+      glGenRenderbuffers(1, &depth_rb);
+    }
+    glBindRenderbuffer(GL_RENDERBUFFER, color_rb);
+    glRenderbufferStorage(GL_RENDERBUFFER, GL_RGBA8, width, height);
+    glBindRenderbuffer(GL_RENDERBUFFER, depth_value_rb);
+    glRenderbufferStorage(GL_RENDERBUFFER, GL_R32F, width, height);
+    glBindRenderbuffer(GL_RENDERBUFFER, depth_rb);
+    glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT32F, width, height);
+    glBindFramebuffer(GL_FRAMEBUFFER, fbo);
+    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, color_rb);
+    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT1, GL_RENDERBUFFER, depth_value_rb);
+    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, depth_rb);
+    const GLenum draw_buffers[2] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1};
+    glDrawBuffers(2, draw_buffers);
+    const GLenum status = glCheckFramebufferStatus(GL_FRAMEBUFFER);
+    if (status != GL_FRAMEBUFFER_COMPLETE) {
+      *error = "framebuffer of " + std::to_string(width) + "x" + std::to_string(height) +
+               " is incomplete (status " + GlErrorString(status) + ")";
+      return false;
+    }
+    fbo_width = width;
+    fbo_height = height;
+    return CheckGl("framebuffer setup", error);
+  }
+};
+
+void PinholeClipFromCam(const PinholeView& view, double m[16]) {
+  // Column-major. clip = M (u, v, w, 1): ndc_x = 2 x / W - 1 and
+  // ndc_y = 1 - 2 y / H for the COLMAP pixel (x, y) of (u, v, w), so that the
+  // window position (ndc + 1) / 2 * size equals x and H - y. Depth is
+  // reversed (ndc_z = 1 at near, 0 at far, with glClipControl's [0, 1] range)
+  // so that a float depth buffer keeps its precision far away.
+  const double W = view.width, H = view.height, n = view.near_z, f = view.far_z;
+  std::memset(m, 0, 16 * sizeof(double));
+  m[0] = 2 * view.fx / W;         // (0, 0)
+  m[8] = 2 * view.cx / W - 1;     // (0, 2)
+  m[5] = -2 * view.fy / H;        // (1, 1)
+  m[9] = 1 - 2 * view.cy / H;     // (1, 2)
+  m[10] = -n / (f - n);           // (2, 2)
+  m[14] = f * n / (f - n);        // (2, 3)
+  m[11] = 1;                      // (3, 2): clip_w = w.
+}
+
+std::unique_ptr<GlRenderer> GlRenderer::Create(int raster_threads, std::string* error) {
+  if (raster_threads > 0 && std::getenv("LP_NUM_THREADS") == nullptr) {
+    setenv("LP_NUM_THREADS", std::to_string(raster_threads).c_str(), 1);
+  }
+  std::unique_ptr<GlRenderer> renderer(new GlRenderer());
+  renderer->impl_ = std::make_unique<Impl>();
+  Impl& impl = *renderer->impl_;
+  const int attribs[] = {OSMESA_FORMAT, OSMESA_RGBA, OSMESA_DEPTH_BITS, 0,
+                         OSMESA_STENCIL_BITS, 0, OSMESA_ACCUM_BITS, 0,
+                         OSMESA_PROFILE, OSMESA_CORE_PROFILE,
+                         OSMESA_CONTEXT_MAJOR_VERSION, 4, OSMESA_CONTEXT_MINOR_VERSION, 5, 0};
+  impl.context = OSMesaCreateContextAttribs(attribs, nullptr);
+  if (impl.context == nullptr) {
+    *error = "OSMesaCreateContextAttribs failed to create an OpenGL 4.5 core context";
+    return nullptr;
+  }
+  if (!OSMesaMakeCurrent(impl.context, impl.dummy_buffer.data(), GL_UNSIGNED_BYTE, 4, 4)) {
+    *error = "OSMesaMakeCurrent failed";
+    return nullptr;
+  }
+  impl.clip_control = reinterpret_cast<PFNGLCLIPCONTROLPROC>(OSMesaGetProcAddress("glClipControl"));
+  if (impl.clip_control == nullptr) {
+    *error = "OSMesa has no glClipControl (OpenGL 4.5 needed)";
+    return nullptr;
+  }
+  const GLuint vs = CompileShader(GL_VERTEX_SHADER, kVertexShader, error);
+  if (vs == 0) return nullptr;
+  const GLuint fs = CompileShader(GL_FRAGMENT_SHADER, kFragmentShader, error);
+  if (fs == 0) return nullptr;
+  impl.program = glCreateProgram();
+  glAttachShader(impl.program, vs);
+  glAttachShader(impl.program, fs);
+  glLinkProgram(impl.program);
+  glDeleteShader(vs);
+  glDeleteShader(fs);
+  GLint ok = 0;
+  glGetProgramiv(impl.program, GL_LINK_STATUS, &ok);
+  if (!ok) {
+    char log[2048] = {0};
+    glGetProgramInfoLog(impl.program, sizeof(log) - 1, nullptr, log);
+    *error = std::string("shader link failed: ") + log;
+    return nullptr;
+  }
+  impl.loc_cam_from_world = glGetUniformLocation(impl.program, "u_cam_from_world");
+  impl.loc_clip_from_cam = glGetUniformLocation(impl.program, "u_clip_from_cam");
+  impl.loc_factor = glGetUniformLocation(impl.program, "u_base_color_factor");
+  impl.loc_has_texture = glGetUniformLocation(impl.program, "u_has_texture");
+  impl.loc_lighting = glGetUniformLocation(impl.program, "u_lighting");
+  impl.loc_texture = glGetUniformLocation(impl.program, "u_texture");
+  GLint max_rb = 0, max_viewport[2] = {0, 0};
+  glGetIntegerv(GL_MAX_RENDERBUFFER_SIZE, &max_rb);
+  glGetIntegerv(GL_MAX_VIEWPORT_DIMS, max_viewport);
+  renderer->max_size_ = std::min<int>(max_rb, std::min(max_viewport[0], max_viewport[1]));
+  if (!CheckGl("context setup", error)) return nullptr;
+  return renderer;
+}
+
+GlRenderer::~GlRenderer() {
+  if (impl_ && impl_->context) {
+    impl_->ReleaseScene();
+    OSMesaDestroyContext(impl_->context);
+  }
+}
+
+Eigen::Vector3f GlRenderer::Background() const { return impl_->background; }
+
+std::string GlRenderer::RendererName() const {
+  const GLubyte* name = glGetString(GL_RENDERER);
+  const GLubyte* version = glGetString(GL_VERSION);
+  return std::string(name ? reinterpret_cast<const char*>(name) : "?") + ", OpenGL " +
+         (version ? reinterpret_cast<const char*>(version) : "?");
+}
+
+bool GlRenderer::Upload(const Scene& scene, std::string* error) {
+  Impl& impl = *impl_;
+  impl.ReleaseScene();
+  impl.background = scene.background;
+  for (const Texture& texture : scene.textures) {
+    GLuint id = 0;
+    glGenTextures(1, &id);
+    glBindTexture(GL_TEXTURE_2D, id);
+    glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+    glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, texture.width, texture.height, 0, GL_RGBA,
+                 GL_UNSIGNED_BYTE, texture.rgba.data());
+    const Sampler& s = texture.sampler;
+    const bool mipmaps = s.min_filter >= 0x2700 && s.min_filter <= 0x2703;  // *_MIPMAP_*
+    if (mipmaps) glGenerateMipmap(GL_TEXTURE_2D);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, s.min_filter);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, s.mag_filter);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, s.wrap_s);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, s.wrap_t);
+    impl.textures.push_back(id);
+    if (!CheckGl(("texture upload of '" + texture.name + "'").c_str(), error)) return false;
+  }
+  for (const Mesh& mesh : scene.meshes) {
+    if (mesh.indices.empty()) continue;
+    GpuMesh gpu;
+    gpu.has_uvs = !mesh.uvs.empty();
+    gpu.has_colors = !mesh.colors.empty();
+    if (mesh.material >= 0) {
+      gpu.base_color_factor = scene.materials[mesh.material].base_color_factor;
+      gpu.texture = scene.materials[mesh.material].texture;
+    }
+    // Interleaved position (3), uv (2), colour (4) floats.
+    const size_t n = mesh.positions_in_world.size();
+    std::vector<float> vertices(n * 9);
+    for (size_t i = 0; i < n; ++i) {
+      float* v = &vertices[i * 9];
+      for (int k = 0; k < 3; ++k) v[k] = mesh.positions_in_world[i][k];
+      v[3] = gpu.has_uvs ? mesh.uvs[i].x() : 0.f;
+      v[4] = gpu.has_uvs ? mesh.uvs[i].y() : 0.f;
+      for (int k = 0; k < 4; ++k) v[5 + k] = gpu.has_colors ? mesh.colors[i][k] : 1.f;
+    }
+    glGenVertexArrays(1, &gpu.vao);
+    glBindVertexArray(gpu.vao);
+    glGenBuffers(1, &gpu.vbo);
+    glBindBuffer(GL_ARRAY_BUFFER, gpu.vbo);
+    glBufferData(GL_ARRAY_BUFFER, vertices.size() * sizeof(float), vertices.data(), GL_STATIC_DRAW);
+    glGenBuffers(1, &gpu.ebo);
+    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, gpu.ebo);
+    glBufferData(GL_ELEMENT_ARRAY_BUFFER, mesh.indices.size() * sizeof(uint32_t),
+                 mesh.indices.data(), GL_STATIC_DRAW);
+    const GLsizei stride = 9 * sizeof(float);
+    glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, stride, reinterpret_cast<void*>(0));
+    glVertexAttribPointer(1, 2, GL_FLOAT, GL_FALSE, stride, reinterpret_cast<void*>(3 * sizeof(float)));
+    glVertexAttribPointer(2, 4, GL_FLOAT, GL_FALSE, stride, reinterpret_cast<void*>(5 * sizeof(float)));
+    for (GLuint a = 0; a < 3; ++a) glEnableVertexAttribArray(a);
+    glBindVertexArray(0);
+    gpu.num_indices = static_cast<GLsizei>(mesh.indices.size());
+    impl.meshes.push_back(gpu);
+    if (!CheckGl("mesh upload", error)) return false;
+  }
+  return true;
+}
+
+bool GlRenderer::Render(const PinholeView& view, const RenderSettings& settings,
+                        RenderBuffers* out, std::string* error) {
+  Impl& impl = *impl_;
+  if (view.width <= 0 || view.height <= 0 || view.width > max_size_ || view.height > max_size_) {
+    *error = "render size " + std::to_string(view.width) + "x" + std::to_string(view.height) +
+             " is outside 1.." + std::to_string(max_size_);
+    return false;
+  }
+  if (!impl.EnsureFramebuffer(view.width, view.height, error)) return false;
+  glBindFramebuffer(GL_FRAMEBUFFER, impl.fbo);
+  glViewport(0, 0, view.width, view.height);
+  glEnable(GL_DEPTH_TEST);
+  impl.clip_control(GL_LOWER_LEFT, GL_ZERO_TO_ONE);
+  glDepthFunc(GL_GREATER);
+  glDisable(GL_CULL_FACE);
+  glDisable(GL_BLEND);
+  const float background[4] = {impl.background.x(), impl.background.y(), impl.background.z(), 1.f};
+  const float zero[4] = {0.f, 0.f, 0.f, 0.f};
+  glClearBufferfv(GL_COLOR, 0, background);
+  glClearBufferfv(GL_COLOR, 1, zero);
+  const float far_depth = 0.f;  // Reversed depth.
+  glClearBufferfv(GL_DEPTH, 0, &far_depth);
+
+  glUseProgram(impl.program);
+  double clip_from_cam[16];
+  PinholeClipFromCam(view, clip_from_cam);
+  const Eigen::Matrix4d cam_from_world_4 = [&] {
+    Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
+    m.topRows<3>() = view.cam_from_world.ToMatrix();
+    return m;
+  }();
+  float clip_f[16], cam_f[16];
+  for (int i = 0; i < 16; ++i) {
+    clip_f[i] = static_cast<float>(clip_from_cam[i]);
+    cam_f[i] = static_cast<float>(cam_from_world_4.data()[i]);  // Eigen is column-major.
+  }
+  glUniformMatrix4fv(impl.loc_clip_from_cam, 1, GL_FALSE, clip_f);
+  glUniformMatrix4fv(impl.loc_cam_from_world, 1, GL_FALSE, cam_f);
+  glUniform1i(impl.loc_lighting, settings.lighting ? 1 : 0);
+  glUniform1i(impl.loc_texture, 0);
+  glActiveTexture(GL_TEXTURE0);
+  for (const GpuMesh& mesh : impl.meshes) {
+    glUniform4fv(impl.loc_factor, 1, mesh.base_color_factor.data());
+    glUniform1i(impl.loc_has_texture, mesh.texture >= 0 ? 1 : 0);
+    if (mesh.texture >= 0) glBindTexture(GL_TEXTURE_2D, impl.textures[mesh.texture]);
+    glBindVertexArray(mesh.vao);
+    glDrawElements(GL_TRIANGLES, mesh.num_indices, GL_UNSIGNED_INT, nullptr);
+  }
+  glBindVertexArray(0);
+
+  out->width = view.width;
+  out->height = view.height;
+  const size_t num_pixels = static_cast<size_t>(view.width) * view.height;
+  out->rgb.resize(num_pixels * 3);
+  out->depth.resize(num_pixels);
+  glPixelStorei(GL_PACK_ALIGNMENT, 1);
+  glReadBuffer(GL_COLOR_ATTACHMENT0);
+  glReadPixels(0, 0, view.width, view.height, GL_RGB, GL_UNSIGNED_BYTE, out->rgb.data());
+  glReadBuffer(GL_COLOR_ATTACHMENT1);
+  glReadPixels(0, 0, view.width, view.height, GL_RED, GL_FLOAT, out->depth.data());
+  if (!CheckGl("render", error)) return false;
+  // GL rows are bottom-up; ours are top-down.
+  const size_t rgb_row = static_cast<size_t>(view.width) * 3, depth_row = view.width;
+  std::vector<uint8_t> rgb_tmp(rgb_row);
+  std::vector<float> depth_tmp(depth_row);
+  for (int r = 0; r < view.height / 2; ++r) {
+    uint8_t* a = &out->rgb[r * rgb_row];
+    uint8_t* b = &out->rgb[(view.height - 1 - r) * rgb_row];
+    std::memcpy(rgb_tmp.data(), a, rgb_row);
+    std::memcpy(a, b, rgb_row);
+    std::memcpy(b, rgb_tmp.data(), rgb_row);
+    float* c = &out->depth[r * depth_row];
+    float* d = &out->depth[(view.height - 1 - r) * depth_row];
+    std::memcpy(depth_tmp.data(), c, depth_row * sizeof(float));
+    std::memcpy(c, d, depth_row * sizeof(float));
+    std::memcpy(d, depth_tmp.data(), depth_row * sizeof(float));
+  }
+  return true;
+}
+
+}  // namespace mvg::synth

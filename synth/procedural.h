@@ -1,0 +1,50 @@
+// Built-in scenes that need no file, deterministic from a seed.
+//
+// Both are y-up (like glTF), in metres, and use only the seeded generator of
+// this file (raw 64-bit draws, no std distributions), so the same seed gives
+// the same triangles and texels on every standard library.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "synth/scene.h"
+
+namespace mvg::synth {
+
+struct CourtyardOptions {
+  double size = 24;          // Side of the square ground, metres.
+  double wall_height = 6;
+  int texture_size = 2048;   // Ground texture side; walls and objects scale from it.
+  int target_triangles = 100000;  // Roughly; the rest of the budget goes to objects.
+};
+
+// "courtyard": a walled square (ground at y = 0, centred on the origin) with
+// boxes, pillars and spheres inside. Every surface has its own non-repeating
+// high-contrast texture (multi-octave noise, blobs, lines, polygons in random
+// colours), so that SIFT finds thousands of distinctive features in a view.
+Scene MakeCourtyardScene(uint64_t seed, const CourtyardOptions& options = {});
+
+// "chessboard": a planar target with `cols` x `rows` inner corners, squares
+// of side `square` metres, and a white margin one square wide. The target
+// frame is the world frame (target_from_world = identity): the board lies in
+// z = 0 with inner corner (i, j) at (i * square, j * square, 0); the square
+// touching the first corner along +x and +y is black. Viewed from z < 0
+// looking along +z; up_in_world is -z, so orbits circle above the board. The
+// background is mid-grey.
+Scene MakeChessboardScene(int cols, int rows, double square);
+
+// A deterministic generator for the procedural content: uniform in [0, 1)
+// from the top 53 bits of a splitmix64 stream.
+class SceneRng {
+ public:
+  explicit SceneRng(uint64_t seed) : state_(seed) {}
+  uint64_t Next();
+  double Uniform(double lo = 0, double hi = 1);
+  int UniformInt(int lo, int hi);  // In [lo, hi].
+
+ private:
+  uint64_t state_;
+};
+
+}  // namespace mvg::synth

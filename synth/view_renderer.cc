@@ -1,0 +1,288 @@
+#include "synth/view_renderer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <thread>
+
+#include "lib/util/atomic_file.h"
+#include "synth/procedural.h"
+
+namespace mvg::synth {
+namespace {
+
+// Runs fn(begin, end) on contiguous row ranges; every row is computed the
+// same way whatever the split, so results do not depend on `threads`.
+template <typename F>
+void ParallelRows(int rows, int threads, F&& fn) {
+  threads = std::max(1, std::min(threads, rows));
+  if (threads == 1) {
+    fn(0, rows);
+    return;
+  }
+  std::vector<std::thread> workers;
+  for (int t = 0; t < threads; ++t) {
+    const int begin = rows * t / threads, end = rows * (t + 1) / threads;
+    workers.emplace_back([&fn, begin, end] { fn(begin, end); });
+  }
+  for (std::thread& worker : workers) worker.join();
+}
+
+bool CameraHasDistortion(const Camera& camera) {
+  const int first = camera.NumFocalParams() + 2;
+  for (size_t k = first; k < camera.params.size(); ++k) {
+    if (camera.params[k] != 0.0) return true;
+  }
+  return false;
+}
+
+constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+
+// Bilinear lookup at the COLMAP position (x, y) of a top-down RGB buffer.
+inline void SampleBilinear(const RenderBuffers& buffers, float x, float y, float out[3]) {
+  const float ax = std::clamp(x - 0.5f, 0.f, static_cast<float>(buffers.width - 1));
+  const float ay = std::clamp(y - 0.5f, 0.f, static_cast<float>(buffers.height - 1));
+  const int x0 = std::min(static_cast<int>(ax), buffers.width - 1);
+  const int y0 = std::min(static_cast<int>(ay), buffers.height - 1);
+  const int x1 = std::min(x0 + 1, buffers.width - 1), y1 = std::min(y0 + 1, buffers.height - 1);
+  const float fx = ax - x0, fy = ay - y0;
+  const uint8_t* p00 = &buffers.rgb[(static_cast<size_t>(y0) * buffers.width + x0) * 3];
+  const uint8_t* p10 = &buffers.rgb[(static_cast<size_t>(y0) * buffers.width + x1) * 3];
+  const uint8_t* p01 = &buffers.rgb[(static_cast<size_t>(y1) * buffers.width + x0) * 3];
+  const uint8_t* p11 = &buffers.rgb[(static_cast<size_t>(y1) * buffers.width + x1) * 3];
+  for (int c = 0; c < 3; ++c) {
+    out[c] = (1 - fx) * (1 - fy) * p00[c] + fx * (1 - fy) * p10[c] + (1 - fx) * fy * p01[c] +
+             fx * fy * p11[c];
+  }
+}
+
+inline float DepthAt(const DepthMap& depth, float x, float y) {
+  if (std::isnan(x)) return 0.f;
+  const std::optional<double> z = InterpolateDepth(depth, Eigen::Vector2d(x, y), 0.01);
+  if (z) return static_cast<float>(*z);
+  const int col = std::clamp(static_cast<int>(x), 0, depth.width - 1);
+  const int row = std::clamp(static_cast<int>(y), 0, depth.height - 1);
+  return depth.At(col, row);
+}
+
+}  // namespace
+
+ViewRenderer::ViewRenderer(GlRenderer* gl, const Camera& camera, const ViewRenderOptions& options)
+    : gl_(gl), camera_(camera), options_(options) {
+  const int s = std::max(1, options_.supersample);
+  options_.supersample = s;
+  const int width = static_cast<int>(camera.width), height = static_cast<int>(camera.height);
+  distorted_ = CameraHasDistortion(camera) || camera.model_id == CameraModelId::kOpenCVFisheye;
+  if (!distorted_) {
+    virtual_.width = width * s;
+    virtual_.height = height * s;
+    virtual_.fx = camera.FocalLengthX() * s;
+    virtual_.fy = camera.FocalLengthY() * s;
+    virtual_.cx = camera.PrincipalPointX() * s;
+    virtual_.cy = camera.PrincipalPointY() * s;
+    center_x_.resize(static_cast<size_t>(width) * height);
+    center_y_.resize(center_x_.size());
+    for (int row = 0; row < height; ++row) {
+      for (int col = 0; col < width; ++col) {
+        center_x_[static_cast<size_t>(row) * width + col] = static_cast<float>((col + 0.5) * s);
+        center_y_[static_cast<size_t>(row) * width + col] = static_cast<float>((row + 0.5) * s);
+      }
+    }
+    return;
+  }
+  // Normalized coordinates (u / w, v / w) of every sample and pixel centre.
+  const double max_tan = std::tan(options_.max_half_fov_deg * M_PI / 180);
+  const size_t num_pixels = static_cast<size_t>(width) * height;
+  sample_x_.assign(num_pixels * s * s, kNaN);
+  sample_y_.assign(num_pixels * s * s, kNaN);
+  center_x_.assign(num_pixels, kNaN);
+  center_y_.assign(num_pixels, kNaN);
+  const auto normalized = [&](double x, double y, float* u, float* v) {
+    const Eigen::Vector3d ray = camera.CamFromImg(Eigen::Vector2d(x, y));
+    if (!(ray.z() > 0) || !ray.allFinite()) return;
+    const double nu = ray.x() / ray.z(), nv = ray.y() / ray.z();
+    if (std::abs(nu) > max_tan || std::abs(nv) > max_tan) return;
+    *u = static_cast<float>(nu);
+    *v = static_cast<float>(nv);
+  };
+  ParallelRows(height, options_.threads, [&](int begin, int end) {
+    for (int row = begin; row < end; ++row) {
+      for (int col = 0; col < width; ++col) {
+        const size_t p = static_cast<size_t>(row) * width + col;
+        normalized(col + 0.5, row + 0.5, &center_x_[p], &center_y_[p]);
+        if (s == 1) {
+          sample_x_[p] = center_x_[p];
+          sample_y_[p] = center_y_[p];
+          continue;
+        }
+        for (int b = 0; b < s; ++b) {
+          for (int a = 0; a < s; ++a) {
+            const size_t k = p * s * s + b * s + a;
+            normalized(col + (a + 0.5) / s, row + (b + 0.5) / s, &sample_x_[k], &sample_y_[k]);
+          }
+        }
+      }
+    }
+  });
+  // Bounds of all rays, and the finest sampling of the normalized plane
+  // between neighbouring output pixels, which sets the virtual focal lengths.
+  double umin = 1e30, umax = -1e30, vmin = 1e30, vmax = -1e30, max_density = 0;
+  for (size_t k = 0; k < sample_x_.size(); ++k) {
+    if (std::isnan(sample_x_[k])) continue;
+    umin = std::min<double>(umin, sample_x_[k]);
+    umax = std::max<double>(umax, sample_x_[k]);
+    vmin = std::min<double>(vmin, sample_y_[k]);
+    vmax = std::max<double>(vmax, sample_y_[k]);
+  }
+  for (int row = 0; row + 1 < height; ++row) {
+    for (int col = 0; col + 1 < width; ++col) {
+      const size_t p = static_cast<size_t>(row) * width + col;
+      if (std::isnan(center_x_[p]) || std::isnan(center_x_[p + 1]) || std::isnan(center_x_[p + width])) continue;
+      const double dx = std::hypot(center_x_[p + 1] - center_x_[p], center_y_[p + 1] - center_y_[p]);
+      const double dy = std::hypot(center_x_[p + width] - center_x_[p], center_y_[p + width] - center_y_[p]);
+      if (dx > 0) max_density = std::max(max_density, 1 / dx);
+      if (dy > 0) max_density = std::max(max_density, 1 / dy);
+    }
+  }
+  if (!(umax > umin) || !(vmax > vmin) || !(max_density > 0)) {
+    // Nothing projects: keep a tiny valid view; every pixel is background.
+    umin = vmin = -1;
+    umax = vmax = 1;
+    max_density = 1;
+  }
+  const int max_size = std::min(8192, gl_->MaxRenderSize());
+  constexpr int kMargin = 2;
+  double f = s * max_density;
+  const double limit = std::min((max_size - 2 * kMargin - 1) / (umax - umin),
+                                (max_size - 2 * kMargin - 1) / (vmax - vmin));
+  f = std::min(f, limit);  // Coarser than asked only when the GL limit forces it.
+  virtual_.fx = virtual_.fy = f;
+  virtual_.cx = kMargin - umin * f;
+  virtual_.cy = kMargin - vmin * f;
+  virtual_.width = static_cast<int>(std::ceil((umax - umin) * f)) + 2 * kMargin;
+  virtual_.height = static_cast<int>(std::ceil((vmax - vmin) * f)) + 2 * kMargin;
+  const auto to_virtual = [&](std::vector<float>& xs, std::vector<float>& ys) {
+    for (size_t k = 0; k < xs.size(); ++k) {
+      if (std::isnan(xs[k])) continue;
+      xs[k] = static_cast<float>(f * xs[k] + virtual_.cx);
+      ys[k] = static_cast<float>(f * ys[k] + virtual_.cy);
+    }
+  };
+  to_virtual(sample_x_, sample_y_);
+  to_virtual(center_x_, center_y_);
+}
+
+bool ViewRenderer::Render(const Rigid3d& cam_from_world, double near_z, double far_z,
+                          RgbImage* image, DepthMap* depth, std::string* error) {
+  PinholeView view = virtual_;
+  view.cam_from_world = cam_from_world;
+  view.near_z = near_z;
+  view.far_z = far_z;
+  if (!gl_->Render(view, options_.settings, &buffers_, error)) return false;
+  const int width = static_cast<int>(camera_.width), height = static_cast<int>(camera_.height);
+  const int s = options_.supersample;
+  image->width = width;
+  image->height = height;
+  image->rgb.resize(static_cast<size_t>(width) * height * 3);
+  depth->width = width;
+  depth->height = height;
+  depth->z.resize(static_cast<size_t>(width) * height);
+  DepthMap virtual_depth;
+  virtual_depth.width = buffers_.width;
+  virtual_depth.height = buffers_.height;
+  virtual_depth.z.swap(buffers_.depth);
+
+  if (!distorted_ && s == 1) {
+    image->rgb = buffers_.rgb;
+    depth->z = virtual_depth.z;
+    virtual_depth.z.swap(buffers_.depth);
+    return true;
+  }
+  const Eigen::Vector3f background = gl_->Background() * 255.f;
+  const float inv_count = 1.f / (s * s);
+  ParallelRows(height, options_.threads, [&](int begin, int end) {
+    for (int row = begin; row < end; ++row) {
+      for (int col = 0; col < width; ++col) {
+        const size_t p = static_cast<size_t>(row) * width + col;
+        float sum[3] = {0, 0, 0};
+        if (!distorted_) {
+          for (int b = 0; b < s; ++b) {
+            const uint8_t* src = &buffers_.rgb[((static_cast<size_t>(row) * s + b) * buffers_.width + col * s) * 3];
+            for (int a = 0; a < s; ++a) {
+              for (int c = 0; c < 3; ++c) sum[c] += src[a * 3 + c];
+            }
+          }
+        } else {
+          for (int k = 0; k < s * s; ++k) {
+            const float x = sample_x_[p * s * s + k], y = sample_y_[p * s * s + k];
+            if (std::isnan(x)) {
+              for (int c = 0; c < 3; ++c) sum[c] += background[c];
+              continue;
+            }
+            float value[3];
+            SampleBilinear(buffers_, x, y, value);
+            for (int c = 0; c < 3; ++c) sum[c] += value[c];
+          }
+        }
+        for (int c = 0; c < 3; ++c) {
+          image->rgb[p * 3 + c] = static_cast<uint8_t>(std::clamp(sum[c] * inv_count + 0.5f, 0.f, 255.f));
+        }
+        depth->z[p] = DepthAt(virtual_depth, center_x_[p], center_y_[p]);
+      }
+    }
+  });
+  virtual_depth.z.swap(buffers_.depth);
+  return true;
+}
+
+void ApplySensorEffects(double blur_sigma_px, double noise_sigma, uint64_t seed, RgbImage* image) {
+  cv::Mat mat(image->height, image->width, CV_8UC3, image->rgb.data());
+  if (blur_sigma_px > 0) {
+    cv::Mat blurred;
+    cv::GaussianBlur(mat, blurred, cv::Size(0, 0), blur_sigma_px, blur_sigma_px, cv::BORDER_REFLECT);
+    blurred.copyTo(mat);
+  }
+  if (noise_sigma > 0) {
+    SceneRng rng(seed);
+    for (size_t k = 0; k < image->rgb.size(); k += 2) {
+      // Box-Muller: two normal draws per two uniforms.
+      const double u1 = std::max(rng.Uniform(), 1e-300), u2 = rng.Uniform();
+      const double r = std::sqrt(-2 * std::log(u1));
+      const double n[2] = {r * std::cos(2 * M_PI * u2), r * std::sin(2 * M_PI * u2)};
+      for (int j = 0; j < 2 && k + j < image->rgb.size(); ++j) {
+        const double v = image->rgb[k + j] + noise_sigma * n[j];
+        image->rgb[k + j] = static_cast<uint8_t>(std::clamp(std::lround(v), 0l, 255l));
+      }
+    }
+  }
+}
+
+bool WritePng(const std::string& path, const RgbImage& image, std::string* error) {
+  cv::Mat rgb(image.height, image.width, CV_8UC3, const_cast<uint8_t*>(image.rgb.data()));
+  cv::Mat bgr;
+  cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+  std::vector<uchar> bytes;
+  if (!cv::imencode(".png", bgr, bytes, {cv::IMWRITE_PNG_COMPRESSION, 3})) {
+    *error = "PNG encoding failed for " + path;
+    return false;
+  }
+  return WriteFileAtomic(path, std::string(bytes.begin(), bytes.end()), error);
+}
+
+bool ReadPng(const std::string& path, RgbImage* image, std::string* error) {
+  const cv::Mat bgr = cv::imread(path, cv::IMREAD_COLOR);
+  if (bgr.empty()) {
+    *error = "cannot read image " + path;
+    return false;
+  }
+  cv::Mat rgb;
+  cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+  image->width = rgb.cols;
+  image->height = rgb.rows;
+  image->rgb.assign(rgb.data, rgb.data + rgb.total() * 3);
+  return true;
+}
+
+}  // namespace mvg::synth
