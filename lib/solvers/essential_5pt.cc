@@ -1,0 +1,342 @@
+// Nister's five-point solver. See essential.h for the equations.
+#include <Eigen/LU>
+#include <algorithm>
+#include <array>
+#include <cmath>
+
+#include "lib/solvers/essential.h"
+#include "lib/solvers/linear_internal.h"
+
+namespace mvg {
+namespace {
+
+// Monomials of degree <= 3 in (x, y, z), in Nister's column order: the first
+// ten are eliminated by Gauss-Jordan; the last ten are
+// x*{z^2, z, 1}, y*{z^2, z, 1}, {z^3, z^2, z, 1}.
+constexpr int kCubicExp[20][3] = {
+    {3, 0, 0}, {0, 3, 0}, {2, 1, 0}, {1, 2, 0}, {2, 0, 1}, {2, 0, 0}, {0, 2, 1},
+    {0, 2, 0}, {1, 1, 1}, {1, 1, 0}, {1, 0, 2}, {1, 0, 1}, {1, 0, 0}, {0, 1, 2},
+    {0, 1, 1}, {0, 1, 0}, {0, 0, 3}, {0, 0, 2}, {0, 0, 1}, {0, 0, 0}};
+// Linear [x, y, z, 1] and quadratic monomials.
+constexpr int kLinExp[4][3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {0, 0, 0}};
+constexpr int kQuadExp[10][3] = {{2, 0, 0}, {0, 2, 0}, {0, 0, 2}, {1, 1, 0}, {1, 0, 1},
+                                 {0, 1, 1}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {0, 0, 0}};
+
+template <int N>
+constexpr int FindExp(const int (&table)[N][3], int a, int b, int c) {
+  for (int i = 0; i < N; ++i) {
+    if (table[i][0] == a && table[i][1] == b && table[i][2] == c) return i;
+  }
+  return -1;
+}
+
+struct ProductTables {
+  int lin_lin[4][4];
+  int quad_lin[10][4];
+  constexpr ProductTables() : lin_lin(), quad_lin() {
+    for (int i = 0; i < 4; ++i) {
+      for (int j = 0; j < 4; ++j) {
+        lin_lin[i][j] = FindExp(kQuadExp, kLinExp[i][0] + kLinExp[j][0],
+                                kLinExp[i][1] + kLinExp[j][1], kLinExp[i][2] + kLinExp[j][2]);
+      }
+    }
+    for (int i = 0; i < 10; ++i) {
+      for (int j = 0; j < 4; ++j) {
+        quad_lin[i][j] = FindExp(kCubicExp, kQuadExp[i][0] + kLinExp[j][0],
+                                 kQuadExp[i][1] + kLinExp[j][1], kQuadExp[i][2] + kLinExp[j][2]);
+      }
+    }
+  }
+};
+constexpr ProductTables kTables;
+
+using Lin = std::array<double, 4>;
+using Quad = std::array<double, 10>;
+using Cubic = std::array<double, 20>;
+
+inline void AddLinLin(const Lin& a, const Lin& b, double scale, Quad* out) {
+  for (int i = 0; i < 4; ++i) {
+    const double ai = scale * a[i];
+    for (int j = 0; j < 4; ++j) (*out)[kTables.lin_lin[i][j]] += ai * b[j];
+  }
+}
+inline void AddQuadLin(const Quad& a, const Lin& b, double scale, Cubic* out) {
+  for (int i = 0; i < 10; ++i) {
+    const double ai = scale * a[i];
+    for (int j = 0; j < 4; ++j) (*out)[kTables.quad_lin[i][j]] += ai * b[j];
+  }
+}
+
+// Polynomials in z, coefficient k multiplies z^k.
+template <int D>
+using ZPoly = std::array<double, D + 1>;
+
+template <int A, int B>
+inline ZPoly<A + B> Mul(const ZPoly<A>& a, const ZPoly<B>& b) {
+  ZPoly<A + B> c{};
+  for (int i = 0; i <= A; ++i) {
+    for (int j = 0; j <= B; ++j) c[i + j] += a[i] * b[j];
+  }
+  return c;
+}
+template <int D>
+inline ZPoly<D> Sub(const ZPoly<D>& a, const ZPoly<D>& b) {
+  ZPoly<D> c;
+  for (int i = 0; i <= D; ++i) c[i] = a[i] - b[i];
+  return c;
+}
+template <int D>
+inline ZPoly<D> Add(const ZPoly<D>& a, const ZPoly<D>& b) {
+  ZPoly<D> c;
+  for (int i = 0; i <= D; ++i) c[i] = a[i] + b[i];
+  return c;
+}
+template <int D>
+inline double Eval(const double* p, double z) {
+  double v = p[D];
+  for (int i = D - 1; i >= 0; --i) v = v * z + p[i];
+  return v;
+}
+
+// ---- Real roots of a polynomial of degree <= 10 by Sturm sequences. ----
+constexpr int kMaxDeg = 10;
+
+struct Sturm {
+  double p[kMaxDeg + 2][kMaxDeg + 1];  // p[k] has degree deg[k], p[k][i] * z^i
+  int deg[kMaxDeg + 2];
+  int num = 0;
+};
+
+inline double EvalDyn(const double* p, int d, double z) {
+  double v = p[d];
+  for (int i = d - 1; i >= 0; --i) v = v * z + p[i];
+  return v;
+}
+
+inline int SignChanges(const Sturm& s, double z) {
+  int changes = 0;
+  double last = 0;
+  for (int k = 0; k < s.num; ++k) {
+    const double v = EvalDyn(s.p[k], s.deg[k], z);
+    if (v == 0) continue;
+    if (last != 0 && ((v > 0) != (last > 0))) ++changes;
+    last = v;
+  }
+  return changes;
+}
+
+// Builds the Sturm sequence of the monic polynomial c (degree d).
+inline void BuildSturm(const double* c, int d, Sturm* s) {
+  for (int i = 0; i <= d; ++i) s->p[0][i] = c[i];
+  s->deg[0] = d;
+  for (int i = 1; i <= d; ++i) s->p[1][i - 1] = i * c[i];
+  s->deg[1] = d - 1;
+  s->num = 2;
+  while (s->deg[s->num - 1] > 0) {
+    const double* a = s->p[s->num - 2];
+    const double* b = s->p[s->num - 1];
+    const int da = s->deg[s->num - 2], db = s->deg[s->num - 1];
+    double r[kMaxDeg + 1];
+    for (int i = 0; i <= da; ++i) r[i] = a[i];
+    // Polynomial remainder of a / b.
+    for (int k = da; k >= db; --k) {
+      const double q = r[k] / b[db];
+      for (int i = 0; i <= db; ++i) r[k - db + i] -= q * b[i];
+      r[k] = 0;
+    }
+    int dr = db - 1;
+    double scale = 0;
+    for (int i = 0; i <= dr; ++i) scale = std::max(scale, std::abs(r[i]));
+    double bscale = 0;
+    for (int i = 0; i <= db; ++i) bscale = std::max(bscale, std::abs(b[i]));
+    while (dr >= 0 && std::abs(r[dr]) <= 1e-13 * bscale) --dr;
+    if (dr < 0) break;  // Multiple root: the sequence ends at the gcd.
+    double* out = s->p[s->num];
+    // Negated remainder, scaled to unit max coefficient (scaling by a
+    // positive number keeps the sign pattern).
+    for (int i = 0; i <= dr; ++i) out[i] = -r[i] / scale;
+    s->deg[s->num] = dr;
+    ++s->num;
+  }
+}
+
+// A root of p in (lo, hi) where p(lo), p(hi) differ in sign: safeguarded
+// Newton (falls back to bisection).
+inline double RefineRoot(const double* p, int d, double lo, double hi) {
+  double flo = EvalDyn(p, d, lo);
+  double x = 0.5 * (lo + hi);
+  for (int it = 0; it < 100; ++it) {
+    double f = p[d], df = 0;
+    for (int i = d - 1; i >= 0; --i) {
+      df = df * x + f;
+      f = f * x + p[i];
+    }
+    if (f == 0) return x;
+    if ((f > 0) == (flo > 0)) {
+      lo = x;
+      flo = f;
+    } else {
+      hi = x;
+    }
+    double xn = (df != 0) ? x - f / df : 0.5 * (lo + hi);
+    if (!(xn > lo && xn < hi)) xn = 0.5 * (lo + hi);
+    if (std::abs(xn - x) <= 1e-15 * std::max(1.0, std::abs(x))) return xn;
+    x = xn;
+    if (hi - lo <= 1e-15 * std::max(1.0, std::abs(x))) break;
+  }
+  return x;
+}
+
+void Isolate(const Sturm& s, double lo, double hi, int n_lo, int n_hi, int depth, double* roots,
+             int* num_roots) {
+  const int count = n_lo - n_hi;
+  if (count <= 0) return;
+  if (count == 1) {
+    const double flo = EvalDyn(s.p[0], s.deg[0], lo), fhi = EvalDyn(s.p[0], s.deg[0], hi);
+    if ((flo > 0) != (fhi > 0) || flo == 0 || fhi == 0) {
+      roots[(*num_roots)++] = RefineRoot(s.p[0], s.deg[0], lo, hi);
+      return;
+    }
+  }
+  const double mid = 0.5 * (lo + hi);
+  if (depth > 60 || hi - lo < 1e-14 * std::max(1.0, std::abs(mid))) {
+    roots[(*num_roots)++] = mid;  // Cluster of roots (or a multiple root).
+    return;
+  }
+  const int n_mid = SignChanges(s, mid);
+  Isolate(s, lo, mid, n_lo, n_mid, depth + 1, roots, num_roots);
+  Isolate(s, mid, hi, n_mid, n_hi, depth + 1, roots, num_roots);
+}
+
+// Real roots of sum c[i] z^i, i <= d <= 10.
+int RealRoots(const double* c_in, int d, double* roots) {
+  while (d > 0 && std::abs(c_in[d]) <= 1e-14 * std::abs(c_in[0])) --d;
+  if (d <= 0 || c_in[d] == 0) return 0;
+  double c[kMaxDeg + 1];
+  for (int i = 0; i <= d; ++i) c[i] = c_in[i] / c_in[d];
+  // Cauchy bound on the magnitude of the roots.
+  double bound = 0;
+  for (int i = 0; i < d; ++i) bound = std::max(bound, std::abs(c[i]));
+  bound += 1.0;
+  if (!std::isfinite(bound)) return 0;
+  Sturm s;
+  BuildSturm(c, d, &s);
+  int num_roots = 0;
+  Isolate(s, -bound, bound, SignChanges(s, -bound), SignChanges(s, bound), 0, roots, &num_roots);
+  return num_roots;
+}
+
+}  // namespace
+
+int EssentialMatrix5Point(const std::vector<Eigen::Vector3d>& rays1,
+                          const std::vector<Eigen::Vector3d>& rays2,
+                          std::vector<Eigen::Matrix3d>* Es) {
+  Es->clear();
+  if (rays1.size() != 5 || rays2.size() != 5) return 0;
+  Eigen::Matrix<double, 9, 5> At;
+  for (int i = 0; i < 5; ++i) {
+    const Eigen::Vector3d x1 = rays1[i].normalized(), x2 = rays2[i].normalized();
+    At.col(i) << x2(0) * x1(0), x2(0) * x1(1), x2(0) * x1(2), x2(1) * x1(0), x2(1) * x1(1),
+        x2(1) * x1(2), x2(2) * x1(0), x2(2) * x1(1), x2(2) * x1(2);
+  }
+  Eigen::Matrix<double, 9, 4> basis;
+  if (!solvers_internal::NullSpaceOfTransposed<9, 5>(At, &basis)) return 0;
+
+  // E = x X + y Y + z Z + W, entry (i, j) as a linear polynomial [x, y, z, 1].
+  Lin E[3][3];
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) {
+      for (int k = 0; k < 4; ++k) E[i][j][k] = basis(3 * i + j, k);
+    }
+  }
+  // E E^T and its trace.
+  Quad EEt[3][3];
+  for (int i = 0; i < 3; ++i) {
+    for (int j = i; j < 3; ++j) {
+      EEt[i][j].fill(0);
+      for (int k = 0; k < 3; ++k) AddLinLin(E[i][k], E[j][k], 1.0, &EEt[i][j]);
+      if (j != i) EEt[j][i] = EEt[i][j];
+    }
+  }
+  Quad trace{};
+  for (int k = 0; k < 10; ++k) trace[k] = EEt[0][0][k] + EEt[1][1][k] + EEt[2][2][k];
+
+  Eigen::Matrix<double, 10, 20> A;
+  // Row 0: det(E) by cofactor expansion along the first row.
+  {
+    Cubic det{};
+    Quad minor;
+    const int c1[3] = {1, 0, 0}, c2[3] = {2, 2, 1};
+    const double sign[3] = {1, -1, 1};
+    for (int j = 0; j < 3; ++j) {
+      minor.fill(0);
+      AddLinLin(E[1][c1[j]], E[2][c2[j]], 1.0, &minor);
+      AddLinLin(E[1][c2[j]], E[2][c1[j]], -1.0, &minor);
+      AddQuadLin(minor, E[0][j], sign[j], &det);
+    }
+    for (int k = 0; k < 20; ++k) A(0, k) = det[k];
+  }
+  // Rows 1..9: 2 E E^T E - tr(E E^T) E = 0.
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) {
+      Cubic c{};
+      for (int k = 0; k < 3; ++k) AddQuadLin(EEt[i][k], E[k][j], 2.0, &c);
+      AddQuadLin(trace, E[i][j], -1.0, &c);
+      for (int k = 0; k < 20; ++k) A(1 + 3 * i + j, k) = c[k];
+    }
+  }
+
+  // Gauss-Jordan: [I | G] with G = A_left^-1 A_right.
+  const Eigen::PartialPivLU<Eigen::Matrix<double, 10, 10>> lu(A.leftCols<10>());
+  const double rcond = lu.rcond();
+  if (!(rcond > 1e-14)) return 0;
+  const Eigen::Matrix<double, 10, 10> G = lu.solve(A.rightCols<10>());
+
+  // Row r reads mono_r + x (G0 z^2 + G1 z + G2) + y (G3 z^2 + G4 z + G5)
+  // + (G6 z^3 + G7 z^2 + G8 z + G9) = 0.
+  // k = row4 - z row5, l = row6 - z row7, m = row8 - z row9 lose their
+  // leading monomial and are x bx(z) + y by(z) + b1(z) with deg 3, 3, 4.
+  ZPoly<3> bx[3], by[3];
+  ZPoly<4> b1[3];
+  for (int q = 0; q < 3; ++q) {
+    const int r = 4 + 2 * q, s = 5 + 2 * q;
+    bx[q] = {G(r, 2), G(r, 1) - G(s, 2), G(r, 0) - G(s, 1), -G(s, 0)};
+    by[q] = {G(r, 5), G(r, 4) - G(s, 5), G(r, 3) - G(s, 4), -G(s, 3)};
+    b1[q] = {G(r, 9), G(r, 8) - G(s, 9), G(r, 7) - G(s, 8), G(r, 6) - G(s, 7), -G(s, 6)};
+  }
+  // det [bx by b1] (rows q = 0, 1, 2), degree 10.
+  const ZPoly<7> m0 = Sub<7>(Mul<3, 4>(by[1], b1[2]), Mul<3, 4>(by[2], b1[1]));
+  const ZPoly<7> m1 = Sub<7>(Mul<3, 4>(bx[1], b1[2]), Mul<3, 4>(bx[2], b1[1]));
+  const ZPoly<6> m2 = Sub<6>(Mul<3, 3>(bx[1], by[2]), Mul<3, 3>(bx[2], by[1]));
+  const ZPoly<10> det = Add<10>(Sub<10>(Mul<3, 7>(bx[0], m0), Mul<3, 7>(by[0], m1)),
+                                Mul<4, 6>(b1[0], m2));
+
+  double roots[kMaxDeg];
+  const int num_roots = RealRoots(det.data(), 10, roots);
+  for (int ri = 0; ri < num_roots; ++ri) {
+    const double z = roots[ri];
+    Eigen::Matrix3d B;
+    for (int q = 0; q < 3; ++q) {
+      B(q, 0) = Eval<3>(bx[q].data(), z);
+      B(q, 1) = Eval<3>(by[q].data(), z);
+      B(q, 2) = Eval<4>(b1[q].data(), z);
+    }
+    // [x, y, 1] spans the null space of B: the largest cross product of rows.
+    const Eigen::Vector3d c01 = B.row(0).cross(B.row(1)), c02 = B.row(0).cross(B.row(2)),
+                          c12 = B.row(1).cross(B.row(2));
+    Eigen::Vector3d v = c01;
+    if (c02.squaredNorm() > v.squaredNorm()) v = c02;
+    if (c12.squaredNorm() > v.squaredNorm()) v = c12;
+    if (!(std::abs(v(2)) > 1e-12 * v.norm())) continue;
+    const double x = v(0) / v(2), y = v(1) / v(2);
+    const Eigen::Matrix<double, 9, 1> e = basis * Eigen::Vector4d(x, y, z, 1.0);
+    Eigen::Matrix3d Em;
+    Em << e(0), e(1), e(2), e(3), e(4), e(5), e(6), e(7), e(8);
+    const double norm = Em.norm();
+    if (!(norm > 0) || !std::isfinite(norm)) continue;
+    Es->push_back(Em * (std::sqrt(2.0) / norm));
+  }
+  return static_cast<int>(Es->size());
+}
+
+}  // namespace mvg

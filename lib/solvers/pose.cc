@@ -1,0 +1,495 @@
+#include "lib/solvers/pose.h"
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <Eigen/LU>
+#include <Eigen/SVD>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "lib/geometry/rotation.h"
+#include "lib/solvers/linear_internal.h"
+
+namespace mvg {
+
+using solvers_internal::AllFinite;
+
+namespace {
+
+// The largest of the three cross products of the rows of a rank-2 matrix:
+// a (non-normalized) null vector.
+inline Eigen::Vector3d NullOfRank2(const Eigen::Matrix3d& A) {
+  const Eigen::Vector3d c01 = A.row(0).cross(A.row(1)), c02 = A.row(0).cross(A.row(2)),
+                        c12 = A.row(1).cross(A.row(2));
+  const double n01 = c01.squaredNorm(), n02 = c02.squaredNorm(), n12 = c12.squaredNorm();
+  if (n01 >= n02 && n01 >= n12) return c01;
+  return n02 >= n12 ? c02 : c12;
+}
+
+// Gauss-Newton on the three P3P distance equations.
+inline void RefineLambdas(const double a12, const double a13, const double a23, const double b12,
+                          const double b13, const double b23, Eigen::Vector3d* lambda) {
+  Eigen::Vector3d& l = *lambda;
+  for (int it = 0; it < 5; ++it) {
+    const Eigen::Vector3d r(l(0) * l(0) + l(1) * l(1) - 2 * b12 * l(0) * l(1) - a12,
+                            l(0) * l(0) + l(2) * l(2) - 2 * b13 * l(0) * l(2) - a13,
+                            l(1) * l(1) + l(2) * l(2) - 2 * b23 * l(1) * l(2) - a23);
+    if (r.cwiseAbs().maxCoeff() < 1e-15 * (a12 + a13 + a23)) break;
+    Eigen::Matrix3d J;
+    J << 2 * (l(0) - b12 * l(1)), 2 * (l(1) - b12 * l(0)), 0,  //
+        2 * (l(0) - b13 * l(2)), 0, 2 * (l(2) - b13 * l(0)),   //
+        0, 2 * (l(1) - b23 * l(2)), 2 * (l(2) - b23 * l(1));
+    const double det = J.determinant();
+    if (!(std::abs(det) > 0)) break;
+    const Eigen::Vector3d step = J.inverse() * r;
+    if (!AllFinite(step)) break;
+    l -= step;
+  }
+}
+
+}  // namespace
+
+int P3P(const std::array<Eigen::Vector3d, 3>& rays_in_cam,
+        const std::array<Eigen::Vector3d, 3>& points3D_in_world,
+        std::vector<Rigid3d>* cams_from_world) {
+  cams_from_world->clear();
+  const Eigen::Vector3d y1 = rays_in_cam[0].normalized(), y2 = rays_in_cam[1].normalized(),
+                        y3 = rays_in_cam[2].normalized();
+  const Eigen::Vector3d& x1 = points3D_in_world[0];
+  const Eigen::Vector3d& x2 = points3D_in_world[1];
+  const Eigen::Vector3d& x3 = points3D_in_world[2];
+  const Eigen::Vector3d d12 = x1 - x2, d13 = x1 - x3;
+  const double a12 = d12.squaredNorm(), a13 = d13.squaredNorm(), a23 = (x2 - x3).squaredNorm();
+  const double b12 = y1.dot(y2), b13 = y1.dot(y3), b23 = y2.dot(y3);
+  // Degenerate: non-finite, repeated or collinear points, parallel rays.
+  const Eigen::Vector3d normal_w = d12.cross(d13);
+  if (!std::isfinite(a12 + a13 + a23 + b12 + b13 + b23) ||
+      !(normal_w.squaredNorm() > 1e-20 * a12 * a13) || !(std::abs(b12) < 1 - 1e-14) ||
+      !(std::abs(b13) < 1 - 1e-14) || !(std::abs(b23) < 1 - 1e-14)) {
+    return 0;
+  }
+
+  // Lambda^T D Lambda = 0 for D1 = a23 M12 - a12 M23 and D2 = a23 M13 - a13 M23.
+  Eigen::Matrix3d D1, D2;
+  D1 << a23, -a23 * b12, 0, -a23 * b12, a23 - a12, a12 * b23, 0, a12 * b23, -a12;
+  D2 << a23, 0, -a23 * b13, 0, -a13, a13 * b23, -a23 * b13, a13 * b23, a23 - a13;
+  // det(D1 + g D2) = c3 g^3 + c2 g^2 + c1 g + c0, by exact interpolation.
+  const double c0 = D1.determinant(), c3 = D2.determinant();
+  const double dp = (D1 + D2).determinant(), dm = (D1 - D2).determinant();
+  const double c2 = 0.5 * (dp + dm) - c0, c1 = 0.5 * (dp - dm) - c3;
+  double gammas[3];
+  const int num_gammas = solvers_internal::SolveCubicReal(c3, c2, c1, c0, gammas);
+  // Any real root makes D0 = D1 + g D2 degenerate; use the one for which D0
+  // is most clearly indefinite (a pair of real planes).
+  int best_g = -1;
+  double best_score = 0;
+  for (int i = 0; i < num_gammas; ++i) {
+    const Eigen::Matrix3d D0 = D1 + gammas[i] * D2;
+    const double tr = D0.trace();
+    const double pm = D0(0, 0) * D0(1, 1) - D0(0, 1) * D0(0, 1) + D0(0, 0) * D0(2, 2) -
+                      D0(0, 2) * D0(0, 2) + D0(1, 1) * D0(2, 2) - D0(1, 2) * D0(1, 2);
+    const double score = pm / (tr * tr - 2 * pm);  // sigma1 sigma2 / (sigma1^2 + sigma2^2)
+    if (score < best_score) {
+      best_score = score;
+      best_g = i;
+    }
+  }
+  if (best_g < 0) return 0;
+  const Eigen::Matrix3d D0 = D1 + gammas[best_g] * D2;
+  // Eigen-decomposition of D0 with the known eigenvalue 0.
+  const double tr = D0.trace();
+  const double pm = D0(0, 0) * D0(1, 1) - D0(0, 1) * D0(0, 1) + D0(0, 0) * D0(2, 2) -
+                    D0(0, 2) * D0(0, 2) + D0(1, 1) * D0(2, 2) - D0(1, 2) * D0(1, 2);
+  const double disc = std::sqrt(std::max(tr * tr - 4 * pm, 0.0));
+  const double sigma1 = 0.5 * (tr + (tr >= 0 ? disc : -disc));
+  const double sigma2 = pm / sigma1;
+  const Eigen::Vector3d e3 = NullOfRank2(D0).normalized();
+  const Eigen::Vector3d e1 = NullOfRank2(D0 - sigma1 * Eigen::Matrix3d::Identity()).normalized();
+  const Eigen::Vector3d e2 = e3.cross(e1);
+  const double s = std::sqrt(-sigma2 / sigma1);
+
+  // World triangle frame, inverted once.
+  Eigen::Matrix3d X;
+  X << d12, d13, normal_w;
+  const Eigen::Matrix3d X_inv = X.inverse();
+
+  for (int sign = -1; sign <= 1; sign += 2) {
+    // Lambda lies on the plane p^T Lambda = 0, i.e. lambda1 = w0 lambda2 + w1 lambda3.
+    const Eigen::Vector3d p = e1 + sign * s * e2;
+    if (!(std::abs(p(0)) > 1e-12 * p.norm())) continue;
+    const double w0 = -p(1) / p(0), w1 = -p(2) / p(0);
+    // With tau = lambda2 / lambda3, the (1,2) and (2,3) equations give
+    // A tau^2 + B tau + C = 0.
+    const double A = a23 * (w0 * w0 + 1 - 2 * b12 * w0) - a12;
+    const double B = 2 * a23 * w1 * (w0 - b12) + 2 * a12 * b23;
+    const double C = a23 * w1 * w1 - a12;
+    double taus[3];
+    const int num_taus = solvers_internal::SolveCubicReal(0.0, A, B, C, taus);
+    for (int i = 0; i < num_taus; ++i) {
+      const double tau = taus[i];
+      if (!(tau > 0)) continue;
+      const double q = tau * tau - 2 * b23 * tau + 1;
+      const double l3 = std::sqrt(a23 / q);
+      const double l2 = tau * l3;
+      const double l1 = w0 * l2 + w1 * l3;
+      if (!(l1 > 0)) continue;
+      Eigen::Vector3d lambda(l1, l2, l3);
+      RefineLambdas(a12, a13, a23, b12, b13, b23, &lambda);
+      if (!(lambda.minCoeff() > 0)) continue;
+      // Reject spurious roots: all three equations must hold.
+      const double r12 = lambda(0) * lambda(0) + lambda(1) * lambda(1) - 2 * b12 * lambda(0) * lambda(1) - a12;
+      const double r13 = lambda(0) * lambda(0) + lambda(2) * lambda(2) - 2 * b13 * lambda(0) * lambda(2) - a13;
+      const double r23 = lambda(1) * lambda(1) + lambda(2) * lambda(2) - 2 * b23 * lambda(1) * lambda(2) - a23;
+      if (std::abs(r12) + std::abs(r13) + std::abs(r23) > 1e-8 * (a12 + a13 + a23)) continue;
+      const Eigen::Vector3d z1 = lambda(0) * y1, z2 = lambda(1) * y2, z3 = lambda(2) * y3;
+      Eigen::Matrix3d Y;
+      Y << z1 - z2, z1 - z3, (z1 - z2).cross(z1 - z3);
+      const Eigen::Matrix3d R = Y * X_inv;
+      const Eigen::Quaterniond q_rot = Eigen::Quaterniond(R).normalized();
+      const Eigen::Vector3d t = z1 - q_rot * x1;
+      if (!AllFinite(t) || !std::isfinite(q_rot.w())) continue;
+      // The two planes can produce the same root: keep distinct solutions.
+      bool duplicate = false;
+      for (const Rigid3d& other : *cams_from_world) {
+        if ((other.translation - t).norm() < 1e-9 * (1 + t.norm()) &&
+            std::abs(other.rotation.dot(q_rot)) > 1 - 1e-12) {
+          duplicate = true;
+        }
+      }
+      if (!duplicate) cams_from_world->emplace_back(q_rot, t);
+    }
+  }
+  return static_cast<int>(cams_from_world->size());
+}
+
+int SelectPoseByFourthPoint(const std::vector<Rigid3d>& cams_from_world,
+                            const Eigen::Vector3d& ray4_in_cam,
+                            const Eigen::Vector3d& point4_in_world, double* angle_deg) {
+  int best = -1;
+  double best_angle = 0;
+  for (size_t i = 0; i < cams_from_world.size(); ++i) {
+    const Eigen::Vector3d predicted = cams_from_world[i] * point4_in_world;
+    if (!AllFinite(predicted)) continue;
+    const double angle = AngleBetweenDeg(predicted, ray4_in_cam);
+    if (best < 0 || angle < best_angle) {
+      best = static_cast<int>(i);
+      best_angle = angle;
+    }
+  }
+  if (angle_deg && best >= 0) *angle_deg = best_angle;
+  return best;
+}
+
+namespace {
+
+// Kabsch: the rigid (R, t) minimizing sum |points_in_cam - (R X + t)|^2.
+bool RigidFromPoints(const std::vector<Eigen::Vector3d>& points_in_world,
+                     const Eigen::Vector3d* points_in_cam, Rigid3d* cam_from_world) {
+  const size_t n = points_in_world.size();
+  Eigen::Vector3d cw = Eigen::Vector3d::Zero(), cc = Eigen::Vector3d::Zero();
+  for (size_t i = 0; i < n; ++i) {
+    cw += points_in_world[i];
+    cc += points_in_cam[i];
+  }
+  cw /= n;
+  cc /= n;
+  Eigen::Matrix3d S = Eigen::Matrix3d::Zero();
+  for (size_t i = 0; i < n; ++i) S += (points_in_cam[i] - cc) * (points_in_world[i] - cw).transpose();
+  if (!AllFinite(S)) return false;
+  const Eigen::Matrix3d R = ProjectToRotation(S);
+  *cam_from_world = Rigid3d(Eigen::Quaterniond(R).normalized(), cc - R * cw);
+  return cam_from_world->AllFinite();
+}
+
+// Tangent-plane residuals (b1.p, b2.p) / (d.p), about the angular error, and
+// their Gauss-Newton refinement over (rotation increment, translation).
+struct RayResiduals {
+  std::vector<Eigen::Vector3d> d, b1, b2;
+  explicit RayResiduals(const std::vector<Eigen::Vector3d>& rays) {
+    d.resize(rays.size());
+    b1.resize(rays.size());
+    b2.resize(rays.size());
+    for (size_t i = 0; i < rays.size(); ++i) {
+      d[i] = rays[i].normalized();
+      solvers_internal::TangentBasis(d[i], &b1[i], &b2[i]);
+    }
+  }
+  double Cost(const std::vector<Eigen::Vector3d>& X, const Rigid3d& cam_from_world) const {
+    double cost = 0;
+    for (size_t i = 0; i < X.size(); ++i) {
+      const Eigen::Vector3d p = cam_from_world * X[i];
+      const double z = d[i].dot(p);
+      // Behind the camera: the maximal tangent error plus the depth deficit.
+      if (!(z > 0)) {
+        cost += 1e6 + p.squaredNorm();
+        continue;
+      }
+      const double e1 = b1[i].dot(p) / z, e2 = b2[i].dot(p) / z;
+      cost += e1 * e1 + e2 * e2;
+    }
+    return cost;
+  }
+  void Refine(const std::vector<Eigen::Vector3d>& X, Rigid3d* cam_from_world, int iterations) const {
+    double cost = Cost(X, *cam_from_world);
+    for (int it = 0; it < iterations; ++it) {
+      Eigen::Matrix<double, 6, 6> JtJ = Eigen::Matrix<double, 6, 6>::Zero();
+      Eigen::Matrix<double, 6, 1> Jtr = Eigen::Matrix<double, 6, 1>::Zero();
+      for (size_t i = 0; i < X.size(); ++i) {
+        const Eigen::Vector3d RX = cam_from_world->rotation * X[i];
+        const Eigen::Vector3d p = RX + cam_from_world->translation;
+        const double z = d[i].dot(p);
+        if (!(z > 0)) continue;
+        const double u1 = b1[i].dot(p), u2 = b2[i].dot(p);
+        // d r / d p for r = u / z.
+        const Eigen::Vector3d g1 = (b1[i] - (u1 / z) * d[i]) / z;
+        const Eigen::Vector3d g2 = (b2[i] - (u2 / z) * d[i]) / z;
+        // p(omega, delta) = exp(omega) R X + t + delta: dp = -[RX]_x omega + delta.
+        Eigen::Matrix<double, 1, 6> J1, J2;
+        J1 << RX.cross(g1).transpose(), g1.transpose();
+        J2 << RX.cross(g2).transpose(), g2.transpose();
+        JtJ += J1.transpose() * J1 + J2.transpose() * J2;
+        Jtr += J1.transpose() * (u1 / z) + J2.transpose() * (u2 / z);
+      }
+      const Eigen::Matrix<double, 6, 1> step = JtJ.ldlt().solve(-Jtr);
+      if (!AllFinite(step)) return;
+      Rigid3d candidate(
+          (Eigen::Quaterniond(RotationFromAngleAxis(step.head<3>())) * cam_from_world->rotation)
+              .normalized(),
+          cam_from_world->translation + step.tail<3>());
+      const double new_cost = Cost(X, candidate);
+      if (!(new_cost < cost)) return;
+      const bool converged = cost - new_cost < 1e-15 * (cost + 1e-300) || new_cost < 1e-30;
+      *cam_from_world = candidate;
+      cost = new_cost;
+      if (converged) return;
+    }
+  }
+};
+
+// EPnP with K control points (4 general, 3 planar): unknowns are the 3K
+// camera-frame control-point coordinates.
+template <int K>
+bool EPnPWithControlPoints(const std::vector<Eigen::Vector3d>& rays,
+                           const std::vector<Eigen::Vector3d>& X, const Eigen::Vector3d& centroid,
+                           const Eigen::Matrix3d& axes, const Eigen::Vector3d& extents,
+                           const RayResiduals& residuals, Rigid3d* cam_from_world) {
+  constexpr int kU = 3 * K;
+  constexpr int kPairs = K * (K - 1) / 2;
+  const size_t n = X.size();
+  // World control points: centroid and centroid + extent * axis.
+  Eigen::Vector3d cw[K];
+  cw[0] = centroid;
+  for (int j = 1; j < K; ++j) cw[j] = centroid + extents(j - 1) * axes.col(j - 1);
+  // Barycentric coordinates and the normal matrix M^T M.
+  std::vector<Eigen::Matrix<double, K, 1>> alphas(n);
+  Eigen::Matrix<double, kU, kU> MtM = Eigen::Matrix<double, kU, kU>::Zero();
+  for (size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3d dX = X[i] - centroid;
+    Eigen::Matrix<double, K, 1> a;
+    double sum = 0;
+    for (int j = 1; j < K; ++j) {
+      a(j) = axes.col(j - 1).dot(dX) / extents(j - 1);
+      sum += a(j);
+    }
+    a(0) = 1 - sum;
+    alphas[i] = a;
+    Eigen::Matrix<double, 1, kU> r1, r2;
+    for (int j = 0; j < K; ++j) {
+      r1.template segment<3>(3 * j) = a(j) * residuals.b1[i].transpose();
+      r2.template segment<3>(3 * j) = a(j) * residuals.b2[i].transpose();
+    }
+    MtM += r1.transpose() * r1 + r2.transpose() * r2;
+  }
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, kU, kU>> eig(MtM);
+  if (eig.info() != Eigen::Success) return false;
+  constexpr int kMaxN = K == 4 ? 4 : 3;
+  // Null-space vectors v_1..v_N, smallest eigenvalues first.
+  Eigen::Matrix<double, kU, kMaxN> V;
+  for (int k = 0; k < kMaxN; ++k) V.col(k) = eig.eigenvectors().col(k);
+  // Distances between control points, and L: |sum_k beta_k dv_k|^2 as a
+  // linear function of the products beta_k beta_l (k <= l).
+  constexpr int kProducts = kMaxN * (kMaxN + 1) / 2;
+  Eigen::Matrix<double, kPairs, kProducts> L;
+  Eigen::Matrix<double, kPairs, 1> rho;
+  Eigen::Matrix<double, 3, kMaxN> dv[kPairs];
+  {
+    int pair = 0;
+    for (int a = 0; a < K; ++a) {
+      for (int b = a + 1; b < K; ++b, ++pair) {
+        rho(pair) = (cw[a] - cw[b]).squaredNorm();
+        for (int k = 0; k < kMaxN; ++k) {
+          dv[pair].col(k) = V.template block<3, 1>(3 * a, k) - V.template block<3, 1>(3 * b, k);
+        }
+        int col = 0;
+        for (int k = 0; k < kMaxN; ++k) {
+          for (int l = k; l < kMaxN; ++l, ++col) {
+            L(pair, col) = (k == l ? 1.0 : 2.0) * dv[pair].col(k).dot(dv[pair].col(l));
+          }
+        }
+      }
+    }
+  }
+  auto product_index = [](int k, int l) {  // k <= l
+    return k * kMaxN - k * (k - 1) / 2 + (l - k);
+  };
+
+  double best_cost = std::numeric_limits<double>::infinity();
+  bool found = false;
+  std::vector<Eigen::Vector3d> Xc(n);
+  for (int N = 1; N <= kMaxN; ++N) {
+    // Linearized initial betas from the products that involve beta_1 (and
+    // for small N all products), as in the paper / OpenCV.
+    Eigen::Matrix<double, kMaxN, 1> beta = Eigen::Matrix<double, kMaxN, 1>::Zero();
+    {
+      int cols[kProducts];
+      int num_cols = 0;
+      const bool all_products = N * (N + 1) / 2 <= kPairs;
+      for (int k = 0; k < N; ++k) {
+        for (int l = k; l < N; ++l) {
+          if (all_products || k == 0) cols[num_cols++] = product_index(k, l);
+        }
+      }
+      Eigen::Matrix<double, kPairs, Eigen::Dynamic, 0, kPairs, kProducts> Lsub(kPairs, num_cols);
+      for (int c = 0; c < num_cols; ++c) Lsub.col(c) = L.col(cols[c]);
+      const Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kProducts, 1> prod =
+          Lsub.colPivHouseholderQr().solve(rho);
+      if (!AllFinite(prod)) continue;
+      // prod[0] = beta1^2; the next entries are beta1 beta_k (k = 2..N) when
+      // only the beta_1 products were used, otherwise all products in order.
+      const double b1 = std::sqrt(std::abs(prod(0)));
+      if (!(b1 > 0)) continue;
+      beta(0) = b1;
+      if (all_products) {
+        for (int k = 1; k < N; ++k) beta(k) = prod(k) / b1;  // products (0, k)
+      } else {
+        for (int k = 1; k < N; ++k) beta(k) = prod(k) / b1;
+      }
+    }
+    // Gauss-Newton on the N betas: sum_pairs (|sum beta_k dv_k|^2 - rho)^2.
+    for (int it = 0; it < 10; ++it) {
+      Eigen::Matrix<double, kPairs, kMaxN> J = Eigen::Matrix<double, kPairs, kMaxN>::Zero();
+      Eigen::Matrix<double, kPairs, 1> r;
+      for (int pair = 0; pair < kPairs; ++pair) {
+        const Eigen::Vector3d diff = dv[pair].leftCols(N) * beta.head(N);
+        r(pair) = diff.squaredNorm() - rho(pair);
+        for (int k = 0; k < N; ++k) J(pair, k) = 2 * diff.dot(dv[pair].col(k));
+      }
+      const Eigen::MatrixXd Jn = J.leftCols(N);
+      const Eigen::VectorXd step = Jn.colPivHouseholderQr().solve(-r);
+      if (!AllFinite(step)) break;
+      beta.head(N) += step;
+      if (step.norm() < 1e-15 * beta.head(N).norm()) break;
+    }
+    // Camera-frame control points and points.
+    const Eigen::Matrix<double, kU, 1> cc = V.leftCols(N) * beta.head(N);
+    double side = 0;
+    for (size_t i = 0; i < n; ++i) {
+      Xc[i].setZero();
+      for (int j = 0; j < K; ++j) Xc[i] += alphas[i](j) * cc.template segment<3>(3 * j);
+      side += residuals.d[i].dot(Xc[i]);
+    }
+    if (side < 0) {
+      for (auto& p : Xc) p = -p;
+    }
+    Rigid3d candidate;
+    if (!RigidFromPoints(X, Xc.data(), &candidate)) continue;
+    const double cost = residuals.Cost(X, candidate);
+    if (cost < best_cost) {
+      best_cost = cost;
+      *cam_from_world = candidate;
+      found = true;
+    }
+  }
+  return found;
+}
+
+}  // namespace
+
+int EPnP(const std::vector<Eigen::Vector3d>& rays_in_cam,
+         const std::vector<Eigen::Vector3d>& points3D_in_world,
+         std::vector<Rigid3d>* cams_from_world) {
+  cams_from_world->clear();
+  const size_t n = points3D_in_world.size();
+  if (n < 4 || rays_in_cam.size() != n) return 0;
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (size_t i = 0; i < n; ++i) {
+    if (!AllFinite(points3D_in_world[i]) || !AllFinite(rays_in_cam[i]) ||
+        !(rays_in_cam[i].squaredNorm() > 0)) {
+      return 0;
+    }
+    centroid += points3D_in_world[i];
+  }
+  centroid /= n;
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (const auto& X : points3D_in_world) cov += (X - centroid) * (X - centroid).transpose();
+  cov /= n;
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
+  // Eigenvalues ascending; principal axes largest first.
+  const Eigen::Vector3d ev = eig.eigenvalues();
+  if (!(ev(2) > 0) || !(ev(1) > 1e-8 * ev(2))) return 0;  // repeated or collinear
+  Eigen::Matrix3d axes;
+  axes << eig.eigenvectors().col(2), eig.eigenvectors().col(1), eig.eigenvectors().col(0);
+  const Eigen::Vector3d extents(std::sqrt(ev(2)), std::sqrt(ev(1)), std::sqrt(std::max(ev(0), 0.0)));
+  const bool planar = extents(2) < 1e-4 * extents(0);
+  const RayResiduals residuals(rays_in_cam);
+  Rigid3d cam_from_world;
+  const bool ok = planar ? EPnPWithControlPoints<3>(rays_in_cam, points3D_in_world, centroid, axes,
+                                                   extents, residuals, &cam_from_world)
+                         : EPnPWithControlPoints<4>(rays_in_cam, points3D_in_world, centroid, axes,
+                                                   extents, residuals, &cam_from_world);
+  if (!ok) return 0;
+  residuals.Refine(points3D_in_world, &cam_from_world, 5);
+  if (!cam_from_world.AllFinite()) return 0;
+  cams_from_world->push_back(cam_from_world);
+  return 1;
+}
+
+int DltPnP(const std::vector<Eigen::Vector3d>& rays_in_cam,
+           const std::vector<Eigen::Vector3d>& points3D_in_world,
+           std::vector<Rigid3d>* cams_from_world) {
+  cams_from_world->clear();
+  const size_t n = points3D_in_world.size();
+  if (n < 6 || rays_in_cam.size() != n) return 0;
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const auto& X : points3D_in_world) centroid += X;
+  centroid /= n;
+  double mean_dist = 0;
+  for (const auto& X : points3D_in_world) mean_dist += (X - centroid).norm();
+  mean_dist /= n;
+  if (!std::isfinite(mean_dist) || !(mean_dist > 1e-12 * (1 + centroid.norm()))) return 0;
+  const double scale = std::sqrt(3.0) / mean_dist;
+  solvers_internal::RowQR<12> qr;
+  for (size_t i = 0; i < n; ++i) {
+    if (!AllFinite(rays_in_cam[i]) || !(rays_in_cam[i].squaredNorm() > 0)) return 0;
+    Eigen::Vector3d b1, b2;
+    solvers_internal::TangentBasis(rays_in_cam[i], &b1, &b2);
+    const Eigen::Vector4d Xh = (scale * (points3D_in_world[i] - centroid)).homogeneous();
+    Eigen::Matrix<double, 1, 12> r1, r2;
+    for (int k = 0; k < 3; ++k) {
+      r1.segment<4>(4 * k) = b1(k) * Xh.transpose();
+      r2.segment<4>(4 * k) = b2(k) * Xh.transpose();
+    }
+    qr.AddRow(r1);
+    qr.AddRow(r2);
+  }
+  Eigen::Matrix<double, 12, 1> p;
+  if (!qr.NullVector(&p)) return 0;
+  Eigen::Matrix3x4d P;
+  P << p(0), p(1), p(2), p(3), p(4), p(5), p(6), p(7), p(8), p(9), p(10), p(11);
+  // P [scale (X - c); 1] ~ R X + t: M = scale * P_3x3 = k R, t = (p4 - M c) / k.
+  const Eigen::Matrix3d M = scale * P.leftCols<3>();
+  Eigen::Vector3d p4 = P.col(3) - M * centroid;
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(M);
+  double k = svd.singularValues().mean();
+  if (!(k > 0)) return 0;
+  if (M.determinant() < 0) k = -k;
+  const Eigen::Matrix3d R = ProjectToRotation(M / k);
+  const Eigen::Vector3d t = p4 / k;
+  Rigid3d cam_from_world(Eigen::Quaterniond(R).normalized(), t);
+  if (!cam_from_world.AllFinite()) return 0;
+  cams_from_world->push_back(cam_from_world);
+  return 1;
+}
+
+}  // namespace mvg
