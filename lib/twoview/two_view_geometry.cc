@@ -1,0 +1,331 @@
+#include "lib/twoview/two_view_geometry.h"
+
+#include <cmath>
+#include <stdexcept>
+
+#include "lib/geometry/rotation.h"
+#include "lib/optim/refine.h"
+#include "lib/robust/estimators.h"
+#include "lib/robust/ransac.h"
+#include "lib/robust/sampler.h"
+#include "lib/solvers/essential.h"
+#include "lib/solvers/fundamental.h"
+#include "lib/solvers/homography.h"
+#include "lib/solvers/triangulation.h"
+
+namespace mvg {
+namespace {
+
+// x2 = x1 + d, for watermark detection (COLMAP's TranslationTransform).
+struct Translation2DEstimator {
+  using X_t = Eigen::Vector2d;
+  using Y_t = Eigen::Vector2d;
+  using M_t = Eigen::Vector2d;
+  static constexpr int kMinNumSamples = 1;
+  void Estimate(const std::vector<X_t>& X, const std::vector<Y_t>& Y, std::vector<M_t>* models) {
+    models->clear();
+    Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+    for (size_t i = 0; i < X.size(); ++i) sum += Y[i] - X[i];
+    models->push_back(sum / static_cast<double>(X.size()));
+  }
+  void Residuals(const std::vector<X_t>& X, const std::vector<Y_t>& Y, const M_t& d,
+                 std::vector<double>* residuals) {
+    residuals->resize(X.size());
+    for (size_t i = 0; i < X.size(); ++i) (*residuals)[i] = (Y[i] - X[i] - d).squaredNorm();
+  }
+};
+
+size_t Count(const std::vector<char>& mask) {
+  size_t n = 0;
+  for (char m : mask) n += m != 0;
+  return n;
+}
+
+template <typename T>
+std::vector<T> Select(const std::vector<T>& values, const std::vector<char>& mask) {
+  std::vector<T> out;
+  for (size_t i = 0; i < values.size(); ++i) {
+    if (mask[i]) out.push_back(values[i]);
+  }
+  return out;
+}
+
+bool InBorder(const Eigen::Vector2d& xy, const Camera& camera, double border) {
+  const double w = static_cast<double>(camera.width), h = static_cast<double>(camera.height);
+  return xy.x() < border * w || xy.x() > (1 - border) * w || xy.y() < border * h ||
+         xy.y() > (1 - border) * h;
+}
+
+}  // namespace
+
+void TwoViewGeometryOptions::Check() const {
+  auto fail = [](const std::string& what, double value) {
+    throw std::invalid_argument("TwoViewGeometryOptions: " + what + " (got " + std::to_string(value) + ")");
+  };
+  if (!(max_error_px > 0) || !std::isfinite(max_error_px)) fail("max_error_px must be > 0", max_error_px);
+  if (min_num_inliers < 8) fail("min_num_inliers must be >= 8", min_num_inliers);
+  if (!(min_inlier_ratio >= 0 && min_inlier_ratio <= 1)) fail("min_inlier_ratio must be in [0, 1]", min_inlier_ratio);
+  if (!(min_E_F_inlier_ratio >= 0)) fail("min_E_F_inlier_ratio must be >= 0", min_E_F_inlier_ratio);
+  if (!(max_H_inlier_ratio >= 0)) fail("max_H_inlier_ratio must be >= 0", max_H_inlier_ratio);
+  if (!(max_panoramic_translation >= 0)) fail("max_panoramic_translation must be >= 0", max_panoramic_translation);
+  if (!(watermark_border_size >= 0 && watermark_border_size < 0.5))
+    fail("watermark_border_size must be in [0, 0.5)", watermark_border_size);
+  RansacOptions ransac;
+  ransac.max_error = max_error_px;
+  ransac.confidence = confidence;
+  ransac.max_num_trials = max_num_trials;
+  ransac.min_num_trials = min_num_trials;
+  ransac.Check();
+}
+
+size_t CountPointsInFront(const Rigid3d& cam2_from_cam1, const std::vector<Eigen::Vector3d>& rays1,
+                          const std::vector<Eigen::Vector3d>& rays2, std::vector<char>* in_front) {
+  if (in_front != nullptr) in_front->assign(rays1.size(), 0);
+  const std::vector<Eigen::Matrix3x4d> cams = {Rigid3d().ToMatrix(), cam2_from_cam1.ToMatrix()};
+  std::vector<Eigen::Vector2d> points(2);
+  size_t count = 0;
+  for (size_t i = 0; i < rays1.size(); ++i) {
+    if (!(rays1[i].z() > 0) || !(rays2[i].z() > 0)) continue;
+    points[0] = rays1[i].hnormalized();
+    points[1] = rays2[i].hnormalized();
+    Eigen::Vector3d X;
+    if (!TriangulateMidpoint(cams, points, &X) || !HasPositiveDepth(cams, X)) continue;
+    ++count;
+    if (in_front != nullptr) (*in_front)[i] = 1;
+  }
+  return count;
+}
+
+TwoViewGeometry EstimateTwoViewGeometry(const TwoViewGeometryOptions& options,
+                                        const Camera* camera1, const std::vector<Eigen::Vector2d>& keypoints1,
+                                        const Camera* camera2, const std::vector<Eigen::Vector2d>& keypoints2,
+                                        const std::vector<FeatureMatch>& matches, TwoViewStats* stats) {
+  options.Check();
+  const bool calibrated = camera1 != nullptr && camera2 != nullptr;
+  if (!calibrated && (options.method == TwoViewMethod::kFivePoint || options.method == TwoViewMethod::kEightPoint)) {
+    throw std::invalid_argument("EstimateTwoViewGeometry: the 5-point and 8-point E methods need both cameras");
+  }
+  TwoViewStats local_stats;
+  TwoViewStats& st = stats != nullptr ? *stats : local_stats;
+  st = TwoViewStats();
+  st.num_matches = matches.size();
+  TwoViewGeometry geometry;
+  geometry.config = TwoViewConfig::kDegenerate;
+  const size_t n = matches.size();
+  if (n < static_cast<size_t>(options.min_num_inliers)) return geometry;
+
+  // Pixels for F and H (undistorted through K when the cameras are known, so
+  // that lens distortion does not bend epipolar lines), rays for E.
+  std::vector<Eigen::Vector2d> p1(n), p2(n);
+  std::vector<Eigen::Vector3d> r1(n), r2(n);
+  for (size_t i = 0; i < n; ++i) {
+    const FeatureMatch& m = matches[i];
+    if (m.point2D_idx1 >= keypoints1.size() || m.point2D_idx2 >= keypoints2.size()) {
+      throw std::invalid_argument("EstimateTwoViewGeometry: match (" + std::to_string(m.point2D_idx1) + ", " +
+                                  std::to_string(m.point2D_idx2) + ") out of range");
+    }
+    p1[i] = keypoints1[m.point2D_idx1];
+    p2[i] = keypoints2[m.point2D_idx2];
+    if (calibrated) {
+      r1[i] = camera1->CamFromImg(p1[i]);
+      r2[i] = camera2->CamFromImg(p2[i]);
+      if (r1[i].z() > 0) p1[i] = (camera1->CalibrationMatrix() * r1[i]).hnormalized();
+      if (r2[i].z() > 0) p2[i] = (camera2->CalibrationMatrix() * r2[i]).hnormalized();
+    }
+  }
+
+  RansacOptions ransac;
+  ransac.confidence = options.confidence;
+  ransac.max_num_trials = options.max_num_trials;
+  ransac.min_num_trials = options.min_num_trials;
+  ransac.min_inlier_ratio = options.min_inlier_ratio;
+  ransac.max_error = options.max_error_px;
+  const double max_error_normalized =
+      calibrated ? 0.5 * (camera1->ImgToNormalizedThreshold(options.max_error_px) +
+                          camera2->ImgToNormalizedThreshold(options.max_error_px))
+                 : 0;
+
+  RansacReport<Eigen::Matrix3d> E_report, F_report, H_report;
+  const bool run_E = calibrated && options.method != TwoViewMethod::kSevenPoint;
+  const bool run_F = !calibrated || options.method == TwoViewMethod::kSevenPoint ||
+                     options.method == TwoViewMethod::kAuto;
+  if (run_E) {
+    RansacOptions e_options = ransac;
+    e_options.max_error = max_error_normalized;
+    e_options.random_seed = options.random_seed;
+    if (options.method == TwoViewMethod::kEightPoint) {
+      E_report = LoRansac<EssentialMatrix8PointEstimator>(e_options).Estimate(r1, r2);
+    } else {
+      E_report = LoRansac<EssentialMatrix5PointEstimator, EssentialMatrix8PointEstimator>(e_options).Estimate(r1, r2);
+    }
+    st.num_trials += E_report.num_trials;
+  }
+  if (run_F) {
+    RansacOptions f_options = ransac;
+    f_options.random_seed = MixSeed(options.random_seed, 1);
+    F_report = LoRansac<FundamentalMatrix7PointEstimator, FundamentalMatrix8PointEstimator>(f_options).Estimate(p1, p2);
+    st.num_trials += F_report.num_trials;
+  }
+  {
+    RansacOptions h_options = ransac;
+    h_options.random_seed = MixSeed(options.random_seed, 2);
+    H_report = LoRansac<HomographyEstimator>(h_options).Estimate(p1, p2);
+    st.num_trials += H_report.num_trials;
+  }
+  // 7-point with cameras: E from F, on the F inliers.
+  if (calibrated && options.method == TwoViewMethod::kSevenPoint && F_report.success) {
+    E_report = F_report;
+    E_report.model = ProjectToEssential(camera2->CalibrationMatrix().transpose() * F_report.model *
+                                        camera1->CalibrationMatrix());
+  }
+  const size_t num_E = E_report.success ? E_report.support.num_inliers : 0;
+  const size_t num_F = F_report.success ? F_report.support.num_inliers : (run_F ? 0 : num_E);
+  const size_t num_H = H_report.success ? H_report.support.num_inliers : 0;
+  st.num_E_inliers = num_E;
+  st.num_F_inliers = run_F ? num_F : 0;
+  st.num_H_inliers = num_H;
+  const size_t min_inliers = static_cast<size_t>(options.min_num_inliers);
+
+  const std::vector<char>* mask = nullptr;
+  if (calibrated && num_E >= min_inliers &&
+      (num_F == 0 || static_cast<double>(num_E) / static_cast<double>(num_F) >= options.min_E_F_inlier_ratio)) {
+    mask = &E_report.inlier_mask;
+    geometry.config = static_cast<double>(num_H) / static_cast<double>(num_E) > options.max_H_inlier_ratio
+                          ? TwoViewConfig::kPlanarOrPanoramic
+                          : TwoViewConfig::kCalibrated;
+  } else if (run_F && num_F >= min_inliers) {
+    mask = &F_report.inlier_mask;
+    geometry.config = static_cast<double>(num_H) / static_cast<double>(num_F) > options.max_H_inlier_ratio
+                          ? TwoViewConfig::kPlanarOrPanoramic
+                          : TwoViewConfig::kUncalibrated;
+  } else if (num_H >= min_inliers) {
+    mask = &H_report.inlier_mask;
+    geometry.config = TwoViewConfig::kPlanarOrPanoramic;
+  } else {
+    return geometry;  // Degenerate.
+  }
+  if (E_report.success) geometry.E = E_report.model;
+  if (F_report.success) geometry.F = F_report.model;
+  if (H_report.success) geometry.H = H_report.model;
+  if (calibrated && !F_report.success && E_report.success) {
+    geometry.F = FundamentalFromEssential(geometry.E, camera1->CalibrationMatrix(), camera2->CalibrationMatrix());
+  }
+
+  std::vector<char> inlier_mask = *mask;
+  if (options.detect_watermark && calibrated) {
+    std::vector<Eigen::Vector2d> b1, b2;
+    for (size_t i = 0; i < n; ++i) {
+      if (!inlier_mask[i]) continue;
+      const Eigen::Vector2d& k1 = keypoints1[matches[i].point2D_idx1];
+      const Eigen::Vector2d& k2 = keypoints2[matches[i].point2D_idx2];
+      if (InBorder(k1, *camera1, options.watermark_border_size) && InBorder(k2, *camera2, options.watermark_border_size)) {
+        b1.push_back(k1);
+        b2.push_back(k2);
+      }
+    }
+    const size_t num_inliers = Count(inlier_mask);
+    if (!b1.empty() && static_cast<double>(b1.size()) >= options.watermark_min_inlier_ratio * num_inliers) {
+      RansacOptions w_options = ransac;
+      w_options.min_inlier_ratio = 0;
+      w_options.random_seed = MixSeed(options.random_seed, 3);
+      const auto report = LoRansac<Translation2DEstimator>(w_options).Estimate(b1, b2);
+      if (report.success &&
+          static_cast<double>(report.support.num_inliers) >= options.watermark_min_inlier_ratio * num_inliers) {
+        geometry.config = TwoViewConfig::kWatermark;
+      }
+    }
+  }
+
+  // Relative pose.
+  if (calibrated && geometry.config != TwoViewConfig::kWatermark) {
+    std::vector<Eigen::Vector3d> in1 = Select(r1, inlier_mask), in2 = Select(r2, inlier_mask);
+    bool have_pose = false;
+    if (geometry.config == TwoViewConfig::kPlanarOrPanoramic && H_report.success) {
+      // The calibrated homography decomposes into (R, t/d); no translation
+      // means a rotation-only (panoramic) pair.
+      const Eigen::Matrix3d Hn = camera2->CalibrationMatrix().inverse() * H_report.model *
+                                 camera1->CalibrationMatrix();
+      std::vector<Rigid3d> poses;
+      std::vector<Eigen::Vector3d> normals;
+      DecomposeHomography(Hn, &poses, &normals);
+      size_t best_in_front = 0;
+      for (const Rigid3d& pose : poses) {
+        if (pose.translation.norm() <= options.max_panoramic_translation) {
+          geometry.cam2_from_cam1 = Rigid3d(pose.rotation, Eigen::Vector3d::Zero());
+          geometry.config = TwoViewConfig::kPanoramic;
+          have_pose = true;
+          break;
+        }
+        const size_t in_front = CountPointsInFront(pose, in1, in2);
+        if (in_front > best_in_front) {
+          best_in_front = in_front;
+          geometry.cam2_from_cam1 = Rigid3d(pose.rotation, pose.translation.normalized());
+          geometry.config = TwoViewConfig::kPlanar;
+          have_pose = true;
+        }
+      }
+      // A planar scene seen with enough E inliers: E gives the better pose.
+      if (geometry.config == TwoViewConfig::kPlanar && num_E >= min_inliers) have_pose = false;
+    }
+    if (!have_pose && geometry.config != TwoViewConfig::kPanoramic && (E_report.success || F_report.success)) {
+      Eigen::Matrix3d E = E_report.success ? E_report.model
+                                           : ProjectToEssential(camera2->CalibrationMatrix().transpose() *
+                                                                F_report.model * camera1->CalibrationMatrix());
+      Rigid3d pose;
+      if (RelativePoseFromEssential(E, in1, in2, &pose, nullptr) > 0) {
+        geometry.cam2_from_cam1 = pose;
+        have_pose = true;
+      }
+    }
+    if (have_pose && options.refine && geometry.config != TwoViewConfig::kPanoramic &&
+        (geometry.config == TwoViewConfig::kCalibrated || geometry.config == TwoViewConfig::kPlanar ||
+         geometry.config == TwoViewConfig::kPlanarOrPanoramic || geometry.config == TwoViewConfig::kUncalibrated)) {
+      std::vector<Eigen::Vector2d> n1, n2;
+      for (size_t i = 0; i < in1.size(); ++i) {
+        if (in1[i].z() > 0 && in2[i].z() > 0) {
+          n1.push_back(in1[i].hnormalized());
+          n2.push_back(in2[i].hnormalized());
+        }
+      }
+      RefineOptions refine;
+      refine.loss = LossFunctionType::kCauchy;
+      refine.loss_scale = max_error_normalized;
+      Rigid3d refined = geometry.cam2_from_cam1;
+      if (RefineRelativePose(refine, n1, n2, &refined)) {
+        geometry.cam2_from_cam1 = refined;
+        geometry.E = EssentialFromRelativePose(refined);
+        geometry.E /= geometry.E.norm() / std::sqrt(2.0);
+        geometry.F = FundamentalFromEssential(geometry.E, camera1->CalibrationMatrix(), camera2->CalibrationMatrix());
+        // Re-select the inliers under the refined E.
+        if (geometry.config == TwoViewConfig::kCalibrated) {
+          std::vector<double> residuals;
+          SampsonSquaredErrors(r1, r2, geometry.E, &residuals);
+          for (size_t i = 0; i < n; ++i) inlier_mask[i] = residuals[i] <= max_error_normalized * max_error_normalized;
+        }
+      }
+    }
+    if (have_pose && geometry.config != TwoViewConfig::kPanoramic) {
+      std::vector<char> in_front;
+      CountPointsInFront(geometry.cam2_from_cam1, r1, r2, &in_front);
+      // Calibrated inliers must also be in front of both cameras.
+      if (geometry.config == TwoViewConfig::kCalibrated) {
+        for (size_t i = 0; i < n; ++i) inlier_mask[i] = inlier_mask[i] && in_front[i];
+      }
+      size_t count = 0;
+      for (size_t i = 0; i < n; ++i) count += inlier_mask[i] && in_front[i];
+      geometry.num_in_front = static_cast<uint32_t>(count);
+    }
+    if (geometry.config == TwoViewConfig::kPlanarOrPanoramic && have_pose) geometry.config = TwoViewConfig::kPlanar;
+  }
+  for (size_t i = 0; i < n; ++i) {
+    if (inlier_mask[i]) geometry.inlier_matches.push_back(matches[i]);
+  }
+  if (geometry.inlier_matches.size() < min_inliers) {
+    geometry.config = TwoViewConfig::kDegenerate;
+    geometry.inlier_matches.clear();
+    geometry.num_in_front = 0;
+  }
+  return geometry;
+}
+
+}  // namespace mvg
