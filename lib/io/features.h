@@ -44,12 +44,6 @@ struct ImageKeypoints {
   std::vector<uint8_t> descriptors;  // keypoints.size() x descriptor_dim, row-major.
 };
 
-struct ImagePairMatches {
-  image_t image_id1 = kInvalidImageId;
-  image_t image_id2 = kInvalidImageId;
-  std::vector<FeatureMatch> matches;
-};
-
 // Keypoints of every image and the matches of every pair (ids into
 // `images`). A keypoints-only file has no pairs.
 struct FeatureMatches {

@@ -264,8 +264,6 @@ TwoViewGeometry EstimateTwoViewGeometry(const TwoViewGeometryOptions& options,
           have_pose = true;
         }
       }
-      // A planar scene seen with enough E inliers: E gives the better pose.
-      if (geometry.config == TwoViewConfig::kPlanar && num_E >= min_inliers) have_pose = false;
     }
     if (!have_pose && geometry.config != TwoViewConfig::kPanoramic && (E_report.success || F_report.success)) {
       Eigen::Matrix3d E = E_report.success ? E_report.model
@@ -277,31 +275,33 @@ TwoViewGeometry EstimateTwoViewGeometry(const TwoViewGeometryOptions& options,
         have_pose = true;
       }
     }
-    if (have_pose && options.refine && geometry.config != TwoViewConfig::kPanoramic &&
-        (geometry.config == TwoViewConfig::kCalibrated || geometry.config == TwoViewConfig::kPlanar ||
-         geometry.config == TwoViewConfig::kPlanarOrPanoramic || geometry.config == TwoViewConfig::kUncalibrated)) {
-      std::vector<Eigen::Vector2d> n1, n2;
-      for (size_t i = 0; i < in1.size(); ++i) {
-        if (in1[i].z() > 0 && in2[i].z() > 0) {
-          n1.push_back(in1[i].hnormalized());
-          n2.push_back(in2[i].hnormalized());
+    // The Sampson refinement needs a non-planar scene (on a plane the
+    // epipolar constraint has a second, spurious minimum).
+    if (have_pose && options.refine &&
+        (geometry.config == TwoViewConfig::kCalibrated || geometry.config == TwoViewConfig::kUncalibrated)) {
+      // Refine, re-select the inliers under the refined E, and once more:
+      // the second pass drops what only the RANSAC model (or F) let in.
+      for (int pass = 0; pass < 2; ++pass) {
+        std::vector<Eigen::Vector2d> n1, n2;
+        for (size_t i = 0; i < n; ++i) {
+          if (inlier_mask[i] && r1[i].z() > 0 && r2[i].z() > 0) {
+            n1.push_back(r1[i].hnormalized());
+            n2.push_back(r2[i].hnormalized());
+          }
         }
-      }
-      RefineOptions refine;
-      refine.loss = LossFunctionType::kCauchy;
-      refine.loss_scale = max_error_normalized;
-      Rigid3d refined = geometry.cam2_from_cam1;
-      if (RefineRelativePose(refine, n1, n2, &refined)) {
+        RefineOptions refine;
+        refine.loss = LossFunctionType::kCauchy;
+        refine.loss_scale = max_error_normalized;
+        Rigid3d refined = geometry.cam2_from_cam1;
+        if (!RefineRelativePose(refine, n1, n2, &refined)) break;
         geometry.cam2_from_cam1 = refined;
         geometry.E = EssentialFromRelativePose(refined);
         geometry.E /= geometry.E.norm() / std::sqrt(2.0);
         geometry.F = FundamentalFromEssential(geometry.E, camera1->CalibrationMatrix(), camera2->CalibrationMatrix());
-        // Re-select the inliers under the refined E.
-        if (geometry.config == TwoViewConfig::kCalibrated) {
-          std::vector<double> residuals;
-          SampsonSquaredErrors(r1, r2, geometry.E, &residuals);
-          for (size_t i = 0; i < n; ++i) inlier_mask[i] = residuals[i] <= max_error_normalized * max_error_normalized;
-        }
+        if (geometry.config != TwoViewConfig::kCalibrated) break;
+        std::vector<double> residuals;
+        SampsonSquaredErrors(r1, r2, geometry.E, &residuals);
+        for (size_t i = 0; i < n; ++i) inlier_mask[i] = residuals[i] <= max_error_normalized * max_error_normalized;
       }
     }
     if (have_pose && geometry.config != TwoViewConfig::kPanoramic) {

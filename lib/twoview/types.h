@@ -21,6 +21,13 @@ struct FeatureMatch {
   }
 };
 
+// The (putative) matches of one image pair.
+struct ImagePairMatches {
+  uint32_t image_id1 = 0xffffffffu;
+  uint32_t image_id2 = 0xffffffffu;
+  std::vector<FeatureMatch> matches;
+};
+
 // COLMAP's TwoViewGeometry::ConfigurationType, same ids and meaning:
 // calibrated (E with enough points in front), uncalibrated (F only),
 // planar (H explains the E/F inliers, with translation), panoramic (H, no

@@ -1,0 +1,282 @@
+// Two-view geometry, absolute pose, tracks and track triangulation on
+// synthetic data with known answers.
+#include <gtest/gtest.h>
+
+#include <set>
+
+#include "lib/geometry/rotation.h"
+#include "lib/optim/refine.h"
+#include "lib/twoview/absolute_pose.h"
+#include "lib/twoview/track_triangulation.h"
+#include "lib/twoview/tracks.h"
+#include "lib/twoview/two_view_geometry.h"
+#include "tests/robust/synthetic.h"
+#include "tests/test_util.h"
+
+namespace mvg {
+namespace {
+
+TEST(TwoViewGeometry, CalibratedWithOutliers) {
+  auto rng = test::TestRng();
+  for (double outliers : {0.0, 0.3, 0.6}) {
+    const auto problem = synthetic::MakeTwoViewProblem(rng, 500, outliers, 0.5);
+    for (TwoViewMethod method : {TwoViewMethod::kAuto, TwoViewMethod::kFivePoint, TwoViewMethod::kEightPoint,
+                                 TwoViewMethod::kSevenPoint}) {
+      TwoViewGeometryOptions options;
+      options.method = method;
+      options.max_error_px = 2.0;
+      TwoViewStats stats;
+      const TwoViewGeometry g = EstimateTwoViewGeometry(options, &problem.camera1, problem.keypoints1, &problem.camera2,
+                                                        problem.keypoints2, problem.matches, &stats);
+      ASSERT_EQ(g.config, TwoViewConfig::kCalibrated) << outliers << " method " << int(method);
+      // Within the noise floor: the refinement started at the truth on the
+      // true inliers only.
+      std::vector<Eigen::Vector2d> n1, n2;
+      for (size_t i = 0; i < problem.matches.size(); ++i) {
+        if (!problem.is_inlier[i]) continue;
+        n1.push_back(problem.camera1.CamFromImg(problem.keypoints1[i]).hnormalized());
+        n2.push_back(problem.camera2.CamFromImg(problem.keypoints2[i]).hnormalized());
+      }
+      Rigid3d oracle = problem.cam2_from_cam1;
+      RefineOptions refine;
+      refine.loss = LossFunctionType::kTrivial;
+      ASSERT_TRUE(RefineRelativePose(refine, n1, n2, &oracle));
+      const double oracle_error = RotationErrorDeg(oracle.rotation, problem.cam2_from_cam1.rotation);
+      const double error = RotationErrorDeg(g.cam2_from_cam1.rotation, problem.cam2_from_cam1.rotation);
+      EXPECT_LT(error, 1.2 * oracle_error + 0.01) << outliers << " method " << int(method) << " oracle " << oracle_error;
+      EXPECT_LT(error, 0.5);
+      std::printf("outliers %.1f method %d: rotation error %.4f deg (oracle %.4f)\n", outliers, int(method), error, oracle_error);
+      EXPECT_LT(AngleBetweenDeg(g.cam2_from_cam1.translation, problem.cam2_from_cam1.translation), 1.0);
+      size_t true_inliers = 0, false_inliers = 0;
+      for (const FeatureMatch& m : g.inlier_matches) {
+        (problem.is_inlier[m.point2D_idx1] ? true_inliers : false_inliers)++;
+      }
+      const size_t num_true = std::count(problem.is_inlier.begin(), problem.is_inlier.end(), 1);
+      EXPECT_GE(true_inliers, 0.97 * num_true);
+      EXPECT_LE(false_inliers, 0.03 * (500 - num_true) + 2);
+      EXPECT_EQ(g.num_in_front, g.inlier_matches.size());
+      EXPECT_NEAR(g.cam2_from_cam1.translation.norm(), 1, 1e-9);
+    }
+  }
+}
+
+TEST(TwoViewGeometry, DeterministicForSeed) {
+  auto rng = test::TestRng();
+  const auto problem = synthetic::MakeTwoViewProblem(rng, 300, 0.4, 0.5);
+  TwoViewGeometryOptions options;
+  options.random_seed = 5;
+  const auto a = EstimateTwoViewGeometry(options, &problem.camera1, problem.keypoints1, &problem.camera2,
+                                         problem.keypoints2, problem.matches);
+  const auto b = EstimateTwoViewGeometry(options, &problem.camera1, problem.keypoints1, &problem.camera2,
+                                         problem.keypoints2, problem.matches);
+  EXPECT_EQ(a.E, b.E);
+  EXPECT_EQ(a.inlier_matches, b.inlier_matches);
+  EXPECT_EQ(a.cam2_from_cam1.translation, b.cam2_from_cam1.translation);
+}
+
+TEST(TwoViewGeometry, UncalibratedPanoramicPlanarAndDegenerate) {
+  auto rng = test::TestRng();
+  const auto problem = synthetic::MakeTwoViewProblem(rng, 300, 0.3, 0.5);
+  TwoViewGeometryOptions options;
+  // No cameras: F only.
+  const auto uncal = EstimateTwoViewGeometry(options, nullptr, problem.keypoints1, nullptr, problem.keypoints2,
+                                             problem.matches);
+  EXPECT_EQ(uncal.config, TwoViewConfig::kUncalibrated);
+  EXPECT_GE(uncal.inlier_matches.size(), 200u);
+  options.method = TwoViewMethod::kFivePoint;
+  EXPECT_THROW(EstimateTwoViewGeometry(options, nullptr, problem.keypoints1, nullptr, problem.keypoints2, problem.matches),
+               std::invalid_argument);
+  options.method = TwoViewMethod::kAuto;
+
+  // Pure rotation: panoramic, with the rotation.
+  const Camera camera = Camera::Create(1, CameraModelId::kSimplePinhole, 640, 480, {500, 320, 240});
+  const Eigen::Quaterniond rotation = synthetic::SmallRotation(rng, 10);
+  std::vector<Eigen::Vector2d> k1, k2;
+  std::vector<FeatureMatch> matches;
+  for (int i = 0; i < 300; ++i) {
+    const Eigen::Vector2d xy(synthetic::Uniform(rng, 0, 640), synthetic::Uniform(rng, 0, 480));
+    const auto xy2 = camera.ImgFromCam(rotation * camera.CamFromImg(xy));
+    if (!xy2) continue;
+    matches.push_back({uint32_t(k1.size()), uint32_t(k1.size())});
+    k1.push_back(xy + synthetic::PixelNoise(rng, 0.3));
+    k2.push_back(*xy2 + synthetic::PixelNoise(rng, 0.3));
+  }
+  const auto pano = EstimateTwoViewGeometry(options, &camera, k1, &camera, k2, matches);
+  EXPECT_EQ(pano.config, TwoViewConfig::kPanoramic);
+  EXPECT_LT(RotationErrorDeg(pano.cam2_from_cam1.rotation, rotation), 0.2);
+  EXPECT_EQ(pano.cam2_from_cam1.translation.norm(), 0);
+
+  // A plane seen with translation: planar.
+  const Rigid3d cam2_from_cam1(synthetic::SmallRotation(rng, 5), Eigen::Vector3d(0.5, 0.1, 0));
+  k1.clear();
+  k2.clear();
+  matches.clear();
+  for (int i = 0; i < 300; ++i) {
+    const Eigen::Vector2d xy(synthetic::Uniform(rng, 0, 640), synthetic::Uniform(rng, 0, 480));
+    const Eigen::Vector3d ray = camera.CamFromImg(xy);
+    const Eigen::Vector3d X = ray * (4.0 / ray.z());  // The plane z = 4.
+    const auto xy2 = camera.ImgFromCam(cam2_from_cam1 * X);
+    if (!xy2) continue;
+    matches.push_back({uint32_t(k1.size()), uint32_t(k1.size())});
+    k1.push_back(xy + synthetic::PixelNoise(rng, 0.3));
+    k2.push_back(*xy2 + synthetic::PixelNoise(rng, 0.3));
+  }
+  const auto planar = EstimateTwoViewGeometry(options, &camera, k1, &camera, k2, matches);
+  EXPECT_EQ(planar.config, TwoViewConfig::kPlanar);
+  EXPECT_LT(RotationErrorDeg(planar.cam2_from_cam1.rotation, cam2_from_cam1.rotation), 0.5);
+
+  // Pure noise: degenerate, no inliers.
+  for (auto& k : k2) k = Eigen::Vector2d(synthetic::Uniform(rng, 0, 640), synthetic::Uniform(rng, 0, 480));
+  const auto noise = EstimateTwoViewGeometry(options, &camera, k1, &camera, k2, matches);
+  EXPECT_EQ(noise.config, TwoViewConfig::kDegenerate);
+  EXPECT_TRUE(noise.inlier_matches.empty());
+  // Too few matches.
+  const std::vector<FeatureMatch> few(matches.begin(), matches.begin() + 5);
+  EXPECT_EQ(EstimateTwoViewGeometry(options, &camera, k1, &camera, k2, few).config, TwoViewConfig::kDegenerate);
+}
+
+TEST(TwoViewGeometry, WatermarkDetected) {
+  auto rng = test::TestRng();
+  const Camera camera = Camera::Create(1, CameraModelId::kSimplePinhole, 640, 480, {500, 320, 240});
+  std::vector<Eigen::Vector2d> k1, k2;
+  std::vector<FeatureMatch> matches;
+  // A logo in the bottom-left corner, identical in both images.
+  for (int i = 0; i < 100; ++i) {
+    const Eigen::Vector2d xy(synthetic::Uniform(rng, 5, 50), synthetic::Uniform(rng, 440, 475));
+    matches.push_back({uint32_t(k1.size()), uint32_t(k1.size())});
+    k1.push_back(xy);
+    k2.push_back(xy + synthetic::PixelNoise(rng, 0.2));
+  }
+  TwoViewGeometryOptions options;
+  const auto g = EstimateTwoViewGeometry(options, &camera, k1, &camera, k2, matches);
+  EXPECT_EQ(g.config, TwoViewConfig::kWatermark);
+}
+
+TEST(AbsolutePose, AllMethodsWithOutliersAndFocalRefinement) {
+  auto rng = test::TestRng();
+  for (PnPMethod method : {PnPMethod::kP3P, PnPMethod::kEPnP, PnPMethod::kDlt}) {
+    const auto problem = synthetic::MakePnPProblem(rng, 300, 0.5, 0.5);
+    AbsolutePoseOptions options;
+    options.method = method;
+    const auto result = EstimateAbsolutePose(options, problem.camera, problem.points2D, problem.points3D);
+    ASSERT_TRUE(result.success);
+    EXPECT_LT(RotationErrorDeg(result.cam_from_world.rotation, problem.cam_from_world.rotation), 0.05);
+    EXPECT_LT(result.mean_inlier_error_px, 1.0);
+    size_t missed = 0;
+    for (size_t i = 0; i < problem.is_inlier.size(); ++i) missed += problem.is_inlier[i] && !result.inlier_mask[i];
+    EXPECT_LE(missed, 2u);
+  }
+  // A focal length 5% off, refined.
+  const auto problem = synthetic::MakePnPProblem(rng, 300, 0.3, 0.5);
+  Camera wrong = problem.camera;
+  wrong.params[0] *= 1.05;
+  wrong.params[1] *= 1.05;
+  AbsolutePoseOptions options;
+  options.max_error_px = 12;
+  options.refine_focal_length = true;
+  const auto result = EstimateAbsolutePose(options, wrong, problem.points2D, problem.points3D);
+  ASSERT_TRUE(result.success);
+  EXPECT_NEAR(result.camera.params[0], 500, 2.0);
+  EXPECT_LT(RotationErrorDeg(result.cam_from_world.rotation, problem.cam_from_world.rotation), 0.1);
+  // Too few correspondences: no solution, no throw.
+  const std::vector<Eigen::Vector2d> two(problem.points2D.begin(), problem.points2D.begin() + 2);
+  const std::vector<Eigen::Vector3d> two3(problem.points3D.begin(), problem.points3D.begin() + 2);
+  EXPECT_FALSE(EstimateAbsolutePose(options, problem.camera, two, two3).success);
+  EXPECT_THROW(EstimateAbsolutePose(options, problem.camera, two, problem.points3D), std::invalid_argument);
+}
+
+TEST(Tracks, UnionFindJoinsChainsAndSplitsConflicts) {
+  // Image 1 kp 0 <-> image 2 kp 0 <-> image 3 kp 0: one track of three.
+  // Image 1 kp 1 <-> image 2 kp 1, image 2 kp 1 <-> image 3 kp 1, and
+  // image 3 kp 1 <-> image 1 kp 2: a conflict (two keypoints of image 1).
+  std::vector<ImagePairMatches> pairs = {
+      {1, 2, {{0, 0}, {1, 1}, {5, 5}}},
+      {2, 3, {{0, 0}, {1, 1}}},
+      {3, 1, {{1, 2}}},
+  };
+  TrackBuildStats stats;
+  const auto tracks = BuildTracks(TrackBuildOptions(), pairs, &stats);
+  EXPECT_EQ(stats.num_conflicting_components, 1u);
+  EXPECT_EQ(stats.num_rejected_matches, 1u);
+  ASSERT_EQ(tracks.size(), 3u);
+  // Sorted by first element.
+  EXPECT_EQ(tracks[0], (std::vector<TrackElement>{{1, 0}, {2, 0}, {3, 0}}));
+  EXPECT_EQ(tracks[1], (std::vector<TrackElement>{{1, 1}, {2, 1}, {3, 1}}));
+  EXPECT_EQ(tracks[2], (std::vector<TrackElement>{{1, 5}, {2, 5}}));
+  for (const auto& track : tracks) {
+    std::set<image_t> images;
+    for (const auto& e : track) images.insert(e.image_id);
+    EXPECT_EQ(images.size(), track.size());
+  }
+  TrackBuildOptions drop;
+  drop.split_conflicts = false;
+  EXPECT_EQ(BuildTracks(drop, pairs).size(), 2u);
+}
+
+TEST(TrackTriangulation, MethodsFiltersAndThreadsAgree) {
+  auto rng = test::TestRng();
+  Reconstruction reconstruction;
+  reconstruction.cameras[1] = Camera::Create(1, CameraModelId::kSimpleRadial, 640, 480, {500, 320, 240, -0.02});
+  std::vector<Eigen::Vector3d> truth;
+  for (int i = 0; i < 200; ++i) {
+    truth.emplace_back(synthetic::Uniform(rng, -1, 1), synthetic::Uniform(rng, -1, 1), synthetic::Uniform(rng, -1, 1));
+  }
+  for (image_t id = 1; id <= 4; ++id) {
+    Image image;
+    image.image_id = id;
+    image.camera_id = 1;
+    image.name = std::to_string(id);
+    image.cam_from_world = Rigid3d(Eigen::Quaterniond::Identity(), Eigen::Vector3d(1.5 - id, 0, 6));
+    for (const auto& X : truth) {
+      Point2D p;
+      p.xy = *reconstruction.cameras[1].ImgFromCam(image.cam_from_world * X) + synthetic::PixelNoise(rng, 0.3);
+      image.points2D.push_back(p);
+    }
+    reconstruction.images[id] = image;
+  }
+  // An outlier observation on track 0 and a too-narrow track (two images
+  // of the same centre would be degenerate: use a far point instead).
+  reconstruction.images[2].points2D[0].xy += Eigen::Vector2d(30, -20);
+  std::vector<std::vector<TrackElement>> tracks;
+  for (uint32_t i = 0; i < truth.size(); ++i) tracks.push_back({{1, i}, {2, i}, {3, i}, {4, i}});
+  for (TriangulationMethod method : {TriangulationMethod::kDlt, TriangulationMethod::kMidpoint, TriangulationMethod::kOptimal}) {
+    for (int threads : {1, 2}) {
+      Reconstruction r = reconstruction;
+      TrackTriangulationOptions options;
+      options.method = method;
+      options.num_threads = threads;
+      const auto stats = TriangulateTracks(options, tracks, &r);
+      EXPECT_EQ(stats.num_points, truth.size());
+      EXPECT_EQ(stats.num_dropped_observations, 1u);
+      EXPECT_EQ(r.points3D.begin()->second.track.size(), 3u);
+      double max_error = 0;
+      size_t k = 0;
+      for (const auto& [id, point] : r.points3D) max_error = std::max(max_error, (point.xyz - truth[k++]).norm());
+      EXPECT_LT(max_error, 0.05) << int(method);
+      EXPECT_TRUE(r.Check().empty());
+    }
+  }
+  // Two-view optimal triangulation without refinement is still accurate.
+  {
+    Reconstruction r = reconstruction;
+    TrackTriangulationOptions options;
+    options.method = TriangulationMethod::kOptimal;
+    options.refine = false;
+    std::vector<std::vector<TrackElement>> pairs_only;
+    for (uint32_t i = 1; i < truth.size(); ++i) pairs_only.push_back({{1, i}, {4, i}});
+    const auto stats = TriangulateTracks(options, pairs_only, &r);
+    EXPECT_EQ(stats.num_points, truth.size() - 1);
+  }
+  // A minimum angle above what the rig gives rejects everything.
+  Reconstruction r = reconstruction;
+  TrackTriangulationOptions options;
+  options.min_tri_angle_deg = 60;
+  const auto stats = TriangulateTracks(options, tracks, &r);
+  EXPECT_EQ(stats.num_points, 0u);
+  EXPECT_EQ(stats.num_rejected_angle, truth.size());
+  // Bad element.
+  EXPECT_THROW(TriangulateTracks(TrackTriangulationOptions(), {{{9, 0}, {1, 0}}}, &r), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace mvg
