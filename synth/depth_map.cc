@@ -1,5 +1,6 @@
 #include "synth/depth_map.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -8,6 +9,14 @@
 #include "lib/util/atomic_file.h"
 
 namespace mvg::synth {
+namespace {
+// Relative second difference of inverse depth between neighbouring pixels
+// above which they are taken to lie on different surfaces. Float32 depths
+// give about 1e-7, a sphere of radius R seen at distance z with pixel
+// footprint a about a^2 / (R z); a crease between two faces 1e-3 and more.
+// Below it, bilinear interpolation errs by at most an eighth of it.
+constexpr double kPlanarityTolerance = 1e-4;
+}  // namespace
 
 bool WriteDepthMap(const std::string& path, const DepthMap& depth, std::string* error) {
   AtomicFile file(path);
@@ -79,11 +88,39 @@ std::optional<double> InterpolateDepth(const DepthMap& depth, const Eigen::Vecto
   const int y0 = std::min(depth.height - 2 < 0 ? 0 : depth.height - 2, static_cast<int>(std::floor(ay)));
   const int x1 = std::min(x0 + 1, depth.width - 1), y1 = std::min(y0 + 1, depth.height - 1);
   const double fx = ax - x0, fy = ay - y0;
+  // At a pixel centre the stored value is exact: no interpolation.
+  if (std::abs(ax - std::round(ax)) < 1e-9 && std::abs(ay - std::round(ay)) < 1e-9) {
+    const float z = depth.At(static_cast<int>(std::round(ax)), static_cast<int>(std::round(ay)));
+    if (z <= 0) return std::nullopt;
+    return z;
+  }
   const double z00 = depth.At(x0, y0), z10 = depth.At(x1, y0), z01 = depth.At(x0, y1), z11 = depth.At(x1, y1);
   const double zmin = std::min(std::min(z00, z10), std::min(z01, z11));
   const double zmax = std::max(std::max(z00, z10), std::max(z01, z11));
   if (!(zmin > 0) || zmax > zmin * (1 + relative_tolerance)) return std::nullopt;
-  const double inv = (1 - fx) * (1 - fy) / z00 + fx * (1 - fy) / z10 + (1 - fx) * fy / z01 + fx * fy / z11;
+  // One plane: inverse depth is affine there, so its second differences
+  // vanish over the 4x4 pixels around xy (2x2 alone cannot see a crease
+  // that runs along a pixel row); a crease or a step does not.
+  const double i00 = 1 / z00, i10 = 1 / z10, i01 = 1 / z01, i11 = 1 / z11;
+  const double limit = kPlanarityTolerance * i00;
+  if (std::abs(i00 + i11 - i10 - i01) > limit) return std::nullopt;
+  const auto inv_at = [&](int col, int row) -> double {
+    const float z = depth.At(std::clamp(col, 0, depth.width - 1), std::clamp(row, 0, depth.height - 1));
+    return z > 0 ? 1.0 / z : -1e30;  // A hole fails every test below.
+  };
+  for (int row : {y0, y1}) {
+    if (std::abs(inv_at(x0 - 1, row) - 2 * inv_at(x0, row) + inv_at(x1, row)) > limit ||
+        std::abs(inv_at(x0, row) - 2 * inv_at(x1, row) + inv_at(x1 + 1, row)) > limit) {
+      return std::nullopt;
+    }
+  }
+  for (int col : {x0, x1}) {
+    if (std::abs(inv_at(col, y0 - 1) - 2 * inv_at(col, y0) + inv_at(col, y1)) > limit ||
+        std::abs(inv_at(col, y0) - 2 * inv_at(col, y1) + inv_at(col, y1 + 1)) > limit) {
+      return std::nullopt;
+    }
+  }
+  const double inv = (1 - fx) * (1 - fy) * i00 + fx * (1 - fy) * i10 + (1 - fx) * fy * i01 + fx * fy * i11;
   return 1.0 / inv;
 }
 

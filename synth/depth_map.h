@@ -30,11 +30,14 @@ struct DepthMap {
 bool WriteDepthMap(const std::string& path, const DepthMap& depth, std::string* error);
 bool ReadDepthMap(const std::string& path, DepthMap* depth, std::string* error);
 
-// Depth at the COLMAP position xy. Where the 2x2 pixels around xy all hold a
-// surface whose depths agree within the relative tolerance, the inverse depth
-// is interpolated bilinearly, which is exact on a plane for pinhole
-// images (1/z is affine in the image there); elsewhere nullopt. So a value is
-// only returned away from silhouettes and holes.
+// Depth at the COLMAP position xy. At a pixel centre, that pixel's value
+// (exact). Elsewhere, where the 2x2 pixels around xy all hold a surface whose
+// depths agree within the relative tolerance and lie on one plane (every
+// second difference of inverse depth over the 4x4 pixels around xy is below
+// 1e-4 of it; holes count as failures), the inverse depth
+// is interpolated bilinearly, which is exact on a plane for pinhole images
+// (1/z is affine in the image there); elsewhere nullopt. So a value is only
+// returned away from silhouettes, creases and holes.
 std::optional<double> InterpolateDepth(const DepthMap& depth, const Eigen::Vector2d& xy,
                                        double relative_tolerance = 0.01);
 

@@ -4,6 +4,7 @@
 #include <GL/osmesa.h>
 #include <GL/glext.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <cstring>
 
@@ -39,8 +40,10 @@ uniform vec4 u_base_color_factor;
 uniform int u_has_texture;
 uniform int u_lighting;
 uniform sampler2D u_texture;
+uniform uint u_triangle_base;
 layout(location = 0) out vec4 o_color;
 layout(location = 1) out float o_depth;
+layout(location = 2) out uint o_triangle;
 void main() {
   vec4 color = u_base_color_factor * v_color;
   if (u_has_texture != 0) color *= texture(u_texture, v_uv);
@@ -51,6 +54,7 @@ void main() {
   }
   o_color = vec4(color.rgb, 1.0);
   o_depth = v_position_in_cam.z;
+  o_triangle = u_triangle_base + uint(gl_PrimitiveID) + 1u;
 }
 )";
 
@@ -86,6 +90,7 @@ GLuint CompileShader(GLenum type, const char* source, std::string* error) {
 struct GpuMesh {
   GLuint vao = 0, vbo = 0, ebo = 0;
   GLsizei num_indices = 0;
+  uint32_t triangle_base = 0;
   bool has_uvs = false, has_colors = false;
   Eigen::Vector4f base_color_factor = Eigen::Vector4f::Ones();
   int texture = -1;
@@ -101,8 +106,9 @@ struct GlRenderer::Impl {
   std::vector<uint8_t> dummy_buffer = std::vector<uint8_t>(4 * 4 * 4);
   GLuint program = 0;
   GLint loc_cam_from_world = -1, loc_clip_from_cam = -1, loc_factor = -1, loc_has_texture = -1,
-        loc_lighting = -1, loc_texture = -1;
-  GLuint fbo = 0, color_rb = 0, depth_value_rb = 0, depth_rb = 0;
+        loc_lighting = -1, loc_texture = -1, loc_triangle_base = -1;
+  GLuint fbo = 0, color_rb = 0, depth_value_rb = 0, triangle_rb = 0, depth_rb = 0;
+  std::vector<WorldTriangle> triangles;
   int fbo_width = 0, fbo_height = 0;
   std::vector<GpuMesh> meshes;
   std::vector<GLuint> textures;
@@ -125,20 +131,24 @@ struct GlRenderer::Impl {
       glGenFramebuffers(1, &fbo);
       glGenRenderbuffers(1, &color_rb);
       glGenRenderbuffers(1, &depth_value_rb);
+      glGenRenderbuffers(1, &triangle_rb);
       glGenRenderbuffers(1, &depth_rb);
     }
     glBindRenderbuffer(GL_RENDERBUFFER, color_rb);
     glRenderbufferStorage(GL_RENDERBUFFER, GL_RGBA8, width, height);
     glBindRenderbuffer(GL_RENDERBUFFER, depth_value_rb);
     glRenderbufferStorage(GL_RENDERBUFFER, GL_R32F, width, height);
+    glBindRenderbuffer(GL_RENDERBUFFER, triangle_rb);
+    glRenderbufferStorage(GL_RENDERBUFFER, GL_R32UI, width, height);
     glBindRenderbuffer(GL_RENDERBUFFER, depth_rb);
     glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT32F, width, height);
     glBindFramebuffer(GL_FRAMEBUFFER, fbo);
     glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, color_rb);
     glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT1, GL_RENDERBUFFER, depth_value_rb);
+    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT2, GL_RENDERBUFFER, triangle_rb);
     glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, depth_rb);
-    const GLenum draw_buffers[2] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1};
-    glDrawBuffers(2, draw_buffers);
+    const GLenum draw_buffers[3] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1, GL_COLOR_ATTACHMENT2};
+    glDrawBuffers(3, draw_buffers);
     const GLenum status = glCheckFramebufferStatus(GL_FRAMEBUFFER);
     if (status != GL_FRAMEBUFFER_COMPLETE) {
       *error = "framebuffer of " + std::to_string(width) + "x" + std::to_string(height) +
@@ -217,6 +227,7 @@ std::unique_ptr<GlRenderer> GlRenderer::Create(int raster_threads, std::string* 
   impl.loc_has_texture = glGetUniformLocation(impl.program, "u_has_texture");
   impl.loc_lighting = glGetUniformLocation(impl.program, "u_lighting");
   impl.loc_texture = glGetUniformLocation(impl.program, "u_texture");
+  impl.loc_triangle_base = glGetUniformLocation(impl.program, "u_triangle_base");
   GLint max_rb = 0, max_viewport[2] = {0, 0};
   glGetIntegerv(GL_MAX_RENDERBUFFER_SIZE, &max_rb);
   glGetIntegerv(GL_MAX_VIEWPORT_DIMS, max_viewport);
@@ -234,6 +245,8 @@ GlRenderer::~GlRenderer() {
 
 Eigen::Vector3f GlRenderer::Background() const { return impl_->background; }
 
+const std::vector<WorldTriangle>& GlRenderer::Triangles() const { return impl_->triangles; }
+
 std::string GlRenderer::RendererName() const {
   const GLubyte* name = glGetString(GL_RENDERER);
   const GLubyte* version = glGetString(GL_VERSION);
@@ -243,7 +256,13 @@ std::string GlRenderer::RendererName() const {
 
 bool GlRenderer::Upload(const Scene& scene, std::string* error) {
   Impl& impl = *impl_;
+  // Another context may have been made current since (one per renderer).
+  if (!OSMesaMakeCurrent(impl.context, impl.dummy_buffer.data(), GL_UNSIGNED_BYTE, 4, 4)) {
+    *error = "OSMesaMakeCurrent failed";
+    return false;
+  }
   impl.ReleaseScene();
+  impl.triangles.clear();
   impl.background = scene.background;
   for (const Texture& texture : scene.textures) {
     GLuint id = 0;
@@ -265,6 +284,16 @@ bool GlRenderer::Upload(const Scene& scene, std::string* error) {
   for (const Mesh& mesh : scene.meshes) {
     if (mesh.indices.empty()) continue;
     GpuMesh gpu;
+    gpu.triangle_base = static_cast<uint32_t>(impl.triangles.size());
+    for (size_t t = 0; t + 2 < mesh.indices.size(); t += 3) {
+      WorldTriangle triangle;
+      triangle.a = mesh.positions_in_world[mesh.indices[t]].cast<double>();
+      triangle.b = mesh.positions_in_world[mesh.indices[t + 1]].cast<double>();
+      triangle.c = mesh.positions_in_world[mesh.indices[t + 2]].cast<double>();
+      triangle.normal = (triangle.b - triangle.a).cross(triangle.c - triangle.a);
+      triangle.d = triangle.normal.dot(triangle.a);
+      impl.triangles.push_back(triangle);
+    }
     gpu.has_uvs = !mesh.uvs.empty();
     gpu.has_colors = !mesh.colors.empty();
     if (mesh.material >= 0) {
@@ -311,6 +340,10 @@ bool GlRenderer::Render(const PinholeView& view, const RenderSettings& settings,
              " is outside 1.." + std::to_string(max_size_);
     return false;
   }
+  if (!OSMesaMakeCurrent(impl.context, impl.dummy_buffer.data(), GL_UNSIGNED_BYTE, 4, 4)) {
+    *error = "OSMesaMakeCurrent failed";
+    return false;
+  }
   if (!impl.EnsureFramebuffer(view.width, view.height, error)) return false;
   glBindFramebuffer(GL_FRAMEBUFFER, impl.fbo);
   glViewport(0, 0, view.width, view.height);
@@ -323,6 +356,8 @@ bool GlRenderer::Render(const PinholeView& view, const RenderSettings& settings,
   const float zero[4] = {0.f, 0.f, 0.f, 0.f};
   glClearBufferfv(GL_COLOR, 0, background);
   glClearBufferfv(GL_COLOR, 1, zero);
+  const GLuint no_triangle[4] = {0, 0, 0, 0};
+  glClearBufferuiv(GL_COLOR, 2, no_triangle);
   const float far_depth = 0.f;  // Reversed depth.
   glClearBufferfv(GL_DEPTH, 0, &far_depth);
 
@@ -347,6 +382,7 @@ bool GlRenderer::Render(const PinholeView& view, const RenderSettings& settings,
   for (const GpuMesh& mesh : impl.meshes) {
     glUniform4fv(impl.loc_factor, 1, mesh.base_color_factor.data());
     glUniform1i(impl.loc_has_texture, mesh.texture >= 0 ? 1 : 0);
+    glUniform1ui(impl.loc_triangle_base, mesh.triangle_base);
     if (mesh.texture >= 0) glBindTexture(GL_TEXTURE_2D, impl.textures[mesh.texture]);
     glBindVertexArray(mesh.vao);
     glDrawElements(GL_TRIANGLES, mesh.num_indices, GL_UNSIGNED_INT, nullptr);
@@ -358,11 +394,14 @@ bool GlRenderer::Render(const PinholeView& view, const RenderSettings& settings,
   const size_t num_pixels = static_cast<size_t>(view.width) * view.height;
   out->rgb.resize(num_pixels * 3);
   out->depth.resize(num_pixels);
+  out->triangle.resize(num_pixels);
   glPixelStorei(GL_PACK_ALIGNMENT, 1);
   glReadBuffer(GL_COLOR_ATTACHMENT0);
   glReadPixels(0, 0, view.width, view.height, GL_RGB, GL_UNSIGNED_BYTE, out->rgb.data());
   glReadBuffer(GL_COLOR_ATTACHMENT1);
   glReadPixels(0, 0, view.width, view.height, GL_RED, GL_FLOAT, out->depth.data());
+  glReadBuffer(GL_COLOR_ATTACHMENT2);
+  glReadPixels(0, 0, view.width, view.height, GL_RED_INTEGER, GL_UNSIGNED_INT, out->triangle.data());
   if (!CheckGl("render", error)) return false;
   // GL rows are bottom-up; ours are top-down.
   const size_t rgb_row = static_cast<size_t>(view.width) * 3, depth_row = view.width;
@@ -379,6 +418,9 @@ bool GlRenderer::Render(const PinholeView& view, const RenderSettings& settings,
     std::memcpy(depth_tmp.data(), c, depth_row * sizeof(float));
     std::memcpy(c, d, depth_row * sizeof(float));
     std::memcpy(d, depth_tmp.data(), depth_row * sizeof(float));
+    uint32_t* e = &out->triangle[r * depth_row];
+    uint32_t* f = &out->triangle[(view.height - 1 - r) * depth_row];
+    std::swap_ranges(e, e + depth_row, f);
   }
   return true;
 }

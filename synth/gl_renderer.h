@@ -15,6 +15,8 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/Core>
+
 #include "lib/geometry/rigid3d.h"
 #include "synth/scene.h"
 
@@ -31,11 +33,21 @@ struct PinholeView {
 
 // Row-major, top row first. rgb: 3 bytes a pixel. depth: the camera-frame z
 // (metres) of the surface seen at each pixel centre, 0 where there is none.
+// triangle: 1 + the index (into GlRenderer::Triangles()) of the triangle seen
+// at each pixel centre, 0 where there is none.
 struct RenderBuffers {
   int width = 0;
   int height = 0;
   std::vector<uint8_t> rgb;
   std::vector<float> depth;
+  std::vector<uint32_t> triangle;
+};
+
+// A triangle of the uploaded scene in world, with its plane normal . X = d.
+struct WorldTriangle {
+  Eigen::Vector3d a, b, c;
+  Eigen::Vector3d normal;  // (b - a) x (c - a), not normalized.
+  double d = 0;
 };
 
 struct RenderSettings {
@@ -60,6 +72,8 @@ class GlRenderer {
   bool Render(const PinholeView& view, const RenderSettings& settings, RenderBuffers* out,
               std::string* error);
   int MaxRenderSize() const { return max_size_; }
+  // Every triangle of the uploaded scene, in draw order (mesh by mesh).
+  const std::vector<WorldTriangle>& Triangles() const;
   // The uploaded scene's background colour, RGB in [0, 1].
   Eigen::Vector3f Background() const;
   std::string RendererName() const;

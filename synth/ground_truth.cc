@@ -17,7 +17,8 @@ std::vector<SurfaceSample> SampleVisibleSurface(const ViewTruth& view, const std
   for (int attempt = 0; attempt < 4 * options.points_per_view &&
                         static_cast<int>(samples.size()) < options.points_per_view;
        ++attempt) {
-    const Eigen::Vector2d xy(rng.Uniform(1, width - 1), rng.Uniform(1, height - 1));
+    // Pixel centres, where the depth is exact (no interpolation).
+    const Eigen::Vector2d xy(rng.UniformInt(0, width - 1) + 0.5, rng.UniformInt(0, height - 1) + 0.5);
     const std::optional<Eigen::Vector3d> point = UnprojectPixel(view, xy, options.visibility_tolerance);
     if (!point) continue;
     SurfaceSample sample;

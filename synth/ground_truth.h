@@ -19,8 +19,8 @@ struct TrackOptions {
   uint64_t seed = 0;
 };
 
-// A candidate surface point: drawn at a random sub-pixel position of view
-// `source` (a pixel where the depth map is consistent, see InterpolateDepth),
+// A candidate surface point: drawn at a random pixel centre of a view where
+// the depth map holds a surface (exact there, see view_renderer.h),
 // unprojected with that depth, coloured from that view's pixel.
 struct SurfaceSample {
   Eigen::Vector3d point_in_world;

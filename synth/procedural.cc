@@ -56,8 +56,8 @@ Texture MakeRichTexture(SceneRng& rng, int width, int height, const std::string&
   cv::Mat image;
   accum.convertTo(image, CV_8UC3, 70, 128);
   const double area = static_cast<double>(width) * height;
-  const int num_shapes = static_cast<int>(area / 900);
-  const double max_size = 0.12 * std::min(width, height);
+  const int num_shapes = static_cast<int>(area / 350);
+  const double max_size = 0.04 * std::min(width, height);
   for (int s = 0; s < num_shapes; ++s) {
     // Log-uniform sizes: small shapes are many, big ones few.
     const double size = std::exp(rng.Uniform(std::log(2.0), std::log(max_size)));
@@ -68,8 +68,8 @@ Texture MakeRichTexture(SceneRng& rng, int width, int height, const std::string&
       cv::circle(image, center, std::max(1, static_cast<int>(size)), color, cv::FILLED, cv::LINE_AA);
     } else if (kind == 1) {
       const double angle = rng.Uniform(0, 2 * M_PI);
-      const cv::Point end(center.x + static_cast<int>(3 * size * std::cos(angle)),
-                          center.y + static_cast<int>(3 * size * std::sin(angle)));
+      const cv::Point end(center.x + static_cast<int>(2 * size * std::cos(angle)),
+                          center.y + static_cast<int>(2 * size * std::sin(angle)));
       cv::line(image, center, end, color, std::max(1, static_cast<int>(size / 4)), cv::LINE_AA);
     } else if (kind == 2) {
       cv::ellipse(image, center, cv::Size(std::max(1, int(size)), std::max(1, int(size * rng.Uniform(0.2, 1)))),
@@ -215,7 +215,7 @@ Scene MakeCourtyardScene(uint64_t seed, const CourtyardOptions& options) {
     }
     return false;
   };
-  for (int b = 0; b < 14; ++b) {
+  for (int b = 0; b < 10; ++b) {
     const double sx = rng.Uniform(0.6, 2.5), sz = rng.Uniform(0.6, 2.5);
     const double sy = b < 4 ? rng.Uniform(3, 5) : rng.Uniform(0.5, 2.2);  // A few pillars.
     double x, z;
@@ -225,7 +225,7 @@ Scene MakeCourtyardScene(uint64_t seed, const CourtyardOptions& options) {
     scene.meshes.push_back(std::move(box));
   }
   // Spheres take the rest of the triangle budget.
-  const int num_spheres = 10;
+  const int num_spheres = 8;
   const int remaining = std::max(0, options.target_triangles - static_cast<int>(scene.NumTriangles()));
   const int per_sphere = remaining / num_spheres;
   const int nlat = std::max(8, static_cast<int>(std::sqrt(per_sphere / 4.0)));

@@ -58,13 +58,52 @@ inline void SampleBilinear(const RenderBuffers& buffers, float x, float y, float
   }
 }
 
-inline float DepthAt(const DepthMap& depth, float x, float y) {
-  if (std::isnan(x)) return 0.f;
-  const std::optional<double> z = InterpolateDepth(depth, Eigen::Vector2d(x, y), 0.01);
-  if (z) return static_cast<float>(*z);
-  const int col = std::clamp(static_cast<int>(x), 0, depth.width - 1);
-  const int row = std::clamp(static_cast<int>(y), 0, depth.height - 1);
-  return depth.At(col, row);
+// The camera-frame z at which the ray through an output pixel centre meets
+// the scene, computed in double from the triangle the rasterizer saw around
+// the ray's virtual position (vx, vy): the triangle of the containing virtual
+// pixel when its 2x2 neighbourhood is one triangle, else the first triangle
+// of the neighbourhood that the ray actually passes through. So the depth is
+// exact (a point on the mesh) for every camera model; 0 where nothing is hit.
+inline float ExactDepth(const RenderBuffers& buffers, const std::vector<WorldTriangle>& triangles, float vx,
+                        float vy, const Eigen::Vector3d& ray_in_cam, const Eigen::Matrix3d& world_from_cam,
+                        const Eigen::Vector3d& center_in_world) {
+  if (std::isnan(vx)) return 0.f;
+  const int w = buffers.width, h = buffers.height;
+  const int col = std::clamp(static_cast<int>(vx), 0, w - 1), row = std::clamp(static_cast<int>(vy), 0, h - 1);
+  const int c0 = std::clamp(static_cast<int>(std::floor(vx - 0.5f)), 0, w - 1), c1 = std::min(c0 + 1, w - 1);
+  const int r0 = std::clamp(static_cast<int>(std::floor(vy - 0.5f)), 0, h - 1), r1 = std::min(r0 + 1, h - 1);
+  const uint32_t candidates[5] = {buffers.triangle[static_cast<size_t>(row) * w + col],
+                                  buffers.triangle[static_cast<size_t>(r0) * w + c0],
+                                  buffers.triangle[static_cast<size_t>(r0) * w + c1],
+                                  buffers.triangle[static_cast<size_t>(r1) * w + c0],
+                                  buffers.triangle[static_cast<size_t>(r1) * w + c1]};
+  const Eigen::Vector3d ray_in_world = world_from_cam * ray_in_cam;
+  const auto intersect = [&](uint32_t id, bool need_inside, double* z) {
+    if (id == 0 || id > triangles.size()) return false;
+    const WorldTriangle& t = triangles[id - 1];
+    const double denominator = t.normal.dot(ray_in_world);
+    if (denominator == 0) return false;
+    const double s = (t.d - t.normal.dot(center_in_world)) / denominator;
+    if (!(s > 0)) return false;
+    if (need_inside) {
+      const Eigen::Vector3d p = center_in_world + s * ray_in_world;
+      const double eps = -1e-7 * t.normal.squaredNorm();
+      if (t.normal.dot((t.b - p).cross(t.c - p)) < eps || t.normal.dot((t.c - p).cross(t.a - p)) < eps ||
+          t.normal.dot((t.a - p).cross(t.b - p)) < eps) {
+        return false;
+      }
+    }
+    *z = s * ray_in_cam.z();
+    return true;
+  };
+  double z = 0;
+  const bool uniform = candidates[0] == candidates[1] && candidates[0] == candidates[2] &&
+                       candidates[0] == candidates[3] && candidates[0] == candidates[4];
+  if (uniform) return intersect(candidates[0], false, &z) ? static_cast<float>(z) : 0.f;
+  for (int k = 0; k < 5; ++k) {
+    if (intersect(candidates[k], true, &z)) return static_cast<float>(z);
+  }
+  return intersect(candidates[0], false, &z) ? static_cast<float>(z) : 0.f;
 }
 
 }  // namespace
@@ -170,6 +209,8 @@ ViewRenderer::ViewRenderer(GlRenderer* gl, const Camera& camera, const ViewRende
       ys[k] = static_cast<float>(f * ys[k] + virtual_.cy);
     }
   };
+  center_u_ = center_x_;
+  center_v_ = center_y_;
   to_virtual(sample_x_, sample_y_);
   to_virtual(center_x_, center_y_);
 }
@@ -189,15 +230,26 @@ bool ViewRenderer::Render(const Rigid3d& cam_from_world, double near_z, double f
   depth->width = width;
   depth->height = height;
   depth->z.resize(static_cast<size_t>(width) * height);
-  DepthMap virtual_depth;
-  virtual_depth.width = buffers_.width;
-  virtual_depth.height = buffers_.height;
-  virtual_depth.z.swap(buffers_.depth);
-
+  const std::vector<WorldTriangle>& triangles = gl_->Triangles();
+  const Eigen::Matrix3d world_from_cam = cam_from_world.rotation.toRotationMatrix().transpose();
+  const Eigen::Vector3d center_in_world = cam_from_world.OriginOfBInA();
+  const double fx = camera_.FocalLengthX(), fy = camera_.FocalLengthY();
+  const double cx = camera_.PrincipalPointX(), cy = camera_.PrincipalPointY();
+  const auto pixel_depth = [&](int col, int row, size_t p) {
+    const Eigen::Vector3d ray = distorted_ ? Eigen::Vector3d(center_u_[p], center_v_[p], 1.0)
+                                           : Eigen::Vector3d((col + 0.5 - cx) / fx, (row + 0.5 - cy) / fy, 1.0);
+    return ExactDepth(buffers_, triangles, center_x_[p], center_y_[p], ray, world_from_cam, center_in_world);
+  };
   if (!distorted_ && s == 1) {
     image->rgb = buffers_.rgb;
-    depth->z = virtual_depth.z;
-    virtual_depth.z.swap(buffers_.depth);
+    ParallelRows(height, options_.threads, [&](int begin, int end) {
+      for (int row = begin; row < end; ++row) {
+        for (int col = 0; col < width; ++col) {
+          const size_t p = static_cast<size_t>(row) * width + col;
+          depth->z[p] = pixel_depth(col, row, p);
+        }
+      }
+    });
     return true;
   }
   const Eigen::Vector3f background = gl_->Background() * 255.f;
@@ -229,11 +281,10 @@ bool ViewRenderer::Render(const Rigid3d& cam_from_world, double near_z, double f
         for (int c = 0; c < 3; ++c) {
           image->rgb[p * 3 + c] = static_cast<uint8_t>(std::clamp(sum[c] * inv_count + 0.5f, 0.f, 255.f));
         }
-        depth->z[p] = DepthAt(virtual_depth, center_x_[p], center_y_[p]);
+        depth->z[p] = pixel_depth(col, row, p);
       }
     }
   });
-  virtual_depth.z.swap(buffers_.depth);
   return true;
 }
 

@@ -16,9 +16,10 @@
 // outside the virtual pinhole; such pixels get the background colour and depth
 // 0 (wide fisheye corners).
 //
-// Depth is the virtual view's z interpolated (inverse depth, bilinear, see
-// depth_map.h) at the virtual position of each output pixel centre, or the
-// nearest virtual pixel's at silhouettes.
+// Depth is exact for every model: the ray through each output pixel centre is
+// intersected (in double) with the scene triangle that the rasterizer saw
+// there (a triangle-id buffer beside the colour), so that unprojecting a pixel
+// centre with its depth lands on the mesh up to float32 rounding.
 #pragma once
 
 #include <memory>
@@ -70,6 +71,8 @@ class ViewRenderer {
   // per pixel in row-major sample order, and of every output pixel centre;
   // NaN where the ray falls outside the virtual view.
   std::vector<float> sample_x_, sample_y_, center_x_, center_y_;
+  // Distorted cameras: the normalized ray (u, v, 1) of every pixel centre.
+  std::vector<float> center_u_, center_v_;
   RenderBuffers buffers_;
 };
 
