@@ -1,0 +1,191 @@
+// mvg-essential: robust two-view geometry (E, F, H, configuration, inliers,
+// cam2_from_cam1) for every image pair of a matches file.
+#include <CLI/CLI.hpp>
+#include <cstdio>
+
+#include "lib/io/colmap_model.h"
+#include "lib/io/features.h"
+#include "lib/twoview/jobs.h"
+#include "lib/util/progress.h"
+#include "lib/util/text.h"
+#include "tools/tool_common.h"
+
+namespace mvg {
+namespace {
+
+constexpr const char* kDescription =
+    "Verify the matches of every image pair: estimate the essential matrix (calibrated, from undistorted "
+    "rays) or the fundamental matrix (uncalibrated) and a homography by LO-RANSAC with MSAC scoring, "
+    "classify the pair as COLMAP does (CALIBRATED, UNCALIBRATED, PLANAR, PANORAMIC, WATERMARK, "
+    "DEGENERATE), refine cam2_from_cam1 with Ceres, and write per pair E, F, H, the configuration, the "
+    "inlier matches, cam2_from_cam1 (|t| = 1) and the number of inliers in front of both cameras. "
+    "Pairs without a geometry are written as DEGENERATE with no inliers. Formats: docs/twoview.md.";
+
+constexpr const char* kFooter = R"(Examples:
+  mvg-essential --matches matches.txt --cameras cameras.txt --out geometries.txt
+  mvg-essential --matches matches.bin --camera-model SIMPLE_PINHOLE --camera-params 800,320,240 \
+      --image-size 640,480 --out geometries.bin --method 5pt --max-error-px 2 --threads 2
+  mvg-essential --matches matches.txt --out geometries.txt        # no cameras: F and H only
+
+Exit status: 0 on success (also when some pairs have no solution), 1 on bad input, 2 on bad usage.)";
+
+std::vector<double> ParseList(const std::string& text, const char* what) {
+  std::vector<double> values;
+  std::string item;
+  std::stringstream stream(text);
+  while (std::getline(stream, item, ',')) {
+    char* end = nullptr;
+    const double v = std::strtod(item.c_str(), &end);
+    if (item.empty() || end != item.c_str() + item.size() || !std::isfinite(v)) {
+      throw ToolError(std::string(what) + " is not a comma-separated list of numbers: '" + text + "'");
+    }
+    values.push_back(v);
+  }
+  return values;
+}
+
+int Run(const std::string& matches_path, const std::string& cameras_path, const std::string& camera_model,
+        const std::string& camera_params, const std::string& image_size, const std::string& out_path,
+        const std::string& method, double max_error_px, int min_inliers, double confidence, int max_trials,
+        uint64_t seed, int threads, bool no_refine, bool no_watermark) {
+  RequireFile(matches_path, "matches file");
+  if (!cameras_path.empty()) RequireFile(cameras_path, "cameras file");
+  if (!(max_error_px > 0)) throw ToolError("--max-error-px must be > 0: " + FormatDouble(max_error_px));
+  if (min_inliers < 8) throw ToolError("--min-inliers must be >= 8: " + std::to_string(min_inliers));
+  if (!(confidence > 0 && confidence < 1)) throw ToolError("--confidence must be in (0, 1): " + FormatDouble(confidence));
+  if (max_trials < 1) throw ToolError("--max-trials must be >= 1: " + std::to_string(max_trials));
+  if (threads < 1) throw ToolError("--threads must be >= 1: " + std::to_string(threads));
+  if (camera_model.empty() != camera_params.empty()) {
+    throw ToolError("--camera-model and --camera-params go together");
+  }
+  std::string error;
+  FeatureMatches features;
+  if (!ReadFeatureMatches(matches_path, &features, &error)) throw ToolError(error);
+  std::map<camera_t, Camera> cameras;
+  if (!cameras_path.empty() && !ReadColmapCameras(cameras_path, &cameras, &error)) throw ToolError(error);
+  if (!camera_model.empty()) {
+    const auto model_id = CameraModelIdFromName(camera_model);
+    if (!model_id) throw ToolError("unknown --camera-model: " + camera_model, "one of " + AllCameraModelNames());
+    const std::vector<double> params = ParseList(camera_params, "--camera-params");
+    if (static_cast<int>(params.size()) != NumParamsOfModel(*model_id)) {
+      throw ToolError("--camera-params: " + camera_model + " takes " + std::to_string(NumParamsOfModel(*model_id)) +
+                          " params (" + ParamsInfoOfModel(*model_id) + "), got " + std::to_string(params.size()));
+    }
+    std::vector<double> size = {0, 0};
+    if (!image_size.empty()) size = ParseList(image_size, "--image-size");
+    if (size.size() != 2 || size[0] < 0 || size[1] < 0) throw ToolError("--image-size must be W,H: " + image_size);
+    if (size[0] == 0) {
+      // Without a size, twice the principal point.
+      Camera probe = Camera::Create(0, *model_id, 1, 1, params);
+      size = {std::round(2 * probe.PrincipalPointX()), std::round(2 * probe.PrincipalPointY())};
+    }
+    for (const auto& [id, image] : features.images) {
+      if (cameras.count(image.camera_id) == 0) {
+        cameras[image.camera_id] = Camera::Create(image.camera_id, *model_id, static_cast<uint64_t>(size[0]),
+                                                  static_cast<uint64_t>(size[1]), params);
+      }
+    }
+  }
+  for (const auto& [id, camera] : cameras) {
+    const std::string problem = camera.Validate();
+    if (!problem.empty()) throw ToolError("camera " + std::to_string(id) + ": " + problem);
+  }
+  size_t num_calibrated_images = 0;
+  for (const auto& [id, image] : features.images) num_calibrated_images += cameras.count(image.camera_id);
+  TwoViewGeometryOptions options;
+  options.method = method == "5pt"   ? TwoViewMethod::kFivePoint
+                   : method == "8pt" ? TwoViewMethod::kEightPoint
+                   : method == "7pt" ? TwoViewMethod::kSevenPoint
+                                     : TwoViewMethod::kAuto;
+  if (num_calibrated_images < features.images.size() &&
+      (options.method == TwoViewMethod::kFivePoint || options.method == TwoViewMethod::kEightPoint)) {
+    throw ToolError("--method " + method + " needs a camera for every image (" +
+                        std::to_string(features.images.size() - num_calibrated_images) + " without)",
+                    "give --cameras or --camera-model/--camera-params, or use --method auto or 7pt");
+  }
+  options.max_error_px = max_error_px;
+  options.min_num_inliers = min_inliers;
+  options.confidence = confidence;
+  options.max_num_trials = max_trials;
+  options.random_seed = seed;
+  options.refine = !no_refine;
+  options.detect_watermark = !no_watermark;
+  Log(1, "mvg-essential: %zu images (%zu calibrated), %zu pairs, method %s, threshold %g px\n",
+      features.images.size(), num_calibrated_images, features.pairs.size(), method.c_str(), max_error_px);
+  Progress progress("pairs verified", features.pairs.size());
+  std::vector<TwoViewStats> stats;
+  const std::vector<TwoViewGeometry> geometries =
+      VerifyPairs(options, threads, features, cameras, &stats, [&](size_t done) { progress.Update(done); });
+  progress.Finish();
+  if (!WriteTwoViewGeometries(geometries, out_path, &error, WrittenBy("mvg-essential"))) throw ToolError(error);
+
+  std::map<std::string, size_t> configs;
+  size_t total_matches = 0, total_inliers = 0;
+  for (size_t p = 0; p < geometries.size(); ++p) {
+    const TwoViewGeometry& g = geometries[p];
+    ++configs[TwoViewConfigName(g.config)];
+    total_matches += features.pairs[p].matches.size();
+    total_inliers += g.inlier_matches.size();
+    Log(2, "pair (%u, %u): %s, %zu of %zu matches inliers (E %zu, F %zu, H %zu), %u in front, %zu trials\n",
+        g.image_id1, g.image_id2, TwoViewConfigName(g.config), g.inlier_matches.size(),
+        features.pairs[p].matches.size(), stats[p].num_E_inliers, stats[p].num_F_inliers, stats[p].num_H_inliers,
+        g.num_in_front, stats[p].num_trials);
+    if (g.config == TwoViewConfig::kDegenerate) {
+      Log(1, "pair (%u, %u): no solution (%zu matches)\n", g.image_id1, g.image_id2, features.pairs[p].matches.size());
+    }
+  }
+  std::string summary;
+  for (const auto& [name, count] : configs) summary += " " + name + "=" + std::to_string(count);
+  Log(1, "mvg-essential: wrote %s: %zu pairs:%s; %zu of %zu matches inliers (%.1f%%)\n", out_path.c_str(),
+      geometries.size(), summary.c_str(), total_inliers, total_matches,
+      total_matches ? 100.0 * total_inliers / total_matches : 0.0);
+  return 0;
+}
+
+int Main(int argc, char** argv) {
+  SetCommandLine(argc, argv);
+  CLI::App app(kDescription, "mvg-essential");
+  app.footer(kFooter);
+  app.set_version_flag("--version", std::string("mvg-essential ") + MVG_VERSION);
+  bool quiet = false, verbose = false, no_refine = false, no_watermark = false;
+  std::string matches, cameras, camera_model, camera_params, image_size, out, method = "auto";
+  double max_error_px = 4.0, confidence = 0.9999;
+  int min_inliers = 15, max_trials = 10000, threads = 1;
+  uint64_t seed = 0;
+  app.add_option("--matches", matches, "Keypoints and matches file (text or binary, docs/twoview.md)")->required();
+  app.add_option("--cameras", cameras, "COLMAP cameras.txt/cameras.bin; images whose camera id is not in it use "
+                                       "--camera-model/--camera-params, else are uncalibrated");
+  app.add_option("--camera-model", camera_model, "COLMAP camera model for images without a camera in --cameras");
+  app.add_option("--camera-params", camera_params, "That model's params, comma-separated, COLMAP order (e.g. f,cx,cy)");
+  app.add_option("--image-size", image_size, "W,H of those images (default: twice the principal point)");
+  app.add_option("--out", out, "Two-view geometries file to write (.bin: binary, else text)")->required();
+  app.add_option("--method", method, "5pt, 8pt (E, calibrated), 7pt (F, then E if calibrated) or auto (COLMAP: "
+                                     "5-point E, 7-point F and H together) (default: auto)")
+      ->check(CLI::IsMember({"5pt", "8pt", "7pt", "auto"}));
+  app.add_option("--max-error-px", max_error_px, "Inlier threshold in pixels (default: 4)");
+  app.add_option("--min-inliers", min_inliers, "Fewer inliers than this: DEGENERATE (default: 15, >= 8)");
+  app.add_option("--confidence", confidence, "RANSAC confidence (default: 0.9999)");
+  app.add_option("--max-trials", max_trials, "RANSAC trial cap (default: 10000)");
+  app.add_option("--seed", seed, "Random seed; each pair uses a seed mixed from it and the pair's ids (default: 0)");
+  app.add_option("--threads", threads, "Pairs verified in parallel; output identical for any value (default: 1)");
+  app.add_flag("--no-refine", no_refine, "Skip the Ceres refinement of cam2_from_cam1");
+  app.add_flag("--no-watermark", no_watermark, "Skip watermark detection");
+  app.add_flag("-q,--quiet", quiet, "Print nothing but errors on stderr");
+  app.add_flag("-v,--verbose", verbose, "Print per-pair results on stderr");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    if (e.get_exit_code() != 0) std::fprintf(stderr, "error: ");
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+  SetVerbosity(quiet ? 0 : verbose ? 2 : 1);
+  return RunTool([&] {
+    return Run(matches, cameras, camera_model, camera_params, image_size, out, method, max_error_px, min_inliers,
+               confidence, max_trials, seed, threads, no_refine, no_watermark);
+  });
+}
+
+}  // namespace
+}  // namespace mvg
+
+int main(int argc, char** argv) { return mvg::Main(argc, argv); }

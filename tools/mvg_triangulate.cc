@@ -1,0 +1,126 @@
+// mvg-triangulate: points3D for a model with known poses from matches
+// (like COLMAP's point_triangulator).
+#include <CLI/CLI.hpp>
+#include <cstdio>
+
+#include "lib/io/colmap_model.h"
+#include "lib/io/features.h"
+#include "lib/twoview/jobs.h"
+#include "lib/util/progress.h"
+#include "lib/util/text.h"
+#include "tools/tool_common.h"
+
+namespace mvg {
+namespace {
+
+constexpr const char* kDescription =
+    "Triangulate points3D for a COLMAP model whose images have known cam_from_world. Matches between model "
+    "images (by name) are kept when they satisfy the epipolar constraint of the known poses (or taken from "
+    "the inliers of a two-view geometries file), joined into tracks by union-find (a track holding two "
+    "keypoints of one image is split), triangulated (DLT, midpoint or optimal), refined with Ceres, and "
+    "filtered by reprojection error (worst observations dropped first), cheirality and triangulation angle. "
+    "Existing points3D are replaced. Writes a COLMAP model. Formats: docs/twoview.md.";
+
+constexpr const char* kFooter = R"(Examples:
+  mvg-triangulate --model sparse/poses_only --matches matches.txt --out sparse/triangulated
+  mvg-triangulate --model sparse/0 --matches matches.bin --geometries geometries.txt --out sparse/1 \
+      --method optimal --min-tri-angle-deg 2 --max-reproj-error-px 2 --threads 2 --format bin
+
+Exit status: 0 on success, 1 on bad input, 2 on bad usage.)";
+
+int Main(int argc, char** argv) {
+  SetCommandLine(argc, argv);
+  CLI::App app(kDescription, "mvg-triangulate");
+  app.footer(kFooter);
+  app.set_version_flag("--version", std::string("mvg-triangulate ") + MVG_VERSION);
+  bool quiet = false, verbose = false, no_refine = false, no_split = false;
+  std::string model, matches, geometries_path, out, method = "dlt", format = "txt";
+  double min_tri_angle_deg = 1.5, max_reproj_error_px = 4.0, max_epipolar_error_px = 4.0;
+  int threads = 1, min_track_length = 2;
+  app.add_option("--model", model, "COLMAP model folder with the known poses (its points3D are replaced)")->required();
+  app.add_option("--matches", matches, "Keypoints and matches file (images matched to the model by name)")->required();
+  app.add_option("--geometries", geometries_path, "Use the inlier matches of this two-view geometries file "
+                                                  "(mvg-essential output) instead of the epipolar filter");
+  app.add_option("--out", out, "Output model folder (created)")->required();
+  app.add_option("--format", format, "Output model format, txt or bin (default: txt)")->check(CLI::IsMember({"txt", "bin"}));
+  app.add_option("--method", method, "dlt, midpoint or optimal (Lindstrom, two views; DLT for longer tracks) "
+                                     "(default: dlt)")
+      ->check(CLI::IsMember({"dlt", "midpoint", "optimal"}));
+  app.add_option("--min-tri-angle-deg", min_tri_angle_deg, "Minimum triangulation angle in degrees (default: 1.5)");
+  app.add_option("--max-reproj-error-px", max_reproj_error_px, "Maximum reprojection error in pixels (default: 4)");
+  app.add_option("--max-epipolar-error-px", max_epipolar_error_px,
+                 "Sampson error threshold for raw matches in pixels (default: 4)");
+  app.add_option("--min-track-length", min_track_length, "Shorter tracks are dropped (default: 2)");
+  app.add_flag("--no-split", no_split, "Drop conflicting tracks instead of splitting them");
+  app.add_flag("--no-refine", no_refine, "Skip the Ceres refinement of each point");
+  app.add_option("--threads", threads, "Tracks triangulated in parallel; output identical for any value (default: 1)");
+  app.add_flag("-q,--quiet", quiet, "Print nothing but errors on stderr");
+  app.add_flag("-v,--verbose", verbose, "Print more on stderr");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    if (e.get_exit_code() != 0) std::fprintf(stderr, "error: ");
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+  SetVerbosity(quiet ? 0 : verbose ? 2 : 1);
+  return RunTool([&] {
+    RequireDir(model, "model folder");
+    RequireFile(matches, "matches file");
+    if (!geometries_path.empty()) RequireFile(geometries_path, "geometries file");
+    if (IsFile(out)) throw ToolError("--out must be a folder: " + out);
+    if (!(min_tri_angle_deg >= 0 && min_tri_angle_deg < 180))
+      throw ToolError("--min-tri-angle-deg must be in [0, 180): " + FormatDouble(min_tri_angle_deg));
+    if (!(max_reproj_error_px > 0)) throw ToolError("--max-reproj-error-px must be > 0: " + FormatDouble(max_reproj_error_px));
+    if (!(max_epipolar_error_px > 0))
+      throw ToolError("--max-epipolar-error-px must be > 0: " + FormatDouble(max_epipolar_error_px));
+    if (threads < 1) throw ToolError("--threads must be >= 1: " + std::to_string(threads));
+    if (min_track_length < 2) throw ToolError("--min-track-length must be >= 2: " + std::to_string(min_track_length));
+    std::string error;
+    Reconstruction reconstruction;
+    if (!ReadColmapModel(model, &reconstruction, &error)) throw ToolError(error);
+    FeatureMatches features;
+    if (!ReadFeatureMatches(matches, &features, &error)) throw ToolError(error);
+    std::vector<TwoViewGeometry> geometries;
+    if (!geometries_path.empty() && !ReadTwoViewGeometries(geometries_path, &geometries, &error)) throw ToolError(error);
+    TriangulateJobOptions options;
+    options.tracks.split_conflicts = !no_split;
+    options.tracks.min_track_length = static_cast<size_t>(min_track_length);
+    options.triangulation.method = method == "midpoint" ? TriangulationMethod::kMidpoint
+                                   : method == "optimal" ? TriangulationMethod::kOptimal
+                                                         : TriangulationMethod::kDlt;
+    options.triangulation.min_tri_angle_deg = min_tri_angle_deg;
+    options.triangulation.max_reprojection_error_px = max_reproj_error_px;
+    options.triangulation.refine = !no_refine;
+    options.triangulation.num_threads = threads;
+    options.max_epipolar_error_px = max_epipolar_error_px;
+    Log(1, "mvg-triangulate: model with %zu images; %zu images and %zu pairs in %s\n", reconstruction.images.size(),
+        features.images.size(), features.pairs.size(), matches.c_str());
+    TriangulateJobStats stats;
+    if (!TriangulateModel(options, features, geometries_path.empty() ? nullptr : &geometries, &reconstruction, &stats,
+                          &error)) {
+      throw ToolError(error);
+    }
+    const auto& t = stats.triangulation;
+    Log(1, "mvg-triangulate: %zu pairs, %zu of %zu matches kept; %zu tracks (%zu conflicting components, %zu "
+           "matches not followed)\n",
+        stats.num_pairs, stats.num_kept_matches, stats.num_matches, stats.tracks.num_tracks,
+        stats.tracks.num_conflicting_components, stats.tracks.num_rejected_matches);
+    Log(1, "mvg-triangulate: %zu points3D with %zu observations, mean reprojection error %.3f px; rejected: %zu "
+           "reprojection, %zu angle, %zu cheirality, %zu failed; %zu observations dropped\n",
+        t.num_points, t.num_observations, t.mean_reprojection_error_px, t.num_rejected_reprojection,
+        t.num_rejected_angle, t.num_rejected_cheirality, t.num_rejected_failed, t.num_dropped_observations);
+    if (t.num_points == 0) Log(1, "mvg-triangulate: no point could be triangulated\n");
+    EnsureDir(out);
+    if (!WriteColmapModel(reconstruction, out, format == "bin" ? ModelFormat::kBinary : ModelFormat::kText, &error,
+                          WrittenBy("mvg-triangulate"))) {
+      throw ToolError(error);
+    }
+    Log(1, "mvg-triangulate: wrote %s\n", out.c_str());
+    return 0;
+  });
+}
+
+}  // namespace
+}  // namespace mvg
+
+int main(int argc, char** argv) { return mvg::Main(argc, argv); }
