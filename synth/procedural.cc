@@ -188,12 +188,14 @@ Scene MakeCourtyardScene(uint64_t seed, const CourtyardOptions& options) {
     ground.material = AddTexturedMaterial(&scene, MakeRichTexture(rng, tex, tex, "ground"));
     scene.meshes.push_back(std::move(ground));
   }
-  const int wall_tex_h = std::max(64, static_cast<int>(tex * h / size));
+  // Walls are seen from closer than the ground: 1.5 times its texel density.
+  const int wall_tex_w = tex * 3 / 2;
+  const int wall_tex_h = std::max(64, static_cast<int>(wall_tex_w * h / size));
   const Eigen::Vector3d corners[4] = {{-half, 0, -half}, {half, 0, -half}, {half, 0, half}, {-half, 0, half}};
   for (int w = 0; w < 4; ++w) {
     Mesh wall;
     AddGridQuad(&wall, corners[w], corners[(w + 1) % 4] - corners[w], Eigen::Vector3d(0, h, 0), 96, 24);
-    wall.material = AddTexturedMaterial(&scene, MakeRichTexture(rng, tex, wall_tex_h, "wall" + std::to_string(w)));
+    wall.material = AddTexturedMaterial(&scene, MakeRichTexture(rng, wall_tex_w, wall_tex_h, "wall" + std::to_string(w)));
     scene.meshes.push_back(std::move(wall));
   }
 
@@ -242,7 +244,7 @@ Scene MakeCourtyardScene(uint64_t seed, const CourtyardOptions& options) {
   hint.center = Eigen::Vector3d(0, 1.2, 0);
   hint.orbit_radius = orbit_radius;
   hint.walk_start = Eigen::Vector3d(-half + 1.5, 1.6, walk_z);
-  hint.walk_end = Eigen::Vector3d(half - 3.0, 1.6, walk_z);
+  hint.walk_end = Eigen::Vector3d(half - 7.0, 1.6, walk_z);
   hint.shell_min = 0.2 * size;
   hint.shell_max = 0.4 * size;
   scene.view_hint = hint;
