@@ -10,3 +10,11 @@ endif()
 if(TARGET mvg_twoview)
   mvg_add_test(twoview_test SOURCES twoview/twoview_test.cc LIBS mvg_twoview mvg_test_util)
 endif()
+if(TARGET mvg_twoview)
+  # The synthetic scene with ground truth, as a library for the end-to-end
+  # tests and as the twoview-synth helper (build/bin) for the demo.
+  add_library(mvg_twoview_synthetic STATIC twoview/synthetic_scene.cc)
+  target_link_libraries(mvg_twoview_synthetic PUBLIC mvg_io)
+  add_executable(twoview-synth twoview/twoview_synth.cc)
+  target_link_libraries(twoview-synth PRIVATE mvg_twoview_synthetic)
+endif()

@@ -262,6 +262,7 @@ bool TriangulateModel(const TriangulateJobOptions& options, const FeatureMatches
   for (point3D_t id : existing) reconstruction->DeletePoint3D(id);
 
   std::vector<ImagePairMatches> pairs;
+  std::vector<std::vector<double>> costs;
   if (geometries != nullptr) {
     for (const TwoViewGeometry& g : *geometries) {
       const auto a = model_id_of.find(g.image_id1), b = model_id_of.find(g.image_id2);
@@ -300,16 +301,21 @@ bool TriangulateModel(const TriangulateJobOptions& options, const FeatureMatches
       const double threshold = 0.5 * (camera1.ImgToNormalizedThreshold(options.max_epipolar_error_px) +
                                        camera2.ImgToNormalizedThreshold(options.max_epipolar_error_px));
       ImagePairMatches kept{a->second, b->second, {}};
+      std::vector<double> kept_costs;
       for (size_t k = 0; k < pair.matches.size(); ++k) {
-        if (residuals[k] <= threshold * threshold) kept.matches.push_back(pair.matches[k]);
+        if (residuals[k] <= threshold * threshold) {
+          kept.matches.push_back(pair.matches[k]);
+          kept_costs.push_back(residuals[k]);
+        }
       }
+      costs.push_back(std::move(kept_costs));
       ++stats->num_pairs;
       stats->num_matches += pair.matches.size();
       stats->num_kept_matches += kept.matches.size();
       pairs.push_back(std::move(kept));
     }
   }
-  const auto tracks = BuildTracks(options.tracks, pairs, &stats->tracks);
+  const auto tracks = BuildTracks(options.tracks, pairs, &stats->tracks, geometries == nullptr ? &costs : nullptr);
   stats->triangulation = TriangulateTracks(options.triangulation, tracks, reconstruction);
   return true;
 }

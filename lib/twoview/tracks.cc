@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <numeric>
+#include <stdexcept>
+#include <string>
 #include <unordered_map>
 
 namespace mvg {
@@ -41,23 +43,38 @@ bool ElementLess(const TrackElement& a, const TrackElement& b) {
 
 std::vector<std::vector<TrackElement>> BuildTracks(const TrackBuildOptions& options,
                                                    const std::vector<ImagePairMatches>& pairs,
-                                                   TrackBuildStats* stats) {
+                                                   TrackBuildStats* stats,
+                                                   const std::vector<std::vector<double>>* match_costs) {
+  if (match_costs != nullptr) {
+    if (match_costs->size() != pairs.size()) throw std::invalid_argument("BuildTracks: match_costs per pair mismatch");
+    for (size_t p = 0; p < pairs.size(); ++p) {
+      if ((*match_costs)[p].size() != pairs[p].matches.size()) {
+        throw std::invalid_argument("BuildTracks: pair " + std::to_string(p) + " has " +
+                                    std::to_string(pairs[p].matches.size()) + " matches but " +
+                                    std::to_string((*match_costs)[p].size()) + " costs");
+      }
+    }
+  }
   TrackBuildStats local;
   TrackBuildStats& st = stats != nullptr ? *stats : local;
   st = TrackBuildStats();
   std::unordered_map<uint64_t, size_t> node_of;
   std::vector<TrackElement> nodes;
   std::vector<std::pair<size_t, size_t>> edges;
+  std::vector<double> edge_costs;
   auto node = [&](uint32_t image_id, uint32_t idx) {
     const uint64_t key = (static_cast<uint64_t>(image_id) << 32) | idx;
     const auto [it, inserted] = node_of.emplace(key, nodes.size());
     if (inserted) nodes.push_back({image_id, idx});
     return it->second;
   };
-  for (const ImagePairMatches& pair : pairs) {
+  for (size_t p = 0; p < pairs.size(); ++p) {
+    const ImagePairMatches& pair = pairs[p];
     if (pair.image_id1 == pair.image_id2) continue;
-    for (const FeatureMatch& m : pair.matches) {
+    for (size_t k = 0; k < pair.matches.size(); ++k) {
+      const FeatureMatch& m = pair.matches[k];
       edges.emplace_back(node(pair.image_id1, m.point2D_idx1), node(pair.image_id2, m.point2D_idx2));
+      edge_costs.push_back(match_costs != nullptr ? (*match_costs)[p][k] : 0.0);
     }
   }
   st.num_observations = nodes.size();
@@ -98,7 +115,11 @@ std::vector<std::vector<TrackElement>> BuildTracks(const TrackBuildOptions& opti
     for (size_t i = 0; i < nodes.size(); ++i) {
       if (conflicting_root[components.Find(i)]) images_of[i] = {nodes[i].image_id};
     }
-    for (const auto& [a, b] : edges) {
+    std::vector<size_t> order(edges.size());
+    std::iota(order.begin(), order.end(), size_t{0});
+    std::stable_sort(order.begin(), order.end(), [&](size_t x, size_t y) { return edge_costs[x] < edge_costs[y]; });
+    for (size_t e : order) {
+      const auto [a, b] = edges[e];
       if (!conflicting_root[components.Find(a)]) continue;
       const size_t ra = split.Find(a), rb = split.Find(b);
       if (ra == rb) continue;

@@ -25,8 +25,10 @@ struct TrackBuildStats {
 };
 
 // Components without conflicts become tracks as they are. A conflicting
-// component is rebuilt by a conflict-free union over its matches in input
-// order (pair order, then match order): a match joins two partial tracks
+// component is rebuilt by a conflict-free union over its matches in order of
+// ascending cost when `match_costs` is given (one vector per pair, one cost
+// per match, e.g. the epipolar error), else in input order (pair order, then
+// match order), ties by input order: a match joins two partial tracks
 // only if they share no image, so each resulting track has at most one
 // keypoint per image. Tracks shorter than min_track_length are dropped.
 // Output is deterministic: elements sorted by (image_id, point2D_idx) and
@@ -34,6 +36,7 @@ struct TrackBuildStats {
 // (image_id1 == image_id2) are ignored.
 std::vector<std::vector<TrackElement>> BuildTracks(const TrackBuildOptions& options,
                                                    const std::vector<ImagePairMatches>& pairs,
-                                                   TrackBuildStats* stats = nullptr);
+                                                   TrackBuildStats* stats = nullptr,
+                                                   const std::vector<std::vector<double>>* match_costs = nullptr);
 
 }  // namespace mvg

@@ -160,15 +160,31 @@ TwoViewGeometry EstimateTwoViewGeometry(const TwoViewGeometryOptions& options,
     }
     st.num_trials += E_report.num_trials;
   }
+  // A model that matters has at least as many inliers as a bound known
+  // from E: F (auto) at least E's, H (for planar/panoramic) more than
+  // max_H_inlier_ratio of E's. The stopping rule at that ratio caps the
+  // trials with the same confidence, instead of running to max_num_trials
+  // when (as usual for H) the model does not exist.
+  const auto cap_trials = [&](RansacOptions* o, size_t min_inliers_that_matter, size_t sample_size) {
+    if (min_inliers_that_matter == 0) return;
+    o->max_num_trials = static_cast<int>(std::max<size_t>(
+        static_cast<size_t>(o->min_num_trials),
+        RansacNumTrials(min_inliers_that_matter, n, sample_size, o->confidence, 1,
+                        static_cast<size_t>(o->max_num_trials))));
+  };
+  const size_t num_E_ransac = E_report.success ? E_report.support.num_inliers : 0;
   if (run_F) {
     RansacOptions f_options = ransac;
     f_options.random_seed = MixSeed(options.random_seed, 1);
+    if (options.method == TwoViewMethod::kAuto) cap_trials(&f_options, num_E_ransac, 7);
     F_report = LoRansac<FundamentalMatrix7PointEstimator, FundamentalMatrix8PointEstimator>(f_options).Estimate(p1, p2);
     st.num_trials += F_report.num_trials;
   }
   {
     RansacOptions h_options = ransac;
     h_options.random_seed = MixSeed(options.random_seed, 2);
+    const size_t num_EF = num_E_ransac > 0 ? num_E_ransac : (F_report.success ? F_report.support.num_inliers : 0);
+    cap_trials(&h_options, static_cast<size_t>(options.max_H_inlier_ratio * static_cast<double>(num_EF)), 4);
     H_report = LoRansac<HomographyEstimator>(h_options).Estimate(p1, p2);
     st.num_trials += H_report.num_trials;
   }
@@ -291,7 +307,10 @@ TwoViewGeometry EstimateTwoViewGeometry(const TwoViewGeometryOptions& options,
         }
         RefineOptions refine;
         refine.loss = LossFunctionType::kCauchy;
-        refine.loss_scale = max_error_normalized;
+        // A loss scale well below the threshold: matches that pass the
+        // threshold only by chance (outliers near an epipolar line) must not
+        // pull the pose; true inliers sit at the noise level.
+        refine.loss_scale = max_error_normalized / 4;
         Rigid3d refined = geometry.cam2_from_cam1;
         if (!RefineRelativePose(refine, n1, n2, &refined)) break;
         geometry.cam2_from_cam1 = refined;
