@@ -65,6 +65,7 @@ struct Args {
   double visibility_tolerance = 0.005;
   int threads = 2;
   int triangles = 100000;
+  int texture_size = 2048;
   double max_half_fov_deg = 80;
 };
 
@@ -118,6 +119,7 @@ synth::Scene LoadScene(const Args& args) {
   if (args.scene == "builtin" || args.scene == "builtin:courtyard") {
     synth::CourtyardOptions options;
     options.target_triangles = args.triangles;
+    options.texture_size = args.texture_size;
     scene = synth::MakeCourtyardScene(args.seed, options);
   } else if (args.scene == "builtin:chessboard") {
     static const std::regex pattern(R"((\d+)x(\d+):([0-9.eE+-]+))");
@@ -155,6 +157,7 @@ int Run(const Args& args) {
   if (IsFile(args.out)) throw ToolError("--out must be a folder: " + args.out);
   if (!args.poses.empty()) RequireDir(args.poses, "--poses model");
 
+  if (args.poses.empty()) ParseCamera(args.camera, width, height);  // Fail fast, before building the scene.
   synth::Scene scene = LoadScene(args);
   Log(2, "scene %s: %zu triangles, %zu vertices, %zu textures\n", scene.name.c_str(), scene.NumTriangles(),
       scene.NumVertices(), scene.textures.size());
@@ -239,6 +242,10 @@ int Run(const Args& args) {
                        {"bounds_min", {bounds.min().x(), bounds.min().y(), bounds.min().z()}},
                        {"bounds_max", {bounds.max().x(), bounds.max().y(), bounds.max().z()}},
                        {"up_in_world", {scene.up_in_world.x(), scene.up_in_world.y(), scene.up_in_world.z()}}};
+  if (args.scene == "builtin" || args.scene == "builtin:courtyard") {
+    manifest["scene"]["triangle_budget"] = args.triangles;
+    manifest["scene"]["texture_size"] = args.texture_size;
+  }
   if (scene.chessboard) {
     manifest["scene"]["board"] = {{"cols", scene.chessboard->cols}, {"rows", scene.chessboard->rows},
                                   {"square", scene.chessboard->square},
@@ -295,6 +302,7 @@ int Main(int argc, char** argv) {
   app.set_version_flag("--version", std::string("mvg-render ") + MVG_VERSION);
   Args args;
   bool quiet = false, verbose = false;
+  app.option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);  // The last of a repeated option wins.
   app.add_flag("-q,--quiet", quiet, "Print nothing but errors on stderr");
   app.add_flag("-v,--verbose", verbose, "Print more on stderr");
   app.add_option("--scene", args.scene, "builtin, builtin:courtyard, builtin:chessboard, FILE.gltf or FILE.glb (default: builtin)");
@@ -325,6 +333,9 @@ int Main(int argc, char** argv) {
       ->check(CLI::Range(1e-6, 0.5));
   app.add_option("--triangles", args.triangles, "Triangle budget of the builtin courtyard (default: 100000)")
       ->check(CLI::Range(1000, 5000000));
+  app.add_option("--texture-size", args.texture_size,
+                 "Side in texels of the builtin courtyard's ground texture; walls and objects scale with it (default: 2048)")
+      ->check(CLI::Range(64, 8192));
   app.add_option("--max-half-fov", args.max_half_fov_deg,
                  "Widest ray rendered for distorted cameras, degrees off-axis per image axis (default: 80)")
       ->check(CLI::Range(10.0, 85.0));

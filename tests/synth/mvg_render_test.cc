@@ -71,7 +71,7 @@ TEST(MvgRender, ChessboardDataSetHasEveryOutput) {
 TEST(MvgRender, SameSeedGivesByteIdenticalOutputsAcrossThreadCounts) {
   const std::string dir = MakeTempDir();
   const std::string common = "--views 3 --size 320x240 --camera OPENCV:300,300,160,120,-0.15,0.02,0.001,0 "
-                             "--noise 2 --blur 0.5 --seed 9 --triangles 20000 -q";
+                             "--noise 2 --blur 0.5 --seed 9 --triangles 20000 --texture-size 512 -q";
   const auto a = RunCommand("env -u LP_NUM_THREADS " + Render(common + " --threads 1 --out " + dir + "/a"));
   const auto b = RunCommand("env -u LP_NUM_THREADS " + Render(common + " --threads 2 --out " + dir + "/b"));
   ASSERT_EQ(a.exit_code, 0) << a.err;
@@ -91,12 +91,12 @@ TEST(MvgRender, SameSeedGivesByteIdenticalOutputsAcrossThreadCounts) {
 TEST(MvgRender, TrajectoriesAndPosesFromAModel) {
   const std::string dir = MakeTempDir();
   for (const std::string trajectory : {"orbit", "forward", "random"}) {
-    const auto result = RunCommand(Render("--trajectory " + trajectory + " --views 2 --size 160x120 --triangles 10000 "
+    const auto result = RunCommand(Render("--trajectory " + trajectory + " --views 2 --size 160x120 --triangles 10000 --texture-size 256 "
                                           "--points-per-view 50 -q --out " + dir + "/" + trajectory));
     EXPECT_EQ(result.exit_code, 0) << trajectory << ": " << result.err;
   }
   // Re-render the poses of the orbit's gt model: same poses, same images.
-  const auto replay = RunCommand(Render("--poses " + dir + "/orbit/gt --triangles 10000 --points-per-view 50 -q --out " +
+  const auto replay = RunCommand(Render("--poses " + dir + "/orbit/gt --triangles 10000 --texture-size 256 --points-per-view 50 -q --out " +
                                         dir + "/replay"));
   ASSERT_EQ(replay.exit_code, 0) << replay.err;
   EXPECT_TRUE(ReadFile(dir + "/orbit/images/000002.png") == ReadFile(dir + "/replay/images/000002.png"));
@@ -152,7 +152,8 @@ TEST(MvgRender, ErrorsNameTheCause) {
       {"--no-such-flag", 2, "no-such-flag"},
   };
   for (const Case& c : cases) {
-    const auto result = RunCommand(Render(c.args + " --views 2 --size 64x48 --out " + dir + "/out"));
+    // The case's options come last: a repeated option's last value wins.
+    const auto result = RunCommand(Render("--views 2 --size 64x48 --out " + dir + "/out " + c.args));
     EXPECT_EQ(result.exit_code, c.code) << c.args << "\n" << result.err;
     EXPECT_NE(result.err.find("error: "), std::string::npos) << c.args << "\n" << result.err;
     EXPECT_NE(result.err.find(c.message), std::string::npos) << c.args << "\n" << result.err;
