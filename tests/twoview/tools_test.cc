@@ -1,0 +1,204 @@
+// End-to-end tests of mvg-essential, mvg-pnp and mvg-triangulate: the
+// binaries run as a user would on a synthetic scene whose ground-truth
+// tracks became keypoints (0.5 px noise) and matches (30% outliers).
+#include <gtest/gtest.h>
+
+#include "lib/io/colmap_model.h"
+#include "lib/io/features.h"
+#include "tests/test_util.h"
+#include "tests/twoview/synthetic_scene.h"
+
+namespace mvg {
+namespace {
+
+using test::RunCommand;
+using test::ToolPath;
+
+struct SceneDir {
+  synthetic::Scene scene;
+  std::string dir;
+};
+
+SceneDir MakeSceneDir(int num_images = 10, int num_points = 2000) {
+  SceneDir s;
+  synthetic::SceneOptions options;
+  options.seed = 1;
+  options.num_images = num_images;
+  options.num_points = num_points;
+  s.scene = synthetic::MakeScene(options);
+  s.dir = test::MakeTempDir();
+  std::string error;
+  EXPECT_TRUE(synthetic::WriteScene(s.scene, s.dir, &error)) << error;
+  return s;
+}
+
+TEST(TwoViewTools, EndToEndAccuracyOnSyntheticScene) {
+  const SceneDir s = MakeSceneDir();
+  const std::string& d = s.dir;
+  // mvg-essential: every pair CALIBRATED, relative rotation within 0.1 deg.
+  auto r = RunCommand(ToolPath("essential") + " --matches " + d + "/matches.bin --cameras " + d +
+                      "/cameras.txt --out " + d + "/geometries.txt --threads 2 --max-error-px 2");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("CALIBRATED=45"), std::string::npos) << r.err;
+  std::vector<TwoViewGeometry> geometries;
+  std::string error;
+  ASSERT_TRUE(ReadTwoViewGeometries(d + "/geometries.txt", &geometries, &error)) << error;
+  size_t not_calibrated = 0;
+  const auto rotation = synthetic::EvaluateGeometries(s.scene.truth, geometries, &not_calibrated);
+  EXPECT_EQ(not_calibrated, 0u);
+  EXPECT_EQ(rotation.count, 45u);
+  EXPECT_LT(rotation.max, 0.1);
+  std::printf("mvg-essential rotation error: median %.4f, max %.4f deg\n", rotation.median, rotation.max);
+
+  // mvg-triangulate on the true poses: points within 0.1% of the extent
+  // (95% of them; the rest within 0.25%, the noise floor of 0.5 px), no
+  // track mixing true points.
+  r = RunCommand(ToolPath("triangulate") + " --model " + d + "/poses_only --matches " + d + "/matches.bin --out " + d +
+                 "/triangulated --threads 2 --max-epipolar-error-px 2 --max-reproj-error-px 2");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  Reconstruction triangulated;
+  ASSERT_TRUE(ReadColmapModel(d + "/triangulated", &triangulated, &error)) << error;
+  EXPECT_TRUE(triangulated.Check().empty());
+  size_t wrong = 0;
+  const auto points = synthetic::EvaluatePoints(s.scene.truth, s.scene.extent, triangulated, &wrong);
+  EXPECT_EQ(wrong, 0u);
+  EXPECT_GE(points.count, 1990u);
+  EXPECT_LT(points.median, 0.0005);
+  EXPECT_LT(points.p95, 0.001);
+  EXPECT_LT(points.max, 0.0025);
+  std::printf("mvg-triangulate point error / extent: median %.4f%%, p95 %.4f%%, max %.4f%%\n", 100 * points.median,
+              100 * points.p95, 100 * points.max);
+
+  // mvg-pnp on 2D-3D correspondences with 30% outliers: every view within 0.05 deg.
+  r = RunCommand(ToolPath("pnp") + " --correspondences " + d + "/correspondences.txt --cameras " + d +
+                 "/cameras.txt --out " + d + "/poses.txt --threads 2");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::vector<ImagePose> poses;
+  ASSERT_TRUE(ReadPoses(d + "/poses.txt", &poses, &error)) << error;
+  size_t failed = 0;
+  const auto pnp = synthetic::EvaluatePoses(s.scene.truth, poses, &failed);
+  EXPECT_EQ(failed, 0u);
+  EXPECT_EQ(pnp.count, 10u);
+  EXPECT_LT(pnp.max, 0.05);
+
+  // mvg-pnp registering views back into the triangulated model.
+  for (const std::string view : {"view_0.png", "view_4.png", "view_9.png"}) {
+    Reconstruction without = triangulated;
+    synthetic::RemoveImage(&without, view);
+    const std::string model = d + "/without_" + view;
+    RunCommand("mkdir -p " + model);
+    ASSERT_TRUE(WriteColmapModel(without, model, ModelFormat::kBinary, &error)) << error;
+    r = RunCommand(ToolPath("pnp") + " --model " + model + " --matches " + d + "/matches.txt --out " + d +
+                   "/registered_" + view + " --poses " + d + "/poses_" + view + ".txt");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    ASSERT_TRUE(ReadPoses(d + "/poses_" + view + ".txt", &poses, &error)) << error;
+    ASSERT_EQ(poses.size(), 1u);
+    const auto registered = synthetic::EvaluatePoses(s.scene.truth, poses, &failed);
+    EXPECT_EQ(failed, 0u);
+    EXPECT_LT(registered.max, 0.05) << view;
+    Reconstruction out;
+    ASSERT_TRUE(ReadColmapModel(d + "/registered_" + view, &out, &error)) << error;
+    EXPECT_EQ(out.images.size(), 10u);
+    EXPECT_TRUE(out.Check().empty());
+  }
+}
+
+TEST(TwoViewTools, OutputsIdenticalForAnyThreadCount) {
+  const SceneDir s = MakeSceneDir(4, 400);
+  const std::string& d = s.dir;
+  for (int threads : {1, 2}) {
+    const std::string t = std::to_string(threads);
+    ASSERT_EQ(RunCommand(ToolPath("essential") + " -q --matches " + d + "/matches.txt --cameras " + d +
+                         "/cameras.txt --out " + d + "/g" + t + ".bin --seed 3 --threads " + t).exit_code, 0);
+    ASSERT_EQ(RunCommand(ToolPath("triangulate") + " -q --model " + d + "/poses_only --matches " + d +
+                         "/matches.txt --out " + d + "/tri" + t + " --threads " + t).exit_code, 0);
+    ASSERT_EQ(RunCommand(ToolPath("pnp") + " -q --correspondences " + d + "/correspondences.txt --cameras " + d +
+                         "/cameras.txt --out " + d + "/p" + t + ".txt --threads " + t).exit_code, 0);
+  }
+  EXPECT_TRUE(test::ReadFile(d + "/g1.bin") == test::ReadFile(d + "/g2.bin"));
+  // Text files differ only in their first line (the command line).
+  const auto body = [](const std::string& text) { return text.substr(text.find('\n')); };
+  EXPECT_TRUE(body(test::ReadFile(d + "/tri1/points3D.txt")) == body(test::ReadFile(d + "/tri2/points3D.txt")));
+  EXPECT_TRUE(body(test::ReadFile(d + "/p1.txt")) == body(test::ReadFile(d + "/p2.txt")));
+  EXPECT_GT(test::ReadFile(d + "/tri1/points3D.txt").size(), 10000u);
+}
+
+TEST(TwoViewTools, HelpBadInputAndNoSolution) {
+  for (const std::string tool : {"essential", "pnp", "triangulate"}) {
+    const auto help = RunCommand(ToolPath(tool) + " --help");
+    EXPECT_EQ(help.exit_code, 0);
+    EXPECT_NE(help.out.find("Examples:"), std::string::npos) << tool;
+    EXPECT_NE(help.out.find("--threads"), std::string::npos) << tool;
+    EXPECT_EQ(RunCommand(ToolPath(tool) + " --bogus").exit_code, 2) << tool;
+  }
+  const std::string d = test::MakeTempDir();
+  auto r = RunCommand(ToolPath("essential") + " --matches " + d + "/missing.txt --out " + d + "/g.txt");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("error: matches file does not exist or is not a file: " + d + "/missing.txt"),
+            std::string::npos) << r.err;
+  r = RunCommand(ToolPath("essential") + " --matches " + d + "/missing.txt --out " + d + "/g.txt --method 9pt");
+  EXPECT_EQ(r.exit_code, 2);
+  // A malformed matches file: FILE:LINE.
+  test::WriteFile(d + "/bad.txt", "IMAGE 1 1 a.png 1 0 0\n1 x\n");
+  r = RunCommand(ToolPath("essential") + " --matches " + d + "/bad.txt --out " + d + "/g.txt");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find(d + "/bad.txt:2: keypoint y is not a number: 'x'"), std::string::npos) << r.err;
+  EXPECT_FALSE(test::ReadFile(d + "/g.txt").size() > 0);
+  // 5pt without cameras: a usage error with a hint.
+  auto rng = test::TestRng();
+  FeatureMatches features;
+  for (image_t id : {1u, 2u}) {
+    ImageKeypoints& image = features.images[id];
+    image.image_id = id;
+    image.camera_id = 1;
+    image.name = "n" + std::to_string(id);
+    for (int k = 0; k < 50; ++k) image.keypoints.push_back({Eigen::Vector2d(test::Uniform(rng, 0, 640), test::Uniform(rng, 0, 480)), 0, 0});
+  }
+  ImagePairMatches pair{1, 2, {}};
+  for (uint32_t k = 0; k < 50; ++k) pair.matches.push_back({k, k});  // Independent random points.
+  features.pairs.push_back(pair);
+  std::string error;
+  ASSERT_TRUE(WriteFeatureMatches(features, d + "/noise.txt", &error)) << error;
+  r = RunCommand(ToolPath("essential") + " --matches " + d + "/noise.txt --out " + d + "/g.txt --method 5pt");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("hint:"), std::string::npos) << r.err;
+  // Pure noise: an explicit "no solution", a DEGENERATE record.
+  r = RunCommand(ToolPath("essential") + " --matches " + d + "/noise.txt --camera-model SIMPLE_PINHOLE "
+                 "--camera-params 500,320,240 --out " + d + "/g.txt");
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("pair (1, 2): no solution"), std::string::npos) << r.err;
+  std::vector<TwoViewGeometry> geometries;
+  ASSERT_TRUE(ReadTwoViewGeometries(d + "/g.txt", &geometries, &error)) << error;
+  ASSERT_EQ(geometries.size(), 1u);
+  EXPECT_EQ(geometries[0].config, TwoViewConfig::kDegenerate);
+  EXPECT_EQ(test::ReadFile(d + "/g.txt").rfind("# mvg-essential ", 0), 0u);
+  // PnP with too few correspondences: no_solution.
+  std::vector<ImageCorrespondences> corr(1);
+  corr[0].image_id = 1;
+  corr[0].camera_id = 1;
+  corr[0].name = "a.png";
+  for (int k = 0; k < 4; ++k) corr[0].correspondences.push_back({Eigen::Vector2d(k, 2 * k), Eigen::Vector3d(k, 1, 5), -1});
+  ASSERT_TRUE(WriteCorrespondences(corr, d + "/c.txt", &error));
+  test::WriteFile(d + "/cameras.txt", "1 SIMPLE_PINHOLE 640 480 500 320 240\n");
+  r = RunCommand(ToolPath("pnp") + " --correspondences " + d + "/c.txt --cameras " + d + "/cameras.txt --out " + d +
+                 "/p.txt");
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("image a.png: no solution"), std::string::npos) << r.err;
+  EXPECT_NE(test::ReadFile(d + "/p.txt").find("POSE 1 1 a.png no_solution 0 4"), std::string::npos);
+  // Missing camera: error naming the image.
+  test::WriteFile(d + "/cameras2.txt", "7 SIMPLE_PINHOLE 640 480 500 320 240\n");
+  r = RunCommand(ToolPath("pnp") + " --correspondences " + d + "/c.txt --cameras " + d + "/cameras2.txt --out " + d +
+                 "/p.txt");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("image a.png (id 1) has camera 1 which is not in the cameras"), std::string::npos) << r.err;
+  // Triangulate with no image of the matches in the model.
+  RunCommand("mkdir -p " + d + "/empty_model && touch " + d + "/empty_model/cameras.txt " + d +
+             "/empty_model/images.txt " + d + "/empty_model/points3D.txt");
+  r = RunCommand(ToolPath("triangulate") + " --model " + d + "/empty_model --matches " + d + "/noise.txt --out " + d +
+                 "/tri");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("no image of the matches file is in the model"), std::string::npos) << r.err;
+}
+
+}  // namespace
+}  // namespace mvg
