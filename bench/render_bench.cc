@@ -2,7 +2,9 @@
 // courtyard, ~100k triangles), end to end: rasterization, readback, and for
 // distorted cameras the resampling through the model; PNG encoding and
 // writing measured separately. Run: build/bench/render_bench
-// (items_per_second = frames per second).
+// (items_per_second = frames per second, wall clock; the CPU column is the
+// whole process's CPU time per frame, llvmpipe's threads included, which is
+// what a busy machine still lets one compare).
 #include <benchmark/benchmark.h>
 
 #include <memory>
@@ -79,6 +81,8 @@ BENCHMARK(BM_RenderView)
     ->Args({640, 480, 0, 2})
     ->Args({640, 480, 1, 2})
     ->Unit(benchmark::kMillisecond)
+    ->MeasureProcessCPUTime()  // "CPU" = all threads, llvmpipe's included.
+    ->UseRealTime()
     ->MinTime(2.0);
 
 void BM_WritePng(benchmark::State& state) {
@@ -102,7 +106,7 @@ void BM_WritePng(benchmark::State& state) {
   std::remove(path.c_str());
   state.SetItemsProcessed(state.iterations());
 }
-BENCHMARK(BM_WritePng)->Args({640, 480})->Args({1920, 1080})->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_WritePng)->Args({640, 480})->Args({1920, 1080})->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 }  // namespace mvg::synth

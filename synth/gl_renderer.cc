@@ -29,9 +29,8 @@ void main() {
 }
 )";
 
-// Attachment 0: colour; attachment 1: camera-frame z, interpolated
-// perspective-correctly from the vertices, i.e. exact for the plane of each
-// triangle up to float rounding.
+// Attachment 0: colour; attachment 1: 1 + the index of the triangle drawn
+// (0 = none), from which depth is computed exactly on the CPU.
 constexpr const char* kFragmentShader = R"(#version 450 core
 in vec2 v_uv;
 in vec4 v_color;
@@ -42,8 +41,7 @@ uniform int u_lighting;
 uniform sampler2D u_texture;
 uniform uint u_triangle_base;
 layout(location = 0) out vec4 o_color;
-layout(location = 1) out float o_depth;
-layout(location = 2) out uint o_triangle;
+layout(location = 1) out uint o_triangle;
 void main() {
   vec4 color = u_base_color_factor * v_color;
   if (u_has_texture != 0) color *= texture(u_texture, v_uv);
@@ -53,7 +51,6 @@ void main() {
     color.rgb *= 0.25 + 0.75 * lambert;
   }
   o_color = vec4(color.rgb, 1.0);
-  o_depth = v_position_in_cam.z;
   o_triangle = u_triangle_base + uint(gl_PrimitiveID) + 1u;
 }
 )";
@@ -107,8 +104,9 @@ struct GlRenderer::Impl {
   GLuint program = 0;
   GLint loc_cam_from_world = -1, loc_clip_from_cam = -1, loc_factor = -1, loc_has_texture = -1,
         loc_lighting = -1, loc_texture = -1, loc_triangle_base = -1;
-  GLuint fbo = 0, color_rb = 0, depth_value_rb = 0, triangle_rb = 0, depth_rb = 0;
+  GLuint fbo = 0, color_rb = 0, triangle_rb = 0, depth_rb = 0;
   std::vector<WorldTriangle> triangles;
+  std::vector<uint8_t> rgba;  // Readback buffer.
   int fbo_width = 0, fbo_height = 0;
   std::vector<GpuMesh> meshes;
   std::vector<GLuint> textures;
@@ -130,25 +128,21 @@ struct GlRenderer::Impl {
     if (fbo == 0) {
       glGenFramebuffers(1, &fbo);
       glGenRenderbuffers(1, &color_rb);
-      glGenRenderbuffers(1, &depth_value_rb);
       glGenRenderbuffers(1, &triangle_rb);
       glGenRenderbuffers(1, &depth_rb);
     }
     glBindRenderbuffer(GL_RENDERBUFFER, color_rb);
     glRenderbufferStorage(GL_RENDERBUFFER, GL_RGBA8, width, height);
-    glBindRenderbuffer(GL_RENDERBUFFER, depth_value_rb);
-    glRenderbufferStorage(GL_RENDERBUFFER, GL_R32F, width, height);
     glBindRenderbuffer(GL_RENDERBUFFER, triangle_rb);
     glRenderbufferStorage(GL_RENDERBUFFER, GL_R32UI, width, height);
     glBindRenderbuffer(GL_RENDERBUFFER, depth_rb);
     glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT32F, width, height);
     glBindFramebuffer(GL_FRAMEBUFFER, fbo);
     glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER, color_rb);
-    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT1, GL_RENDERBUFFER, depth_value_rb);
-    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT2, GL_RENDERBUFFER, triangle_rb);
+    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT1, GL_RENDERBUFFER, triangle_rb);
     glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, depth_rb);
-    const GLenum draw_buffers[3] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1, GL_COLOR_ATTACHMENT2};
-    glDrawBuffers(3, draw_buffers);
+    const GLenum draw_buffers[2] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1};
+    glDrawBuffers(2, draw_buffers);
     const GLenum status = glCheckFramebufferStatus(GL_FRAMEBUFFER);
     if (status != GL_FRAMEBUFFER_COMPLETE) {
       *error = "framebuffer of " + std::to_string(width) + "x" + std::to_string(height) +
@@ -353,11 +347,9 @@ bool GlRenderer::Render(const PinholeView& view, const RenderSettings& settings,
   glDisable(GL_CULL_FACE);
   glDisable(GL_BLEND);
   const float background[4] = {impl.background.x(), impl.background.y(), impl.background.z(), 1.f};
-  const float zero[4] = {0.f, 0.f, 0.f, 0.f};
   glClearBufferfv(GL_COLOR, 0, background);
-  glClearBufferfv(GL_COLOR, 1, zero);
   const GLuint no_triangle[4] = {0, 0, 0, 0};
-  glClearBufferuiv(GL_COLOR, 2, no_triangle);
+  glClearBufferuiv(GL_COLOR, 1, no_triangle);
   const float far_depth = 0.f;  // Reversed depth.
   glClearBufferfv(GL_DEPTH, 0, &far_depth);
 
@@ -393,34 +385,27 @@ bool GlRenderer::Render(const PinholeView& view, const RenderSettings& settings,
   out->height = view.height;
   const size_t num_pixels = static_cast<size_t>(view.width) * view.height;
   out->rgb.resize(num_pixels * 3);
-  out->depth.resize(num_pixels);
   out->triangle.resize(num_pixels);
   glPixelStorei(GL_PACK_ALIGNMENT, 1);
+  // RGBA is the attachment's own layout (a straight copy in Mesa; GL_RGB
+  // takes a per-pixel conversion path); drop alpha here.
+  impl.rgba.resize(num_pixels * 4);
   glReadBuffer(GL_COLOR_ATTACHMENT0);
-  glReadPixels(0, 0, view.width, view.height, GL_RGB, GL_UNSIGNED_BYTE, out->rgb.data());
+  glReadPixels(0, 0, view.width, view.height, GL_RGBA, GL_UNSIGNED_BYTE, impl.rgba.data());
+  for (size_t p = 0; p < num_pixels; ++p) {
+    out->rgb[p * 3] = impl.rgba[p * 4];
+    out->rgb[p * 3 + 1] = impl.rgba[p * 4 + 1];
+    out->rgb[p * 3 + 2] = impl.rgba[p * 4 + 2];
+  }
   glReadBuffer(GL_COLOR_ATTACHMENT1);
-  glReadPixels(0, 0, view.width, view.height, GL_RED, GL_FLOAT, out->depth.data());
-  glReadBuffer(GL_COLOR_ATTACHMENT2);
   glReadPixels(0, 0, view.width, view.height, GL_RED_INTEGER, GL_UNSIGNED_INT, out->triangle.data());
   if (!CheckGl("render", error)) return false;
   // GL rows are bottom-up; ours are top-down.
-  const size_t rgb_row = static_cast<size_t>(view.width) * 3, depth_row = view.width;
-  std::vector<uint8_t> rgb_tmp(rgb_row);
-  std::vector<float> depth_tmp(depth_row);
+  const size_t rgb_row = static_cast<size_t>(view.width) * 3, id_row = view.width;
   for (int r = 0; r < view.height / 2; ++r) {
-    uint8_t* a = &out->rgb[r * rgb_row];
-    uint8_t* b = &out->rgb[(view.height - 1 - r) * rgb_row];
-    std::memcpy(rgb_tmp.data(), a, rgb_row);
-    std::memcpy(a, b, rgb_row);
-    std::memcpy(b, rgb_tmp.data(), rgb_row);
-    float* c = &out->depth[r * depth_row];
-    float* d = &out->depth[(view.height - 1 - r) * depth_row];
-    std::memcpy(depth_tmp.data(), c, depth_row * sizeof(float));
-    std::memcpy(c, d, depth_row * sizeof(float));
-    std::memcpy(d, depth_tmp.data(), depth_row * sizeof(float));
-    uint32_t* e = &out->triangle[r * depth_row];
-    uint32_t* f = &out->triangle[(view.height - 1 - r) * depth_row];
-    std::swap_ranges(e, e + depth_row, f);
+    const int s = view.height - 1 - r;
+    std::swap_ranges(&out->rgb[r * rgb_row], &out->rgb[r * rgb_row] + rgb_row, &out->rgb[s * rgb_row]);
+    std::swap_ranges(&out->triangle[r * id_row], &out->triangle[r * id_row] + id_row, &out->triangle[s * id_row]);
   }
   return true;
 }

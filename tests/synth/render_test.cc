@@ -86,7 +86,7 @@ TEST(GlProjection, PixelRectangleLandsOnItsPixels) {
       const bool inside = col >= 8 && col < 12 && row >= 4 && row < 6;
       const size_t p = static_cast<size_t>(row) * 20 + col;
       EXPECT_EQ(buffers.rgb[p * 3], inside ? 255 : 0) << "col " << col << " row " << row;
-      EXPECT_NEAR(buffers.depth[p], inside ? z : 0.0, 1e-6) << "col " << col << " row " << row;
+      EXPECT_EQ(buffers.triangle[p] != 0, inside) << "col " << col << " row " << row;
     }
   }
 }
