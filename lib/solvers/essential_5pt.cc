@@ -1,4 +1,5 @@
 // Nister's five-point solver. See essential.h for the equations.
+#include <Eigen/Cholesky>
 #include <Eigen/LU>
 #include <algorithm>
 #include <array>
@@ -212,8 +213,17 @@ void Isolate(const Sturm& s, double lo, double hi, int n_lo, int n_hi, int depth
 int RealRoots(const double* c_in, int d, double* roots) {
   while (d > 0 && std::abs(c_in[d]) <= 1e-14 * std::abs(c_in[0])) --d;
   if (d <= 0 || c_in[d] == 0) return 0;
+  // Substitute z = scale * w with scale^d |c_d| = |c_0| so that the
+  // coefficients are balanced: Sturm sequences of polynomials whose roots
+  // are far from 1 lose real roots to cancellation otherwise.
+  double scale = 1.0;
+  if (c_in[0] != 0) scale = std::pow(std::abs(c_in[0] / c_in[d]), 1.0 / d);
+  if (!(scale > 0) || !std::isfinite(scale)) scale = 1.0;
   double c[kMaxDeg + 1];
-  for (int i = 0; i <= d; ++i) c[i] = c_in[i] / c_in[d];
+  double power = 1.0;
+  for (int i = 0; i <= d; ++i, power *= scale) c[i] = c_in[i] * power;
+  const double lead = c[d];
+  for (int i = 0; i <= d; ++i) c[i] /= lead;
   // Cauchy bound on the magnitude of the roots.
   double bound = 0;
   for (int i = 0; i < d; ++i) bound = std::max(bound, std::abs(c[i]));
@@ -223,7 +233,74 @@ int RealRoots(const double* c_in, int d, double* roots) {
   BuildSturm(c, d, &s);
   int num_roots = 0;
   Isolate(s, -bound, bound, SignChanges(s, -bound), SignChanges(s, bound), 0, roots, &num_roots);
+  // Back to z, with Newton polishing on the original polynomial.
+  for (int r = 0; r < num_roots; ++r) {
+    double z = roots[r] * scale;
+    for (int it = 0; it < 2; ++it) {
+      double f = c_in[d], df = 0;
+      for (int i = d - 1; i >= 0; --i) {
+        df = df * z + f;
+        f = f * z + c_in[i];
+      }
+      if (df == 0) break;
+      const double zn = z - f / df;
+      if (!std::isfinite(zn) || std::abs(zn - z) > 1e-6 * std::max(1.0, std::abs(z))) break;
+      z = zn;
+    }
+    roots[r] = z;
+  }
   return num_roots;
+}
+
+// Monomials of kCubicExp at (x, y, z) and their gradients.
+inline void Monomials(const Eigen::Vector3d& p, Eigen::Matrix<double, 20, 1>* m,
+                      Eigen::Matrix<double, 20, 3>* dm) {
+  double pw[3][4];
+  for (int k = 0; k < 3; ++k) {
+    pw[k][0] = 1;
+    for (int e = 1; e < 4; ++e) pw[k][e] = pw[k][e - 1] * p(k);
+  }
+  for (int i = 0; i < 20; ++i) {
+    const int* e = kCubicExp[i];
+    (*m)(i) = pw[0][e[0]] * pw[1][e[1]] * pw[2][e[2]];
+    (*dm)(i, 0) = e[0] ? e[0] * pw[0][e[0] - 1] * pw[1][e[1]] * pw[2][e[2]] : 0.0;
+    (*dm)(i, 1) = e[1] ? e[1] * pw[0][e[0]] * pw[1][e[1] - 1] * pw[2][e[2]] : 0.0;
+    (*dm)(i, 2) = e[2] ? e[2] * pw[0][e[0]] * pw[1][e[1]] * pw[2][e[2] - 1] : 0.0;
+  }
+}
+
+// Gauss-Newton on the ten cubic constraints A m(x, y, z) = 0: the hidden
+// variable elimination and the back-substitution each lose digits when B(z)
+// is ill-conditioned; two or three steps restore full precision.
+// Returns the final residual relative to |A| |m| (scale-free).
+inline double PolishRoot(const Eigen::Matrix<double, 10, 20>& A, Eigen::Vector3d* xyz) {
+  Eigen::Matrix<double, 20, 1> m;
+  Eigen::Matrix<double, 20, 3> dm;
+  Monomials(*xyz, &m, &dm);
+  Eigen::Matrix<double, 10, 1> r = A * m;
+  double cost = r.squaredNorm();
+  const double a_norm = A.norm();
+  auto relative = [&]() { return std::sqrt(cost) / (a_norm * m.norm()); };
+  for (int it = 0; it < 4; ++it) {
+    const Eigen::Matrix<double, 10, 3> J = A * dm;
+    const Eigen::Vector3d step = (J.transpose() * J).ldlt().solve(-J.transpose() * r);
+    if (!step.allFinite()) break;
+    const Eigen::Vector3d candidate = *xyz + step;
+    Eigen::Matrix<double, 20, 1> m_new;
+    Eigen::Matrix<double, 20, 3> dm_new;
+    Monomials(candidate, &m_new, &dm_new);
+    const Eigen::Matrix<double, 10, 1> r_new = A * m_new;
+    const double new_cost = r_new.squaredNorm();
+    if (!(new_cost < cost)) break;
+    *xyz = candidate;
+    m = m_new;
+    dm = dm_new;
+    r = r_new;
+    const bool converged = new_cost > 0.25 * cost;
+    cost = new_cost;
+    if (converged || step.norm() < 1e-15 * xyz->norm()) break;
+  }
+  return relative();
 }
 
 }  // namespace
@@ -328,8 +405,11 @@ int EssentialMatrix5Point(const std::vector<Eigen::Vector3d>& rays1,
     if (c02.squaredNorm() > v.squaredNorm()) v = c02;
     if (c12.squaredNorm() > v.squaredNorm()) v = c12;
     if (!(std::abs(v(2)) > 1e-12 * v.norm())) continue;
-    const double x = v(0) / v(2), y = v(1) / v(2);
-    const Eigen::Matrix<double, 9, 1> e = basis * Eigen::Vector4d(x, y, z, 1.0);
+    Eigen::Vector3d xyz(v(0) / v(2), v(1) / v(2), z);
+    // Spurious roots (from an ill-conditioned B(z) or Sturm clusters) do not
+    // satisfy the ten constraints after polishing; true ones do to ~1e-14.
+    if (PolishRoot(A, &xyz) > 1e-9) continue;
+    const Eigen::Matrix<double, 9, 1> e = basis * Eigen::Vector4d(xyz(0), xyz(1), xyz(2), 1.0);
     Eigen::Matrix3d Em;
     Em << e(0), e(1), e(2), e(3), e(4), e(5), e(6), e(7), e(8);
     const double norm = Em.norm();

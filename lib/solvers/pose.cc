@@ -434,10 +434,30 @@ int EPnP(const std::vector<Eigen::Vector3d>& rays_in_cam,
   const bool planar = extents(2) < 1e-4 * extents(0);
   const RayResiduals residuals(rays_in_cam);
   Rigid3d cam_from_world;
-  const bool ok = planar ? EPnPWithControlPoints<3>(rays_in_cam, points3D_in_world, centroid, axes,
+  bool ok = planar ? EPnPWithControlPoints<3>(rays_in_cam, points3D_in_world, centroid, axes,
                                                    extents, residuals, &cam_from_world)
                          : EPnPWithControlPoints<4>(rays_in_cam, points3D_in_world, centroid, axes,
                                                    extents, residuals, &cam_from_world);
+  // With 4 or 5 general points the EPnP kernel has dimension 4 or 2 and the
+  // linearized betas are only approximations; Gauss-Newton from them can
+  // settle in a wrong basin. The P3P solutions of the first three points,
+  // scored on all points, are exact candidates there (a deviation from the
+  // paper that makes the minimal-ish cases exact on exact data).
+  double best_cost = ok ? residuals.Cost(points3D_in_world, cam_from_world)
+                        : std::numeric_limits<double>::infinity();
+  if (!planar && n < 6) {
+    std::vector<Rigid3d> p3p;
+    P3P({rays_in_cam[0], rays_in_cam[1], rays_in_cam[2]},
+        {points3D_in_world[0], points3D_in_world[1], points3D_in_world[2]}, &p3p);
+    for (const Rigid3d& candidate : p3p) {
+      const double cost = residuals.Cost(points3D_in_world, candidate);
+      if (cost < best_cost) {
+        best_cost = cost;
+        cam_from_world = candidate;
+        ok = true;
+      }
+    }
+  }
   if (!ok) return 0;
   residuals.Refine(points3D_in_world, &cam_from_world, 5);
   if (!cam_from_world.AllFinite()) return 0;

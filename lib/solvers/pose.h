@@ -49,6 +49,9 @@ int SelectPoseByFourthPoint(const std::vector<Rigid3d>& cams_from_world,
 // from the control-point distances, Gauss-Newton on the betas, R, t by
 // Procrustes, the lowest-reprojection candidate, and a final Gauss-Newton on
 // the pose (angular residuals in the tangent plane of each ray).
+// Deviation from the paper: with 4 or 5 non-coplanar points (null space of
+// dimension 4 or 2, where the linearized betas are poor), the P3P solutions
+// of the first three points also compete on the residual of all points.
 // Reference: Lepetit, Moreno-Noguer & Fua, "EPnP: An accurate O(n) solution
 // to the PnP problem", IJCV 2009.
 // Needs N >= 4 (N >= 4 also for the planar case); returns 1 solution, or 0

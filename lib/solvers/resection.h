@@ -12,8 +12,9 @@ namespace mvg {
 // Normalized DLT: x_i ~ P [X_i; 1], 12 unknowns, two equations per point from
 // [x_i]_x P X_i = 0, with Hartley normalization of the 2D points (mean
 // distance sqrt(2)) and 3D points (mean distance sqrt(3)); P is the
-// least-squares null vector, de-normalized and scaled to ||P||_F = 1 with the
-// sign that gives positive depth to the points.
+// least-squares null vector, de-normalized and scaled to ||P||_F = 1 with
+// det(P_3x3) > 0 (the sign of P is otherwise free: the depth of a point,
+// sign(det P_3x3) (P X)_3, does not depend on it).
 // points2D_px may be pixels (COLMAP convention) or any 2D frame; P maps
 // into that frame.
 // Reference: Hartley & Zisserman, 2nd ed., algorithm 7.1.
