@@ -101,28 +101,31 @@ TEST(Triangulation, NoiseErrorGrowsSmoothlyAndMatchesOpenCV) {
     EXPECT_LT(med[m][1] / med[m][0], 3.0);
     EXPECT_LT(med[m][1], 0.1);
   }
-  // OpenCV's triangulatePoints (homogeneous DLT, unweighted rows) gives the
-  // same point on exact data and nearly the same under noise.
+  // OpenCV's triangulatePoints (homogeneous DLT with unweighted rows): the
+  // same point on exact data; under 0.5 px noise the two differ (our rows
+  // are normalized), and ours must not be less accurate (median error).
   int agreed = 0;
-  for (int i = 0; i < 500; ++i) {
-    const auto mv = RandomMultiView(rng, 2, i % 2 ? 0.0 : 0.5);
+  std::vector<double> e_ours, e_opencv;
+  for (int i = 0; i < 1000; ++i) {
+    const bool exact = i % 2;
+    const auto mv = RandomMultiView(rng, 2, exact ? 0.0 : 0.5);
     cv::Mat X_cv;
     cv::triangulatePoints(test::ToCvMat(mv.cams_from_world[0]), test::ToCvMat(mv.cams_from_world[1]),
                           std::vector<cv::Point2d>{{mv.points[0].x(), mv.points[0].y()}},
                           std::vector<cv::Point2d>{{mv.points[1].x(), mv.points[1].y()}}, X_cv);
-    const Eigen::Vector4d Xh = test::FromCv<4, 1>(X_cv);
+    const Eigen::Vector3d X_opencv = test::FromCv<4, 1>(X_cv).hnormalized();
     ASSERT_TRUE(TriangulateDlt(mv.cams_from_world, mv.points, &X));
-    // Exact data: the same point. Noisy: our rows are normalized and
-    // OpenCV's are not, so the points differ, but by less than OpenCV's own
-    // error to the truth.
-    const Eigen::Vector3d X_cv = Xh.hnormalized();
-    if (i % 2 ? RelativeError(X, X_cv) < 1e-7
-              : RelativeError(X, X_cv) <= RelativeError(X_cv, mv.point3D_in_world)) {
-      ++agreed;
+    if (exact) {
+      if (RelativeError(X, X_opencv) < 1e-7) ++agreed;
+    } else {
+      e_ours.push_back(RelativeError(X, mv.point3D_in_world));
+      e_opencv.push_back(RelativeError(X_opencv, mv.point3D_in_world));
     }
   }
-  std::printf("[info] OpenCV triangulatePoints agreement %d / 500\n", agreed);
-  EXPECT_GE(agreed, 495);
+  std::printf("[info] OpenCV triangulatePoints agreement on exact data %d / 500; 0.5 px median error ours %.5f, "
+              "OpenCV %.5f\n", agreed, test::Median(e_ours), test::Median(e_opencv));
+  EXPECT_GE(agreed, 499);
+  EXPECT_LE(test::Median(e_ours), 1.05 * test::Median(e_opencv));
 }
 
 TEST(Triangulation, OptimalCorrectionSatisfiesEpipolarConstraint) {
