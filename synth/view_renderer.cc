@@ -64,8 +64,10 @@ inline void SampleBilinear(const RenderBuffers& buffers, float x, float y, float
 // pixel when its 2x2 neighbourhood is one triangle, else the first triangle
 // of the neighbourhood that the ray actually passes through. So the depth is
 // exact (a point on the mesh) for every camera model; 0 where nothing is hit.
-inline float ExactDepth(const RenderBuffers& buffers, const std::vector<WorldTriangle>& triangles, float vx,
-                        float vy, const Eigen::Vector3d& ray_in_cam, const Eigen::Matrix3d& world_from_cam,
+// planes_in_cam[k] = (n, d) with n . X_cam = d for triangle k (this frame).
+inline float ExactDepth(const RenderBuffers& buffers, const std::vector<WorldTriangle>& triangles,
+                        const std::vector<Eigen::Vector4d>& planes_in_cam, float vx, float vy,
+                        const Eigen::Vector3d& ray_in_cam, const Eigen::Matrix3d& world_from_cam,
                         const Eigen::Vector3d& center_in_world) {
   if (std::isnan(vx)) return 0.f;
   const int w = buffers.width, h = buffers.height;
@@ -77,6 +79,18 @@ inline float ExactDepth(const RenderBuffers& buffers, const std::vector<WorldTri
                                   buffers.triangle[static_cast<size_t>(r0) * w + c1],
                                   buffers.triangle[static_cast<size_t>(r1) * w + c0],
                                   buffers.triangle[static_cast<size_t>(r1) * w + c1]};
+  const bool uniform = candidates[0] == candidates[1] && candidates[0] == candidates[2] &&
+                       candidates[0] == candidates[3] && candidates[0] == candidates[4];
+  if (uniform) {
+    // The common case, inside one triangle: its camera-frame plane alone.
+    const uint32_t id = candidates[0];
+    if (id == 0 || id > planes_in_cam.size()) return 0.f;
+    const Eigen::Vector4d& plane = planes_in_cam[id - 1];
+    const double denominator = plane.head<3>().dot(ray_in_cam);
+    if (denominator == 0) return 0.f;
+    const double s = plane.w() / denominator;
+    return s > 0 ? static_cast<float>(s * ray_in_cam.z()) : 0.f;
+  }
   const Eigen::Vector3d ray_in_world = world_from_cam * ray_in_cam;
   const auto intersect = [&](uint32_t id, bool need_inside, double* z) {
     if (id == 0 || id > triangles.size()) return false;
@@ -97,9 +111,6 @@ inline float ExactDepth(const RenderBuffers& buffers, const std::vector<WorldTri
     return true;
   };
   double z = 0;
-  const bool uniform = candidates[0] == candidates[1] && candidates[0] == candidates[2] &&
-                       candidates[0] == candidates[3] && candidates[0] == candidates[4];
-  if (uniform) return intersect(candidates[0], false, &z) ? static_cast<float>(z) : 0.f;
   for (int k = 0; k < 5; ++k) {
     if (intersect(candidates[k], true, &z)) return static_cast<float>(z);
   }
@@ -235,10 +246,21 @@ bool ViewRenderer::Render(const Rigid3d& cam_from_world, double near_z, double f
   const Eigen::Vector3d center_in_world = cam_from_world.OriginOfBInA();
   const double fx = camera_.FocalLengthX(), fy = camera_.FocalLengthY();
   const double cx = camera_.PrincipalPointX(), cy = camera_.PrincipalPointY();
+  // Every triangle's plane in this camera: n_cam = R n_world,
+  // d_cam = d_world + n_cam . t, so that n_cam . X_cam = d_cam.
+  const Eigen::Matrix3d cam_from_world_rotation = cam_from_world.rotation.toRotationMatrix();
+  planes_in_cam_.resize(triangles.size());
+  ParallelRows(static_cast<int>(triangles.size()), options_.threads, [&](int begin, int end) {
+    for (int k = begin; k < end; ++k) {
+      const Eigen::Vector3d n = cam_from_world_rotation * triangles[k].normal;
+      planes_in_cam_[k] << n, triangles[k].d + n.dot(cam_from_world.translation);
+    }
+  });
   const auto pixel_depth = [&](int col, int row, size_t p) {
     const Eigen::Vector3d ray = distorted_ ? Eigen::Vector3d(center_u_[p], center_v_[p], 1.0)
                                            : Eigen::Vector3d((col + 0.5 - cx) / fx, (row + 0.5 - cy) / fy, 1.0);
-    return ExactDepth(buffers_, triangles, center_x_[p], center_y_[p], ray, world_from_cam, center_in_world);
+    return ExactDepth(buffers_, triangles, planes_in_cam_, center_x_[p], center_y_[p], ray, world_from_cam,
+                      center_in_world);
   };
   if (!distorted_ && s == 1) {
     image->rgb = buffers_.rgb;

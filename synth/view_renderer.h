@@ -74,6 +74,7 @@ class ViewRenderer {
   // Distorted cameras: the normalized ray (u, v, 1) of every pixel centre.
   std::vector<float> center_u_, center_v_;
   RenderBuffers buffers_;
+  std::vector<Eigen::Vector4d> planes_in_cam_;  // Per triangle, this frame's (n, d).
 };
 
 // Gaussian blur (sigma in pixels, 0: none) then additive Gaussian noise (sigma
