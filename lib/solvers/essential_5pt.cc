@@ -282,6 +282,7 @@ inline double PolishRoot(const Eigen::Matrix<double, 10, 20>& A, Eigen::Vector3d
   const double a_norm = A.norm();
   auto relative = [&]() { return std::sqrt(cost) / (a_norm * m.norm()); };
   for (int it = 0; it < 4; ++it) {
+    if (relative() < 1e-15) break;  // already at rounding level
     const Eigen::Matrix<double, 10, 3> J = A * dm;
     const Eigen::Vector3d step = (J.transpose() * J).ldlt().solve(-J.transpose() * r);
     if (!step.allFinite()) break;
@@ -363,11 +364,41 @@ int EssentialMatrix5Point(const std::vector<Eigen::Vector3d>& rays1,
     }
   }
 
-  // Gauss-Jordan: [I | G] with G = A_left^-1 A_right.
-  const Eigen::PartialPivLU<Eigen::Matrix<double, 10, 10>> lu(A.leftCols<10>());
-  const double rcond = lu.rcond();
-  if (!(rcond > 1e-14)) return 0;
-  const Eigen::Matrix<double, 10, 10> G = lu.solve(A.rightCols<10>());
+  // Gauss-Jordan with partial pivoting to [I | G] (hand-written: Eigen's LU
+  // solve with 10 right-hand sides goes through its blocked GEMM paths and
+  // cost a quarter of the solver).
+  Eigen::Matrix<double, 10, 10> G;
+  {
+    double M[10][20];
+    for (int r = 0; r < 10; ++r) {
+      for (int c = 0; c < 20; ++c) M[r][c] = A(r, c);
+    }
+    const double scale = A.leftCols<10>().cwiseAbs().maxCoeff();
+    if (!(scale > 0) || !std::isfinite(scale)) return 0;
+    for (int c = 0; c < 10; ++c) {
+      int pivot = c;
+      for (int r = c + 1; r < 10; ++r) {
+        if (std::abs(M[r][c]) > std::abs(M[pivot][c])) pivot = r;
+      }
+      if (!(std::abs(M[pivot][c]) > 1e-13 * scale)) return 0;
+      if (pivot != c) {
+        for (int k = c; k < 20; ++k) std::swap(M[c][k], M[pivot][k]);
+      }
+      const double inv = 1.0 / M[c][c];
+      for (int k = c + 1; k < 20; ++k) M[c][k] *= inv;
+      M[c][c] = 1.0;
+      for (int r = 0; r < 10; ++r) {
+        if (r == c) continue;
+        const double f = M[r][c];
+        if (f == 0) continue;
+        for (int k = c + 1; k < 20; ++k) M[r][k] -= f * M[c][k];
+        M[r][c] = 0.0;
+      }
+    }
+    for (int r = 0; r < 10; ++r) {
+      for (int c = 0; c < 10; ++c) G(r, c) = M[r][10 + c];
+    }
+  }
 
   // Row r reads mono_r + x (G0 z^2 + G1 z + G2) + y (G3 z^2 + G4 z + G5)
   // + (G6 z^3 + G7 z^2 + G8 z + G9) = 0.

@@ -366,20 +366,24 @@ bool EPnPWithControlPoints(const std::vector<Eigen::Vector3d>& rays,
         for (int k = 1; k < N; ++k) beta(k) = prod(k) / b1;
       }
     }
-    // Gauss-Newton on the N betas: sum_pairs (|sum beta_k dv_k|^2 - rho)^2.
-    for (int it = 0; it < 10; ++it) {
-      Eigen::Matrix<double, kPairs, kMaxN> J = Eigen::Matrix<double, kPairs, kMaxN>::Zero();
-      Eigen::Matrix<double, kPairs, 1> r;
+    // Gauss-Newton on the N betas: sum_pairs (|sum beta_k dv_k|^2 - rho)^2
+    // (fixed-size normal equations; beta_k = 0 for k >= N).
+    for (int it = 0; it < 8; ++it) {
+      Eigen::Matrix<double, kMaxN, kMaxN> JtJ = Eigen::Matrix<double, kMaxN, kMaxN>::Zero();
+      Eigen::Matrix<double, kMaxN, 1> Jtr = Eigen::Matrix<double, kMaxN, 1>::Zero();
       for (int pair = 0; pair < kPairs; ++pair) {
-        const Eigen::Vector3d diff = dv[pair].leftCols(N) * beta.head(N);
-        r(pair) = diff.squaredNorm() - rho(pair);
-        for (int k = 0; k < N; ++k) J(pair, k) = 2 * diff.dot(dv[pair].col(k));
+        const Eigen::Vector3d diff = dv[pair] * beta;
+        const double r = diff.squaredNorm() - rho(pair);
+        Eigen::Matrix<double, kMaxN, 1> J = Eigen::Matrix<double, kMaxN, 1>::Zero();
+        for (int k = 0; k < N; ++k) J(k) = 2 * diff.dot(dv[pair].col(k));
+        JtJ += J * J.transpose();
+        Jtr += J * r;
       }
-      const Eigen::MatrixXd Jn = J.leftCols(N);
-      const Eigen::VectorXd step = Jn.colPivHouseholderQr().solve(-r);
+      for (int k = N; k < kMaxN; ++k) JtJ(k, k) = 1;  // inactive betas stay 0
+      const Eigen::Matrix<double, kMaxN, 1> step = JtJ.ldlt().solve(-Jtr);
       if (!AllFinite(step)) break;
-      beta.head(N) += step;
-      if (step.norm() < 1e-15 * beta.head(N).norm()) break;
+      beta += step;
+      if (step.norm() < 1e-13 * beta.norm()) break;
     }
     // Camera-frame control points and points.
     const Eigen::Matrix<double, kU, 1> cc = V.leftCols(N) * beta.head(N);
@@ -400,6 +404,8 @@ bool EPnPWithControlPoints(const std::vector<Eigen::Vector3d>& rays,
       *cam_from_world = candidate;
       found = true;
     }
+    // An exact fit (noise-free data, 1-dimensional kernel) cannot improve.
+    if (best_cost < 1e-24 * n) break;
   }
   return found;
 }

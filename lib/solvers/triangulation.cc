@@ -1,7 +1,6 @@
 #include "lib/solvers/triangulation.h"
 
 #include <Eigen/Cholesky>
-#include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <cmath>
 
@@ -14,17 +13,31 @@ using solvers_internal::AllFinite;
 
 namespace {
 
-// Smallest-eigenvalue eigenvector of the symmetric 4x4 A^T A; the homogeneous
-// point is rejected when it is at infinity to within precision.
+// Smallest-eigenvalue eigenvector of the symmetric 4x4 A^T A, the
+// homogeneous DLT point. Instead of a full eigen-decomposition: the
+// inhomogeneous solution (X4 = 1) of the normal equations as the start, then
+// two steps of inverse iteration with (A^T A + mu I), which converge to the
+// same eigenvector (a shift changes eigenvalues, not eigenvectors) at the
+// rate (l1 + mu) / (l2 + mu), i.e. immediately for a well-posed point.
+// Rejected when the 3x3 block is (nearly) singular: parallel rays, a point at
+// infinity, or coincident camera centres, where the point is undetermined.
 bool PointFromNormalMatrix(const Eigen::Matrix4d& AtA, Eigen::Vector3d* point3D) {
   if (!AllFinite(AtA)) return false;
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> eig(AtA);
-  if (eig.info() != Eigen::Success) return false;
-  const Eigen::Vector4d X = eig.eigenvectors().col(0);
-  // The second-smallest eigenvalue must be well above zero, otherwise the
-  // rays are parallel (or coincide) and the point is not determined.
-  const Eigen::Vector4d ev = eig.eigenvalues();
-  if (!(ev(1) > 1e-14 * ev(3))) return false;
+  const Eigen::Matrix3d B = AtA.topLeftCorner<3, 3>();
+  const double tr = B.trace();
+  const double det = B.determinant();
+  if (!(tr > 0) || !(det > 1e-14 * tr * tr * tr)) return false;
+  Eigen::Vector4d X;
+  X.head<3>() = B.inverse() * -AtA.topRightCorner<3, 1>();
+  X(3) = 1.0;
+  X.normalize();
+  const Eigen::LDLT<Eigen::Matrix4d> ldlt(AtA + Eigen::Matrix4d::Identity() * (1e-12 * AtA.trace()));
+  for (int it = 0; it < 2; ++it) {
+    const Eigen::Vector4d next = ldlt.solve(X);
+    const double n = next.norm();
+    if (!(n > 0) || !std::isfinite(n)) break;
+    X = next / n;
+  }
   if (!(std::abs(X(3)) > 1e-12)) return false;
   const Eigen::Vector3d p = X.head<3>() / X(3);
   if (!AllFinite(p)) return false;
@@ -68,8 +81,10 @@ bool TriangulateMidpoint(const std::vector<Eigen::Matrix3x4d>& cams_from_world,
   }
   if (!AllFinite(A) || !AllFinite(b)) return false;
   // Parallel rays make A singular along the common direction.
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(A);
-  if (!(eig.eigenvalues()(0) > 1e-12 * eig.eigenvalues()(2))) return false;
+  // det A ~ (smallest eigenvalue) * tr^2; for two views det A = 2 sin^2 of
+  // the angle between the rays.
+  const double tr = A.trace();
+  if (!(A.determinant() > 1e-12 * tr * tr * tr)) return false;
   const Eigen::Vector3d X = A.ldlt().solve(b);
   if (!AllFinite(X)) return false;
   *point3D_in_world = X;
