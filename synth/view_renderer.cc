@@ -71,9 +71,10 @@ inline float ExactDepth(const RenderBuffers& buffers, const std::vector<WorldTri
                         const Eigen::Vector3d& center_in_world) {
   if (std::isnan(vx)) return 0.f;
   const int w = buffers.width, h = buffers.height;
-  const int col = std::clamp(static_cast<int>(vx), 0, w - 1), row = std::clamp(static_cast<int>(vy), 0, h - 1);
-  const int c0 = std::clamp(static_cast<int>(std::floor(vx - 0.5f)), 0, w - 1), c1 = std::min(c0 + 1, w - 1);
-  const int r0 = std::clamp(static_cast<int>(std::floor(vy - 0.5f)), 0, h - 1), r1 = std::min(r0 + 1, h - 1);
+  // vx, vy >= 0 here, so truncation is floor; the +1 shift keeps it so at -0.5.
+  const int col = std::min(static_cast<int>(vx), w - 1), row = std::min(static_cast<int>(vy), h - 1);
+  const int c0 = std::clamp(static_cast<int>(vx + 0.5f) - 1, 0, w - 1), c1 = std::min(c0 + 1, w - 1);
+  const int r0 = std::clamp(static_cast<int>(vy + 0.5f) - 1, 0, h - 1), r1 = std::min(r0 + 1, h - 1);
   const uint32_t candidates[5] = {buffers.triangle[static_cast<size_t>(row) * w + col],
                                   buffers.triangle[static_cast<size_t>(r0) * w + c0],
                                   buffers.triangle[static_cast<size_t>(r0) * w + c1],
@@ -246,6 +247,7 @@ bool ViewRenderer::Render(const Rigid3d& cam_from_world, double near_z, double f
   const Eigen::Vector3d center_in_world = cam_from_world.OriginOfBInA();
   const double fx = camera_.FocalLengthX(), fy = camera_.FocalLengthY();
   const double cx = camera_.PrincipalPointX(), cy = camera_.PrincipalPointY();
+  const double inv_fx = 1 / fx, inv_fy = 1 / fy;
   // Every triangle's plane in this camera: n_cam = R n_world,
   // d_cam = d_world + n_cam . t, so that n_cam . X_cam = d_cam.
   const Eigen::Matrix3d cam_from_world_rotation = cam_from_world.rotation.toRotationMatrix();
@@ -258,7 +260,7 @@ bool ViewRenderer::Render(const Rigid3d& cam_from_world, double near_z, double f
   });
   const auto pixel_depth = [&](int col, int row, size_t p) {
     const Eigen::Vector3d ray = distorted_ ? Eigen::Vector3d(center_u_[p], center_v_[p], 1.0)
-                                           : Eigen::Vector3d((col + 0.5 - cx) / fx, (row + 0.5 - cy) / fy, 1.0);
+                                           : Eigen::Vector3d((col + 0.5 - cx) * inv_fx, (row + 0.5 - cy) * inv_fy, 1.0);
     return ExactDepth(buffers_, triangles, planes_in_cam_, center_x_[p], center_y_[p], ray, world_from_cam,
                       center_in_world);
   };
