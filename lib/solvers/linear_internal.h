@@ -9,6 +9,7 @@
 #include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <vector>
 
 namespace mvg::solvers_internal {
@@ -84,19 +85,53 @@ class RowQR {
 
 // For a system with fewer rows than columns given as its transpose At
 // (Cols x Rows, one equation per column), an orthonormal basis of the null
-// space (Cols x (Cols - Rows)) from column-pivoted Householder QR of At.
-// Returns false if At does not have full column rank to within
-// kRankTolerance, or is not finite.
+// space (Cols x (Cols - Rows)): Householder QR of At, then the trailing
+// columns of Q = H_0 ... H_{Rows-1} applied to unit vectors. Hand-written on
+// fixed arrays (Eigen's Householder paths are generic-size and several times
+// slower at 9 x 8). Returns false if a diagonal entry of R falls below
+// kRankTolerance relative to the largest (rank deficiency), or non-finite.
 template <int Cols, int Rows>
 inline bool NullSpaceOfTransposed(const Eigen::Matrix<double, Cols, Rows>& At,
                                   Eigen::Matrix<double, Cols, Cols - Rows>* basis) {
+  static_assert(Rows < Cols, "needs fewer equations than unknowns");
   if (!AllFinite(At)) return false;
-  Eigen::ColPivHouseholderQR<Eigen::Matrix<double, Cols, Rows>> qr(At);
-  const auto& R = qr.matrixQR();
-  const double r0 = std::abs(R(0, 0));
-  if (!(r0 > 0) || std::abs(R(Rows - 1, Rows - 1)) < kRankTolerance * r0) return false;
-  Eigen::Matrix<double, Cols, Cols> Q = qr.householderQ();
-  *basis = Q.template rightCols<Cols - Rows>();
+  double a[Rows][Cols];  // a[j] is column j of At
+  for (int j = 0; j < Rows; ++j) {
+    for (int i = 0; i < Cols; ++i) a[j][i] = At(i, j);
+  }
+  double beta[Rows];
+  double rmax = 0, rmin = std::numeric_limits<double>::infinity();
+  for (int j = 0; j < Rows; ++j) {
+    double norm2 = 0;
+    for (int i = j; i < Cols; ++i) norm2 += a[j][i] * a[j][i];
+    const double norm = std::sqrt(norm2);
+    const double alpha = a[j][j] > 0 ? -norm : norm;
+    rmax = std::max(rmax, norm);
+    rmin = std::min(rmin, norm);
+    if (!(norm > 0)) return false;
+    // v = x - alpha e_j stored in place of x; H = I - beta v v^T.
+    a[j][j] -= alpha;
+    const double vv = norm2 - 2 * alpha * (a[j][j] + alpha) + alpha * alpha;
+    beta[j] = 2.0 / vv;
+    for (int k = j + 1; k < Rows; ++k) {
+      double dot = 0;
+      for (int i = j; i < Cols; ++i) dot += a[j][i] * a[k][i];
+      dot *= beta[j];
+      for (int i = j; i < Cols; ++i) a[k][i] -= dot * a[j][i];
+    }
+  }
+  if (!(rmin > kRankTolerance * rmax)) return false;
+  for (int c = 0; c < Cols - Rows; ++c) {
+    double q[Cols] = {};
+    q[Rows + c] = 1.0;
+    for (int j = Rows - 1; j >= 0; --j) {
+      double dot = 0;
+      for (int i = j; i < Cols; ++i) dot += a[j][i] * q[i];
+      dot *= beta[j];
+      for (int i = j; i < Cols; ++i) q[i] -= dot * a[j][i];
+    }
+    for (int i = 0; i < Cols; ++i) (*basis)(i, c) = q[i];
+  }
   return true;
 }
 

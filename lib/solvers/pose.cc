@@ -301,12 +301,37 @@ bool EPnPWithControlPoints(const std::vector<Eigen::Vector3d>& rays,
     }
     MtM += r1.transpose() * r1 + r2.transpose() * r2;
   }
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, kU, kU>> eig(MtM);
-  if (eig.info() != Eigen::Success) return false;
   constexpr int kMaxN = K == 4 ? 4 : 3;
-  // Null-space vectors v_1..v_N, smallest eigenvalues first.
+  // Null-space vectors v_1..v_N, smallest eigenvalues first. A full 12 x 12
+  // eigen-decomposition was 60% of the solver; only the kMaxN smallest
+  // eigenvectors are needed, so: subspace (block inverse) iteration with a
+  // tiny shift, which converges at (l_k + mu) / (l_{kMaxN+1} + mu) per step,
+  // at once for the exact-data kernel, then Rayleigh-Ritz to order them.
+  // Inaccuracy in the higher vectors only affects the initial betas, which
+  // are refined below, and the pose is refined at the end.
+  if (!AllFinite(MtM)) return false;
+  const double shift = 1e-12 * MtM.trace();
+  const Eigen::LDLT<Eigen::Matrix<double, kU, kU>> ldlt(MtM + shift * Eigen::Matrix<double, kU, kU>::Identity());
   Eigen::Matrix<double, kU, kMaxN> V;
-  for (int k = 0; k < kMaxN; ++k) V.col(k) = eig.eigenvectors().col(k);
+  for (int r = 0; r < kU; ++r) {
+    for (int k = 0; k < kMaxN; ++k) V(r, k) = std::cos(1.0 + 0.7 * r + 2.3 * k * r + k);  // fixed, generic
+  }
+  for (int it = 0; it < 4; ++it) {
+    V = ldlt.solve(V);
+    // Modified Gram-Schmidt.
+    for (int k = 0; k < kMaxN; ++k) {
+      for (int l = 0; l < k; ++l) V.col(k) -= V.col(l).dot(V.col(k)) * V.col(l);
+      const double norm = V.col(k).norm();
+      if (!(norm > 0) || !std::isfinite(norm)) return false;
+      V.col(k) /= norm;
+    }
+  }
+  {
+    const Eigen::Matrix<double, kMaxN, kMaxN> T = V.transpose() * MtM * V;
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, kMaxN, kMaxN>> ritz(T);
+    if (ritz.info() != Eigen::Success) return false;
+    V = V * ritz.eigenvectors();
+  }
   // Distances between control points, and L: |sum_k beta_k dv_k|^2 as a
   // linear function of the products beta_k beta_l (k <= l).
   constexpr int kProducts = kMaxN * (kMaxN + 1) / 2;
