@@ -88,6 +88,7 @@ struct GpuMesh {
   GLuint vao = 0, vbo = 0, ebo = 0;
   GLsizei num_indices = 0;
   uint32_t triangle_base = 0;
+  float size = 0;  // Bounding-box diagonal.
   bool has_uvs = false, has_colors = false;
   Eigen::Vector4f base_color_factor = Eigen::Vector4f::Ones();
   int texture = -1;
@@ -278,6 +279,9 @@ bool GlRenderer::Upload(const Scene& scene, std::string* error) {
   for (const Mesh& mesh : scene.meshes) {
     if (mesh.indices.empty()) continue;
     GpuMesh gpu;
+    Eigen::AlignedBox3f box;
+    for (const Eigen::Vector3f& p : mesh.positions_in_world) box.extend(p);
+    gpu.size = box.diagonal().norm();
     gpu.triangle_base = static_cast<uint32_t>(impl.triangles.size());
     for (size_t t = 0; t + 2 < mesh.indices.size(); t += 3) {
       WorldTriangle triangle;
@@ -323,6 +327,12 @@ bool GlRenderer::Upload(const Scene& scene, std::string* error) {
     impl.meshes.push_back(gpu);
     if (!CheckGl("mesh upload", error)) return false;
   }
+  // Small meshes first: objects usually stand in front of the big ground and
+  // walls, so the depth test then rejects most of those hidden fragments
+  // before shading (less overdraw on llvmpipe). Triangle ids do not depend on
+  // the order, and the order is fixed, so images stay deterministic.
+  std::stable_sort(impl.meshes.begin(), impl.meshes.end(),
+                   [](const GpuMesh& a, const GpuMesh& b) { return a.size < b.size; });
   return true;
 }
 
