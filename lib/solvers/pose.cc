@@ -294,12 +294,20 @@ bool EPnPWithControlPoints(const std::vector<Eigen::Vector3d>& rays,
     }
     a(0) = 1 - sum;
     alphas[i] = a;
-    Eigen::Matrix<double, 1, kU> r1, r2;
+    double r1[kU], r2[kU];
     for (int j = 0; j < K; ++j) {
-      r1.template segment<3>(3 * j) = a(j) * residuals.b1[i].transpose();
-      r2.template segment<3>(3 * j) = a(j) * residuals.b2[i].transpose();
+      for (int c = 0; c < 3; ++c) {
+        r1[3 * j + c] = a(j) * residuals.b1[i](c);
+        r2[3 * j + c] = a(j) * residuals.b2[i](c);
+      }
     }
-    MtM += r1.transpose() * r1 + r2.transpose() * r2;
+    // Upper triangle only; mirrored below.
+    for (int u = 0; u < kU; ++u) {
+      for (int v = u; v < kU; ++v) MtM(u, v) += r1[u] * r1[v] + r2[u] * r2[v];
+    }
+  }
+  for (int u = 0; u < kU; ++u) {
+    for (int v = 0; v < u; ++v) MtM(u, v) = MtM(v, u);
   }
   constexpr int kMaxN = K == 4 ? 4 : 3;
   // Null-space vectors v_1..v_N, smallest eigenvalues first. A full 12 x 12
@@ -311,13 +319,43 @@ bool EPnPWithControlPoints(const std::vector<Eigen::Vector3d>& rays,
   // are refined below, and the pose is refined at the end.
   if (!AllFinite(MtM)) return false;
   const double shift = 1e-12 * MtM.trace();
-  const Eigen::LDLT<Eigen::Matrix<double, kU, kU>> ldlt(MtM + shift * Eigen::Matrix<double, kU, kU>::Identity());
-  Eigen::Matrix<double, kU, kMaxN> V;
-  for (int r = 0; r < kU; ++r) {
-    for (int k = 0; k < kMaxN; ++k) V(r, k) = std::cos(1.0 + 0.7 * r + 2.3 * k * r + k);  // fixed, generic
+  // Cholesky L L^T of MtM + shift I, hand-written (Eigen's solve with a
+  // matrix right-hand side takes its blocked GEMM/TRSM paths at this size).
+  double chol[kU][kU];
+  for (int c = 0; c < kU; ++c) {
+    double d = MtM(c, c) + shift;
+    for (int k = 0; k < c; ++k) d -= chol[c][k] * chol[c][k];
+    if (!(d > 0)) return false;
+    chol[c][c] = std::sqrt(d);
+    const double inv = 1.0 / chol[c][c];
+    for (int r = c + 1; r < kU; ++r) {
+      double v = MtM(r, c);
+      for (int k = 0; k < c; ++k) v -= chol[r][k] * chol[c][k];
+      chol[r][c] = v * inv;
+    }
   }
+  static const Eigen::Matrix<double, kU, kMaxN> kStart = [] {
+    Eigen::Matrix<double, kU, kMaxN> start;
+    for (int r = 0; r < kU; ++r) {
+      for (int k = 0; k < kMaxN; ++k) start(r, k) = std::cos(1.0 + 0.7 * r + 2.3 * k * r + k);  // fixed, generic
+    }
+    return start;
+  }();
+  Eigen::Matrix<double, kU, kMaxN> V = kStart;
   for (int it = 0; it < 4; ++it) {
-    V = ldlt.solve(V);
+    for (int k = 0; k < kMaxN; ++k) {
+      double y[kU];
+      for (int r = 0; r < kU; ++r) {
+        double v = V(r, k);
+        for (int q = 0; q < r; ++q) v -= chol[r][q] * y[q];
+        y[r] = v / chol[r][r];
+      }
+      for (int r = kU - 1; r >= 0; --r) {
+        double v = y[r];
+        for (int q = r + 1; q < kU; ++q) v -= chol[q][r] * V(q, k);
+        V(r, k) = v / chol[r][r];
+      }
+    }
     // Modified Gram-Schmidt.
     for (int k = 0; k < kMaxN; ++k) {
       for (int l = 0; l < k; ++l) V.col(k) -= V.col(l).dot(V.col(k)) * V.col(l);
