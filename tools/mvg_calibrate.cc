@@ -261,7 +261,7 @@ int Main(int argc, char** argv) {
                                           "per-view RMS and target poses, rejected corners, skipped views");
   app.add_option("--plots", plots_dir, "Folder for residuals.png and distortion.png (created if missing)");
   app.add_option("--camera-id", camera_id, "CAMERA_ID written to cameras.txt (default: 1)")->check(CLI::PositiveNumber);
-  app.add_flag("--fix-aspect-ratio", options.fix_aspect_ratio, "Keep fy / fx at its initial value (two-focal models)");
+  app.add_flag("--fix-aspect-ratio", options.fix_aspect_ratio, "Square pixels: fy = fx (two-focal models)");
   app.add_flag("--zero-tangential", options.zero_tangential, "Fix p1 = p2 = 0 (OPENCV, FULL_OPENCV)");
   app.add_flag("--fix-principal-point", options.fix_principal_point, "Fix cx, cy at the image centre");
   app.add_option("--outlier-threshold", options.outlier_threshold_px,

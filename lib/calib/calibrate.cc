@@ -18,6 +18,7 @@ namespace {
 //   cam_from_target translation [3],
 //   camera params in the model's COLMAP order [Model::kNumParams].
 // With aspect > 0, fy is taken as aspect * fx (params[1] is held constant).
+// (Only aspect 1, square pixels, is used today.)
 template <typename Model>
 struct TargetReprojectionCost {
   TargetReprojectionCost(const Eigen::Vector2d& observed_px, const Eigen::Vector3d& point_in_target,
@@ -59,7 +60,7 @@ bool IsPlanar(const std::vector<CalibrationView>& views) {
 Camera CameraFromK(const CalibrationOptions& options, const Eigen::Matrix3d& K) {
   Camera camera = Camera::CreateDefault(1, options.model_id, 0.5 * (K(0, 0) + K(1, 1)),
                                         options.width, options.height);
-  if (camera.NumFocalParams() == 2) {
+  if (camera.NumFocalParams() == 2 && !options.fix_aspect_ratio) {
     camera.params[0] = K(0, 0);
     camera.params[1] = K(1, 1);
   }
@@ -109,7 +110,7 @@ Refinement Refine(const std::vector<CalibrationView>& views, const std::vector<s
   ceres::Problem problem(problem_options);
   ceres::EigenQuaternionManifold quaternion_manifold;
   const int nf = camera->NumFocalParams();
-  const double aspect = options.fix_aspect_ratio && nf == 2 ? camera->params[1] / camera->params[0] : 0;
+  const double aspect = options.fix_aspect_ratio && nf == 2 ? 1.0 : 0.0;
   double* params = camera->params.data();
   size_t num_residuals = 0;
   for (size_t v = 0; v < views.size(); ++v) {
@@ -160,7 +161,7 @@ Refinement Refine(const std::vector<CalibrationView>& views, const std::vector<s
       Eigen::MatrixXd cov(n, n);
       covariance.GetCovarianceBlock(params, params, cov.data());
       // Ceres assumes unit-variance residuals; scale by the estimated variance.
-      const int dof = static_cast<int>(num_residuals) - problem.NumEffectiveParameters();
+      const int dof = static_cast<int>(num_residuals) - summary.num_effective_parameters;
       const double variance = dof > 0 ? 2 * summary.final_cost / dof : 0;
       for (int i = 0; i < n; ++i) refinement.stddevs[i] = std::sqrt(std::max(0.0, cov(i, i) * variance));
       if (aspect > 0) refinement.stddevs[1] = aspect * refinement.stddevs[0];
@@ -331,7 +332,8 @@ CalibrationResult Calibrate(const std::vector<CalibrationView>& views, const Cal
     }
     ComputeResiduals(views, camera, cams_from_target, &result);
     if (last) break;
-    // Reject corners far beyond the inlier noise level.
+    // Reject corners far beyond the inlier noise level, and take back
+    // corners rejected earlier that fit the improved model.
     std::vector<double> norms;
     for (size_t v = 0; v < views.size(); ++v) {
       for (size_t k = 0; k < views[v].points2D_px.size(); ++k) {
@@ -346,9 +348,9 @@ CalibrationResult Calibrate(const std::vector<CalibrationView>& views, const Cal
     bool changed = false;
     for (size_t v = 0; v < views.size(); ++v) {
       for (size_t k = 0; k < views[v].points2D_px.size(); ++k) {
-        const double norm = result.residuals_px[v][k].norm();
-        if (result.inlier_masks[v][k] && !(norm <= threshold)) {
-          result.inlier_masks[v][k] = 0;
+        const char inlier = result.residuals_px[v][k].norm() <= threshold;
+        if (inlier != result.inlier_masks[v][k]) {
+          result.inlier_masks[v][k] = inlier;
           changed = true;
         }
       }
@@ -380,17 +382,33 @@ CalibrationResult Calibrate(const std::vector<CalibrationView>& views, const Cal
   return result;
 }
 
-double MaxProjectionDifferencePx(const Camera& a, const Camera& b, double step_px) {
-  double max_difference = 0;
+double MaxProjectionDifferencePx(const Camera& a, const Camera& b, double step_px, bool fit_rotation) {
+  std::vector<Eigen::Vector2d> grid;
   for (double y = 0;; y = std::min<double>(y + step_px, a.height)) {
     for (double x = 0;; x = std::min<double>(x + step_px, a.width)) {
-      const Eigen::Vector2d xy(x, y);
-      const auto projected = b.ImgFromCam(a.CamFromImg(xy));
-      max_difference = std::max(max_difference, projected ? (*projected - xy).norm()
-                                                          : std::numeric_limits<double>::infinity());
+      grid.emplace_back(x, y);
       if (x >= a.width) break;
     }
     if (y >= a.height) break;
+  }
+  return MaxProjectionDifferencePx(a, b, grid, fit_rotation);
+}
+
+double MaxProjectionDifferencePx(const Camera& a, const Camera& b, const std::vector<Eigen::Vector2d>& grid,
+                                 bool fit_rotation) {
+  Eigen::Matrix3d b_from_a = Eigen::Matrix3d::Identity();
+  if (fit_rotation) {
+    Eigen::Matrix3d correlation = Eigen::Matrix3d::Zero();
+    for (const Eigen::Vector2d& xy : grid) {
+      correlation += b.CamFromImg(xy).normalized() * a.CamFromImg(xy).normalized().transpose();
+    }
+    b_from_a = ProjectToRotation(correlation);
+  }
+  double max_difference = 0;
+  for (const Eigen::Vector2d& xy : grid) {
+    const auto projected = b.ImgFromCam(b_from_a * a.CamFromImg(xy));
+    max_difference = std::max(max_difference, projected ? (*projected - xy).norm()
+                                                        : std::numeric_limits<double>::infinity());
   }
   return max_difference;
 }

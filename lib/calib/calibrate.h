@@ -28,10 +28,11 @@ struct CalibrationOptions {
   CameraModelId model_id = CameraModelId::kOpenCV;
   uint64_t width = 0;
   uint64_t height = 0;
-  bool fix_aspect_ratio = false;     // fy = fx * (initial fy / fx), for two-focal models.
+  bool fix_aspect_ratio = false;     // Square pixels: fy = fx, for two-focal models.
   bool zero_tangential = false;      // p1 = p2 = 0 (OPENCV, FULL_OPENCV).
   bool fix_principal_point = false;  // cx, cy at the image centre.
-  // A corner whose residual exceeds this is rejected; 0 picks it from the
+  // A corner whose residual exceeds this is rejected (and taken back in a
+  // later round if it fits the refined model); 0 picks it from the
   // data: max(min_outlier_threshold_px, 5 sigma), sigma robustly estimated
   // from the median residual (Rayleigh: median = 1.1774 sigma).
   double outlier_threshold_px = 0;
@@ -76,7 +77,17 @@ CalibrationResult Calibrate(const std::vector<CalibrationView>& views,
 
 // Largest pixel distance between the two cameras' projections of the rays of
 // camera a over a grid covering a's image (step_px apart, edges included):
-// for each pixel x, | ImgFromCam_b(CamFromImg_a(x)) - x |.
-double MaxProjectionDifferencePx(const Camera& a, const Camera& b, double step_px = 16);
+// for each pixel x, | ImgFromCam_b(R * CamFromImg_a(x)) - x |, with R the
+// identity (fit_rotation = false) or, as mrcal compares intrinsics, the
+// rotation that best aligns b's rays with a's (Kabsch on the unit rays of
+// the same grid): a small rotation of the camera frame is unobservable from
+// intrinsics alone and trades off with the principal point, so two equally
+// good calibrations differ by one.
+// Reference: mrcal documentation, "Differencing intrinsics".
+double MaxProjectionDifferencePx(const Camera& a, const Camera& b, double step_px = 16,
+                                 bool fit_rotation = false);
+// The same over the given pixels of camera a (e.g. where the target was seen).
+double MaxProjectionDifferencePx(const Camera& a, const Camera& b, const std::vector<Eigen::Vector2d>& pixels,
+                                 bool fit_rotation);
 
 }  // namespace mvg

@@ -10,7 +10,8 @@
 namespace mvg {
 
 // Finds the board's inner corners with cv::findChessboardCornersSB (falling
-// back to cv::findChessboardCorners + cornerSubPix), and returns them in
+// back to cv::findChessboardCorners), refines them with cv::cornerSubPix in a
+// window a third of the smallest square spacing, and returns them in
 // ChessboardSpec::CornerPoints() order, converted from OpenCV's pixel centres
 // (first pixel at (0, 0)) to COLMAP's (first pixel at (0.5, 0.5)).
 // The order is made stable across views: of the two orders OpenCV may give a

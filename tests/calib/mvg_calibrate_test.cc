@@ -4,6 +4,7 @@
 
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "lib/io/colmap_model.h"
 #include "tests/calib/synthetic_board.h"
@@ -13,7 +14,7 @@ namespace {
 
 using test::RunCommand;
 
-const ChessboardSpec kBoard{9, 6, 0.04};
+const ChessboardSpec kBoard{12, 9, 0.025};
 
 std::string Calibrate() { return test::ToolPath("calibrate"); }
 
@@ -27,70 +28,143 @@ Camera ReadCamera(const std::string& path) {
 // Drops the first line (the "written by" comment naming the command line).
 std::string WithoutFirstLine(const std::string& text) { return text.substr(text.find('\n') + 1); }
 
+Camera TrueOpenCV() {
+  return Camera::Create(1, CameraModelId::kOpenCV, 1280, 960, {1000, 1002, 645.3, 478.2, -0.22, 0.06, 0.0008, -0.0005});
+}
+Camera TrueFisheye() {
+  return Camera::Create(1, CameraModelId::kOpenCVFisheye, 1280, 960, {420, 421, 641.2, 481.7, 0.03, -0.01, 0.002, -0.0003});
+}
+
+// Renders `num_views` anti-aliased images of the board into dir/images;
+// returns the grid pixels (16 px apart) inside the convex hull of all
+// corners, the part of the image the calibration has data for.
+std::vector<Eigen::Vector2d> RenderSequence(const Camera& truth, const std::string& dir, int num_views, double min_depth,
+                                            double max_depth, uint64_t seed) {
+  std::vector<cv::Point2f> all_corners;
+  std::mt19937_64 rng(seed);
+  const test::BoardRasterizer rasterizer(truth, 2);
+  RunCommand("mkdir -p " + dir + "/images");
+  for (int v = 0; v < num_views; ++v) {
+    const Rigid3d pose = test::RandomBoardPose(rng, truth, kBoard, min_depth, max_depth, 60, 20, 20);
+    char name[64];
+    std::snprintf(name, sizeof(name), "/images/view_%02d.png", v);
+    cv::imwrite(dir + name, rasterizer.Render(kBoard, pose));
+    for (const Eigen::Vector3d& X : kBoard.CornerPoints()) {
+      const Eigen::Vector2d xy = *truth.ImgFromCam(pose * X);
+      all_corners.emplace_back(xy.x(), xy.y());
+    }
+  }
+  std::vector<cv::Point2f> hull;
+  cv::convexHull(all_corners, hull);
+  std::vector<Eigen::Vector2d> covered;
+  for (double y = 0; y <= truth.height; y += 16) {
+    for (double x = 0; x <= truth.width; x += 16) {
+      if (cv::pointPolygonTest(hull, cv::Point2f(x, y), false) >= 0) covered.emplace_back(x, y);
+    }
+  }
+  return covered;
+}
+
 class MvgCalibrate : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     dir_ = new std::string(test::MakeTempDir());
-    auto rng = std::mt19937_64(42);
-    const test::BoardRasterizer rasterizer(Truth(), 3);
-    RunCommand("mkdir -p " + *dir_ + "/images");
-    for (int v = 0; v < 12; ++v) {
-      const Rigid3d pose = test::RandomBoardPose(rng, Truth(), kBoard, 0.4, 0.9, 45, 30);
-      char name[64];
-      std::snprintf(name, sizeof(name), "/images/view_%02d.png", v);
-      cv::imwrite(*dir_ + name, rasterizer.Render(kBoard, pose));
-    }
+    opencv_covered_ = new std::vector<Eigen::Vector2d>(RenderSequence(TrueOpenCV(), *dir_ + "/opencv", 20, 0.3, 0.7, 42));
     // A view without a board must be reported by name and skipped.
-    cv::imwrite(*dir_ + "/images/zz_blank.png", cv::Mat(480, 640, CV_8UC1, cv::Scalar(128)));
+    cv::imwrite(*dir_ + "/opencv/images/zz_blank.png", cv::Mat(960, 1280, CV_8UC1, cv::Scalar(128)));
+    fisheye_covered_ = new std::vector<Eigen::Vector2d>(RenderSequence(TrueFisheye(), *dir_ + "/fisheye", 20, 0.15, 0.35, 43));
+    // A few views of the same sequence for the thread-count determinism check.
+    RunCommand("mkdir -p " + *dir_ + "/few && cp " + *dir_ + "/opencv/images/view_0[0-5].png " + *dir_ + "/few");
   }
-  static void TearDownTestSuite() { delete dir_; }
-  static Camera Truth() {
-    return Camera::Create(1, CameraModelId::kOpenCV, 640, 480, {520, 521, 322.2, 239.1, -0.15, 0.03, 0.0004, -0.0003});
+  static void TearDownTestSuite() {
+    delete dir_;
+    delete opencv_covered_;
+    delete fisheye_covered_;
   }
   static std::string* dir_;
+  static std::vector<Eigen::Vector2d>* opencv_covered_;
+  static std::vector<Eigen::Vector2d>* fisheye_covered_;
 };
 std::string* MvgCalibrate::dir_ = nullptr;
+std::vector<Eigen::Vector2d>* MvgCalibrate::opencv_covered_ = nullptr;
+std::vector<Eigen::Vector2d>* MvgCalibrate::fisheye_covered_ = nullptr;
 
-TEST_F(MvgCalibrate, CalibratesRenderedImages) {
-  const std::string out = *dir_ + "/run1";
-  RunCommand("mkdir -p " + out);
-  const auto result = RunCommand(Calibrate() + " --images " + *dir_ + "/images --board chessboard:9x6:0.04 --model OPENCV"
-                                 " --out " + out + "/cameras.txt --report " + out + "/report.json --plots " + out + "/plots");
-  ASSERT_EQ(result.exit_code, 0) << result.err;
-  EXPECT_NE(result.err.find("skipped zz_blank.png"), std::string::npos) << result.err;
-  EXPECT_NE(result.err.find("RMS reprojection error"), std::string::npos);
-  const Camera camera = ReadCamera(out + "/cameras.txt");
-  const Camera truth = Truth();
-  EXPECT_EQ(camera.ModelName(), "OPENCV");
+// The acceptance bar on rendered sequences (20 views, 1280x960): focal
+// within 0.1%, principal point within 0.5 px, projection within 0.1 px of
+// truth (up to the implied rotation, as mrcal compares) wherever the boards
+// were seen; over the whole image, including the corners no board reached
+// and the model extrapolates to, within max_whole_image_px.
+void ExpectAcceptance(const Camera& truth, const Camera& camera, const std::vector<Eigen::Vector2d>& covered,
+                      double max_whole_image_px) {
+  EXPECT_EQ(camera.model_id, truth.model_id);
   EXPECT_NEAR(camera.FocalLengthX(), truth.FocalLengthX(), 1e-3 * truth.FocalLengthX());
+  EXPECT_NEAR(camera.FocalLengthY(), truth.FocalLengthY(), 1e-3 * truth.FocalLengthY());
   EXPECT_NEAR(camera.PrincipalPointX(), truth.PrincipalPointX(), 0.5);
   EXPECT_NEAR(camera.PrincipalPointY(), truth.PrincipalPointY(), 0.5);
-  EXPECT_LT(MaxProjectionDifferencePx(truth, camera), 0.1);
+  const double covered_px = MaxProjectionDifferencePx(truth, camera, covered, true);
+  const double whole_px = MaxProjectionDifferencePx(truth, camera, 16, true);
+  EXPECT_LT(covered_px, 0.1);
+  EXPECT_LT(whole_px, max_whole_image_px);
+  std::printf("%s: f err %.4f%%, pp err (%.3f, %.3f) px; max projection diff %.4f px where the boards were seen "
+              "(%zu grid points), %.4f px over the whole image (fitted rotation), %.4f px (literal)\n",
+              truth.ModelName().c_str(), 100 * std::abs(camera.FocalLengthX() / truth.FocalLengthX() - 1),
+              camera.PrincipalPointX() - truth.PrincipalPointX(), camera.PrincipalPointY() - truth.PrincipalPointY(),
+              covered_px, covered.size(), whole_px, MaxProjectionDifferencePx(truth, camera));
+}
+
+TEST_F(MvgCalibrate, CalibratesRenderedOpenCVSequence) {
+  const std::string out = *dir_ + "/opencv/run1";
+  RunCommand("mkdir -p " + out);
+  const auto result = RunCommand(Calibrate() + " --images " + *dir_ + "/opencv/images --board chessboard:12x9:0.025 --model OPENCV"
+                                 " --out " + out + "/cameras.txt --report " + out + "/report.json --plots " + out + "/plots");
+  ASSERT_EQ(result.exit_code, 0) << result.err;
+  std::printf("%s", result.err.c_str());
+  EXPECT_NE(result.err.find("skipped zz_blank.png"), std::string::npos) << result.err;
+  EXPECT_NE(result.err.find("RMS reprojection error"), std::string::npos);
+  ExpectAcceptance(TrueOpenCV(), ReadCamera(out + "/cameras.txt"), *opencv_covered_, 0.15);
   const std::string report = test::ReadFile(out + "/report.json");
   EXPECT_NE(report.find("\"skipped_views\""), std::string::npos);
   EXPECT_NE(report.find("zz_blank.png"), std::string::npos);
   EXPECT_NE(report.find("\"param_stddevs\""), std::string::npos);
   EXPECT_NE(report.find("\"cam_from_target\""), std::string::npos);
   EXPECT_EQ(RunCommand("test -s " + out + "/plots/residuals.png && test -s " + out + "/plots/distortion.png").exit_code, 0);
-  // Same inputs, other thread count: the same bytes (apart from the comment
-  // and the "command" entry that record the command line).
-  const std::string out2 = *dir_ + "/run2";
-  RunCommand("mkdir -p " + out2);
-  ASSERT_EQ(RunCommand(Calibrate() + " -q --threads 1 --images " + *dir_ + "/images --board chessboard:9x6:0.04"
-                       " --model OPENCV --out " + out2 + "/cameras.txt --report " + out2 + "/report.json").exit_code, 0);
-  EXPECT_EQ(WithoutFirstLine(test::ReadFile(out + "/cameras.txt")), WithoutFirstLine(test::ReadFile(out2 + "/cameras.txt")));
-  auto without_command = [](std::string s) {
-    const size_t at = s.find("\"command\"");
-    return s.erase(at, s.find('\n', at) - at);
-  };
-  EXPECT_EQ(without_command(report), without_command(test::ReadFile(out2 + "/report.json")));
+}
+
+// Same inputs, other thread count: the same bytes (apart from the comment
+// and the "command" entry that record the command line).
+TEST_F(MvgCalibrate, OutputsDoNotDependOnThreads) {
+  std::string outputs[2];
+  for (int threads : {1, 2}) {
+    const std::string out = *dir_ + "/few_out" + std::to_string(threads);
+    RunCommand("mkdir -p " + out);
+    ASSERT_EQ(RunCommand(Calibrate() + " -q --threads " + std::to_string(threads) + " --images " + *dir_ +
+                         "/few --board chessboard:12x9:0.025 --model OPENCV --out " + out + "/cameras.txt --report " +
+                         out + "/report.json").exit_code, 0);
+    std::string report = test::ReadFile(out + "/report.json");
+    const size_t at = report.find("\"command\"");
+    report.erase(at, report.find('\n', at) - at);
+    outputs[threads - 1] = WithoutFirstLine(test::ReadFile(out + "/cameras.txt")) + report;
+  }
+  EXPECT_EQ(outputs[0], outputs[1]);
+}
+
+TEST_F(MvgCalibrate, CalibratesRenderedFisheyeSequence) {
+  const std::string out = *dir_ + "/fisheye/run";
+  RunCommand("mkdir -p " + out);
+  const auto result = RunCommand(Calibrate() + " --images " + *dir_ + "/fisheye/images --board chessboard:12x9:0.025"
+                                 " --model OPENCV_FISHEYE --out " + out + "/cameras.txt");
+  ASSERT_EQ(result.exit_code, 0) << result.err;
+  std::printf("%s", result.err.c_str());
+  ExpectAcceptance(TrueFisheye(), ReadCamera(out + "/cameras.txt"), *fisheye_covered_, 0.3);
 }
 
 TEST_F(MvgCalibrate, CorrespondenceFileInput) {
   auto rng = test::TestRng();
   std::vector<Rigid3d> poses;
-  const Camera truth = Truth();
-  const auto views = test::SyntheticViews(rng, truth, kBoard, 10, 0.1, 0.4, 0.9, &poses);
+  const Camera truth = TrueOpenCV();
+  // Exact corners: the 17-digit file carries them losslessly, so the truth
+  // comes back to 1e-6.
+  const auto views = test::SyntheticViews(rng, truth, kBoard, 10, 0.0, 0.3, 0.7, &poses);
   const std::string path = *dir_ + "/corners.txt";
   std::ofstream file(path);
   file.precision(17);
@@ -101,10 +175,13 @@ TEST_F(MvgCalibrate, CorrespondenceFileInput) {
     }
   }
   file.close();
-  const auto result = RunCommand(Calibrate() + " --correspondences " + path + " --image-size 640x480 --model OPENCV --out " +
+  const auto result = RunCommand(Calibrate() + " --correspondences " + path + " --image-size 1280x960 --model OPENCV --out " +
                                  *dir_ + "/corr_cameras.txt");
   ASSERT_EQ(result.exit_code, 0) << result.err;
-  EXPECT_LT(MaxProjectionDifferencePx(truth, ReadCamera(*dir_ + "/corr_cameras.txt")), 0.1);
+  const Camera camera = ReadCamera(*dir_ + "/corr_cameras.txt");
+  for (size_t i = 0; i < truth.params.size(); ++i) {
+    EXPECT_NEAR(camera.params[i], truth.params[i], 1e-6 * std::max(1.0, std::abs(truth.params[i]))) << i;
+  }
 }
 
 TEST_F(MvgCalibrate, BadInputIsAClearErrorAndWritesNothing) {
@@ -117,21 +194,23 @@ TEST_F(MvgCalibrate, BadInputIsAClearErrorAndWritesNothing) {
     EXPECT_NE(result.err.find(fragment), std::string::npos) << "'" << fragment << "' not in: " << result.err;
   };
   expect_error("--images " + out + "/nope --board chessboard:9x6:0.04", "error: --images folder does not exist");
-  expect_error("--images " + *dir_ + "/images --board chessboard:9x6", "error: --board: expected chessboard:COLSxROWS:SQUARE");
-  expect_error("--images " + *dir_ + "/images", "error: --board is needed");
-  expect_error("--images " + *dir_ + "/images --board chessboard:9x6:0.04 --model KANNALA", "unknown camera model: KANNALA");
+  const std::string images = *dir_ + "/opencv/images";
+  expect_error("--images " + images + " --board chessboard:9x6", "error: --board: expected chessboard:COLSxROWS:SQUARE");
+  expect_error("--images " + images, "error: --board is needed");
+  expect_error("--images " + images + " --board chessboard:9x6:0.04 --model KANNALA", "unknown camera model: KANNALA");
   expect_error("--images " + out + "/empty --board chessboard:9x6:0.04", "error: no images");
-  // A board of the wrong size is found in no view.
-  expect_error("--images " + *dir_ + "/images --board chessboard:7x5:0.04", "calibration failed: need at least 3 views");
+  // Too few views with a board: two good images and a blank one.
+  RunCommand("mkdir -p " + out + "/few && cp " + images + "/view_0[01].png " + images + "/zz_blank.png " + out + "/few");
+  expect_error("--images " + out + "/few --board chessboard:12x9:0.025", "calibration failed: need at least 3 views");
   test::WriteFile(out + "/corr.txt", "a 0 0 0 1 2\nb 0 0 zero 1 2\n");
   expect_error("--correspondences " + out + "/corr.txt --image-size 640x480", "corr.txt:2: Z is not a number: 'zero'");
   expect_error("--correspondences " + out + "/corr.txt --image-size 640", "--image-size must be WxH");
   expect_error("--images a --correspondences b", "excludes", 2);
   EXPECT_EQ(test::ReadFile(out + "/cameras.txt"), "keep\n");  // Untouched by every failure.
   // Images of different sizes.
-  RunCommand("mkdir -p " + out + "/mixed && cp " + *dir_ + "/images/view_0[0-3].png " + out + "/mixed");
+  RunCommand("mkdir -p " + out + "/mixed && cp " + images + "/view_0[0-1].png " + out + "/mixed");
   cv::imwrite(out + "/mixed/view_99.png", cv::Mat(100, 100, CV_8UC1, cv::Scalar(0)));
-  expect_error("--images " + out + "/mixed --board chessboard:9x6:0.04", "view_99.png is 100x100, the others 640x480");
+  expect_error("--images " + out + "/mixed --board chessboard:12x9:0.025", "view_99.png is 100x100, the others 1280x960");
   const auto help = RunCommand(Calibrate() + " --help");
   EXPECT_EQ(help.exit_code, 0);
   EXPECT_NE(help.out.find("Examples:"), std::string::npos);

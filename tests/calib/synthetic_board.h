@@ -2,6 +2,7 @@
 // corner in view, their exact projections, and rasterized images.
 #pragma once
 
+#include <numeric>
 #include <opencv2/core.hpp>
 #include <random>
 #include <vector>
@@ -17,22 +18,34 @@ namespace mvg::test {
 // margin, at depth_range, tilted up to max_tilt_deg, its centre at a random
 // pixel so that views cover the image, corners included.
 inline Rigid3d RandomBoardPose(std::mt19937_64& rng, const Camera& camera, const ChessboardSpec& board,
-                               double min_depth, double max_depth, double max_tilt_deg, double margin_px = 8) {
+                               double min_depth, double max_depth, double max_tilt_deg, double margin_px = 8,
+                               double min_tilt_deg = 10) {
   const Eigen::Vector3d board_center((board.cols - 1) * board.square / 2, (board.rows - 1) * board.square / 2, 0);
   const std::vector<Eigen::Vector3d> corners = board.CornerPoints();
+  // A quarter of the views go to the image's corners (where distortion is
+  // strongest and least constrained), the rest anywhere.
+  const int region = static_cast<int>(rng() % 8);
   for (int attempt = 0; attempt < 100000; ++attempt) {
-    const Eigen::Vector2d center_px(Uniform(rng, 0, camera.width), Uniform(rng, 0, camera.height));
+    Eigen::Vector2d center_px(Uniform(rng, 0, camera.width), Uniform(rng, 0, camera.height));
+    if (region < 4 && attempt < 50000) {
+      const double fx = Uniform(rng, 0, 0.3), fy = Uniform(rng, 0, 0.3);
+      center_px = Eigen::Vector2d((region & 1 ? 1 - fx : fx) * camera.width, (region & 2 ? 1 - fy : fy) * camera.height);
+    }
     const Eigen::Vector3d ray = camera.CamFromImg(center_px).normalized();
     if (ray.z() < 0.2) continue;
     const double depth = Uniform(rng, min_depth, max_depth);
     // Target z along the ray, then tilt and spin.
     const Eigen::Quaterniond facing = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), ray);
     const Eigen::Vector3d tilt_axis(Uniform(rng, -1, 1), Uniform(rng, -1, 1), 0);
-    const Eigen::Quaterniond tilt(Eigen::AngleAxisd(DegToRad(Uniform(rng, 10, max_tilt_deg)), tilt_axis.normalized()));
+    const Eigen::Quaterniond tilt(Eigen::AngleAxisd(DegToRad(Uniform(rng, min_tilt_deg, max_tilt_deg)), tilt_axis.normalized()));
     const Eigen::Quaterniond spin(Eigen::AngleAxisd(Uniform(rng, -0.5, 0.5), Eigen::Vector3d::UnitZ()));
     const Eigen::Quaterniond rotation = (facing * tilt * spin).normalized();
     const Rigid3d cam_from_target(rotation, depth * ray - rotation * board_center);
     bool inside = true;
+    // Corner views must reach into their image corner, where the distortion
+    // model would otherwise extrapolate.
+    const Eigen::Vector2d image_corner((region & 1) ? camera.width : 0.0, (region & 2) ? camera.height : 0.0);
+    double nearest_to_image_corner = std::numeric_limits<double>::infinity();
     for (const Eigen::Vector3d& X : corners) {
       const Eigen::Vector3d in_cam = cam_from_target * X;
       const auto xy = camera.ImgFromCam(in_cam);
@@ -41,12 +54,21 @@ inline Rigid3d RandomBoardPose(std::mt19937_64& rng, const Camera& camera, const
         inside = false;
         break;
       }
+      nearest_to_image_corner = std::min(nearest_to_image_corner, (*xy - image_corner).norm());
+    }
+    if (inside && region < 4 && attempt < 50000 && nearest_to_image_corner > 2.5 * margin_px + 0.06 * camera.width) {
+      continue;
     }
     if (inside) return cam_from_target;
   }
   ADD_FAILURE() << "no board pose fits the image";
   return Rigid3d();
 }
+
+// Strongly tilted views constrain focal length and principal point (Zhang
+// 2000, section 5: the error falls as the angle to the image plane grows).
+inline double kMinTiltDeg = 20;
+inline double kMaxTiltDeg = 60;
 
 // Views with exact projections plus Gaussian noise of noise_px per axis.
 inline std::vector<CalibrationView> SyntheticViews(std::mt19937_64& rng, const Camera& camera,
@@ -57,7 +79,7 @@ inline std::vector<CalibrationView> SyntheticViews(std::mt19937_64& rng, const C
   std::vector<CalibrationView> views;
   cams_from_target->clear();
   for (int v = 0; v < num_views; ++v) {
-    const Rigid3d pose = RandomBoardPose(rng, camera, board, min_depth, max_depth, 50);
+    const Rigid3d pose = RandomBoardPose(rng, camera, board, min_depth, max_depth, kMaxTiltDeg, 8, kMinTiltDeg);
     cams_from_target->push_back(pose);
     CalibrationView view;
     view.name = "view_" + std::to_string(v);
@@ -79,13 +101,21 @@ class BoardRasterizer {
  public:
   BoardRasterizer(const Camera& camera, int ss) : camera_(camera), ss_(ss) {
     rays_.resize(camera.width * camera.height * ss * ss);
+    // A stride near the golden ratio of n, coprime with n, spreads the samples.
+    const int n = ss * ss;
+    stride_ = static_cast<int>(0.618 * n);
+    while (std::gcd(stride_, n) != 1) ++stride_;
     size_t i = 0;
     for (uint64_t y = 0; y < camera.height; ++y) {
       for (uint64_t x = 0; x < camera.width; ++x) {
-        for (int sy = 0; sy < ss; ++sy) {
-          for (int sx = 0; sx < ss; ++sx) {
-            rays_[i++] = camera.CamFromImg(Eigen::Vector2d(x + (sx + 0.5) / ss, y + (sy + 0.5) / ss));
-          }
+        // N-rooks pattern: n = ss^2 samples with n distinct x and n distinct
+        // y offsets, so an edge aligned with the pixel grid is resolved to
+        // 1/n px, not 1/ss px as an ordered grid would.
+        const int n = ss * ss;
+        for (int k = 0; k < n; ++k) {
+          rays_[i++] = camera.CamFromImg(Eigen::Vector2d(x + (k + 0.5) / n, y + ((k * stride_) % n + 0.5) / n))
+                           .normalized()
+                           .cast<float>();
         }
       }
     }
@@ -101,7 +131,7 @@ class BoardRasterizer {
       for (uint64_t x = 0; x < camera_.width; ++x) {
         int sum = 0;
         for (int s = 0; s < ss_ * ss_; ++s) {
-          const Eigen::Vector3d direction = R * rays_[i++];
+          const Eigen::Vector3d direction = R * rays_[i++].cast<double>();
           int value = 90;  // Background: mid grey.
           if (std::abs(direction.z()) > 1e-12) {
             const double lambda = -origin.z() / direction.z();
@@ -130,7 +160,8 @@ class BoardRasterizer {
  private:
   Camera camera_;
   int ss_;
-  std::vector<Eigen::Vector3d> rays_;
+  int stride_ = 1;
+  std::vector<Eigen::Vector3f> rays_;  // Unit; float halves the memory of a 1280x960 image's rays.
 };
 
 }  // namespace mvg::test
