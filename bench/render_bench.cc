@@ -49,6 +49,7 @@ void BM_RenderView(benchmark::State& state) {
   Rig& rig = SharedRig();
   const int width = static_cast<int>(state.range(0)), height = static_cast<int>(state.range(1));
   const bool distorted = state.range(2) != 0;
+  const bool with_depth = state.range(4) != 0;
   ViewRenderOptions options;
   options.supersample = static_cast<int>(state.range(3));
   options.threads = 2;
@@ -62,7 +63,7 @@ void BM_RenderView(benchmark::State& state) {
     const Rigid3d& pose = rig.poses[k++ % rig.poses.size()];
     double near_z, far_z;
     ClipPlanes(bounds, pose, &near_z, &far_z);
-    if (!renderer.Render(pose, near_z, far_z, &image, &depth, &error)) {
+    if (!renderer.Render(pose, near_z, far_z, &image, with_depth ? &depth : nullptr, &error)) {
       state.SkipWithError(error.c_str());
       break;
     }
@@ -72,14 +73,19 @@ void BM_RenderView(benchmark::State& state) {
   state.counters["virtual_w"] = renderer.virtual_view().width;
   state.counters["virtual_h"] = renderer.virtual_view().height;
 }
-// Args: width, height, distorted (OPENCV), supersample.
+// Args: width, height, distorted (OPENCV), supersample, exact depth (with the
+// triangle-id buffer, as mvg-render always does) or the image alone.
 BENCHMARK(BM_RenderView)
-    ->Args({640, 480, 0, 1})
-    ->Args({640, 480, 1, 1})
-    ->Args({1920, 1080, 0, 1})
-    ->Args({1920, 1080, 1, 1})
-    ->Args({640, 480, 0, 2})
-    ->Args({640, 480, 1, 2})
+    ->Args({640, 480, 0, 1, 1})
+    ->Args({640, 480, 1, 1, 1})
+    ->Args({1920, 1080, 0, 1, 1})
+    ->Args({1920, 1080, 1, 1, 1})
+    ->Args({640, 480, 0, 1, 0})
+    ->Args({640, 480, 1, 1, 0})
+    ->Args({1920, 1080, 0, 1, 0})
+    ->Args({1920, 1080, 1, 1, 0})
+    ->Args({640, 480, 0, 2, 1})
+    ->Args({640, 480, 1, 2, 1})
     ->Unit(benchmark::kMillisecond)
     ->MeasureProcessCPUTime()  // "CPU" = all threads, llvmpipe's included.
     ->UseRealTime()

@@ -358,8 +358,14 @@ bool GlRenderer::Render(const PinholeView& view, const RenderSettings& settings,
   glDisable(GL_BLEND);
   const float background[4] = {impl.background.x(), impl.background.y(), impl.background.z(), 1.f};
   glClearBufferfv(GL_COLOR, 0, background);
-  const GLuint no_triangle[4] = {0, 0, 0, 0};
-  glClearBufferuiv(GL_COLOR, 1, no_triangle);
+  // Without triangle ids only the colour is drawn (fragment outputs to
+  // buffers that are not drawn are discarded).
+  const GLenum draw_buffers[2] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1};
+  glDrawBuffers(settings.triangle_ids ? 2 : 1, draw_buffers);
+  if (settings.triangle_ids) {
+    const GLuint no_triangle[4] = {0, 0, 0, 0};
+    glClearBufferuiv(GL_COLOR, 1, no_triangle);
+  }
   const float far_depth = 0.f;  // Reversed depth.
   glClearBufferfv(GL_DEPTH, 0, &far_depth);
 
@@ -395,7 +401,7 @@ bool GlRenderer::Render(const PinholeView& view, const RenderSettings& settings,
   out->height = view.height;
   const size_t num_pixels = static_cast<size_t>(view.width) * view.height;
   out->rgb.resize(num_pixels * 3);
-  out->triangle.resize(num_pixels);
+  out->triangle.resize(settings.triangle_ids ? num_pixels : 0);
   glPixelStorei(GL_PACK_ALIGNMENT, 1);
   // RGBA is the attachment's own layout (a straight copy in Mesa; GL_RGB
   // takes a per-pixel conversion path); drop alpha here.
@@ -407,15 +413,19 @@ bool GlRenderer::Render(const PinholeView& view, const RenderSettings& settings,
     out->rgb[p * 3 + 1] = impl.rgba[p * 4 + 1];
     out->rgb[p * 3 + 2] = impl.rgba[p * 4 + 2];
   }
-  glReadBuffer(GL_COLOR_ATTACHMENT1);
-  glReadPixels(0, 0, view.width, view.height, GL_RED_INTEGER, GL_UNSIGNED_INT, out->triangle.data());
+  if (settings.triangle_ids) {
+    glReadBuffer(GL_COLOR_ATTACHMENT1);
+    glReadPixels(0, 0, view.width, view.height, GL_RED_INTEGER, GL_UNSIGNED_INT, out->triangle.data());
+  }
   if (!CheckGl("render", error)) return false;
   // GL rows are bottom-up; ours are top-down.
   const size_t rgb_row = static_cast<size_t>(view.width) * 3, id_row = view.width;
   for (int r = 0; r < view.height / 2; ++r) {
     const int s = view.height - 1 - r;
     std::swap_ranges(&out->rgb[r * rgb_row], &out->rgb[r * rgb_row] + rgb_row, &out->rgb[s * rgb_row]);
-    std::swap_ranges(&out->triangle[r * id_row], &out->triangle[r * id_row] + id_row, &out->triangle[s * id_row]);
+    if (settings.triangle_ids) {
+      std::swap_ranges(&out->triangle[r * id_row], &out->triangle[r * id_row] + id_row, &out->triangle[s * id_row]);
+    }
   }
   return true;
 }

@@ -52,6 +52,7 @@ struct WorldTriangle {
 
 struct RenderSettings {
   bool lighting = false;  // Unlit base colour by default; else a headlight.
+  bool triangle_ids = true;  // Also draw and read back the triangle-id buffer.
 };
 
 class GlRenderer {

@@ -233,15 +233,19 @@ bool ViewRenderer::Render(const Rigid3d& cam_from_world, double near_z, double f
   view.cam_from_world = cam_from_world;
   view.near_z = near_z;
   view.far_z = far_z;
-  if (!gl_->Render(view, options_.settings, &buffers_, error)) return false;
+  RenderSettings settings = options_.settings;
+  settings.triangle_ids = depth != nullptr;
+  if (!gl_->Render(view, settings, &buffers_, error)) return false;
   const int width = static_cast<int>(camera_.width), height = static_cast<int>(camera_.height);
   const int s = options_.supersample;
   image->width = width;
   image->height = height;
   image->rgb.resize(static_cast<size_t>(width) * height * 3);
-  depth->width = width;
-  depth->height = height;
-  depth->z.resize(static_cast<size_t>(width) * height);
+  if (depth) {
+    depth->width = width;
+    depth->height = height;
+    depth->z.resize(static_cast<size_t>(width) * height);
+  }
   const std::vector<WorldTriangle>& triangles = gl_->Triangles();
   const Eigen::Matrix3d world_from_cam = cam_from_world.rotation.toRotationMatrix().transpose();
   const Eigen::Vector3d center_in_world = cam_from_world.OriginOfBInA();
@@ -251,8 +255,8 @@ bool ViewRenderer::Render(const Rigid3d& cam_from_world, double near_z, double f
   // Every triangle's plane in this camera: n_cam = R n_world,
   // d_cam = d_world + n_cam . t, so that n_cam . X_cam = d_cam.
   const Eigen::Matrix3d cam_from_world_rotation = cam_from_world.rotation.toRotationMatrix();
-  planes_in_cam_.resize(triangles.size());
-  ParallelRows(static_cast<int>(triangles.size()), options_.threads, [&](int begin, int end) {
+  planes_in_cam_.resize(depth ? triangles.size() : 0);
+  ParallelRows(static_cast<int>(planes_in_cam_.size()), options_.threads, [&](int begin, int end) {
     for (int k = begin; k < end; ++k) {
       const Eigen::Vector3d n = cam_from_world_rotation * triangles[k].normal;
       planes_in_cam_[k] << n, triangles[k].d + n.dot(cam_from_world.translation);
@@ -266,6 +270,7 @@ bool ViewRenderer::Render(const Rigid3d& cam_from_world, double near_z, double f
   };
   if (!distorted_ && s == 1) {
     image->rgb = buffers_.rgb;
+    if (!depth) return true;
     ParallelRows(height, options_.threads, [&](int begin, int end) {
       for (int row = begin; row < end; ++row) {
         for (int col = 0; col < width; ++col) {
@@ -305,7 +310,7 @@ bool ViewRenderer::Render(const Rigid3d& cam_from_world, double near_z, double f
         for (int c = 0; c < 3; ++c) {
           image->rgb[p * 3 + c] = static_cast<uint8_t>(std::clamp(sum[c] * inv_count + 0.5f, 0.f, 255.f));
         }
-        depth->z[p] = pixel_depth(col, row, p);
+        if (depth) depth->z[p] = pixel_depth(col, row, p);
       }
     }
   });

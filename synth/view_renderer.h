@@ -52,7 +52,8 @@ class ViewRenderer {
   ViewRenderer(GlRenderer* gl, const Camera& camera, const ViewRenderOptions& options);
 
   // False with `error` on GL failure or when the virtual view is too big.
-  // near_z / far_z: clip planes (metres along the optical axis).
+  // near_z / far_z: clip planes (metres along the optical axis). depth may be
+  // nullptr: then the triangle-id buffer is neither drawn nor read back.
   bool Render(const Rigid3d& cam_from_world, double near_z, double far_z, RgbImage* image,
               DepthMap* depth, std::string* error);
 
