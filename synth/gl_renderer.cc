@@ -84,9 +84,17 @@ GLuint CompileShader(GLenum type, const char* source, std::string* error) {
   return shader;
 }
 
+// Consecutive triangles of a mesh drawn (or culled) together.
+struct Chunk {
+  uint32_t first_triangle = 0;  // Within the mesh.
+  uint32_t num_triangles = 0;
+  Eigen::AlignedBox3d box_in_world;
+};
+
 struct GpuMesh {
   GLuint vao = 0, vbo = 0, ebo = 0;
   GLsizei num_indices = 0;
+  std::vector<Chunk> chunks;
   uint32_t triangle_base = 0;
   float size = 0;  // Bounding-box diagonal.
   bool has_uvs = false, has_colors = false;
@@ -283,6 +291,19 @@ bool GlRenderer::Upload(const Scene& scene, std::string* error) {
     for (const Eigen::Vector3f& p : mesh.positions_in_world) box.extend(p);
     gpu.size = box.diagonal().norm();
     gpu.triangle_base = static_cast<uint32_t>(impl.triangles.size());
+    // Chunks of kChunkTriangles consecutive triangles (the builtin meshes
+    // list them row by row, so a chunk is compact) for frustum culling.
+    constexpr uint32_t kChunkTriangles = 1024;
+    const uint32_t num_triangles = static_cast<uint32_t>(mesh.indices.size() / 3);
+    for (uint32_t first = 0; first < num_triangles; first += kChunkTriangles) {
+      Chunk chunk;
+      chunk.first_triangle = first;
+      chunk.num_triangles = std::min(kChunkTriangles, num_triangles - first);
+      for (uint32_t k = 3 * first; k < 3 * (first + chunk.num_triangles); ++k) {
+        chunk.box_in_world.extend(mesh.positions_in_world[mesh.indices[k]].cast<double>());
+      }
+      gpu.chunks.push_back(chunk);
+    }
     for (size_t t = 0; t + 2 < mesh.indices.size(); t += 3) {
       WorldTriangle triangle;
       triangle.a = mesh.positions_in_world[mesh.indices[t]].cast<double>();
@@ -387,13 +408,38 @@ bool GlRenderer::Render(const PinholeView& view, const RenderSettings& settings,
   glUniform1i(impl.loc_lighting, settings.lighting ? 1 : 0);
   glUniform1i(impl.loc_texture, 0);
   glActiveTexture(GL_TEXTURE0);
+  // Conservative frustum culling of chunks: a chunk is skipped only when all
+  // eight corners of its box are outside one clip plane, so nothing that
+  // could reach a pixel is skipped and the image is the same as without.
+  const Eigen::Matrix4d clip_from_world = Eigen::Map<const Eigen::Matrix4d>(clip_from_cam) * cam_from_world_4;
+  const auto outside = [&](const Eigen::AlignedBox3d& box) {
+    int out_mask_all = 0x3f;  // Bits: x < -w, x > w, y < -w, y > w, z < 0, z > w.
+    for (int k = 0; k < 8; ++k) {
+      const Eigen::Vector4d c = clip_from_world * box.corner(static_cast<Eigen::AlignedBox3d::CornerType>(k)).homogeneous();
+      int mask = 0;
+      if (c.x() < -c.w()) mask |= 1;
+      if (c.x() > c.w()) mask |= 2;
+      if (c.y() < -c.w()) mask |= 4;
+      if (c.y() > c.w()) mask |= 8;
+      if (c.z() < 0) mask |= 16;
+      if (c.z() > c.w()) mask |= 32;
+      out_mask_all &= mask;
+      if (out_mask_all == 0) return false;
+    }
+    return true;
+  };
   for (const GpuMesh& mesh : impl.meshes) {
     glUniform4fv(impl.loc_factor, 1, mesh.base_color_factor.data());
     glUniform1i(impl.loc_has_texture, mesh.texture >= 0 ? 1 : 0);
-    glUniform1ui(impl.loc_triangle_base, mesh.triangle_base);
     if (mesh.texture >= 0) glBindTexture(GL_TEXTURE_2D, impl.textures[mesh.texture]);
     glBindVertexArray(mesh.vao);
-    glDrawElements(GL_TRIANGLES, mesh.num_indices, GL_UNSIGNED_INT, nullptr);
+    for (const Chunk& chunk : mesh.chunks) {
+      if (outside(chunk.box_in_world)) continue;
+      // gl_PrimitiveID restarts at 0 in every draw call.
+      glUniform1ui(impl.loc_triangle_base, mesh.triangle_base + chunk.first_triangle);
+      glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(3 * chunk.num_triangles), GL_UNSIGNED_INT,
+                     reinterpret_cast<void*>(static_cast<uintptr_t>(3 * chunk.first_triangle) * sizeof(uint32_t)));
+    }
   }
   glBindVertexArray(0);
 
