@@ -47,8 +47,9 @@ void BM_MvgCalibrate(benchmark::State& state) {
   CalibrationResult result;
   for (auto _ : state) {
     result = Calibrate(data.views, options);
-    benchmark::DoNotOptimize(result.rms_px);
+    benchmark::ClobberMemory();
   }
+  if (!result.success) state.SkipWithError(result.error.c_str());
   state.counters["rms_px"] = result.rms_px;
   state.counters["f_err_px"] = std::abs(result.camera.FocalLengthX() - data.truth.FocalLengthX());
   state.counters["max_proj_px"] = MaxProjectionDifferencePx(data.truth, result.camera, 16, true);
