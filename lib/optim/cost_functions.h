@@ -13,6 +13,7 @@
 
 #include "lib/camera/camera.h"
 #include "lib/camera/models.h"
+#include "lib/geometry/rigid3d.h"
 
 namespace mvg {
 
@@ -150,6 +151,96 @@ struct HomographyTransferCost {
     return new ceres::AutoDiffCostFunction<HomographyTransferCost, 2, 9>(
         new HomographyTransferCost(p1, p2));
   }
+
+ private:
+  Eigen::Vector2d p1_, p2_;
+};
+
+// ReprojectionErrorCost with the point and the camera held constant (so the
+// Jets carry the 7 pose parameters only): absolute pose refinement.
+// Parameter blocks: [0] cam_from_world rotation (4, x y z w), [1] translation (3).
+template <typename CameraModel>
+struct PoseReprojectionErrorCost {
+  PoseReprojectionErrorCost(const Eigen::Vector2d& xy, const Eigen::Vector3d& point3D, const double* params)
+      : xy_(xy), point3D_(point3D) {
+    std::copy(params, params + CameraModel::kNumParams, params_);
+  }
+
+  template <typename T>
+  bool operator()(const T* rotation, const T* translation, T* residuals) const {
+    const Eigen::Map<const Eigen::Quaternion<T>> q(rotation);
+    const Eigen::Map<const Eigen::Matrix<T, 3, 1>> t(translation);
+    const Eigen::Matrix<T, 3, 1> p = q * point3D_.cast<T>() + t;
+    T params[CameraModel::kNumParams];
+    for (int k = 0; k < CameraModel::kNumParams; ++k) params[k] = T(params_[k]);
+    T x, y;
+    if (!CameraModel::ImgFromCam(params, p[0], p[1], p[2], &x, &y)) return false;
+    residuals[0] = x - T(xy_.x());
+    residuals[1] = y - T(xy_.y());
+    return true;
+  }
+
+  static ceres::CostFunction* Create(const Eigen::Vector2d& xy, const Eigen::Vector3d& point3D, const double* params) {
+    return new ceres::AutoDiffCostFunction<PoseReprojectionErrorCost, 2, 4, 3>(
+        new PoseReprojectionErrorCost(xy, point3D, params));
+  }
+
+ private:
+  Eigen::Vector2d xy_;
+  Eigen::Vector3d point3D_;
+  double params_[CameraModel::kNumParams];
+};
+
+// ReprojectionErrorCost with the pose and the camera held constant:
+// multi-view point refinement. Parameter block: [0] point3D_in_world (3).
+template <typename CameraModel>
+struct PointReprojectionErrorCost {
+  PointReprojectionErrorCost(const Eigen::Vector2d& xy, const Eigen::Matrix3x4d& cam_from_world, const double* params)
+      : xy_(xy), cam_from_world_(cam_from_world) {
+    std::copy(params, params + CameraModel::kNumParams, params_);
+  }
+
+  template <typename T>
+  bool operator()(const T* point3D, T* residuals) const {
+    const Eigen::Map<const Eigen::Matrix<T, 3, 1>> X(point3D);
+    const Eigen::Matrix<T, 3, 1> p = cam_from_world_.leftCols<3>().cast<T>() * X + cam_from_world_.col(3).cast<T>();
+    T params[CameraModel::kNumParams];
+    for (int k = 0; k < CameraModel::kNumParams; ++k) params[k] = T(params_[k]);
+    T x, y;
+    if (!CameraModel::ImgFromCam(params, p[0], p[1], p[2], &x, &y)) return false;
+    residuals[0] = x - T(xy_.x());
+    residuals[1] = y - T(xy_.y());
+    return true;
+  }
+
+  static ceres::CostFunction* Create(const Eigen::Vector2d& xy, const Eigen::Matrix3x4d& cam_from_world,
+                                     const double* params) {
+    return new ceres::AutoDiffCostFunction<PointReprojectionErrorCost, 2, 3>(
+        new PointReprojectionErrorCost(xy, cam_from_world, params));
+  }
+
+ private:
+  Eigen::Vector2d xy_;
+  Eigen::Matrix3x4d cam_from_world_;
+  double params_[CameraModel::kNumParams];
+};
+
+// Runtime-model factories; throw std::invalid_argument for an unknown model.
+ceres::CostFunction* CreatePoseReprojectionErrorCost(const Camera& camera, const Eigen::Vector2d& xy,
+                                                     const Eigen::Vector3d& point3D_in_world);
+ceres::CostFunction* CreatePointReprojectionErrorCost(const Camera& camera, const Eigen::Vector2d& xy,
+                                                      const Rigid3d& cam_from_world);
+
+// SampsonEssentialCost with analytic derivatives (same residual, same
+// parameter blocks): r = c / sqrt(d), c = x2^T E x1, d = (E x1)_1^2 +
+// (E x1)_2^2 + (E^T x2)_1^2 + (E^T x2)_2^2, E = [t]_x R(q); dr/dE from the
+// quotient rule, chained through dE/dq = [t]_x dR/dq (R of a unit
+// quaternion, Eigen's x y z w order) and dE/dt_k = [e_k]_x R. About five
+// times cheaper than autodiff; tests compare the two.
+class SampsonEssentialAnalyticCost : public ceres::SizedCostFunction<1, 4, 3> {
+ public:
+  SampsonEssentialAnalyticCost(const Eigen::Vector2d& p1, const Eigen::Vector2d& p2) : p1_(p1), p2_(p2) {}
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
 
  private:
   Eigen::Vector2d p1_, p2_;

@@ -80,6 +80,79 @@ ceres::CostFunction* CreateReprojectionErrorCost(CameraModelId model_id, const E
   return cost;
 }
 
+ceres::CostFunction* CreatePoseReprojectionErrorCost(const Camera& camera, const Eigen::Vector2d& xy,
+                                                     const Eigen::Vector3d& point3D_in_world) {
+  ceres::CostFunction* cost = nullptr;
+  if (!VisitCameraModel(camera.model_id, [&](auto model) {
+        cost = PoseReprojectionErrorCost<decltype(model)>::Create(xy, point3D_in_world, camera.params.data());
+      })) {
+    throw std::invalid_argument("CreatePoseReprojectionErrorCost: unknown camera model id " +
+                                std::to_string(static_cast<int>(camera.model_id)));
+  }
+  return cost;
+}
+
+ceres::CostFunction* CreatePointReprojectionErrorCost(const Camera& camera, const Eigen::Vector2d& xy,
+                                                      const Rigid3d& cam_from_world) {
+  ceres::CostFunction* cost = nullptr;
+  if (!VisitCameraModel(camera.model_id, [&](auto model) {
+        cost = PointReprojectionErrorCost<decltype(model)>::Create(xy, cam_from_world.ToMatrix(), camera.params.data());
+      })) {
+    throw std::invalid_argument("CreatePointReprojectionErrorCost: unknown camera model id " +
+                                std::to_string(static_cast<int>(camera.model_id)));
+  }
+  return cost;
+}
+
+bool SampsonEssentialAnalyticCost::Evaluate(double const* const* parameters, double* residuals,
+                                            double** jacobians) const {
+  const double x = parameters[0][0], y = parameters[0][1], z = parameters[0][2], w = parameters[0][3];
+  const Eigen::Map<const Eigen::Vector3d> t(parameters[1]);
+  const Eigen::Matrix3d R = Eigen::Quaterniond(w, x, y, z).toRotationMatrix();
+  const Eigen::Matrix3d tx = (Eigen::Matrix3d() << 0, -t[2], t[1], t[2], 0, -t[0], -t[1], t[0], 0).finished();
+  const Eigen::Matrix3d E = tx * R;
+  const Eigen::Vector3d x1(p1_.x(), p1_.y(), 1), x2(p2_.x(), p2_.y(), 1);
+  const Eigen::Vector3d Ex1 = E * x1, Etx2 = E.transpose() * x2;
+  const double c = x2.dot(Ex1);
+  const double d = Ex1[0] * Ex1[0] + Ex1[1] * Ex1[1] + Etx2[0] * Etx2[0] + Etx2[1] * Etx2[1];
+  if (!(d > 0)) {
+    residuals[0] = 0;
+    if (jacobians != nullptr) {
+      for (int b = 0; b < 2; ++b) {
+        if (jacobians[b] != nullptr) std::fill(jacobians[b], jacobians[b] + (b == 0 ? 4 : 3), 0.0);
+      }
+    }
+    return true;
+  }
+  const double inv_sqrt_d = 1 / std::sqrt(d);
+  residuals[0] = c * inv_sqrt_d;
+  if (jacobians == nullptr) return true;
+  // G = dr/dE: dc/dE = x2 x1^T; dd/dE_ij = 2 (E x1)_i x1_j [i < 2] + 2 x2_i (E^T x2)_j [j < 2].
+  const Eigen::Vector3d a(Ex1[0], Ex1[1], 0), b(Etx2[0], Etx2[1], 0);
+  const Eigen::Matrix3d dd = 2 * (a * x1.transpose() + x2 * b.transpose());
+  const Eigen::Matrix3d G = inv_sqrt_d * (x2 * x1.transpose()) - (0.5 * c * inv_sqrt_d / d) * dd;
+  if (jacobians[0] != nullptr) {
+    // dr/dq_k = <G, [t]_x dR_k> = <[t]_x^T G, dR_k>.
+    const Eigen::Matrix3d M = tx.transpose() * G;
+    const Eigen::Matrix3d dRx = (Eigen::Matrix3d() << 0, 2 * y, 2 * z, 2 * y, -4 * x, -2 * w, 2 * z, 2 * w, -4 * x).finished();
+    const Eigen::Matrix3d dRy = (Eigen::Matrix3d() << -4 * y, 2 * x, 2 * w, 2 * x, 0, 2 * z, -2 * w, 2 * z, -4 * y).finished();
+    const Eigen::Matrix3d dRz = (Eigen::Matrix3d() << -4 * z, -2 * w, 2 * x, 2 * w, -4 * z, 2 * y, 2 * x, 2 * y, 0).finished();
+    const Eigen::Matrix3d dRw = (Eigen::Matrix3d() << 0, -2 * z, 2 * y, 2 * z, 0, -2 * x, -2 * y, 2 * x, 0).finished();
+    jacobians[0][0] = M.cwiseProduct(dRx).sum();
+    jacobians[0][1] = M.cwiseProduct(dRy).sum();
+    jacobians[0][2] = M.cwiseProduct(dRz).sum();
+    jacobians[0][3] = M.cwiseProduct(dRw).sum();
+  }
+  if (jacobians[1] != nullptr) {
+    // dr/dt_k = <G, [e_k]_x R> = <G R^T, [e_k]_x>.
+    const Eigen::Matrix3d N = G * R.transpose();
+    jacobians[1][0] = N(2, 1) - N(1, 2);
+    jacobians[1][1] = N(0, 2) - N(2, 0);
+    jacobians[1][2] = N(1, 0) - N(0, 1);
+  }
+  return true;
+}
+
 bool RefineAbsolutePose(const AbsolutePoseRefineOptions& options,
                         const std::vector<Eigen::Vector2d>& points2D_px,
                         const std::vector<Eigen::Vector3d>& points3D_in_world,
@@ -99,15 +172,17 @@ bool RefineAbsolutePose(const AbsolutePoseRefineOptions& options,
   std::unique_ptr<ceres::LossFunction> loss(CreateLoss(options));
   ceres::Problem problem(ProblemOptions());
   for (size_t i = 0; i < n; ++i) {
-    problem.AddResidualBlock(CreateReprojectionErrorCost(camera->model_id, points2D_px[i]),
-                             loss.get(), rotation.coeffs().data(), translation.data(),
-                             points[i].data(), params.data());
-    problem.SetParameterBlockConstant(points[i].data());
+    if (refine_camera) {
+      problem.AddResidualBlock(CreateReprojectionErrorCost(camera->model_id, points2D_px[i]), loss.get(),
+                               rotation.coeffs().data(), translation.data(), points[i].data(), params.data());
+      problem.SetParameterBlockConstant(points[i].data());
+    } else {
+      problem.AddResidualBlock(CreatePoseReprojectionErrorCost(*camera, points2D_px[i], points[i]), loss.get(),
+                               rotation.coeffs().data(), translation.data());
+    }
   }
   problem.SetManifold(rotation.coeffs().data(), new ceres::EigenQuaternionManifold);
-  if (!refine_camera) {
-    problem.SetParameterBlockConstant(params.data());
-  } else if (!options.refine_extra_params) {
+  if (refine_camera && !options.refine_extra_params) {
     std::vector<int> constant;
     for (int k = camera->NumFocalParams(); k < static_cast<int>(params.size()); ++k) {
       constant.push_back(k);
@@ -141,7 +216,7 @@ bool RefineRelativePose(const RefineOptions& options, const std::vector<Eigen::V
   std::unique_ptr<ceres::LossFunction> loss(CreateLoss(options));
   ceres::Problem problem(ProblemOptions());
   for (size_t i = 0; i < points1.size(); ++i) {
-    problem.AddResidualBlock(SampsonEssentialCost::Create(points1[i], points2[i]), loss.get(),
+    problem.AddResidualBlock(new SampsonEssentialAnalyticCost(points1[i], points2[i]), loss.get(),
                              rotation.coeffs().data(), translation.data());
   }
   problem.SetManifold(rotation.coeffs().data(), new ceres::EigenQuaternionManifold);
@@ -219,21 +294,11 @@ bool RefinePoint3D(const RefineOptions& options, const std::vector<const Camera*
     if ((cams_from_world[i] * *point3D_in_world).z() <= 0) return false;
   }
   Eigen::Vector3d point = *point3D_in_world;
-  std::vector<Eigen::Quaterniond> rotations(n);
-  std::vector<Eigen::Vector3d> translations(n);
-  std::vector<std::vector<double>> params(n);
   std::unique_ptr<ceres::LossFunction> loss(CreateLoss(options));
   ceres::Problem problem(ProblemOptions());
   for (size_t i = 0; i < n; ++i) {
-    rotations[i] = cams_from_world[i].rotation;
-    translations[i] = cams_from_world[i].translation;
-    params[i] = cameras[i]->params;
-    problem.AddResidualBlock(CreateReprojectionErrorCost(cameras[i]->model_id, points2D_px[i]),
-                             loss.get(), rotations[i].coeffs().data(), translations[i].data(),
-                             point.data(), params[i].data());
-    problem.SetParameterBlockConstant(rotations[i].coeffs().data());
-    problem.SetParameterBlockConstant(translations[i].data());
-    problem.SetParameterBlockConstant(params[i].data());
+    problem.AddResidualBlock(CreatePointReprojectionErrorCost(*cameras[i], points2D_px[i], cams_from_world[i]),
+                             loss.get(), point.data());
   }
   if (!Solve(options, &problem, summary)) return false;
   if (!point.allFinite()) return false;

@@ -26,6 +26,19 @@ void SampsonSquaredErrors(const std::vector<Eigen::Vector3d>& rays1,
                           const std::vector<Eigen::Vector3d>& rays2, const Eigen::Matrix3d& M,
                           std::vector<double>* residuals);
 
+// MSAC score sum_i min(r_i^2, max_residual) of the Sampson errors, stopping
+// (returning the partial sum, >= score_to_beat) as soon as it reaches
+// score_to_beat; *num_inliers counts r_i^2 <= max_residual.
+double SampsonScore(const std::vector<Eigen::Vector3d>& rays1, const std::vector<Eigen::Vector3d>& rays2,
+                    const Eigen::Matrix3d& M, double max_residual, double score_to_beat, size_t* num_inliers);
+double SampsonScore(const std::vector<Eigen::Vector2d>& points1, const std::vector<Eigen::Vector2d>& points2,
+                    const Eigen::Matrix3d& M, double max_residual, double score_to_beat, size_t* num_inliers);
+// The same for the homography transfer error and PnPSquaredErrors.
+double HomographyScore(const std::vector<Eigen::Vector2d>& points1, const std::vector<Eigen::Vector2d>& points2,
+                       const Eigen::Matrix3d& H, double max_residual, double score_to_beat, size_t* num_inliers);
+double PnPScore(const std::vector<Eigen::Vector3d>& rays_in_cam, const std::vector<Eigen::Vector3d>& points3D_in_world,
+                const Rigid3d& cam_from_world, double max_residual, double score_to_beat, size_t* num_inliers);
+
 // x2^T E x1 = 0, E = [t]_x R for cam2_from_cam1; 5-point minimal solver.
 struct EssentialMatrix5PointEstimator {
   using X_t = Eigen::Vector3d;  // ray in camera 1
@@ -37,6 +50,10 @@ struct EssentialMatrix5PointEstimator {
   void Residuals(const std::vector<X_t>& rays1, const std::vector<Y_t>& rays2, const M_t& E,
                  std::vector<double>* residuals) {
     SampsonSquaredErrors(rays1, rays2, E, residuals);
+  }
+  double Score(const std::vector<X_t>& rays1, const std::vector<Y_t>& rays2, const M_t& E, double max_residual,
+               double score_to_beat, size_t* num_inliers) {
+    return SampsonScore(rays1, rays2, E, max_residual, score_to_beat, num_inliers);
   }
 };
 
@@ -59,6 +76,10 @@ struct FundamentalMatrix7PointEstimator {
                  std::vector<double>* residuals) {
     SampsonSquaredErrors(points1, points2, F, residuals);
   }
+  double Score(const std::vector<X_t>& points1, const std::vector<Y_t>& points2, const M_t& F, double max_residual,
+               double score_to_beat, size_t* num_inliers) {
+    return SampsonScore(points1, points2, F, max_residual, score_to_beat, num_inliers);
+  }
 };
 
 struct FundamentalMatrix8PointEstimator : FundamentalMatrix7PointEstimator {
@@ -78,6 +99,10 @@ struct HomographyEstimator {
                 std::vector<M_t>* Hs);
   void Residuals(const std::vector<X_t>& points1, const std::vector<Y_t>& points2, const M_t& H,
                  std::vector<double>* residuals);
+  double Score(const std::vector<X_t>& points1, const std::vector<Y_t>& points2, const M_t& H, double max_residual,
+               double score_to_beat, size_t* num_inliers) {
+    return HomographyScore(points1, points2, H, max_residual, score_to_beat, num_inliers);
+  }
 };
 
 // Squared reprojection error on the normalized image plane of
@@ -98,6 +123,10 @@ struct P3PEstimator {
   void Residuals(const std::vector<X_t>& rays_in_cam, const std::vector<Y_t>& points3D_in_world,
                  const M_t& cam_from_world, std::vector<double>* residuals) {
     PnPSquaredErrors(rays_in_cam, points3D_in_world, cam_from_world, residuals);
+  }
+  double Score(const std::vector<X_t>& rays_in_cam, const std::vector<Y_t>& points3D_in_world,
+               const M_t& cam_from_world, double max_residual, double score_to_beat, size_t* num_inliers) {
+    return PnPScore(rays_in_cam, points3D_in_world, cam_from_world, max_residual, score_to_beat, num_inliers);
   }
 };
 

@@ -30,6 +30,8 @@
 #include <limits>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
+#include <utility>
 #include <vector>
 
 #include "lib/robust/sampler.h"
@@ -102,6 +104,20 @@ inline size_t RansacNumTrials(size_t num_inliers, size_t num_data, size_t sample
   return std::clamp(num_trials, std::max<size_t>(min_num_trials, 1), max_num_trials);
 }
 
+namespace ransac_internal {
+// Detects an optional estimator member
+//   double Score(X, Y, model, max_residual, score_to_beat, size_t* num_inliers)
+// returning the MSAC score, or any value >= score_to_beat as soon as the
+// partial sum reaches it (the sum only grows, so the model cannot win).
+template <typename E, typename = void>
+struct HasScore : std::false_type {};
+template <typename E>
+struct HasScore<E, std::void_t<decltype(std::declval<E&>().Score(
+                       std::declval<const std::vector<typename E::X_t>&>(),
+                       std::declval<const std::vector<typename E::Y_t>&>(), std::declval<const typename E::M_t&>(),
+                       0.0, 0.0, static_cast<size_t*>(nullptr)))>> : std::true_type {};
+}  // namespace ransac_internal
+
 template <typename Estimator, typename LocalEstimator = Estimator>
 class LoRansac {
  public:
@@ -166,7 +182,7 @@ class LoRansac {
       estimator_.Estimate(X_sample_, Y_sample_, &models_);
       bool improved = false;
       for (const M_t& model : models_) {
-        const RansacSupport support = Evaluate(estimator_, X, Y, model, max_residual);
+        const RansacSupport support = EvaluateToBeat(X, Y, model, max_residual, best_support.score);
         if (support.IsBetterThan(best_support)) {
           best_support = support;
           best_model = model;
@@ -199,6 +215,19 @@ class LoRansac {
   const RansacOptions& options() const { return options_; }
 
  private:
+  // The support of a minimal-sample model; with an estimator Score, stops
+  // early (score >= score_to_beat, i.e. not better) when it cannot win.
+  RansacSupport EvaluateToBeat(const std::vector<X_t>& X, const std::vector<Y_t>& Y, const M_t& model,
+                               double max_residual, double score_to_beat) {
+    if constexpr (ransac_internal::HasScore<Estimator>::value) {
+      RansacSupport support;
+      support.score = estimator_.Score(X, Y, model, max_residual, score_to_beat, &support.num_inliers);
+      return support;
+    } else {
+      return Evaluate(estimator_, X, Y, model, max_residual);
+    }
+  }
+
   template <typename E>
   RansacSupport Evaluate(E& estimator, const std::vector<X_t>& X, const std::vector<Y_t>& Y,
                          const M_t& model, double max_residual) {

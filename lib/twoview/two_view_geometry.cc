@@ -297,7 +297,16 @@ TwoViewGeometry EstimateTwoViewGeometry(const TwoViewGeometryOptions& options,
         (geometry.config == TwoViewConfig::kCalibrated || geometry.config == TwoViewConfig::kUncalibrated)) {
       // Refine, re-select the inliers under the refined E, and once more:
       // the second pass drops what only the RANSAC model (or F) let in.
+      // Two passes: the first at the threshold's scale, the second well
+      // below it (see the loss scale).
       for (int pass = 0; pass < 2; ++pass) {
+        // Matches near an epipolar line by chance mostly triangulate behind a
+        // camera: drop them before they pull the pose.
+        if (geometry.config == TwoViewConfig::kCalibrated) {
+          std::vector<char> in_front;
+          CountPointsInFront(geometry.cam2_from_cam1, r1, r2, &in_front);
+          for (size_t i = 0; i < n; ++i) inlier_mask[i] = inlier_mask[i] && in_front[i];
+        }
         std::vector<Eigen::Vector2d> n1, n2;
         for (size_t i = 0; i < n; ++i) {
           if (inlier_mask[i] && r1[i].z() > 0 && r2[i].z() > 0) {
@@ -306,11 +315,13 @@ TwoViewGeometry EstimateTwoViewGeometry(const TwoViewGeometryOptions& options,
           }
         }
         RefineOptions refine;
-        refine.loss = LossFunctionType::kCauchy;
-        // A loss scale well below the threshold: matches that pass the
-        // threshold only by chance (outliers near an epipolar line) must not
-        // pull the pose; true inliers sit at the noise level.
-        refine.loss_scale = max_error_normalized / 4;
+        // First Cauchy at the threshold's scale, so that a RANSAC model in a
+        // wrong basin is pulled by all its inliers; then Huber (convex, so
+        // one minimum, and nearly as efficient as least squares on Gaussian
+        // noise) well below it, so that matches passing the threshold only
+        // by chance (outliers near an epipolar line) pull only linearly.
+        refine.loss = pass == 0 ? LossFunctionType::kCauchy : LossFunctionType::kHuber;
+        refine.loss_scale = pass == 0 ? max_error_normalized : max_error_normalized / 4;
         Rigid3d refined = geometry.cam2_from_cam1;
         if (!RefineRelativePose(refine, n1, n2, &refined)) break;
         geometry.cam2_from_cam1 = refined;

@@ -230,6 +230,25 @@ TEST(CostFunctions, AutodiffMatchesNumericDifferences) {
   for (int k = 0; k < 4; ++k) EXPECT_NEAR(J_a[0][k], J_n[0][k], 1e-7);
   for (int k = 0; k < 3; ++k) EXPECT_NEAR(J_a[1][k], J_n[1][k], 1e-7);
 
+  // The analytic Sampson cost: same residual and Jacobians as autodiff, at
+  // random poses and points.
+  for (int trial = 0; trial < 20; ++trial) {
+    Eigen::Quaterniond qr = test::RandomRotation(rng);
+    Eigen::Vector3d tr = Eigen::Vector3d::Random().normalized();
+    const Eigen::Vector2d a = Eigen::Vector2d::Random(), b = Eigen::Vector2d::Random();
+    std::unique_ptr<ceres::CostFunction> ad(SampsonEssentialCost::Create(a, b));
+    SampsonEssentialAnalyticCost analytic(a, b);
+    const double* pr[] = {qr.coeffs().data(), tr.data()};
+    double ra, rb, JA[2][7], JB[2][7];
+    double* ja2[] = {JA[0], JA[1]};
+    double* jb2[] = {JB[0], JB[1]};
+    ASSERT_TRUE(ad->Evaluate(pr, &ra, ja2));
+    ASSERT_TRUE(analytic.Evaluate(pr, &rb, jb2));
+    EXPECT_NEAR(ra, rb, 1e-12);
+    for (int k = 0; k < 4; ++k) EXPECT_NEAR(JA[0][k], JB[0][k], 1e-10) << trial;
+    for (int k = 0; k < 3; ++k) EXPECT_NEAR(JA[1][k], JB[1][k], 1e-10) << trial;
+  }
+
   // Reprojection through a distorted model.
   Eigen::Vector3d X(0.2, 0.1, 4);
   std::vector<double> params_cam = {800, 810, 320, 240, -0.1, 0.02, 0.001, 0.002};
@@ -247,6 +266,24 @@ TEST(CostFunctions, AutodiffMatchesNumericDifferences) {
   for (int k = 0; k < 6; ++k) EXPECT_NEAR(A2[k], N2[k], 1e-4 * (1 + std::abs(N2[k])));
   for (int k = 0; k < 16; ++k) EXPECT_NEAR(A3[k], N3[k], 1e-4 * (1 + std::abs(N3[k])));
   for (int k = 0; k < 8; ++k) EXPECT_NEAR(A0[k], N0[k], 1e-4 * (1 + std::abs(N0[k])));
+  // The pose-only and point-only variants agree with the full cost's blocks.
+  const Camera cam = Camera::Create(1, CameraModelId::kOpenCV, 640, 480, params_cam);
+  std::unique_ptr<ceres::CostFunction> pose_only(CreatePoseReprojectionErrorCost(cam, {300, 250}, X));
+  std::unique_ptr<ceres::CostFunction> point_only(CreatePointReprojectionErrorCost(cam, {300, 250}, Rigid3d(q2, t2)));
+  double rp[2], P0[8], P1[6], rq[2], Q0[6];
+  const double* pp[] = {q2.coeffs().data(), t2.data()};
+  double* jp[] = {P0, P1};
+  const double* pq[] = {X.data()};
+  double* jq[] = {Q0};
+  ASSERT_TRUE(pose_only->Evaluate(pp, rp, jp));
+  ASSERT_TRUE(point_only->Evaluate(pq, rq, jq));
+  for (int k = 0; k < 2; ++k) {
+    EXPECT_NEAR(rp[k], ra[k], 1e-9);
+    EXPECT_NEAR(rq[k], ra[k], 1e-9);
+  }
+  for (int k = 0; k < 8; ++k) EXPECT_NEAR(P0[k], A0[k], 1e-9 * (1 + std::abs(A0[k])));
+  for (int k = 0; k < 6; ++k) EXPECT_NEAR(P1[k], A1[k], 1e-9 * (1 + std::abs(A1[k])));
+  for (int k = 0; k < 6; ++k) EXPECT_NEAR(Q0[k], A2[k], 1e-9 * (1 + std::abs(A2[k])));
 }
 
 }  // namespace

@@ -19,9 +19,13 @@ inline double Uniform(std::mt19937_64& rng, double lo, double hi) {
   return std::uniform_real_distribution<double>(lo, hi)(rng);
 }
 
+// Draws two standard normals whatever sigma_px (zero included), in a fixed
+// order, so that a problem regenerated without noise has the same geometry.
 inline Eigen::Vector2d PixelNoise(std::mt19937_64& rng, double sigma_px) {
-  std::normal_distribution<double> n(0, sigma_px);
-  return Eigen::Vector2d(n(rng), n(rng));
+  std::normal_distribution<double> n(0, 1);
+  const double dx = n(rng);
+  const double dy = n(rng);
+  return sigma_px * Eigen::Vector2d(dx, dy);
 }
 
 inline Eigen::Quaterniond SmallRotation(std::mt19937_64& rng, double max_angle_deg) {

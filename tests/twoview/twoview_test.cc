@@ -29,6 +29,10 @@ TEST(TwoViewGeometry, CalibratedWithOutliers) {
       const TwoViewGeometry g = EstimateTwoViewGeometry(options, &problem.camera1, problem.keypoints1, &problem.camera2,
                                                         problem.keypoints2, problem.matches, &stats);
       ASSERT_EQ(g.config, TwoViewConfig::kCalibrated) << outliers << " method " << int(method);
+      size_t true_inliers = 0, false_inliers = 0;
+      for (const FeatureMatch& m : g.inlier_matches) {
+        (problem.is_inlier[m.point2D_idx1] ? true_inliers : false_inliers)++;
+      }
       // Within the noise floor: the refinement started at the truth on the
       // true inliers only.
       std::vector<Eigen::Vector2d> n1, n2;
@@ -45,12 +49,8 @@ TEST(TwoViewGeometry, CalibratedWithOutliers) {
       const double error = RotationErrorDeg(g.cam2_from_cam1.rotation, problem.cam2_from_cam1.rotation);
       EXPECT_LT(error, 1.2 * oracle_error + 0.01) << outliers << " method " << int(method) << " oracle " << oracle_error;
       EXPECT_LT(error, 0.5);
-      std::printf("outliers %.1f method %d: rotation error %.4f deg (oracle %.4f)\n", outliers, int(method), error, oracle_error);
+      std::printf("outliers %.1f method %d: rotation error %.4f deg (oracle %.4f), %zu true and %zu false inliers\n", outliers, int(method), error, oracle_error, true_inliers, false_inliers);
       EXPECT_LT(AngleBetweenDeg(g.cam2_from_cam1.translation, problem.cam2_from_cam1.translation), 1.0);
-      size_t true_inliers = 0, false_inliers = 0;
-      for (const FeatureMatch& m : g.inlier_matches) {
-        (problem.is_inlier[m.point2D_idx1] ? true_inliers : false_inliers)++;
-      }
       const size_t num_true = std::count(problem.is_inlier.begin(), problem.is_inlier.end(), 1);
       EXPECT_GE(true_inliers, 0.97 * num_true);
       EXPECT_LE(false_inliers, 0.03 * (500 - num_true) + 2);
