@@ -38,6 +38,10 @@ constexpr const char* kFooter = R"(Examples:
       --out cameras.txt --report report.json --plots plots/
   mvg-calibrate --images fisheye/ --board chessboard:8x5:0.04 --model OPENCV_FISHEYE --out cameras.txt
   mvg-calibrate --correspondences corners.txt --image-size 1280x960 --model PINHOLE --out cameras.txt
+  mvg-render --scene builtin:chessboard --board 12x9:0.025 --size 1280x960 \
+      --camera OPENCV:1000,1000,640,480,-0.2,0.05,0,0 --out synth/ &&
+  mvg-calibrate --images synth/images --board chessboard:12x9:0.025 --out cameras.txt \
+      --compare synth/gt/cameras.txt
 
 Correspondence file: one "VIEW X Y Z x y" a line (target point in metres, pixel in COLMAP's
 convention: top-left corner (0,0), first pixel centre (0.5,0.5)); '#' starts a comment.
@@ -239,12 +243,45 @@ void PrintSummary(const Input& input, const CalibrationResult& result) {
   for (const auto& [name, reason] : input.skipped) std::fprintf(stderr, "  skipped %s: %s\n", name.c_str(), reason.c_str());
 }
 
+// Errors of `camera` against a known camera: per parameter, focal length in
+// percent, principal point in pixels, and the largest projection difference
+// over the image (16 px grid), literal and up to the implied rotation
+// (MaxProjectionDifferencePx).
+nlohmann::json Compare(const std::string& path, const Camera& camera) {
+  std::map<camera_t, Camera> cameras;
+  std::string error;
+  if (!ReadColmapCameras(path, &cameras, &error)) throw ToolError("--compare: " + error);
+  const Camera& truth = cameras.begin()->second;
+  if (truth.model_id != camera.model_id || truth.width != camera.width || truth.height != camera.height) {
+    throw ToolError("--compare: " + path + " holds a " + truth.ModelName() + " " + std::to_string(truth.width) + "x" +
+                    std::to_string(truth.height) + " camera, the result is " + camera.ModelName() + " " +
+                    std::to_string(camera.width) + "x" + std::to_string(camera.height));
+  }
+  std::vector<double> param_errors;
+  for (size_t i = 0; i < camera.params.size(); ++i) param_errors.push_back(camera.params[i] - truth.params[i]);
+  const double focal_error_percent = 100 * (camera.MeanFocalLength() / truth.MeanFocalLength() - 1);
+  const Eigen::Vector2d pp_error(camera.PrincipalPointX() - truth.PrincipalPointX(),
+                                 camera.PrincipalPointY() - truth.PrincipalPointY());
+  const double fitted = MaxProjectionDifferencePx(truth, camera, 16, true);
+  const double literal = MaxProjectionDifferencePx(truth, camera, 16, false);
+  Log(1, "against %s: focal %+.4f%%, principal point (%+.3f, %+.3f) px, max projection difference %.4f px "
+         "(up to rotation), %.4f px (literal)\n",
+      path.c_str(), focal_error_percent, pp_error.x(), pp_error.y(), fitted, literal);
+  return {{"against", path},
+          {"param_errors", param_errors},
+          {"focal_error_percent", focal_error_percent},
+          {"principal_point_error_px", {pp_error.x(), pp_error.y()}},
+          {"max_projection_difference_px", fitted},
+          {"max_projection_difference_literal_px", literal}};
+}
+
 int Main(int argc, char** argv) {
   SetCommandLine(argc, argv);
   CLI::App app(kDescription, "mvg-calibrate");
   app.footer(kFooter);
   app.set_version_flag("--version", std::string("mvg-calibrate ") + MVG_VERSION);
-  std::string images_dir, board_text, correspondences, image_size, model_name = "OPENCV", out, report_path, plots_dir;
+  std::string images_dir, board_text, correspondences, image_size, model_name = "OPENCV", out, report_path, plots_dir,
+      compare_path;
   CalibrationOptions options;
   int threads = 0, camera_id = 1;
   bool quiet = false, verbose = false;
@@ -260,6 +297,9 @@ int Main(int argc, char** argv) {
   app.add_option("--report", report_path, "Output JSON report: params and standard deviations, RMS, "
                                           "per-view RMS and target poses, rejected corners, skipped views");
   app.add_option("--plots", plots_dir, "Folder for residuals.png and distortion.png (created if missing)");
+  app.add_option("--compare", compare_path,
+                 "A known camera (COLMAP cameras file, first camera) to compare the result with: parameter "
+                 "errors and projection difference over the image, on stderr and in the report");
   app.add_option("--camera-id", camera_id, "CAMERA_ID written to cameras.txt (default: 1)")->check(CLI::PositiveNumber);
   app.add_flag("--fix-aspect-ratio", options.fix_aspect_ratio, "Square pixels: fy = fx (two-focal models)");
   app.add_flag("--zero-tangential", options.zero_tangential, "Fix p1 = p2 = 0 (OPENCV, FULL_OPENCV)");
@@ -315,6 +355,8 @@ int Main(int argc, char** argv) {
     result.camera.camera_id = static_cast<camera_t>(camera_id);
     PrintSummary(input, result);
     std::string error;
+    nlohmann::json comparison;
+    if (!compare_path.empty()) comparison = Compare(compare_path, result.camera);
     if (!plots_dir.empty()) {
       EnsureDir(plots_dir);
       if (!WriteResidualPlot(plots_dir + "/residuals.png", input.views, result, &error) ||
@@ -323,7 +365,9 @@ int Main(int argc, char** argv) {
       }
     }
     if (!report_path.empty()) {
-      if (!WriteFileAtomic(report_path, Report(input, result, options).dump(2) + "\n", &error)) throw ToolError(error);
+      nlohmann::json report = Report(input, result, options);
+      if (!comparison.is_null()) report["comparison"] = comparison;
+      if (!WriteFileAtomic(report_path, report.dump(2) + "\n", &error)) throw ToolError(error);
     }
     if (!WriteColmapCamerasText({{result.camera.camera_id, result.camera}}, out, &error, WrittenBy("mvg-calibrate"))) {
       throw ToolError(error);

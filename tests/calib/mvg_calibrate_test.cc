@@ -218,3 +218,38 @@ TEST_F(MvgCalibrate, BadInputIsAClearErrorAndWritesNothing) {
 
 }  // namespace
 }  // namespace mvg
+
+namespace mvg {
+namespace {
+
+// The whole rig: mvg-render draws a chessboard sequence with a known OPENCV
+// camera, mvg-calibrate recovers it and scores itself against gt/cameras.txt.
+TEST(MvgCalibrateOnMvgRender, RecoversTheRenderedCamera) {
+  const std::string dir = test::MakeTempDir();
+  const auto render = RunCommand(test::ToolPath("render") +
+                                 " -q --scene builtin:chessboard --board 12x9:0.025 --views 20 --size 1280x960"
+                                 " --camera OPENCV:1000,1002,645.3,478.2,-0.22,0.06,0.0008,-0.0005 --supersample 3"
+                                 " --seed 3 --out " + dir);
+  ASSERT_EQ(render.exit_code, 0) << render.err;
+  const auto result = RunCommand(Calibrate() + " --images " + dir + "/images --board chessboard:12x9:0.025 --model OPENCV"
+                                 " --out " + dir + "/cameras.txt --report " + dir + "/report.json --compare " + dir +
+                                 "/gt/cameras.txt");
+  ASSERT_EQ(result.exit_code, 0) << result.err;
+  std::printf("%s", result.err.c_str());
+  const Camera truth = ReadCamera(dir + "/gt/cameras.txt");
+  const Camera camera = ReadCamera(dir + "/cameras.txt");
+  EXPECT_NEAR(camera.FocalLengthX(), truth.FocalLengthX(), 1e-3 * truth.FocalLengthX());
+  EXPECT_NEAR(camera.FocalLengthY(), truth.FocalLengthY(), 1e-3 * truth.FocalLengthY());
+  EXPECT_NEAR(camera.PrincipalPointX(), truth.PrincipalPointX(), 0.5);
+  EXPECT_NEAR(camera.PrincipalPointY(), truth.PrincipalPointY(), 0.5);
+  // The acceptance bar over the whole image (measured: 0.085 px).
+  EXPECT_LT(MaxProjectionDifferencePx(truth, camera, 16, true), 0.1);
+  EXPECT_NE(test::ReadFile(dir + "/report.json").find("\"max_projection_difference_px\""), std::string::npos);
+  const auto mismatch = RunCommand(Calibrate() + " --images " + dir + "/images --board chessboard:12x9:0.025 --model PINHOLE"
+                                   " --out " + dir + "/pinhole.txt --compare " + dir + "/gt/cameras.txt");
+  EXPECT_EQ(mismatch.exit_code, 1);
+  EXPECT_NE(mismatch.err.find("holds a OPENCV 1280x960 camera, the result is PINHOLE"), std::string::npos) << mismatch.err;
+}
+
+}  // namespace
+}  // namespace mvg
