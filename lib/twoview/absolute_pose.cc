@@ -74,7 +74,9 @@ AbsolutePoseResult EstimateAbsolutePose(const AbsolutePoseOptions& options, cons
       }
     }
     AbsolutePoseRefineOptions refine;
-    refine.loss = LossFunctionType::kCauchy;
+    // Huber: convex and nearly least squares on the inliers' Gaussian
+    // noise, linear on the rare match that passed the threshold by chance.
+    refine.loss = LossFunctionType::kHuber;
     refine.loss_scale = options.max_error_px / 2;
     refine.refine_focal_length = options.refine_focal_length;
     refine.refine_extra_params = options.refine_extra_params;

@@ -26,7 +26,7 @@ struct AbsolutePoseOptions {
   int max_num_trials = 10000;
   int min_num_trials = 0;
   uint64_t random_seed = 0;
-  // Refinement (Cauchy loss, scale = max_error_px / 2).
+  // Refinement (Huber loss, scale = max_error_px / 2).
   bool refine = true;
   bool refine_focal_length = false;
   bool refine_extra_params = false;
