@@ -205,8 +205,16 @@ bool RigidFromPoints(const std::vector<Eigen::Vector3d>& points_in_world,
 // Tangent-plane residuals (b1.p, b2.p) / (d.p), about the angular error, and
 // their Gauss-Newton refinement over (rotation increment, translation).
 struct RayResiduals {
-  std::vector<Eigen::Vector3d> d, b1, b2;
-  explicit RayResiduals(const std::vector<Eigen::Vector3d>& rays) {
+  // Per-thread buffers reused across calls: no heap allocation once warm
+  // (EPnP is called in RANSAC inner loops).
+  std::vector<Eigen::Vector3d>& d;
+  std::vector<Eigen::Vector3d>& b1;
+  std::vector<Eigen::Vector3d>& b2;
+  static std::vector<Eigen::Vector3d>& Buffer(int k) {
+    thread_local std::vector<Eigen::Vector3d> buffers[3];
+    return buffers[k];
+  }
+  explicit RayResiduals(const std::vector<Eigen::Vector3d>& rays) : d(Buffer(0)), b1(Buffer(1)), b2(Buffer(2)) {
     d.resize(rays.size());
     b1.resize(rays.size());
     b2.resize(rays.size());
@@ -282,7 +290,8 @@ bool EPnPWithControlPoints(const std::vector<Eigen::Vector3d>& rays,
   cw[0] = centroid;
   for (int j = 1; j < K; ++j) cw[j] = centroid + extents(j - 1) * axes.col(j - 1);
   // Barycentric coordinates and the normal matrix M^T M.
-  std::vector<Eigen::Matrix<double, K, 1>> alphas(n);
+  thread_local std::vector<Eigen::Matrix<double, K, 1>> alphas;
+  alphas.resize(n);
   Eigen::Matrix<double, kU, kU> MtM = Eigen::Matrix<double, kU, kU>::Zero();
   for (size_t i = 0; i < n; ++i) {
     const Eigen::Vector3d dX = X[i] - centroid;
@@ -399,7 +408,8 @@ bool EPnPWithControlPoints(const std::vector<Eigen::Vector3d>& rays,
 
   double best_cost = std::numeric_limits<double>::infinity();
   bool found = false;
-  std::vector<Eigen::Vector3d> Xc(n);
+  thread_local std::vector<Eigen::Vector3d> Xc;
+  Xc.resize(n);
   for (int N = 1; N <= kMaxN; ++N) {
     // Linearized initial betas from the products that involve beta_1 (and
     // for small N all products), as in the paper / OpenCV.
@@ -515,7 +525,7 @@ int EPnP(const std::vector<Eigen::Vector3d>& rays_in_cam,
   double best_cost = ok ? residuals.Cost(points3D_in_world, cam_from_world)
                         : std::numeric_limits<double>::infinity();
   if (!planar && n < 6) {
-    std::vector<Rigid3d> p3p;
+    thread_local std::vector<Rigid3d> p3p;
     P3P({rays_in_cam[0], rays_in_cam[1], rays_in_cam[2]},
         {points3D_in_world[0], points3D_in_world[1], points3D_in_world[2]}, &p3p);
     for (const Rigid3d& candidate : p3p) {

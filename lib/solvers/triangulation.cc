@@ -123,9 +123,21 @@ bool TriangulateOptimal(const Eigen::Matrix3x4d& cam1_from_world,
   dxp = lambda * np;
   x.head<2>() -= dx;
   xp.head<2>() -= dxp;
-  // The corrected rays intersect exactly; the midpoint is that intersection.
-  return TriangulateMidpoint({cam1_from_world, cam2_from_world}, {xp.head<2>(), x.head<2>()},
-                             point3D_in_world);
+  // The corrected rays intersect exactly; the midpoint is that intersection
+  // (two-view midpoint inline: no vectors, no allocation).
+  const Eigen::Vector3d c1 = -R1.transpose() * cam1_from_world.col(3);
+  const Eigen::Vector3d c2 = -R2.transpose() * cam2_from_world.col(3);
+  const Eigen::Vector3d d1 = (R1.transpose() * xp).normalized();
+  const Eigen::Vector3d d2 = (R2.transpose() * x).normalized();
+  const Eigen::Matrix3d A = 2 * Eigen::Matrix3d::Identity() - d1 * d1.transpose() - d2 * d2.transpose();
+  const Eigen::Vector3d rhs = (Eigen::Matrix3d::Identity() - d1 * d1.transpose()) * c1 +
+                            (Eigen::Matrix3d::Identity() - d2 * d2.transpose()) * c2;
+  const double tr = A.trace();
+  if (!(A.determinant() > 1e-12 * tr * tr * tr)) return false;
+  const Eigen::Vector3d X = A.ldlt().solve(rhs);
+  if (!AllFinite(X)) return false;
+  *point3D_in_world = X;
+  return true;
 }
 
 double TriangulationAngleDeg(const Eigen::Vector3d& center1_in_world,
