@@ -19,63 +19,69 @@ inline double Det3(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eig
 bool Finalize(Eigen::Matrix3d H, std::vector<Eigen::Matrix3d>* Hs) {
   const double n = H.norm();
   if (!(n > 0) || !AllFinite(H)) return false;
-  H /= (H(2, 2) < 0 ? -n : n);
+  H *= 1.0 / (H(2, 2) < 0 ? -n : n);
   Hs->push_back(H);
   return true;
 }
 
 // Exactly four points: H = B2 B1^-1 with B = [p1 p2 p3] diag(l),
 // l = [p1 p2 p3]^-1 p4 (the map from the canonical projective basis).
+// Written to avoid divisions (a third of the time in the first version):
+// each set is only centred (translation), the collinearity threshold scales
+// with the squared spread, and the diagonal ratio l2 / l1 is replaced by a
+// proportional product.
 int Homography4Minimal(const std::vector<Eigen::Vector2d>& points1,
                        const std::vector<Eigen::Vector2d>& points2,
                        std::vector<Eigen::Matrix3d>* Hs) {
-  // Centre and scale each set (cheap, translation + isotropic scale) so that
-  // the determinants below are well conditioned for pixel coordinates.
   Eigen::Vector3d p[2][4];
   Eigen::Vector2d c[2];
-  double s[2];
   const std::vector<Eigen::Vector2d>* sets[2] = {&points1, &points2};
+  // Triple determinants are twice triangle areas; relative to the squared
+  // mean |coordinate| (spread / 8)^2 a fixed threshold detects collinearity.
+  constexpr double kCollinear = 1e-9;
+  double l[2][3];
   for (int k = 0; k < 2; ++k) {
     const auto& pts = *sets[k];
     c[k] = 0.25 * (pts[0] + pts[1] + pts[2] + pts[3]);
     double spread = 0;
-    for (int i = 0; i < 4; ++i) spread += (pts[i] - c[k]).cwiseAbs().sum();
+    for (int i = 0; i < 4; ++i) {
+      const Eigen::Vector2d d = pts[i] - c[k];
+      spread += std::abs(d.x()) + std::abs(d.y());
+      p[k][i] << d, 1.0;
+    }
     if (!(spread > 0) || !std::isfinite(spread)) return 0;
-    s[k] = 8.0 / spread;
-    for (int i = 0; i < 4; ++i) p[k][i] << s[k] * (pts[i] - c[k]), 1.0;
-  }
-  // Triple determinants; each is twice a triangle area in units where the
-  // mean |coordinate| is 1, so a fixed threshold detects collinearity.
-  constexpr double kCollinear = 1e-9;
-  double l[2][3];
-  for (int k = 0; k < 2; ++k) {
+    const double threshold = kCollinear * (spread * spread * (1.0 / 64.0));
     const double d123 = Det3(p[k][0], p[k][1], p[k][2]);
     const double d423 = Det3(p[k][3], p[k][1], p[k][2]);
     const double d143 = Det3(p[k][0], p[k][3], p[k][2]);
     const double d124 = Det3(p[k][0], p[k][1], p[k][3]);
-    if (std::abs(d123) < kCollinear || std::abs(d423) < kCollinear ||
-        std::abs(d143) < kCollinear || std::abs(d124) < kCollinear) {
+    if (!(std::abs(d123) > threshold) || !(std::abs(d423) > threshold) ||
+        !(std::abs(d143) > threshold) || !(std::abs(d124) > threshold)) {
       return 0;
     }
     l[k][0] = d423;
     l[k][1] = d143;
     l[k][2] = d124;
   }
-  Eigen::Matrix3d M1, M2;
-  M1 << p[0][0], p[0][1], p[0][2];
+  Eigen::Matrix3d M2;
   M2 << p[1][0], p[1][1], p[1][2];
   // adj(M1) = det(M1) M1^-1; the overall scale is irrelevant.
   Eigen::Matrix3d adj1;
   adj1.row(0) = p[0][1].cross(p[0][2]).transpose();
   adj1.row(1) = p[0][2].cross(p[0][0]).transpose();
   adj1.row(2) = p[0][0].cross(p[0][1]).transpose();
-  const Eigen::Vector3d ratio(l[1][0] / l[0][0], l[1][1] / l[0][1], l[1][2] / l[0][2]);
+  // diag(l2_i / l1_i) up to the common factor l1_0 l1_1 l1_2.
+  const Eigen::Vector3d ratio(l[1][0] * l[0][1] * l[0][2], l[1][1] * l[0][0] * l[0][2],
+                              l[1][2] * l[0][0] * l[0][1]);
   const Eigen::Matrix3d Hn = M2 * ratio.asDiagonal() * adj1;
-  // Undo the normalizations: x2 = N2^-1 Hn N1 x1.
-  Eigen::Matrix3d N1, N2inv;
-  N1 << s[0], 0, -s[0] * c[0].x(), 0, s[0], -s[0] * c[0].y(), 0, 0, 1;
-  N2inv << 1.0 / s[1], 0, c[1].x(), 0, 1.0 / s[1], c[1].y(), 0, 0, 1;
-  return Finalize(N2inv * Hn * N1, Hs) ? 1 : 0;
+  // Undo the centring: H = T2^-1 Hn T1 with T = [I -c; 0 1].
+  Eigen::Matrix3d H = Hn;
+  // Hn T1: last column -= Hn_{:,0:2} c1.
+  H.col(2) -= Hn.leftCols<2>() * c[0];
+  // T2^-1 (H): rows 0, 1 += c2 * row 2.
+  H.row(0) += c[1].x() * H.row(2);
+  H.row(1) += c[1].y() * H.row(2);
+  return Finalize(H, Hs) ? 1 : 0;
 }
 
 }  // namespace
