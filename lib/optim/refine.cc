@@ -34,7 +34,9 @@ bool Solve(const RefineOptions& options, ceres::Problem* problem, RefineSummary*
   solver_options.function_tolerance = options.function_tolerance;
   solver_options.gradient_tolerance = options.gradient_tolerance;
   solver_options.parameter_tolerance = options.parameter_tolerance;
-  solver_options.linear_solver_type = ceres::DENSE_QR;
+  // At most a dozen parameters: the normal equations are tiny and far
+  // cheaper than a QR of the tall Jacobian.
+  solver_options.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
   solver_options.num_threads = 1;
   solver_options.logging_type = ceres::SILENT;
   solver_options.minimizer_progress_to_stdout = false;

@@ -47,6 +47,9 @@ AbsolutePoseResult EstimateAbsolutePose(const AbsolutePoseOptions& options, cons
   ransac.min_num_trials = options.min_num_trials;
   ransac.min_inlier_ratio = options.min_inlier_ratio;
   ransac.random_seed = options.random_seed;
+  // The Ceres refinement below polishes the pose, so local optimization only
+  // has to find the inlier set: one EPnP re-estimate per new best suffices.
+  ransac.local_optimization_iterations = 1;
   RansacReport<Rigid3d> report;
   switch (options.method) {
     case PnPMethod::kP3P:
@@ -78,6 +81,7 @@ AbsolutePoseResult EstimateAbsolutePose(const AbsolutePoseOptions& options, cons
     // noise, linear on the rare match that passed the threshold by chance.
     refine.loss = LossFunctionType::kHuber;
     refine.loss_scale = options.max_error_px / 2;
+    refine.function_tolerance = 1e-8;
     refine.refine_focal_length = options.refine_focal_length;
     refine.refine_extra_params = options.refine_extra_params;
     Rigid3d pose = cam_from_world;
