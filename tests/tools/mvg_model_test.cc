@@ -117,3 +117,24 @@ TEST(MvgModel, OutputAcceptedByColmap) {
 
 }  // namespace
 }  // namespace mvg
+
+namespace mvg {
+namespace {
+
+// `make install PREFIX=...` is `cmake --install build --prefix ...`: every
+// tool lands in PREFIX/bin and runs from there.
+TEST(Install, PutsEveryToolInPrefixBin) {
+  const std::string prefix = test::MakeTempDir() + "/prefix";
+  const std::string build = std::string(MVG_BIN_DIR) + "/..";
+  const auto result = test::RunCommand("cmake --install " + build + " --prefix " + prefix);
+  ASSERT_EQ(result.exit_code, 0) << result.err;
+  const auto tools = test::RunCommand("ls " + std::string(MVG_BIN_DIR) + " | grep '^mvg-'");
+  const auto installed = test::RunCommand("ls " + prefix + "/bin");
+  EXPECT_EQ(tools.out, installed.out);
+  const auto version = test::RunCommand(prefix + "/bin/mvg-model --version");
+  EXPECT_EQ(version.exit_code, 0);
+  EXPECT_EQ(version.out.rfind("mvg-model ", 0), 0u) << version.out;
+}
+
+}  // namespace
+}  // namespace mvg
