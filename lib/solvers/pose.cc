@@ -303,16 +303,20 @@ bool EPnPWithControlPoints(const std::vector<Eigen::Vector3d>& rays,
     }
     a(0) = 1 - sum;
     alphas[i] = a;
-    double r1[kU], r2[kU];
+    // The two rows of point i are alpha^T (x) b1^T and alpha^T (x) b2^T, so
+    // their contribution is (alpha alpha^T) (x) (b1 b1^T + b2 b2^T) =
+    // (alpha alpha^T) (x) (I - d d^T). Upper triangle only; mirrored below.
+    const Eigen::Vector3d& d = residuals.d[i];
+    const double P[3][3] = {{1 - d(0) * d(0), -d(0) * d(1), -d(0) * d(2)},
+                            {-d(1) * d(0), 1 - d(1) * d(1), -d(1) * d(2)},
+                            {-d(2) * d(0), -d(2) * d(1), 1 - d(2) * d(2)}};
     for (int j = 0; j < K; ++j) {
-      for (int c = 0; c < 3; ++c) {
-        r1[3 * j + c] = a(j) * residuals.b1[i](c);
-        r2[3 * j + c] = a(j) * residuals.b2[i](c);
+      for (int k = j; k < K; ++k) {
+        const double ajk = a(j) * a(k);
+        for (int u = 0; u < 3; ++u) {
+          for (int v = (k == j ? u : 0); v < 3; ++v) MtM(3 * j + u, 3 * k + v) += ajk * P[u][v];
+        }
       }
-    }
-    // Upper triangle only; mirrored below.
-    for (int u = 0; u < kU; ++u) {
-      for (int v = u; v < kU; ++v) MtM(u, v) += r1[u] * r1[v] + r2[u] * r2[v];
     }
   }
   for (int u = 0; u < kU; ++u) {
@@ -323,7 +327,7 @@ bool EPnPWithControlPoints(const std::vector<Eigen::Vector3d>& rays,
   // eigen-decomposition was 60% of the solver; only the kMaxN smallest
   // eigenvectors are needed, so: subspace (block inverse) iteration with a
   // tiny shift, which converges at (l_k + mu) / (l_{kMaxN+1} + mu) per step,
-  // at once for the exact-data kernel, then Rayleigh-Ritz to order them.
+  // at once for the exact-data kernel.
   // Inaccuracy in the higher vectors only affects the initial betas, which
   // are refined below, and the pose is refined at the end.
   if (!AllFinite(MtM)) return false;
@@ -351,7 +355,7 @@ bool EPnPWithControlPoints(const std::vector<Eigen::Vector3d>& rays,
     return start;
   }();
   Eigen::Matrix<double, kU, kMaxN> V = kStart;
-  for (int it = 0; it < 4; ++it) {
+  for (int it = 0; it < 3; ++it) {
     for (int k = 0; k < kMaxN; ++k) {
       double y[kU];
       for (int r = 0; r < kU; ++r) {
@@ -373,12 +377,9 @@ bool EPnPWithControlPoints(const std::vector<Eigen::Vector3d>& rays,
       V.col(k) /= norm;
     }
   }
-  {
-    const Eigen::Matrix<double, kMaxN, kMaxN> T = V.transpose() * MtM * V;
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, kMaxN, kMaxN>> ritz(T);
-    if (ritz.info() != Eigen::Success) return false;
-    V = V * ritz.eigenvectors();
-  }
+  // No Rayleigh-Ritz step: with Gram-Schmidt in column order this is
+  // orthogonal iteration, whose k-th column converges to the k-th smallest
+  // eigenvector (a 4x4 eigensolver here cost 14% of EPnP).
   // Distances between control points, and L: |sum_k beta_k dv_k|^2 as a
   // linear function of the products beta_k beta_l (k <= l).
   constexpr int kProducts = kMaxN * (kMaxN + 1) / 2;
@@ -423,21 +424,24 @@ bool EPnPWithControlPoints(const std::vector<Eigen::Vector3d>& rays,
           if (all_products || k == 0) cols[num_cols++] = product_index(k, l);
         }
       }
-      Eigen::Matrix<double, kPairs, Eigen::Dynamic, 0, kPairs, kProducts> Lsub(kPairs, num_cols);
-      for (int c = 0; c < num_cols; ++c) Lsub.col(c) = L.col(cols[c]);
-      const Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kProducts, 1> prod =
-          Lsub.colPivHouseholderQr().solve(rho);
+      Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kProducts, 1> prod(num_cols);
+      if (N == 1) {
+        // One unknown: closed-form least squares (the common exact-data path).
+        const double denom = L.col(0).squaredNorm();
+        if (!(denom > 0)) continue;
+        prod(0) = L.col(0).dot(rho) / denom;
+      } else {
+        Eigen::Matrix<double, kPairs, Eigen::Dynamic, 0, kPairs, kProducts> Lsub(kPairs, num_cols);
+        for (int c = 0; c < num_cols; ++c) Lsub.col(c) = L.col(cols[c]);
+        prod = Lsub.colPivHouseholderQr().solve(rho);
+      }
       if (!AllFinite(prod)) continue;
-      // prod[0] = beta1^2; the next entries are beta1 beta_k (k = 2..N) when
-      // only the beta_1 products were used, otherwise all products in order.
+      // prod[0] = beta1^2 and prod[k] = beta1 beta_{k+1} for k < N (both when
+      // only the beta_1 products are used and when all are, in that order).
       const double b1 = std::sqrt(std::abs(prod(0)));
       if (!(b1 > 0)) continue;
       beta(0) = b1;
-      if (all_products) {
-        for (int k = 1; k < N; ++k) beta(k) = prod(k) / b1;  // products (0, k)
-      } else {
-        for (int k = 1; k < N; ++k) beta(k) = prod(k) / b1;
-      }
+      for (int k = 1; k < N; ++k) beta(k) = prod(k) / b1;
     }
     // Gauss-Newton on the N betas: sum_pairs (|sum beta_k dv_k|^2 - rho)^2
     // (fixed-size normal equations; beta_k = 0 for k >= N).
@@ -503,7 +507,10 @@ int EPnP(const std::vector<Eigen::Vector3d>& rays_in_cam,
   Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
   for (const auto& X : points3D_in_world) cov += (X - centroid) * (X - centroid).transpose();
   cov /= n;
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
+  // Closed-form 3x3 eigen-decomposition: the principal axes only need to be
+  // a well-conditioned basis, not accurate eigenvectors.
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
+  eig.computeDirect(cov);
   // Eigenvalues ascending; principal axes largest first.
   const Eigen::Vector3d ev = eig.eigenvalues();
   if (!(ev(2) > 0) || !(ev(1) > 1e-8 * ev(2))) return 0;  // repeated or collinear
