@@ -115,9 +115,45 @@ std::vector<std::vector<TrackElement>> BuildTracks(const TrackBuildOptions& opti
     for (size_t i = 0; i < nodes.size(); ++i) {
       if (conflicting_root[components.Find(i)]) images_of[i] = {nodes[i].image_id};
     }
+    // Edge priority within conflicting components: first the number of
+    // triangles the match closes (a third keypoint matched to both ends: true
+    // matches of a long track close many, chance matches almost none), then
+    // the cost, then input order.
+    std::vector<std::vector<size_t>> neighbors(nodes.size());
+    for (const auto& [a, b] : edges) {
+      if (!conflicting_root[components.Find(a)]) continue;
+      neighbors[a].push_back(b);
+      neighbors[b].push_back(a);
+    }
+    for (auto& list : neighbors) {
+      std::sort(list.begin(), list.end());
+      list.erase(std::unique(list.begin(), list.end()), list.end());
+    }
+    std::vector<size_t> triangles(edges.size(), 0);
+    for (size_t e = 0; e < edges.size(); ++e) {
+      const auto [a, b] = edges[e];
+      if (!conflicting_root[components.Find(a)]) continue;
+      const auto& na = neighbors[a];
+      const auto& nb = neighbors[b];
+      size_t i = 0, j = 0;
+      while (i < na.size() && j < nb.size()) {
+        if (na[i] < nb[j]) {
+          ++i;
+        } else if (nb[j] < na[i]) {
+          ++j;
+        } else {
+          ++triangles[e];
+          ++i;
+          ++j;
+        }
+      }
+    }
     std::vector<size_t> order(edges.size());
     std::iota(order.begin(), order.end(), size_t{0});
-    std::stable_sort(order.begin(), order.end(), [&](size_t x, size_t y) { return edge_costs[x] < edge_costs[y]; });
+    std::stable_sort(order.begin(), order.end(), [&](size_t x, size_t y) {
+      if (triangles[x] != triangles[y]) return triangles[x] > triangles[y];
+      return edge_costs[x] < edge_costs[y];
+    });
     for (size_t e : order) {
       const auto [a, b] = edges[e];
       if (!conflicting_root[components.Find(a)]) continue;

@@ -25,8 +25,9 @@ struct TrackBuildStats {
 };
 
 // Components without conflicts become tracks as they are. A conflicting
-// component is rebuilt by a conflict-free union over its matches in order of
-// ascending cost when `match_costs` is given (one vector per pair, one cost
+// component is rebuilt by a conflict-free union over its matches, those that
+// close more triangles (a third keypoint matched to both ends) first, then in
+// order of ascending cost when `match_costs` is given (one vector per pair, one cost
 // per match, e.g. the epipolar error), else in input order (pair order, then
 // match order), ties by input order: a match joins two partial tracks
 // only if they share no image, so each resulting track has at most one

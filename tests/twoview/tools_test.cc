@@ -51,7 +51,7 @@ TEST(TwoViewTools, EndToEndAccuracyOnSyntheticScene) {
   std::printf("mvg-essential rotation error: median %.4f, max %.4f deg\n", rotation.median, rotation.max);
 
   // mvg-triangulate on the true poses: points within 0.1% of the extent
-  // (95% of them; the rest within 0.25%, the noise floor of 0.5 px), no
+  // (95% of them; the rest within 0.2%, the noise floor of 0.5 px), no
   // track mixing true points.
   r = RunCommand(ToolPath("triangulate") + " --model " + d + "/poses_only --matches " + d + "/matches.bin --out " + d +
                  "/triangulated --threads 2 --max-epipolar-error-px 2 --max-reproj-error-px 2");
@@ -65,7 +65,7 @@ TEST(TwoViewTools, EndToEndAccuracyOnSyntheticScene) {
   EXPECT_GE(points.count, 1990u);
   EXPECT_LT(points.median, 0.0005);
   EXPECT_LT(points.p95, 0.001);
-  EXPECT_LT(points.max, 0.0025);
+  EXPECT_LT(points.max, 0.002);
   std::printf("mvg-triangulate point error / extent: median %.4f%%, p95 %.4f%%, max %.4f%%\n", 100 * points.median,
               100 * points.p95, 100 * points.max);
 
