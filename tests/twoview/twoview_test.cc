@@ -185,6 +185,13 @@ TEST(AbsolutePose, AllMethodsWithOutliersAndFocalRefinement) {
   EXPECT_THROW(EstimateAbsolutePose(options, problem.camera, two, problem.points3D), std::invalid_argument);
 }
 
+const std::vector<std::vector<double>>& WithoutLastPair(const std::vector<std::vector<double>>& costs) {
+  static std::vector<std::vector<double>> wrong;
+  wrong = costs;
+  wrong.pop_back();
+  return wrong;
+}
+
 TEST(Tracks, UnionFindJoinsChainsAndSplitsConflicts) {
   // Image 1 kp 0 <-> image 2 kp 0 <-> image 3 kp 0: one track of three.
   // Image 1 kp 1 <-> image 2 kp 1, image 2 kp 1 <-> image 3 kp 1, and
@@ -211,6 +218,18 @@ TEST(Tracks, UnionFindJoinsChainsAndSplitsConflicts) {
   TrackBuildOptions drop;
   drop.split_conflicts = false;
   EXPECT_EQ(BuildTracks(drop, pairs).size(), 2u);
+
+  // A true track over images 1..4 (keypoint 0 everywhere) and one chance
+  // match (1:0 <-> 2:9) listed first with the lowest cost: it closes no
+  // triangle, so the split keeps the true track whole and drops it.
+  std::vector<ImagePairMatches> chance = {{1, 2, {{0, 9}, {0, 0}}}, {1, 3, {{0, 0}}}, {1, 4, {{0, 0}}},
+                                          {2, 3, {{0, 0}}},         {2, 4, {{0, 0}}}, {3, 4, {{0, 0}}}};
+  const std::vector<std::vector<double>> costs = {{0.0, 1.0}, {1.0}, {1.0}, {1.0}, {1.0}, {1.0}};
+  const auto split = BuildTracks(TrackBuildOptions(), chance, &stats, &costs);
+  ASSERT_EQ(split.size(), 1u);
+  EXPECT_EQ(split[0], (std::vector<TrackElement>{{1, 0}, {2, 0}, {3, 0}, {4, 0}}));
+  EXPECT_EQ(stats.num_rejected_matches, 1u);
+  EXPECT_THROW(BuildTracks(TrackBuildOptions(), chance, &stats, &WithoutLastPair(costs)), std::invalid_argument);
 }
 
 TEST(TrackTriangulation, MethodsFiltersAndThreadsAgree) {
