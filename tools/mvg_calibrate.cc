@@ -20,6 +20,7 @@
 #include "lib/util/atomic_file.h"
 #include "lib/util/progress.h"
 #include "lib/util/text.h"
+#include "tools/cli.h"
 #include "tools/tool_common.h"
 
 namespace mvg {
@@ -312,14 +313,7 @@ int Main(int argc, char** argv) {
   app.add_option("--threads", threads, "Threads for detection (default: 0 = all cores)")->check(CLI::NonNegativeNumber);
   app.add_flag("-q,--quiet", quiet, "Print nothing but errors on stderr");
   app.add_flag("-v,--verbose", verbose, "Also print per-view RMS");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    if (e.get_exit_code() != 0) std::fprintf(stderr, "error: ");
-    return app.exit(e) == 0 ? 0 : 2;
-  }
-  SetVerbosity(quiet ? 0 : verbose ? 2 : 1);
-  return RunTool([&] {
+  return ParseAndRun(app, argc, argv, quiet, verbose, [&] {
     const auto model_id = CameraModelIdFromName(model_name);
     if (!model_id) throw ToolError("unknown camera model: " + model_name, "known: " + AllCameraModelNames());
     options.model_id = *model_id;

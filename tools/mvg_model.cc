@@ -8,6 +8,7 @@
 #include "lib/io/ply.h"
 #include "lib/util/atomic_file.h"
 #include "lib/util/progress.h"
+#include "tools/cli.h"
 #include "tools/tool_common.h"
 
 namespace mvg {
@@ -174,14 +175,7 @@ int Main(int argc, char** argv) {
   convert->add_option("--format", format, "Output format: txt, bin, bal or ply (default: txt)")
       ->check(CLI::IsMember({"txt", "bin", "bal", "ply"}));
   convert->add_flag("--ply-cameras", ply_cameras, "Add camera centres to the PLY as red vertices");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    if (e.get_exit_code() != 0) std::fprintf(stderr, "error: ");
-    return app.exit(e) == 0 ? 0 : 2;
-  }
-  SetVerbosity(quiet ? 0 : verbose ? 2 : 1);
-  return RunTool([&] {
+  return ParseAndRun(app, argc, argv, quiet, verbose, [&] {
     if (stats->parsed()) return Stats(input, input_format, json);
     if (check->parsed()) return Check(input, input_format);
     return Convert(input, input_format, output, format, ply_cameras);

@@ -12,6 +12,7 @@
 #include "synth/gltf_scene.h"
 #include "synth/procedural.h"
 #include "synth/trajectory.h"
+#include "tools/cli.h"
 #include "tools/tool_common.h"
 
 namespace mvg {
@@ -340,14 +341,7 @@ int Main(int argc, char** argv) {
                  "Widest ray rendered for distorted cameras, degrees off-axis per image axis (default: 80)")
       ->check(CLI::Range(10.0, 85.0));
   app.add_option("--threads", args.threads, "Threads for rasterization and resampling (default: 2)")->check(CLI::Range(1, 256));
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    if (e.get_exit_code() != 0) std::fprintf(stderr, "error: ");
-    return app.exit(e) == 0 ? 0 : 2;
-  }
-  SetVerbosity(quiet ? 0 : verbose ? 2 : 1);
-  return RunTool([&] { return Run(args); });
+  return ParseAndRun(app, argc, argv, quiet, verbose, [&] { return Run(args); });
 }
 
 }  // namespace

@@ -40,7 +40,7 @@ Camera TrueFisheye() {
 // corners, the part of the image the calibration has data for.
 std::vector<Eigen::Vector2d> RenderSequence(const Camera& truth, const std::string& dir, int num_views, double min_depth,
                                             double max_depth, uint64_t seed) {
-  std::vector<cv::Point2f> all_corners;
+  std::vector<Eigen::Vector2d> all_corners;
   std::mt19937_64 rng(seed);
   const test::BoardRasterizer rasterizer(truth, 2);
   RunCommand("mkdir -p " + dir + "/images");
@@ -50,45 +50,25 @@ std::vector<Eigen::Vector2d> RenderSequence(const Camera& truth, const std::stri
     std::snprintf(name, sizeof(name), "/images/view_%02d.png", v);
     cv::imwrite(dir + name, rasterizer.Render(kBoard, pose));
     for (const Eigen::Vector3d& X : kBoard.CornerPoints()) {
-      const Eigen::Vector2d xy = *truth.ImgFromCam(pose * X);
-      all_corners.emplace_back(xy.x(), xy.y());
+      all_corners.push_back(*truth.ImgFromCam(pose * X));
     }
   }
-  std::vector<cv::Point2f> hull;
-  cv::convexHull(all_corners, hull);
-  std::vector<Eigen::Vector2d> covered;
-  for (double y = 0; y <= truth.height; y += 16) {
-    for (double x = 0; x <= truth.width; x += 16) {
-      if (cv::pointPolygonTest(hull, cv::Point2f(x, y), false) >= 0) covered.emplace_back(x, y);
-    }
-  }
-  return covered;
+  return test::GridInsideHull(all_corners, truth);
 }
 
+// ctest runs every test in a process of its own, so each test renders only
+// the images it needs, into its own folder.
 class MvgCalibrate : public ::testing::Test {
  protected:
-  static void SetUpTestSuite() {
-    dir_ = new std::string(test::MakeTempDir());
-    opencv_covered_ = new std::vector<Eigen::Vector2d>(RenderSequence(TrueOpenCV(), *dir_ + "/opencv", 20, 0.3, 0.7, 42));
-    // A view without a board must be reported by name and skipped.
-    cv::imwrite(*dir_ + "/opencv/images/zz_blank.png", cv::Mat(960, 1280, CV_8UC1, cv::Scalar(128)));
-    fisheye_covered_ = new std::vector<Eigen::Vector2d>(RenderSequence(TrueFisheye(), *dir_ + "/fisheye", 20, 0.15, 0.35, 43));
-    // A few views of the same sequence for the thread-count determinism check.
-    RunCommand("mkdir -p " + *dir_ + "/few && cp " + *dir_ + "/opencv/images/view_0[0-5].png " + *dir_ + "/few");
+  void SetUp() override { dir_ = test::MakeTempDir(); }
+  // 20 OPENCV views plus a blank image (a view without a board).
+  std::vector<Eigen::Vector2d> RenderOpenCV(int num_views = 20) {
+    const auto covered = RenderSequence(TrueOpenCV(), dir_ + "/opencv", num_views, 0.3, 0.7, 42);
+    cv::imwrite(dir_ + "/opencv/images/zz_blank.png", cv::Mat(960, 1280, CV_8UC1, cv::Scalar(128)));
+    return covered;
   }
-  static void TearDownTestSuite() {
-    delete dir_;
-    delete opencv_covered_;
-    delete fisheye_covered_;
-  }
-  static std::string* dir_;
-  static std::vector<Eigen::Vector2d>* opencv_covered_;
-  static std::vector<Eigen::Vector2d>* fisheye_covered_;
+  std::string dir_;
 };
-std::string* MvgCalibrate::dir_ = nullptr;
-std::vector<Eigen::Vector2d>* MvgCalibrate::opencv_covered_ = nullptr;
-std::vector<Eigen::Vector2d>* MvgCalibrate::fisheye_covered_ = nullptr;
-
 // The acceptance bar on rendered sequences (20 views, 1280x960): focal
 // within 0.1%, principal point within 0.5 px, projection within 0.1 px of
 // truth (up to the implied rotation, as mrcal compares) wherever the boards
@@ -113,15 +93,16 @@ void ExpectAcceptance(const Camera& truth, const Camera& camera, const std::vect
 }
 
 TEST_F(MvgCalibrate, CalibratesRenderedOpenCVSequence) {
-  const std::string out = *dir_ + "/opencv/run1";
+  const std::vector<Eigen::Vector2d> covered = RenderOpenCV();
+  const std::string out = dir_ + "/opencv/run1";
   RunCommand("mkdir -p " + out);
-  const auto result = RunCommand(Calibrate() + " --images " + *dir_ + "/opencv/images --board chessboard:12x9:0.025 --model OPENCV"
+  const auto result = RunCommand(Calibrate() + " --images " + dir_ + "/opencv/images --board chessboard:12x9:0.025 --model OPENCV"
                                  " --out " + out + "/cameras.txt --report " + out + "/report.json --plots " + out + "/plots");
   ASSERT_EQ(result.exit_code, 0) << result.err;
   std::printf("%s", result.err.c_str());
   EXPECT_NE(result.err.find("skipped zz_blank.png"), std::string::npos) << result.err;
   EXPECT_NE(result.err.find("RMS reprojection error"), std::string::npos);
-  ExpectAcceptance(TrueOpenCV(), ReadCamera(out + "/cameras.txt"), *opencv_covered_, 0.15);
+  ExpectAcceptance(TrueOpenCV(), ReadCamera(out + "/cameras.txt"), covered, 0.15);
   const std::string report = test::ReadFile(out + "/report.json");
   EXPECT_NE(report.find("\"skipped_views\""), std::string::npos);
   EXPECT_NE(report.find("zz_blank.png"), std::string::npos);
@@ -133,12 +114,13 @@ TEST_F(MvgCalibrate, CalibratesRenderedOpenCVSequence) {
 // Same inputs, other thread count: the same bytes (apart from the comment
 // and the "command" entry that record the command line).
 TEST_F(MvgCalibrate, OutputsDoNotDependOnThreads) {
+  RenderOpenCV(6);
   std::string outputs[2];
   for (int threads : {1, 2}) {
-    const std::string out = *dir_ + "/few_out" + std::to_string(threads);
+    const std::string out = dir_ + "/out" + std::to_string(threads);
     RunCommand("mkdir -p " + out);
-    ASSERT_EQ(RunCommand(Calibrate() + " -q --threads " + std::to_string(threads) + " --images " + *dir_ +
-                         "/few --board chessboard:12x9:0.025 --model OPENCV --out " + out + "/cameras.txt --report " +
+    ASSERT_EQ(RunCommand(Calibrate() + " -q --threads " + std::to_string(threads) + " --images " + dir_ +
+                         "/opencv/images --board chessboard:12x9:0.025 --model OPENCV --out " + out + "/cameras.txt --report " +
                          out + "/report.json").exit_code, 0);
     std::string report = test::ReadFile(out + "/report.json");
     const size_t at = report.find("\"command\"");
@@ -149,13 +131,14 @@ TEST_F(MvgCalibrate, OutputsDoNotDependOnThreads) {
 }
 
 TEST_F(MvgCalibrate, CalibratesRenderedFisheyeSequence) {
-  const std::string out = *dir_ + "/fisheye/run";
+  const auto covered = RenderSequence(TrueFisheye(), dir_ + "/fisheye", 20, 0.15, 0.35, 43);
+  const std::string out = dir_ + "/fisheye/run";
   RunCommand("mkdir -p " + out);
-  const auto result = RunCommand(Calibrate() + " --images " + *dir_ + "/fisheye/images --board chessboard:12x9:0.025"
+  const auto result = RunCommand(Calibrate() + " --images " + dir_ + "/fisheye/images --board chessboard:12x9:0.025"
                                  " --model OPENCV_FISHEYE --out " + out + "/cameras.txt");
   ASSERT_EQ(result.exit_code, 0) << result.err;
   std::printf("%s", result.err.c_str());
-  ExpectAcceptance(TrueFisheye(), ReadCamera(out + "/cameras.txt"), *fisheye_covered_, 0.3);
+  ExpectAcceptance(TrueFisheye(), ReadCamera(out + "/cameras.txt"), covered, 0.3);
 }
 
 TEST_F(MvgCalibrate, CorrespondenceFileInput) {
@@ -165,7 +148,7 @@ TEST_F(MvgCalibrate, CorrespondenceFileInput) {
   // Exact corners: the 17-digit file carries them losslessly, so the truth
   // comes back to 1e-6.
   const auto views = test::SyntheticViews(rng, truth, kBoard, 10, 0.0, 0.3, 0.7, &poses);
-  const std::string path = *dir_ + "/corners.txt";
+  const std::string path = dir_ + "/corners.txt";
   std::ofstream file(path);
   file.precision(17);
   file << "# VIEW X Y Z x y\n";
@@ -176,16 +159,17 @@ TEST_F(MvgCalibrate, CorrespondenceFileInput) {
   }
   file.close();
   const auto result = RunCommand(Calibrate() + " --correspondences " + path + " --image-size 1280x960 --model OPENCV --out " +
-                                 *dir_ + "/corr_cameras.txt");
+                                 dir_ + "/corr_cameras.txt");
   ASSERT_EQ(result.exit_code, 0) << result.err;
-  const Camera camera = ReadCamera(*dir_ + "/corr_cameras.txt");
+  const Camera camera = ReadCamera(dir_ + "/corr_cameras.txt");
   for (size_t i = 0; i < truth.params.size(); ++i) {
     EXPECT_NEAR(camera.params[i], truth.params[i], 1e-6 * std::max(1.0, std::abs(truth.params[i]))) << i;
   }
 }
 
 TEST_F(MvgCalibrate, BadInputIsAClearErrorAndWritesNothing) {
-  const std::string out = *dir_ + "/bad";
+  RenderOpenCV(2);
+  const std::string out = dir_ + "/bad";
   RunCommand("mkdir -p " + out + "/empty && echo keep > " + out + "/cameras.txt");
   auto run = [&](const std::string& args) { return RunCommand(Calibrate() + " " + args + " --out " + out + "/cameras.txt"); };
   auto expect_error = [&](const std::string& args, const std::string& fragment, int code = 1) {
@@ -194,7 +178,7 @@ TEST_F(MvgCalibrate, BadInputIsAClearErrorAndWritesNothing) {
     EXPECT_NE(result.err.find(fragment), std::string::npos) << "'" << fragment << "' not in: " << result.err;
   };
   expect_error("--images " + out + "/nope --board chessboard:9x6:0.04", "error: --images folder does not exist");
-  const std::string images = *dir_ + "/opencv/images";
+  const std::string images = dir_ + "/opencv/images";
   expect_error("--images " + images + " --board chessboard:9x6", "error: --board: expected chessboard:COLSxROWS:SQUARE");
   expect_error("--images " + images, "error: --board is needed");
   expect_error("--images " + images + " --board chessboard:9x6:0.04 --model KANNALA", "unknown camera model: KANNALA");

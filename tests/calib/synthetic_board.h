@@ -4,6 +4,7 @@
 
 #include <numeric>
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 #include <random>
 #include <vector>
 
@@ -63,6 +64,22 @@ inline Rigid3d RandomBoardPose(std::mt19937_64& rng, const Camera& camera, const
   }
   ADD_FAILURE() << "no board pose fits the image";
   return Rigid3d();
+}
+
+// Grid pixels (step_px apart) inside the convex hull of `points`: the part of
+// the image a calibration has data for.
+inline std::vector<Eigen::Vector2d> GridInsideHull(const std::vector<Eigen::Vector2d>& points, const Camera& camera,
+                                                   double step_px = 16) {
+  std::vector<cv::Point2f> cv_points, hull;
+  for (const Eigen::Vector2d& p : points) cv_points.emplace_back(p.x(), p.y());
+  cv::convexHull(cv_points, hull);
+  std::vector<Eigen::Vector2d> inside;
+  for (double y = 0; y <= camera.height; y += step_px) {
+    for (double x = 0; x <= camera.width; x += step_px) {
+      if (cv::pointPolygonTest(hull, cv::Point2f(x, y), false) >= 0) inside.emplace_back(x, y);
+    }
+  }
+  return inside;
 }
 
 // Strongly tilted views constrain focal length and principal point (Zhang
