@@ -8,6 +8,7 @@
 #include "lib/twoview/jobs.h"
 #include "lib/util/progress.h"
 #include "lib/util/text.h"
+#include "tools/cli.h"
 #include "tools/tool_common.h"
 
 namespace mvg {
@@ -172,14 +173,7 @@ int Main(int argc, char** argv) {
   app.add_flag("--no-watermark", no_watermark, "Skip watermark detection");
   app.add_flag("-q,--quiet", quiet, "Print nothing but errors on stderr");
   app.add_flag("-v,--verbose", verbose, "Print per-pair results on stderr");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    if (e.get_exit_code() != 0) std::fprintf(stderr, "error: ");
-    return app.exit(e) == 0 ? 0 : 2;
-  }
-  SetVerbosity(quiet ? 0 : verbose ? 2 : 1);
-  return RunTool([&] {
+  return ParseAndRun(app, argc, argv, quiet, verbose, [&] {
     return Run(matches, cameras, camera_model, camera_params, image_size, out, method, max_error_px, min_inliers,
                confidence, max_trials, seed, threads, no_refine, no_watermark);
   });

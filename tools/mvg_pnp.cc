@@ -11,6 +11,7 @@
 #include "lib/twoview/jobs.h"
 #include "lib/util/progress.h"
 #include "lib/util/text.h"
+#include "tools/cli.h"
 #include "tools/tool_common.h"
 
 namespace mvg {
@@ -94,14 +95,7 @@ int Main(int argc, char** argv) {
   app.add_flag("--no-refine", no_refine, "Skip the Ceres refinement");
   app.add_flag("-q,--quiet", quiet, "Print nothing but errors on stderr");
   app.add_flag("-v,--verbose", verbose, "Print per-image results on stderr");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    if (e.get_exit_code() != 0) std::fprintf(stderr, "error: ");
-    return app.exit(e) == 0 ? 0 : 2;
-  }
-  SetVerbosity(quiet ? 0 : verbose ? 2 : 1);
-  return RunTool([&] {
+  return ParseAndRun(app, argc, argv, quiet, verbose, [&] {
     const bool mode_model = !model.empty();
     if (mode_model == !correspondences.empty()) {
       throw ToolError("give either --correspondences (with --cameras) or --model (with --matches)");

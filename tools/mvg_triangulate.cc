@@ -8,6 +8,7 @@
 #include "lib/twoview/jobs.h"
 #include "lib/util/progress.h"
 #include "lib/util/text.h"
+#include "tools/cli.h"
 #include "tools/tool_common.h"
 
 namespace mvg {
@@ -56,14 +57,7 @@ int Main(int argc, char** argv) {
   app.add_option("--threads", threads, "Tracks triangulated in parallel; output identical for any value (default: 1)");
   app.add_flag("-q,--quiet", quiet, "Print nothing but errors on stderr");
   app.add_flag("-v,--verbose", verbose, "Print more on stderr");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    if (e.get_exit_code() != 0) std::fprintf(stderr, "error: ");
-    return app.exit(e) == 0 ? 0 : 2;
-  }
-  SetVerbosity(quiet ? 0 : verbose ? 2 : 1);
-  return RunTool([&] {
+  return ParseAndRun(app, argc, argv, quiet, verbose, [&] {
     RequireDir(model, "model folder");
     RequireFile(matches, "matches file");
     if (!geometries_path.empty()) RequireFile(geometries_path, "geometries file");

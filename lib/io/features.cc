@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "lib/util/atomic_file.h"
+#include "lib/util/binary_reader.h"
 #include "lib/util/text.h"
 
 namespace mvg {
@@ -27,56 +28,6 @@ bool HasMagic(const std::string& path, const char* magic) {
   return in.gcount() == 8 && std::memcmp(buffer, magic, 8) == 0;
 }
 
-// Little-endian binary reading with byte offsets in errors (x86/ARM hosts
-// are little-endian; the format is defined as little-endian).
-class BinaryReader {
- public:
-  explicit BinaryReader(const std::string& path) : path_(path) {
-    std::string error;
-    if (!ReadFileToString(path, &data_, &error)) throw ParseError(error);
-  }
-  template <typename T>
-  T Read(const char* what) {
-    T value;
-    if (offset_ + sizeof(T) > data_.size()) Fail(std::string("unexpected end of file reading ") + what);
-    std::memcpy(&value, data_.data() + offset_, sizeof(T));
-    offset_ += sizeof(T);
-    return value;
-  }
-  double ReadDouble(const char* what) {
-    const double value = Read<double>(what);
-    if (!std::isfinite(value)) Fail(std::string(what) + " is not finite");
-    return value;
-  }
-  std::string ReadBytes(size_t n, const char* what) {
-    if (n > data_.size() - offset_) Fail(std::string("unexpected end of file reading ") + what);
-    std::string s = data_.substr(offset_, n);
-    offset_ += n;
-    return s;
-  }
-  // A count whose elements take at least `min_bytes` each must fit the rest.
-  uint64_t ReadCount(const char* what, size_t min_bytes) {
-    const uint64_t n = Read<uint64_t>(what);
-    if (min_bytes > 0 && n > (data_.size() - offset_) / min_bytes) {
-      Fail(std::string(what) + " " + std::to_string(n) + " exceeds the file size");
-    }
-    return n;
-  }
-  void ExpectMagic(const char* magic) {
-    if (ReadBytes(8, "magic") != std::string(magic, 8)) Fail("bad magic");
-  }
-  void ExpectEnd() {
-    if (offset_ != data_.size()) Fail("trailing bytes");
-  }
-  [[noreturn]] void Fail(const std::string& what) const {
-    throw ParseError(path_ + ": byte " + std::to_string(offset_) + ": " + what);
-  }
-
- private:
-  std::string path_;
-  std::string data_;
-  size_t offset_ = 0;
-};
 
 template <typename T>
 void Put(std::ostream& out, T value) {
@@ -176,11 +127,11 @@ bool ReadFeatureMatches(const std::string& path, FeatureMatches* features, std::
         if (num_keypoints > (1ull << 40)) in.Fail("number of keypoints too large");
         image.keypoints.resize(num_keypoints);
         for (Keypoint& kp : image.keypoints) {
-          kp.xy.x() = in.ReadDouble("keypoint x");
-          kp.xy.y() = in.ReadDouble("keypoint y");
+          kp.xy.x() = in.ReadFinite("keypoint x");
+          kp.xy.y() = in.ReadFinite("keypoint y");
           if (image.has_shape) {
-            kp.scale = in.ReadDouble("keypoint scale");
-            kp.orientation = in.ReadDouble("keypoint orientation");
+            kp.scale = in.ReadFinite("keypoint scale");
+            kp.orientation = in.ReadFinite("keypoint orientation");
           }
         }
         const std::string desc = in.ReadBytes(num_keypoints * image.descriptor_dim, "descriptors");
@@ -352,12 +303,12 @@ bool ReadTwoViewGeometries(const std::string& path, std::vector<TwoViewGeometry>
         geometry.num_in_front = static_cast<uint32_t>(in.Read<uint64_t>("number in front"));
         for (Eigen::Matrix3d* M : {&geometry.E, &geometry.F, &geometry.H}) {
           for (int r = 0; r < 3; ++r) {
-            for (int c = 0; c < 3; ++c) (*M)(r, c) = in.ReadDouble("matrix entry");
+            for (int c = 0; c < 3; ++c) (*M)(r, c) = in.ReadFinite("matrix entry");
           }
         }
         double q[4], t[3];
-        for (double& v : q) v = in.ReadDouble("quaternion");
-        for (double& v : t) v = in.ReadDouble("translation");
+        for (double& v : q) v = in.ReadFinite("quaternion");
+        for (double& v : t) v = in.ReadFinite("translation");
         geometry.cam2_from_cam1 = Rigid3d(Eigen::Quaterniond(q[0], q[1], q[2], q[3]).normalized(),
                                           Eigen::Vector3d(t[0], t[1], t[2]));
         if (num_inliers > (1ull << 36)) in.Fail("number of inliers too large");
@@ -478,9 +429,9 @@ bool ReadCorrespondences(const std::string& path, std::vector<ImageCorrespondenc
         image.name = in.ReadBytes(in.ReadCount("name length", 1), "name");
         image.correspondences.resize(in.ReadCount("number of correspondences", 48));
         for (Correspondence2D3D& c : image.correspondences) {
-          c.xy.x() = in.ReadDouble("x");
-          c.xy.y() = in.ReadDouble("y");
-          for (int k = 0; k < 3; ++k) c.xyz[k] = in.ReadDouble("point");
+          c.xy.x() = in.ReadFinite("x");
+          c.xy.y() = in.ReadFinite("y");
+          for (int k = 0; k < 3; ++k) c.xyz[k] = in.ReadFinite("point");
           c.point3D_id = in.Read<int64_t>("point3D id");
         }
         result.push_back(std::move(image));

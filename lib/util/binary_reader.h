@@ -55,6 +55,18 @@ class BinaryReader {
     }
     return n;
   }
+  std::string ReadBytes(size_t n, const char* what) {
+    if (n > data_.size() - offset_) Fail(std::string("truncated file, expected ") + what);
+    std::string bytes = data_.substr(offset_, n);
+    offset_ += n;
+    return bytes;
+  }
+  void ExpectMagic(const char* magic) {
+    if (ReadBytes(8, "magic") != std::string(magic, 8)) Fail("bad magic");
+  }
+  void ExpectEnd() {
+    if (!AtEnd()) Fail("trailing bytes");
+  }
   bool AtEnd() const { return offset_ == data_.size(); }
   [[noreturn]] void Fail(const std::string& what) const {
     throw ParseError(path_ + ": byte " + std::to_string(offset_) + ": " + what);
