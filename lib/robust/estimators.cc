@@ -57,124 +57,92 @@ void SampsonSquaredErrors(const std::vector<Eigen::Vector3d>& rays1,
 }
 
 namespace {
+
 // Checks the running score every kBlock data, so the early exit costs
 // nothing measurable.
 constexpr size_t kBlock = 32;
+
+// MSAC over n data: each squared residual r(i) adds min(r, max_residual) to
+// the score and counts as an inlier when r <= max_residual; stops once the
+// score reaches score_to_beat (the candidate can no longer win).
+template <typename Residual>
+double MsacScore(size_t n, const Residual& residual, double max_residual, double score_to_beat,
+                 size_t* num_inliers) {
+  double score = 0;
+  size_t inliers = 0;
+  for (size_t begin = 0; begin < n; begin += kBlock) {
+    const size_t end = std::min(n, begin + kBlock);
+    for (size_t i = begin; i < end; ++i) {
+      const double r = residual(i);
+      if (r <= max_residual) {
+        ++inliers;
+        score += r;
+      } else {
+        score += max_residual;
+      }
+    }
+    if (score >= score_to_beat) break;
+  }
+  *num_inliers = inliers;
+  return score;
+}
+
 }  // namespace
 
 double SampsonScore(const std::vector<Eigen::Vector3d>& rays1, const std::vector<Eigen::Vector3d>& rays2,
                     const Eigen::Matrix3d& M, double max_residual, double score_to_beat, size_t* num_inliers) {
-  double score = 0;
-  size_t inliers = 0;
-  const size_t n = rays1.size();
-  for (size_t begin = 0; begin < n; begin += kBlock) {
-    const size_t end = std::min(n, begin + kBlock);
-    for (size_t i = begin; i < end; ++i) {
-      const Eigen::Vector3d& r1 = rays1[i];
-      const Eigen::Vector3d& r2 = rays2[i];
-      double r = kMax;
-      if (r1.z() == 1 && r2.z() == 1) {
-        // Camera::CamFromImg's (u, v, 1): no division needed.
-        r = SampsonSquared(M, r1.x(), r1.y(), r2.x(), r2.y());
-      } else if (r1.z() > 0 && r2.z() > 0) {
-        const double inv_z1 = 1 / r1.z(), inv_z2 = 1 / r2.z();
-        r = SampsonSquared(M, r1.x() * inv_z1, r1.y() * inv_z1, r2.x() * inv_z2, r2.y() * inv_z2);
-      }
-      if (r <= max_residual) {
-        ++inliers;
-        score += r;
-      } else {
-        score += max_residual;
-      }
+  const auto residual = [&](size_t i) {
+    const Eigen::Vector3d& r1 = rays1[i];
+    const Eigen::Vector3d& r2 = rays2[i];
+    if (r1.z() == 1 && r2.z() == 1) {
+      // Camera::CamFromImg's (u, v, 1): no division needed.
+      return SampsonSquared(M, r1.x(), r1.y(), r2.x(), r2.y());
     }
-    if (score >= score_to_beat) break;
-  }
-  *num_inliers = inliers;
-  return score;
+    if (r1.z() > 0 && r2.z() > 0) {
+      const double inv_z1 = 1 / r1.z(), inv_z2 = 1 / r2.z();
+      return SampsonSquared(M, r1.x() * inv_z1, r1.y() * inv_z1, r2.x() * inv_z2, r2.y() * inv_z2);
+    }
+    return kMax;
+  };
+  return MsacScore(rays1.size(), residual, max_residual, score_to_beat, num_inliers);
 }
 
 double SampsonScore(const std::vector<Eigen::Vector2d>& points1, const std::vector<Eigen::Vector2d>& points2,
                     const Eigen::Matrix3d& M, double max_residual, double score_to_beat, size_t* num_inliers) {
-  double score = 0;
-  size_t inliers = 0;
-  const size_t n = points1.size();
-  for (size_t begin = 0; begin < n; begin += kBlock) {
-    const size_t end = std::min(n, begin + kBlock);
-    for (size_t i = begin; i < end; ++i) {
-      const double r = SampsonSquared(M, points1[i].x(), points1[i].y(), points2[i].x(), points2[i].y());
-      if (r <= max_residual) {
-        ++inliers;
-        score += r;
-      } else {
-        score += max_residual;
-      }
-    }
-    if (score >= score_to_beat) break;
-  }
-  *num_inliers = inliers;
-  return score;
+  const auto residual = [&](size_t i) {
+    return SampsonSquared(M, points1[i].x(), points1[i].y(), points2[i].x(), points2[i].y());
+  };
+  return MsacScore(points1.size(), residual, max_residual, score_to_beat, num_inliers);
 }
 
 double HomographyScore(const std::vector<Eigen::Vector2d>& points1, const std::vector<Eigen::Vector2d>& points2,
                        const Eigen::Matrix3d& H, double max_residual, double score_to_beat, size_t* num_inliers) {
-  double score = 0;
-  size_t inliers = 0;
-  const size_t n = points1.size();
-  for (size_t begin = 0; begin < n; begin += kBlock) {
-    const size_t end = std::min(n, begin + kBlock);
-    for (size_t i = begin; i < end; ++i) {
-      const double u = points1[i].x(), v = points1[i].y();
-      const double w = H(2, 0) * u + H(2, 1) * v + H(2, 2);
-      double r = kMax;
-      if (w != 0) {
-        const double inv_w = 1 / w;
-        const double du = (H(0, 0) * u + H(0, 1) * v + H(0, 2)) * inv_w - points2[i].x();
-        const double dv = (H(1, 0) * u + H(1, 1) * v + H(1, 2)) * inv_w - points2[i].y();
-        r = du * du + dv * dv;
-      }
-      if (r <= max_residual) {
-        ++inliers;
-        score += r;
-      } else {
-        score += max_residual;
-      }
-    }
-    if (score >= score_to_beat) break;
-  }
-  *num_inliers = inliers;
-  return score;
+  const auto residual = [&](size_t i) {
+    const double u = points1[i].x(), v = points1[i].y();
+    const double w = H(2, 0) * u + H(2, 1) * v + H(2, 2);
+    if (w == 0) return kMax;
+    const double inv_w = 1 / w;
+    const double du = (H(0, 0) * u + H(0, 1) * v + H(0, 2)) * inv_w - points2[i].x();
+    const double dv = (H(1, 0) * u + H(1, 1) * v + H(1, 2)) * inv_w - points2[i].y();
+    return du * du + dv * dv;
+  };
+  return MsacScore(points1.size(), residual, max_residual, score_to_beat, num_inliers);
 }
 
 double PnPScore(const std::vector<Eigen::Vector3d>& rays_in_cam, const std::vector<Eigen::Vector3d>& points3D_in_world,
                 const Rigid3d& cam_from_world, double max_residual, double score_to_beat, size_t* num_inliers) {
   const Eigen::Matrix3d R = cam_from_world.rotation.toRotationMatrix();
   const Eigen::Vector3d& t = cam_from_world.translation;
-  double score = 0;
-  size_t inliers = 0;
-  const size_t n = rays_in_cam.size();
-  for (size_t begin = 0; begin < n; begin += kBlock) {
-    const size_t end = std::min(n, begin + kBlock);
-    for (size_t i = begin; i < end; ++i) {
-      const Eigen::Vector3d p = R * points3D_in_world[i] + t;
-      const Eigen::Vector3d& ray = rays_in_cam[i];
-      double r = kMax;
-      if (p.z() > 1e-12 && ray.z() > 0) {
-        const double inv_pz = 1 / p.z(), inv_rz = 1 / ray.z();
-        const double du = p.x() * inv_pz - ray.x() * inv_rz;
-        const double dv = p.y() * inv_pz - ray.y() * inv_rz;
-        r = du * du + dv * dv;
-      }
-      if (r <= max_residual) {
-        ++inliers;
-        score += r;
-      } else {
-        score += max_residual;
-      }
-    }
-    if (score >= score_to_beat) break;
-  }
-  *num_inliers = inliers;
-  return score;
+  const auto residual = [&](size_t i) {
+    const Eigen::Vector3d p = R * points3D_in_world[i] + t;
+    const Eigen::Vector3d& ray = rays_in_cam[i];
+    if (!(p.z() > 1e-12 && ray.z() > 0)) return kMax;
+    const double inv_pz = 1 / p.z(), inv_rz = 1 / ray.z();
+    const double du = p.x() * inv_pz - ray.x() * inv_rz;
+    const double dv = p.y() * inv_pz - ray.y() * inv_rz;
+    return du * du + dv * dv;
+  };
+  return MsacScore(rays_in_cam.size(), residual, max_residual, score_to_beat, num_inliers);
 }
 
 void EssentialMatrix5PointEstimator::Estimate(const std::vector<X_t>& rays1,
