@@ -182,7 +182,15 @@ nlohmann::json Report(const Input& input, const CalibrationResult& result, const
   report["height"] = result.camera.height;
   report["param_names"] = ParamNames(result.camera.model_id);
   report["params"] = result.camera.params;
-  report["param_stddevs"] = result.param_stddevs;
+  // Uncertainties carry a few digits; Ceres' covariance is not bit-stable
+  // from run to run in its last ones, and the report must be.
+  std::vector<double> stddevs;
+  for (double s : result.param_stddevs) {
+    char text[32];
+    std::snprintf(text, sizeof(text), "%.6g", s);
+    stddevs.push_back(std::strtod(text, nullptr));
+  }
+  report["param_stddevs"] = stddevs;
   report["rms_px"] = result.rms_px;
   report["initial_rms_px"] = result.initial_rms_px;
   report["initialization"] = result.initialization;

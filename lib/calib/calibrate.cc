@@ -154,6 +154,7 @@ Refinement Refine(const std::vector<CalibrationView>& views, const std::vector<s
     ceres::Covariance::Options covariance_options;
     covariance_options.algorithm_type = ceres::DENSE_SVD;
     covariance_options.null_space_rank = -1;
+    covariance_options.num_threads = 1;
     ceres::Covariance covariance(covariance_options);
     const std::vector<std::pair<const double*, const double*>> blocks = {{params, params}};
     if (covariance.Compute(blocks, &problem)) {
