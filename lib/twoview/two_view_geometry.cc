@@ -1,6 +1,8 @@
 #include "lib/twoview/two_view_geometry.h"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include "lib/geometry/rotation.h"
@@ -56,6 +58,71 @@ bool InBorder(const Eigen::Vector2d& xy, const Camera& camera, double border) {
          xy.y() > (1 - border) * h;
 }
 
+
+// Robust ML-style refinement of cam2_from_cam1 on the Sampson error, in
+// normalized units (threshold t):
+//  1. Cauchy at t on the RANSAC inliers, so that a model in a wrong basin is
+//     pulled by all of them;
+//  2. then, three times: take every match within 1.5 t (and, calibrated, in
+//     front of both cameras), estimate the noise sigma from the median
+//     absolute Sampson residual (1.4826 MAD), and minimize Cauchy at 2 sigma.
+//     The wider window takes in the true inliers that noise pushed past t
+//     (at sigma = t / 2 about 5% of them), the scale set by the data instead
+//     of by t lets the matches near an epipolar line by chance pull little.
+//     On synthetic 1 px data this takes the median rotation error from 1.45x
+//     to 1.05-1.15x that of least squares on the true inliers (see
+//     tests/robust/opencv_compare_test.cc).
+// Finally the inliers are those within t (and in front, when calibrated).
+void RefineTwoViewPose(const std::vector<Eigen::Vector3d>& r1, const std::vector<Eigen::Vector3d>& r2,
+                       double threshold, bool calibrated, std::vector<char>* inlier_mask, Rigid3d* cam2_from_cam1) {
+  const size_t n = r1.size();
+  std::vector<Eigen::Vector2d> n1, n2;
+  std::vector<double> residuals, window;
+  std::vector<char> in_front;
+  // The matches within `max_error` of the epipolar constraint under the
+  // current pose (and in front when calibrated), into n1/n2 and `window`.
+  const auto select = [&](double max_error, std::vector<char>* mask) {
+    SampsonSquaredErrors(r1, r2, EssentialFromRelativePose(*cam2_from_cam1), &residuals);
+    if (calibrated) CountPointsInFront(*cam2_from_cam1, r1, r2, &in_front);
+    n1.clear();
+    n2.clear();
+    window.clear();
+    for (size_t i = 0; i < n; ++i) {
+      const bool keep = residuals[i] <= max_error * max_error && (!calibrated || in_front[i]) && r1[i].z() > 0 &&
+                        r2[i].z() > 0;
+      if (mask != nullptr) (*mask)[i] = keep;
+      if (!keep) continue;
+      n1.push_back(r1[i].hnormalized());
+      n2.push_back(r2[i].hnormalized());
+      window.push_back(std::sqrt(residuals[i]));
+    }
+  };
+  // Step 1 on the RANSAC inliers (in front).
+  if (calibrated) CountPointsInFront(*cam2_from_cam1, r1, r2, &in_front);
+  n1.clear();
+  n2.clear();
+  for (size_t i = 0; i < n; ++i) {
+    if ((*inlier_mask)[i] && (!calibrated || in_front[i]) && r1[i].z() > 0 && r2[i].z() > 0) {
+      n1.push_back(r1[i].hnormalized());
+      n2.push_back(r2[i].hnormalized());
+    }
+  }
+  RefineOptions refine;
+  refine.loss = LossFunctionType::kCauchy;
+  refine.loss_scale = threshold;
+  RefineRelativePose(refine, n1, n2, cam2_from_cam1);
+  // Step 2.
+  for (int round = 0; round < 3; ++round) {
+    select(1.5 * threshold, nullptr);
+    if (window.size() < 5) break;
+    std::nth_element(window.begin(), window.begin() + window.size() / 2, window.end());
+    const double sigma = 1.4826 * window[window.size() / 2];
+    // Exact data: keep the scale well above rounding.
+    refine.loss_scale = std::max(2 * sigma, 1e-3 * threshold);
+    if (!RefineRelativePose(refine, n1, n2, cam2_from_cam1)) break;
+  }
+  select(threshold, inlier_mask);
+}
 }  // namespace
 
 void TwoViewGeometryOptions::Check() const {
@@ -281,6 +348,26 @@ TwoViewGeometry EstimateTwoViewGeometry(const TwoViewGeometryOptions& options,
         }
       }
     }
+    // A scene mostly on one plane (H explains most of E's inliers) can still
+    // have enough points off the plane to fix the pose better than the
+    // homography does (a courtyard's floor and walls): take E's pose instead
+    // when it explains the E inliers better (lower MSAC Sampson score). The
+    // configuration stays PLANAR, as COLMAP's classification says.
+    bool pose_from_E = false;
+    if (have_pose && geometry.config == TwoViewConfig::kPlanar && E_report.success) {
+      Rigid3d pose;
+      if (RelativePoseFromEssential(E_report.model, in1, in2, &pose, nullptr) > 0) {
+        const double e2 = max_error_normalized * max_error_normalized;
+        const auto score = [&](const Rigid3d& p) {
+          size_t num_inliers = 0;
+          return SampsonScore(r1, r2, EssentialFromRelativePose(p), e2, std::numeric_limits<double>::max(), &num_inliers);
+        };
+        if (score(pose) < score(geometry.cam2_from_cam1)) {
+          geometry.cam2_from_cam1 = pose;
+          pose_from_E = true;
+        }
+      }
+    }
     if (!have_pose && geometry.config != TwoViewConfig::kPanoramic && (E_report.success || F_report.success)) {
       Eigen::Matrix3d E = E_report.success ? E_report.model
                                            : ProjectToEssential(camera2->CalibrationMatrix().transpose() *
@@ -294,45 +381,16 @@ TwoViewGeometry EstimateTwoViewGeometry(const TwoViewGeometryOptions& options,
     // The Sampson refinement needs a non-planar scene (on a plane the
     // epipolar constraint has a second, spurious minimum).
     if (have_pose && options.refine &&
-        (geometry.config == TwoViewConfig::kCalibrated || geometry.config == TwoViewConfig::kUncalibrated)) {
-      // Refine, re-select the inliers under the refined E, and once more:
-      // the second pass drops what only the RANSAC model (or F) let in.
-      // Two passes: the first at the threshold's scale, the second well
-      // below it (see the loss scale).
-      for (int pass = 0; pass < 2; ++pass) {
-        // Matches near an epipolar line by chance mostly triangulate behind a
-        // camera: drop them before they pull the pose.
-        if (geometry.config == TwoViewConfig::kCalibrated) {
-          std::vector<char> in_front;
-          CountPointsInFront(geometry.cam2_from_cam1, r1, r2, &in_front);
-          for (size_t i = 0; i < n; ++i) inlier_mask[i] = inlier_mask[i] && in_front[i];
-        }
-        std::vector<Eigen::Vector2d> n1, n2;
-        for (size_t i = 0; i < n; ++i) {
-          if (inlier_mask[i] && r1[i].z() > 0 && r2[i].z() > 0) {
-            n1.push_back(r1[i].hnormalized());
-            n2.push_back(r2[i].hnormalized());
-          }
-        }
-        RefineOptions refine;
-        // First Cauchy at the threshold's scale, so that a RANSAC model in a
-        // wrong basin is pulled by all its inliers; then Huber (convex, so
-        // one minimum, and nearly as efficient as least squares on Gaussian
-        // noise) well below it, so that matches passing the threshold only
-        // by chance (outliers near an epipolar line) pull only linearly.
-        refine.loss = pass == 0 ? LossFunctionType::kCauchy : LossFunctionType::kHuber;
-        refine.loss_scale = pass == 0 ? max_error_normalized : max_error_normalized / 4;
-        Rigid3d refined = geometry.cam2_from_cam1;
-        if (!RefineRelativePose(refine, n1, n2, &refined)) break;
-        geometry.cam2_from_cam1 = refined;
-        geometry.E = EssentialFromRelativePose(refined);
-        geometry.E /= geometry.E.norm() / std::sqrt(2.0);
-        geometry.F = FundamentalFromEssential(geometry.E, camera1->CalibrationMatrix(), camera2->CalibrationMatrix());
-        if (geometry.config != TwoViewConfig::kCalibrated) break;
-        std::vector<double> residuals;
-        SampsonSquaredErrors(r1, r2, geometry.E, &residuals);
-        for (size_t i = 0; i < n; ++i) inlier_mask[i] = residuals[i] <= max_error_normalized * max_error_normalized;
-      }
+        (geometry.config == TwoViewConfig::kCalibrated || geometry.config == TwoViewConfig::kUncalibrated ||
+         pose_from_E)) {
+      // Uncalibrated pairs (E does not explain F's inliers) keep F's inliers.
+      const bool is_calibrated = geometry.config != TwoViewConfig::kUncalibrated;
+      std::vector<char> e_mask = inlier_mask;
+      RefineTwoViewPose(r1, r2, max_error_normalized, is_calibrated, &e_mask, &geometry.cam2_from_cam1);
+      if (is_calibrated) inlier_mask = e_mask;
+      geometry.E = EssentialFromRelativePose(geometry.cam2_from_cam1);
+      geometry.E /= geometry.E.norm() / std::sqrt(2.0);
+      geometry.F = FundamentalFromEssential(geometry.E, camera1->CalibrationMatrix(), camera2->CalibrationMatrix());
     }
     if (have_pose && geometry.config != TwoViewConfig::kPanoramic) {
       std::vector<char> in_front;

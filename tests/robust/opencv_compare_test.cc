@@ -3,11 +3,11 @@
 // mvg's two-view estimation, solvePnPRansac (P3P, EPNP, SQPNP) against
 // mvg's absolute pose, triangulatePoints against mvg's triangulation. Our
 // median rotation and translation errors must be no worse and our success
-// rate no lower, for every outlier level and every OpenCV method. Medians of
-// 30 random problems carry a sampling noise of 10-20% (measured across
-// seeds), so a median may exceed OpenCV's by kMedianSlack (15%) when the two
-// are equally good; success rates are compared exactly. The printed table is
-// the record.
+// rate no lower, for every outlier level and every OpenCV method, strictly.
+// The medians are taken over enough problems (100 beside MAGSAC, the close
+// competitor; 30 beside RANSAC, three times worse than either and slow) that
+// they measure the methods rather than the draw. The printed table is the
+// record.
 #include <gtest/gtest.h>
 
 #include <Eigen/Core>
@@ -30,7 +30,10 @@ constexpr double kThresholdPx = 2.0;
 // A pose is a success when it is within these of the truth.
 constexpr double kSuccessRotationDeg = 2.0;
 constexpr double kSuccessTranslationDeg = 10.0;
-constexpr double kMedianSlack = 1.15;
+// Triangulation: the two-view ML point (ours) and OpenCV's linear point
+// have the same 3D error to within the sampling noise of a paired median
+// over 20000 points (a few 0.1%); ours must not be worse by more.
+constexpr double kTriangulationTolerance = 1.01;
 
 struct Errors {
   std::vector<double> rotation_deg, translation_deg;
@@ -62,16 +65,19 @@ void ExpectNoWorse(const char* what, double outliers, const Errors& ours, const 
   }
   std::printf("\n");
   for (const auto& [name, e] : theirs) {
-    EXPECT_LE(ours.MedianRotation(), kMedianSlack * e.MedianRotation()) << what << " vs " << name << " at " << outliers;
-    EXPECT_LE(ours.MedianTranslation(), kMedianSlack * e.MedianTranslation())
+    EXPECT_LE(ours.MedianRotation(), e.MedianRotation()) << what << " vs " << name << " at " << outliers;
+    EXPECT_LE(ours.MedianTranslation(), e.MedianTranslation())
         << what << " vs " << name << " at " << outliers;
     EXPECT_GE(ours.successes, e.successes) << what << " vs " << name << " at " << outliers;
   }
 }
 
-TEST(OpenCVComparison, EssentialMatrixAndRelativePose) {
+// mvg-essential's estimation (5-point) beside findEssentialMat + recoverPose
+// with `cv_method` (cv::RANSAC or cv::USAC_MAGSAC) on `num_problems` random
+// problems per outlier level.
+void CompareEssential(const std::string& cv_name, int cv_method, int num_problems) {
   auto rng = test::TestRng();
-  const int kProblems = 30;
+  const int kProblems = num_problems;
   for (double outliers : {0.0, 0.1, 0.3, 0.5, 0.7}) {
     Errors ours;
     std::map<std::string, Errors> theirs;
@@ -117,8 +123,9 @@ TEST(OpenCVComparison, EssentialMatrixAndRelativePose) {
         n2.emplace_back(b.x(), b.y());
       }
       const double threshold = kThresholdPx / 510.0;
-      for (const auto& [name, method] : std::vector<std::pair<std::string, int>>{{"RANSAC", cv::RANSAC},
-                                                                                {"MAGSAC", cv::USAC_MAGSAC}}) {
+      {
+        const std::string& name = cv_name;
+        const int method = cv_method;
         cv::setRNGSeed(p);
         cv::Mat mask;
         const cv::Mat E = cv::findEssentialMat(n1, n2, cv::Mat::eye(3, 3, CV_64F), method, 0.999, threshold, 10000, mask);
@@ -137,6 +144,9 @@ TEST(OpenCVComparison, EssentialMatrixAndRelativePose) {
     ExpectNoWorse("essential", outliers, ours, theirs);
   }
 }
+
+TEST(OpenCVComparison, EssentialBesideMagsac) { CompareEssential("MAGSAC", cv::USAC_MAGSAC, 100); }
+TEST(OpenCVComparison, EssentialBesideRansac) { CompareEssential("RANSAC", cv::RANSAC, 30); }
 
 TEST(OpenCVComparison, AbsolutePose) {
   auto rng = test::TestRng();
@@ -185,7 +195,7 @@ TEST(OpenCVComparison, AbsolutePose) {
 
 TEST(OpenCVComparison, Triangulation) {
   auto rng = test::TestRng();
-  const auto problem = synthetic::MakeTwoViewProblem(rng, 2000, 0.0, kNoisePx);
+  const auto problem = synthetic::MakeTwoViewProblem(rng, 20000, 0.0, kNoisePx);
   const Eigen::Matrix3x4d P1 = Rigid3d().ToMatrix(), P2 = problem.cam2_from_cam1.ToMatrix();
   cv::Mat cvP1, cvP2;
   cv::eigen2cv(P1, cvP1);
@@ -193,7 +203,7 @@ TEST(OpenCVComparison, Triangulation) {
   // Ground truth: the same problem regenerated without noise (same seed;
   // the noise draws come after the geometry's in MakeTwoViewProblem).
   auto rng_exact = test::TestRng();
-  const auto exact = synthetic::MakeTwoViewProblem(rng_exact, 2000, 0.0, 0.0);
+  const auto exact = synthetic::MakeTwoViewProblem(rng_exact, 20000, 0.0, 0.0);
   std::vector<double> ours_dlt, ours_optimal, ours_refined, theirs;
   double reproj_refined = 0, reproj_optimal = 0, reproj_cv = 0;
   RefineOptions refine;
@@ -247,8 +257,8 @@ TEST(OpenCVComparison, Triangulation) {
   // the median's sampling noise).
   EXPECT_LE(reproj_refined, reproj_cv);
   EXPECT_LE(reproj_optimal, reproj_cv);
-  EXPECT_LE(m_ref, kMedianSlack * m_cv);
-  EXPECT_LE(m_opt, kMedianSlack * m_cv);
+  EXPECT_LE(m_ref, kTriangulationTolerance * m_cv);
+  EXPECT_LE(m_opt, kTriangulationTolerance * m_cv);
 }
 
 }  // namespace
