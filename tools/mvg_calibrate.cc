@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "lib/calib/calibrate.h"
+#include "lib/calib/charuco.h"
 #include "lib/calib/chessboard.h"
 #include "lib/calib/plots.h"
 #include "lib/calib/target.h"
@@ -27,8 +28,10 @@ namespace mvg {
 namespace {
 
 constexpr const char* kDescription =
-    "Calibrate a camera from views of a known target. From images: detects a chessboard in "
-    "every image of --images (views without a complete board are reported and skipped). From "
+    "Calibrate a camera from views of a known target. From images: detects a chessboard or a "
+    "ChArUco board in every image of --images (views without a complete chessboard, or with "
+    "fewer than 4 ChArUco corners not on one line, are reported and skipped; a ChArUco board "
+    "may be partly out of view). From "
     "a correspondence file: planar targets (all Z = 0) are initialized by Zhang's method, 3D "
     "targets by DLT resectioning. Then Levenberg-Marquardt over all intrinsics of the chosen "
     "COLMAP camera model and all target poses, rejecting single outlying corners. Writes the "
@@ -37,12 +40,18 @@ constexpr const char* kDescription =
 constexpr const char* kFooter = R"(Examples:
   mvg-calibrate --images calib/ --board chessboard:9x6:0.025 --model OPENCV \
       --out cameras.txt --report report.json --plots plots/
-  mvg-calibrate --images fisheye/ --board chessboard:8x5:0.04 --model OPENCV_FISHEYE --out cameras.txt
+  mvg-calibrate --images fisheye/ --board charuco:12x9:0.03:0.021:DICT_5X5_250 --model OPENCV_FISHEYE \
+      --out cameras.txt
   mvg-calibrate --correspondences corners.txt --image-size 1280x960 --model PINHOLE --out cameras.txt
   mvg-render --scene builtin:chessboard --board 12x9:0.025 --size 1280x960 \
       --camera OPENCV:1000,1000,640,480,-0.2,0.05,0,0 --out synth/ &&
   mvg-calibrate --images synth/images --board chessboard:12x9:0.025 --out cameras.txt \
       --compare synth/gt/cameras.txt
+
+Boards: chessboard:COLSxROWS:SQUARE counts INNER corners (OpenCV's patternSize);
+charuco:COLSxROWS:SQUARE:MARKER[:DICT] counts SQUARES (cv::aruco::CharucoBoard::create's
+squaresX, squaresY; (COLS-1)x(ROWS-1) inner corners), MARKER the marker side, DICT an OpenCV
+predefined dictionary (default DICT_5X5_250). Sides in metres. See docs/calibrate.md.
 
 Correspondence file: one "VIEW X Y Z x y" a line (target point in metres, pixel in COLMAP's
 convention: top-left corner (0,0), first pixel centre (0.5,0.5)); '#' starts a comment.
@@ -50,6 +59,9 @@ Exit status: 0 on success, 1 on bad input or a failed calibration, 2 on bad usag
 
 struct Input {
   std::vector<CalibrationView> views;
+  // Per view, the board's corner id of each point (chessboard: 0, 1, ...;
+  // ChArUco: the detected ids; correspondence files: the line order).
+  std::vector<std::vector<int>> corner_ids;
   std::vector<std::pair<std::string, std::string>> skipped;  // name, reason
   uint64_t width = 0, height = 0;
 };
@@ -78,16 +90,21 @@ std::vector<std::string> ListImages(const std::string& dir) {
   return names;
 }
 
-Input DetectInImages(const std::string& dir, const ChessboardSpec& board, int num_threads) {
+Input DetectInImages(const std::string& dir, const BoardSpec& board, int num_threads) {
   const std::vector<std::string> names = ListImages(dir);
   struct Slot {
     bool read = false, found = false;
     int width = 0, height = 0;
     std::vector<Eigen::Vector2d> corners;
+    std::vector<int> ids;
+    std::string reason;  // Why not found.
   };
+  const bool charuco = board.kind == BoardSpec::Kind::kCharuco;
+  const std::vector<Eigen::Vector3d> target =
+      charuco ? board.charuco.CornerPoints() : board.chessboard.CornerPoints();
   std::vector<Slot> slots(names.size());
   std::atomic<size_t> next{0}, done{0};
-  Progress progress("detecting chessboards", names.size());
+  Progress progress(charuco ? "detecting ChArUco boards" : "detecting chessboards", names.size());
   auto worker = [&] {
     for (size_t i = next++; i < names.size(); i = next++) {
       const cv::Mat image = cv::imread(dir + "/" + names[i], cv::IMREAD_GRAYSCALE);
@@ -96,7 +113,32 @@ Input DetectInImages(const std::string& dir, const ChessboardSpec& board, int nu
         slot.read = true;
         slot.width = image.cols;
         slot.height = image.rows;
-        slot.found = DetectChessboard(image, board, &slot.corners);
+        if (charuco) {
+          CharucoDetection detection;
+          DetectCharuco(image, board.charuco, &detection);
+          std::vector<Eigen::Vector3d> points;
+          for (int id : detection.corner_ids) points.push_back(target[id]);
+          // Zhang's homography needs 4 corners, not all on one line.
+          if (detection.corner_ids.size() < 4) {
+            slot.reason = std::to_string(detection.num_markers) + " markers, " +
+                          std::to_string(detection.corner_ids.size()) + " ChArUco corners (4 needed)";
+          } else if (!PointsSpanPlane(points, 0.5 * board.charuco.square)) {
+            slot.reason = "its " + std::to_string(detection.corner_ids.size()) + " ChArUco corners lie on one line";
+          } else {
+            slot.found = true;
+            slot.corners = std::move(detection.corners_px);
+            slot.ids = std::move(detection.corner_ids);
+          }
+        } else {
+          slot.found = DetectChessboard(image, board.chessboard, &slot.corners);
+          if (slot.found) {
+            slot.ids.resize(slot.corners.size());
+            for (size_t k = 0; k < slot.ids.size(); ++k) slot.ids[k] = static_cast<int>(k);
+          } else {
+            slot.reason = "no complete " + std::to_string(board.chessboard.cols) + "x" +
+                          std::to_string(board.chessboard.rows) + " chessboard found";
+          }
+        }
       }
       ++done;
     }
@@ -109,7 +151,6 @@ Input DetectInImages(const std::string& dir, const ChessboardSpec& board, int nu
   for (std::thread& thread : threads) thread.join();
   progress.Update(done);
   Input input;
-  const std::vector<Eigen::Vector3d> target = board.CornerPoints();
   for (size_t i = 0; i < names.size(); ++i) {
     const Slot& slot = slots[i];
     if (!slot.read) throw ToolError("cannot read image " + dir + "/" + names[i]);
@@ -122,11 +163,13 @@ Input DetectInImages(const std::string& dir, const ChessboardSpec& board, int nu
                       std::to_string(input.height));
     }
     if (!slot.found) {
-      input.skipped.push_back({names[i], "no complete " + std::to_string(board.cols) + "x" +
-                                             std::to_string(board.rows) + " chessboard found"});
+      input.skipped.push_back({names[i], slot.reason});
       continue;
     }
-    input.views.push_back({names[i], slot.corners, target});
+    CalibrationView view{names[i], slot.corners, {}};
+    for (int id : slot.ids) view.target_points.push_back(target[id]);
+    input.views.push_back(std::move(view));
+    input.corner_ids.push_back(slot.ids);
   }
   return input;
 }
@@ -156,6 +199,10 @@ Input ReadCorrespondences(const std::string& path, uint64_t width, uint64_t heig
     throw ToolError(e.what());
   }
   if (input.views.empty()) throw ToolError(path + ": no correspondences");
+  for (const CalibrationView& view : input.views) {
+    input.corner_ids.emplace_back(view.points2D_px.size());
+    for (size_t k = 0; k < view.points2D_px.size(); ++k) input.corner_ids.back()[k] = static_cast<int>(k);
+  }
   return input;
 }
 
@@ -208,6 +255,7 @@ nlohmann::json Report(const Input& input, const CalibrationResult& result, const
     views.push_back({{"name", input.views[v].name},
                      {"rms_px", result.view_rms_px[v]},
                      {"num_corners", input.views[v].points2D_px.size()},
+                     {"corner_ids", input.corner_ids[v]},
                      {"num_rejected", rejected},
                      {"cam_from_target",
                       {{"qw", pose.rotation.w()}, {"qx", pose.rotation.x()}, {"qy", pose.rotation.y()},
@@ -217,7 +265,7 @@ nlohmann::json Report(const Input& input, const CalibrationResult& result, const
   report["views"] = views;
   nlohmann::json rejected = nlohmann::json::array();
   for (const RejectedCorner& corner : result.rejected) {
-    rejected.push_back({{"view", input.views[corner.view].name}, {"corner", corner.index},
+    rejected.push_back({{"view", input.views[corner.view].name}, {"corner", input.corner_ids[corner.view][corner.index]},
                         {"residual_px", corner.residual_px}});
   }
   report["rejected"] = rejected;
@@ -246,7 +294,7 @@ void PrintSummary(const Input& input, const CalibrationResult& result) {
     }
   }
   for (const RejectedCorner& corner : result.rejected) {
-    std::fprintf(stderr, "  rejected corner %zu of %s (residual %.3f px)\n", corner.index,
+    std::fprintf(stderr, "  rejected corner %d of %s (residual %.3f px)\n", input.corner_ids[corner.view][corner.index],
                  input.views[corner.view].name.c_str(), corner.residual_px);
   }
   for (const auto& [name, reason] : input.skipped) std::fprintf(stderr, "  skipped %s: %s\n", name.c_str(), reason.c_str());
@@ -295,8 +343,10 @@ int Main(int argc, char** argv) {
   int threads = 0, camera_id = 1;
   bool quiet = false, verbose = false;
   auto* images_opt = app.add_option("--images", images_dir, "Folder of calibration images (sorted by name)");
-  app.add_option("--board", board_text, "Target: chessboard:COLSxROWS:SQUARE, inner corners as OpenCV's "
-                                        "patternSize, square in metres (needed with --images)");
+  app.add_option("--board", board_text,
+                 "Target (needed with --images): chessboard:COLSxROWS:SQUARE, COLS and ROWS counting inner "
+                 "corners as OpenCV's patternSize; or charuco:COLSxROWS:SQUARE:MARKER[:DICT], COLS and ROWS "
+                 "counting squares as cv::aruco::CharucoBoard::create, DICT default DICT_5X5_250; sides in metres");
   auto* corr_opt = app.add_option("--correspondences", correspondences,
                                   "Text file of VIEW X Y Z x y lines, instead of --images")
                        ->excludes(images_opt);
@@ -340,7 +390,7 @@ int Main(int argc, char** argv) {
       if (images_dir.empty()) throw ToolError("give --images DIR --board ... or --correspondences FILE");
       if (board_text.empty()) throw ToolError("--board is needed with --images", "e.g. --board chessboard:9x6:0.025");
       std::string error;
-      const auto board = ParseBoardSpec(board_text, &error);
+      const auto board = ParseTargetSpec(board_text, &error);
       if (!board) throw ToolError("--board: " + error);
       input = DetectInImages(images_dir, *board, threads);
     }

@@ -1,8 +1,11 @@
 # Camera calibration: Ceres refinement (no OpenCV) in mvg_calib; chessboard
-# detection and plots (OpenCV) in mvg_calib_cv.
+# and ChArUco detection and plots (OpenCV) in mvg_calib_cv.
 add_library(mvg_calib target.cc calibrate.cc)
 target_link_libraries(mvg_calib PUBLIC mvg_camera mvg_solvers Ceres::ceres)
 
-add_library(mvg_calib_cv chessboard.cc plots.cc)
-target_link_libraries(mvg_calib_cv PUBLIC mvg_calib mvg_util ${OpenCV_LIBS})
+add_library(mvg_calib_cv chessboard.cc charuco.cc plots.cc)
+# opencv_aruco (OpenCV 4.6's contrib module, in libopencv-dev) is not among
+# the top-level find_package components; its imported target is defined by
+# OpenCVConfig all the same.
+target_link_libraries(mvg_calib_cv PUBLIC mvg_calib mvg_util ${OpenCV_LIBS} opencv_aruco)
 target_include_directories(mvg_calib_cv PUBLIC ${OpenCV_INCLUDE_DIRS})

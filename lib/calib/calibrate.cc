@@ -93,26 +93,38 @@ ceres::CostFunction* MakeCost(const Eigen::Vector2d& observed, const Eigen::Vect
       new TargetReprojectionCost<Model>(observed, X, aspect));
 }
 
+// One Levenberg-Marquardt run over the inliers, and the problem it solved,
+// kept for the covariance. Members are declared so that the problem is
+// destroyed before the manifolds it borrows.
 struct Refinement {
   bool converged = false;
   int num_iterations = 0;
-  std::vector<double> stddevs;
+  size_t num_residuals = 0;
+  double final_cost = 0;
+  int num_effective_parameters = 0;
+  double aspect = 0;
+  double* params = nullptr;
+  std::unique_ptr<ceres::EigenQuaternionManifold> quaternion_manifold;
+  std::unique_ptr<ceres::SubsetManifold> subset;
+  std::unique_ptr<ceres::Problem> problem;
 };
 
-// One Levenberg-Marquardt run over the inliers. Poses are eliminated by the
-// Schur complement (each touches only the intrinsics), so the reduced system
-// is as small as the camera's params.
-Refinement Refine(const std::vector<CalibrationView>& views, const std::vector<std::vector<char>>& inliers,
-                  const CalibrationOptions& options, Camera* camera, std::vector<Rigid3d>* cams_from_target,
-                  bool compute_covariance) {
+// Poses are eliminated by the Schur complement (each touches only the
+// intrinsics), so the reduced system is as small as the camera's params.
+std::unique_ptr<Refinement> Refine(const std::vector<CalibrationView>& views,
+                                   const std::vector<std::vector<char>>& inliers, const CalibrationOptions& options,
+                                   Camera* camera, std::vector<Rigid3d>* cams_from_target) {
+  auto refinement = std::make_unique<Refinement>();
   ceres::Problem::Options problem_options;
   problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-  ceres::Problem problem(problem_options);
-  ceres::EigenQuaternionManifold quaternion_manifold;
+  refinement->quaternion_manifold = std::make_unique<ceres::EigenQuaternionManifold>();
+  refinement->problem = std::make_unique<ceres::Problem>(problem_options);
+  ceres::Problem& problem = *refinement->problem;
   const int nf = camera->NumFocalParams();
   const double aspect = options.fix_aspect_ratio && nf == 2 ? 1.0 : 0.0;
+  refinement->aspect = aspect;
   double* params = camera->params.data();
-  size_t num_residuals = 0;
+  refinement->params = params;
   for (size_t v = 0; v < views.size(); ++v) {
     Rigid3d& cam_from_target = (*cams_from_target)[v];
     for (size_t k = 0; k < views[v].points2D_px.size(); ++k) {
@@ -123,17 +135,16 @@ Refinement Refine(const std::vector<CalibrationView>& views, const std::vector<s
       });
       problem.AddResidualBlock(cost, nullptr, cam_from_target.rotation.coeffs().data(),
                                cam_from_target.translation.data(), params);
-      num_residuals += 2;
+      refinement->num_residuals += 2;
     }
     if (problem.HasParameterBlock(cam_from_target.rotation.coeffs().data())) {
-      problem.SetManifold(cam_from_target.rotation.coeffs().data(), &quaternion_manifold);
+      problem.SetManifold(cam_from_target.rotation.coeffs().data(), refinement->quaternion_manifold.get());
     }
   }
   const std::vector<int> constant = ConstantParams(options, *camera);
-  std::unique_ptr<ceres::SubsetManifold> subset;
   if (!constant.empty()) {
-    subset = std::make_unique<ceres::SubsetManifold>(camera->params.size(), constant);
-    problem.SetManifold(params, subset.get());
+    refinement->subset = std::make_unique<ceres::SubsetManifold>(camera->params.size(), constant);
+    problem.SetManifold(params, refinement->subset.get());
   }
   ceres::Solver::Options solver_options;
   solver_options.linear_solver_type = ceres::DENSE_SCHUR;
@@ -146,29 +157,35 @@ Refinement Refine(const std::vector<CalibrationView>& views, const std::vector<s
   ceres::Solver::Summary summary;
   ceres::Solve(solver_options, &problem, &summary);
   if (aspect > 0) camera->params[1] = aspect * camera->params[0];
-  Refinement refinement;
-  refinement.converged = summary.IsSolutionUsable();
-  refinement.num_iterations = static_cast<int>(summary.iterations.size());
-  refinement.stddevs.assign(camera->params.size(), 0.0);
-  if (compute_covariance && refinement.converged) {
-    ceres::Covariance::Options covariance_options;
-    covariance_options.algorithm_type = ceres::DENSE_SVD;
-    covariance_options.null_space_rank = -1;
-    covariance_options.num_threads = 1;
-    ceres::Covariance covariance(covariance_options);
-    const std::vector<std::pair<const double*, const double*>> blocks = {{params, params}};
-    if (covariance.Compute(blocks, &problem)) {
-      const int n = static_cast<int>(camera->params.size());
-      Eigen::MatrixXd cov(n, n);
-      covariance.GetCovarianceBlock(params, params, cov.data());
-      // Ceres assumes unit-variance residuals; scale by the estimated variance.
-      const int dof = static_cast<int>(num_residuals) - summary.num_effective_parameters;
-      const double variance = dof > 0 ? 2 * summary.final_cost / dof : 0;
-      for (int i = 0; i < n; ++i) refinement.stddevs[i] = std::sqrt(std::max(0.0, cov(i, i) * variance));
-      if (aspect > 0) refinement.stddevs[1] = aspect * refinement.stddevs[0];
-    }
-  }
+  refinement->converged = summary.IsSolutionUsable();
+  refinement->num_iterations = static_cast<int>(summary.iterations.size());
+  refinement->final_cost = summary.final_cost;
+  refinement->num_effective_parameters = summary.num_effective_parameters;
   return refinement;
+}
+
+// 1-sigma standard deviations of the camera params at the refinement's
+// solution: Ceres' covariance (which assumes unit-variance residuals) scaled
+// by the residual variance 2 cost / (residuals - effective params); 0 for
+// fixed params, and all 0 when the covariance is rank deficient.
+std::vector<double> ParamStddevs(Refinement* refinement, const Camera& camera) {
+  const int n = static_cast<int>(camera.params.size());
+  std::vector<double> stddevs(n, 0.0);
+  ceres::Covariance::Options covariance_options;
+  covariance_options.algorithm_type = ceres::DENSE_SVD;
+  covariance_options.null_space_rank = -1;
+  covariance_options.num_threads = 1;
+  ceres::Covariance covariance(covariance_options);
+  const double* params = refinement->params;
+  const std::vector<std::pair<const double*, const double*>> blocks = {{params, params}};
+  if (!covariance.Compute(blocks, refinement->problem.get())) return stddevs;
+  Eigen::MatrixXd cov(n, n);
+  covariance.GetCovarianceBlock(params, params, cov.data());
+  const int dof = static_cast<int>(refinement->num_residuals) - refinement->num_effective_parameters;
+  const double variance = dof > 0 ? 2 * refinement->final_cost / dof : 0;
+  for (int i = 0; i < n; ++i) stddevs[i] = std::sqrt(std::max(0.0, cov(i, i) * variance));
+  if (refinement->aspect > 0) stddevs[1] = refinement->aspect * stddevs[0];
+  return stddevs;
 }
 
 void ComputeResiduals(const std::vector<CalibrationView>& views, const Camera& camera,
@@ -322,12 +339,14 @@ CalibrationResult Calibrate(const std::vector<CalibrationView>& views, const Cal
   ComputeResiduals(views, camera, cams_from_target, &result);
   result.initial_rms_px = RmsOverInliers(result, &result.view_rms_px);
 
-  Refinement refinement;
+  // Each round solves over the current inliers; the loop ends on a round
+  // whose inliers it keeps, so the last round's problem is the final one.
+  std::unique_ptr<Refinement> refinement;
   for (int round = 0;; ++round) {
     const bool last = round >= options.max_outlier_rounds;
-    refinement = Refine(views, result.inlier_masks, options, &camera, &cams_from_target, false);
-    result.num_iterations += refinement.num_iterations;
-    if (!refinement.converged) {
+    refinement = Refine(views, result.inlier_masks, options, &camera, &cams_from_target);
+    result.num_iterations += refinement->num_iterations;
+    if (!refinement->converged) {
       result.error = "refinement failed to converge";
       return result;
     }
@@ -358,10 +377,8 @@ CalibrationResult Calibrate(const std::vector<CalibrationView>& views, const Cal
     }
     if (!changed) break;
   }
-  // Covariance at the final solution.
-  refinement = Refine(views, result.inlier_masks, options, &camera, &cams_from_target, true);
-  ComputeResiduals(views, camera, cams_from_target, &result);
-  result.param_stddevs = refinement.stddevs;
+  // Covariance at the final solution, from the last round's problem.
+  result.param_stddevs = ParamStddevs(refinement.get(), camera);
   for (size_t v = 0; v < views.size(); ++v) {
     for (size_t k = 0; k < views[v].points2D_px.size(); ++k) {
       if (!result.inlier_masks[v][k]) {

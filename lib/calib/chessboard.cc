@@ -7,10 +7,7 @@
 
 namespace mvg {
 
-bool DetectChessboard(const cv::Mat& image, const ChessboardSpec& spec,
-                      std::vector<Eigen::Vector2d>* corners_px) {
-  corners_px->clear();
-  if (image.empty()) return false;
+cv::Mat ToGray8(const cv::Mat& image) {
   cv::Mat gray;
   if (image.channels() == 1) {
     gray = image;
@@ -20,6 +17,14 @@ bool DetectChessboard(const cv::Mat& image, const ChessboardSpec& spec,
     cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
   }
   if (gray.depth() != CV_8U) gray.convertTo(gray, CV_8U, gray.depth() == CV_16U ? 1.0 / 257 : 1.0);
+  return gray;
+}
+
+bool DetectChessboard(const cv::Mat& image, const ChessboardSpec& spec,
+                      std::vector<Eigen::Vector2d>* corners_px) {
+  corners_px->clear();
+  if (image.empty()) return false;
+  const cv::Mat gray = ToGray8(image);
   const cv::Size pattern(spec.cols, spec.rows);
   std::vector<cv::Point2f> corners;
   // The exhaustive search is several times slower; try it only when the

@@ -9,6 +9,9 @@
 
 namespace mvg {
 
+// The image as 8-bit grey (from grey, BGR or BGRA, 8 or 16 bits).
+cv::Mat ToGray8(const cv::Mat& image);
+
 // Finds the board's inner corners with cv::findChessboardCornersSB (falling
 // back to cv::findChessboardCorners), refines them with cv::cornerSubPix in a
 // window a third of the smallest square spacing, and returns them in

@@ -1,9 +1,60 @@
 #include "lib/calib/target.h"
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdlib>
 
 namespace mvg {
+namespace {
+
+// OpenCV's PREDEFINED_DICTIONARY_NAME, in enum order, with the number of
+// markers each holds.
+struct DictionaryInfo {
+  const char* name;
+  int size;
+};
+constexpr DictionaryInfo kDictionaries[] = {
+    {"DICT_4X4_50", 50},     {"DICT_4X4_100", 100},   {"DICT_4X4_250", 250},   {"DICT_4X4_1000", 1000},
+    {"DICT_5X5_50", 50},     {"DICT_5X5_100", 100},   {"DICT_5X5_250", 250},   {"DICT_5X5_1000", 1000},
+    {"DICT_6X6_50", 50},     {"DICT_6X6_100", 100},   {"DICT_6X6_250", 250},   {"DICT_6X6_1000", 1000},
+    {"DICT_7X7_50", 50},     {"DICT_7X7_100", 100},   {"DICT_7X7_250", 250},   {"DICT_7X7_1000", 1000},
+    {"DICT_ARUCO_ORIGINAL", 1024}, {"DICT_APRILTAG_16h5", 30}, {"DICT_APRILTAG_25h9", 35},
+    {"DICT_APRILTAG_36h10", 2320}, {"DICT_APRILTAG_36h11", 587}};
+
+std::string Upper(std::string s) {
+  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return std::toupper(c); });
+  return s;
+}
+
+bool ParseInt(const std::string& text, int* value) {
+  char* end = nullptr;
+  *value = static_cast<int>(std::strtol(text.c_str(), &end, 10));
+  return !text.empty() && !*end;
+}
+
+bool ParseDouble(const std::string& text, double* value) {
+  char* end = nullptr;
+  *value = std::strtod(text.c_str(), &end);
+  return !text.empty() && !*end;
+}
+
+std::vector<std::string> Split(const std::string& text, char separator) {
+  std::vector<std::string> fields;
+  size_t start = 0;
+  for (;;) {
+    const size_t at = text.find(separator, start);
+    fields.push_back(text.substr(start, at == std::string::npos ? std::string::npos : at - start));
+    if (at == std::string::npos) return fields;
+    start = at + 1;
+  }
+}
+
+constexpr const char* kCharucoUsage =
+    "charuco:COLSxROWS:SQUARE:MARKER[:DICT] (squares, as cv::aruco::CharucoBoard::create counts them; "
+    "sides in metres)";
+
+}  // namespace
 
 std::vector<Eigen::Vector3d> ChessboardSpec::CornerPoints() const {
   std::vector<Eigen::Vector3d> points;
@@ -12,6 +63,36 @@ std::vector<Eigen::Vector3d> ChessboardSpec::CornerPoints() const {
     for (int c = 0; c < cols; ++c) points.emplace_back(c * square, r * square, 0.0);
   }
   return points;
+}
+
+std::vector<Eigen::Vector3d> CharucoSpec::CornerPoints() const {
+  std::vector<Eigen::Vector3d> points;
+  points.reserve(NumCorners());
+  for (int j = 0; j < CornerRows(); ++j) {
+    for (int i = 0; i < CornerCols(); ++i) points.emplace_back(i * square, j * square, 0.0);
+  }
+  return points;
+}
+
+std::string BoardSpec::Describe() const {
+  if (kind == Kind::kChessboard) {
+    return "chessboard of " + std::to_string(chessboard.cols) + "x" + std::to_string(chessboard.rows) +
+           " inner corners";
+  }
+  return "ChArUco board of " + std::to_string(charuco.squares_x) + "x" + std::to_string(charuco.squares_y) +
+         " squares (" + charuco.dictionary_name + ")";
+}
+
+std::optional<int> CharucoDictionaryFromName(const std::string& name, std::string* canonical_name) {
+  std::string upper = Upper(name);
+  if (upper.compare(0, 5, "DICT_") != 0) upper = "DICT_" + upper;
+  for (int i = 0; i < static_cast<int>(std::size(kDictionaries)); ++i) {
+    if (Upper(kDictionaries[i].name) == upper) {
+      if (canonical_name) *canonical_name = kDictionaries[i].name;
+      return i;
+    }
+  }
+  return std::nullopt;
 }
 
 std::optional<ChessboardSpec> ParseBoardSpec(const std::string& text, std::string* error) {
@@ -30,15 +111,12 @@ std::optional<ChessboardSpec> ParseBoardSpec(const std::string& text, std::strin
     return std::nullopt;
   }
   ChessboardSpec spec;
-  char* end = nullptr;
   const std::string cols = rest.substr(0, x), rows = rest.substr(x + 1, colon - x - 1),
                     square = rest.substr(colon + 1);
-  spec.cols = static_cast<int>(std::strtol(cols.c_str(), &end, 10));
-  if (cols.empty() || *end) { *error = usage; return std::nullopt; }
-  spec.rows = static_cast<int>(std::strtol(rows.c_str(), &end, 10));
-  if (rows.empty() || *end) { *error = usage; return std::nullopt; }
-  spec.square = std::strtod(square.c_str(), &end);
-  if (square.empty() || *end) { *error = usage; return std::nullopt; }
+  if (!ParseInt(cols, &spec.cols) || !ParseInt(rows, &spec.rows) || !ParseDouble(square, &spec.square)) {
+    *error = usage;
+    return std::nullopt;
+  }
   if (spec.cols < 2 || spec.rows < 2) {
     *error = "a chessboard needs at least 2x2 inner corners, got " + cols + "x" + rows;
     return std::nullopt;
@@ -48,6 +126,61 @@ std::optional<ChessboardSpec> ParseBoardSpec(const std::string& text, std::strin
     return std::nullopt;
   }
   return spec;
+}
+
+std::optional<BoardSpec> ParseTargetSpec(const std::string& text, std::string* error) {
+  BoardSpec board;
+  if (text.compare(0, 8, "charuco:") != 0) {
+    if (text.compare(0, 11, "chessboard:") != 0) {
+      *error = "expected chessboard:COLSxROWS:SQUARE (inner corners, square in metres) or " +
+               std::string(kCharucoUsage) + ", got '" + text + "'";
+      return std::nullopt;
+    }
+    const auto chessboard = ParseBoardSpec(text, error);
+    if (!chessboard) return std::nullopt;
+    board.chessboard = *chessboard;
+    return board;
+  }
+  board.kind = BoardSpec::Kind::kCharuco;
+  CharucoSpec& spec = board.charuco;
+  const std::string usage = "expected " + std::string(kCharucoUsage) + ", got '" + text + "'";
+  const std::vector<std::string> fields = Split(text.substr(8), ':');
+  if (fields.size() < 3 || fields.size() > 4) {
+    *error = usage;
+    return std::nullopt;
+  }
+  const std::vector<std::string> size = Split(fields[0], 'x');
+  if (size.size() != 2 || !ParseInt(size[0], &spec.squares_x) || !ParseInt(size[1], &spec.squares_y) ||
+      !ParseDouble(fields[1], &spec.square) || !ParseDouble(fields[2], &spec.marker)) {
+    *error = usage;
+    return std::nullopt;
+  }
+  if (spec.squares_x < 3 || spec.squares_y < 3) {
+    *error = "a ChArUco board needs at least 3x3 squares (COLS, ROWS count squares), got " + fields[0];
+    return std::nullopt;
+  }
+  if (!(spec.square > 0) || !std::isfinite(spec.square)) {
+    *error = "square size must be positive, got " + fields[1];
+    return std::nullopt;
+  }
+  if (!(spec.marker > 0) || !(spec.marker < spec.square)) {
+    *error = "marker size must be positive and smaller than the square (" + fields[1] + "), got " + fields[2];
+    return std::nullopt;
+  }
+  const std::string dictionary = fields.size() == 4 ? fields[3] : kDefaultCharucoDictionary;
+  const auto id = CharucoDictionaryFromName(dictionary, &spec.dictionary_name);
+  if (!id) {
+    *error = "unknown ArUco dictionary '" + dictionary + "' (e.g. DICT_4X4_50, DICT_5X5_250, DICT_6X6_1000, "
+             "DICT_ARUCO_ORIGINAL, DICT_APRILTAG_36h11)";
+    return std::nullopt;
+  }
+  spec.dictionary = *id;
+  if (spec.NumMarkers() > kDictionaries[*id].size) {
+    *error = "a " + fields[0] + " ChArUco board needs " + std::to_string(spec.NumMarkers()) + " markers, " +
+             spec.dictionary_name + " has " + std::to_string(kDictionaries[*id].size);
+    return std::nullopt;
+  }
+  return board;
 }
 
 }  // namespace mvg

@@ -4,6 +4,7 @@
 
 #include <opencv2/calib3d.hpp>
 
+#include "lib/calib/charuco.h"
 #include "lib/calib/chessboard.h"
 #include "lib/calib/target.h"
 #include "tests/calib/synthetic_board.h"
@@ -381,6 +382,96 @@ TEST(DetectChessboard, FindsCornersWithinATenthOfAPixel) {
   std::vector<Eigen::Vector2d> corners;
   EXPECT_FALSE(DetectChessboard(cv::Mat(480, 640, CV_8UC1, cv::Scalar(128)), kBoard, &corners));
   EXPECT_TRUE(corners.empty());
+}
+
+TEST(BoardSpec, ParsesCharucoAndRejects) {
+  std::string error;
+  const auto spec = ParseTargetSpec("charuco:12x9:0.03:0.021", &error);
+  ASSERT_TRUE(spec) << error;
+  ASSERT_EQ(spec->kind, BoardSpec::Kind::kCharuco);
+  // COLS and ROWS count squares: 11 x 8 inner corners.
+  EXPECT_EQ(spec->charuco.squares_x, 12);
+  EXPECT_EQ(spec->charuco.squares_y, 9);
+  EXPECT_EQ(spec->charuco.NumCorners(), 88);
+  EXPECT_EQ(spec->charuco.NumMarkers(), 54);
+  EXPECT_EQ(spec->charuco.dictionary_name, "DICT_5X5_250");
+  const auto points = spec->charuco.CornerPoints();
+  EXPECT_EQ(points[1], Eigen::Vector3d(0.03, 0, 0));
+  EXPECT_EQ(points[11], Eigen::Vector3d(0, 0.03, 0));
+  const auto with_dict = ParseTargetSpec("charuco:5x7:0.04:0.03:4x4_50", &error);
+  ASSERT_TRUE(with_dict) << error;
+  EXPECT_EQ(with_dict->charuco.dictionary_name, "DICT_4X4_50");
+  EXPECT_EQ(with_dict->charuco.dictionary, 0);
+  // The chessboard's meaning is unchanged: inner corners.
+  const auto chessboard = ParseTargetSpec("chessboard:9x6:0.025", &error);
+  ASSERT_TRUE(chessboard) << error;
+  EXPECT_EQ(chessboard->kind, BoardSpec::Kind::kChessboard);
+  EXPECT_EQ(chessboard->chessboard.NumCorners(), 54);
+  for (const char* bad : {"charuco:12x9:0.03", "charuco:12x9:0.03:0.04", "charuco:2x9:0.03:0.02",
+                          "charuco:12x9:0.03:0.02:DICT_9X9_1", "charuco:12x9:0.03:0.02:4X4_50", "charuco:12by9:0.03:0.02",
+                          "aruco:12x9:0.03:0.02", "charuco:12x9:-0.03:0.02:4X4_50:extra"}) {
+    EXPECT_FALSE(ParseTargetSpec(bad, &error)) << bad;
+    EXPECT_FALSE(error.empty());
+  }
+  EXPECT_FALSE(ParseTargetSpec("charuco:12x9:0.03:0.02:4X4_50", &error));
+  EXPECT_NE(error.find("needs 54 markers, DICT_4X4_50 has 50"), std::string::npos) << error;
+}
+
+// ChArUco detection on rasterized images of partly visible boards: every
+// corner found has the id of the truth's corner at that place, within a
+// tenth of a pixel, and a view of a board mostly out of the image still
+// gives the corners it shows.
+TEST(DetectCharuco, FindsCornersOfPartlyVisibleBoardsWithinATenthOfAPixel) {
+  auto rng = test::TestRng();
+  const Camera camera = Camera::Create(1, CameraModelId::kOpenCV, 640, 480, {520, 521, 322.2, 239.1, -0.15, 0.03, 0, 0});
+  std::string error;
+  const CharucoSpec board = ParseTargetSpec("charuco:10x8:0.04:0.028", &error)->charuco;
+  const cv::Mat texture = DrawCharucoBoard(board, 60);
+  const test::BoardRasterizer rasterizer(camera, 4);
+  const auto targets = board.CornerPoints();
+  const std::vector<Rigid3d> poses = test::CoveringCharucoPoses(rng, camera, board, 10, 0.35, 0.7, 4, 60);
+  double max_error = 0, sum = 0;
+  size_t count = 0, partial_views = 0;
+  for (size_t v = 0; v < poses.size(); ++v) {
+    CharucoDetection detection;
+    const int found = DetectCharuco(rasterizer.Render(board, texture, poses[v]), board, &detection);
+    const size_t visible = test::VisibleCorners(camera, targets, poses[v], 4).size();
+    EXPECT_GE(found, 4) << "view " << v;
+    // Most of what is visible is found (corners next to a marker cut by the
+    // image border are not).
+    EXPECT_GE(found, 0.5 * visible) << "view " << v;
+    partial_views += visible < targets.size();
+    ASSERT_EQ(detection.corner_ids.size(), detection.corners_px.size());
+    for (size_t k = 0; k < detection.corner_ids.size(); ++k) {
+      if (k > 0) {
+        EXPECT_LT(detection.corner_ids[k - 1], detection.corner_ids[k]);
+      }
+      const Eigen::Vector2d truth = *camera.ImgFromCam(poses[v] * targets[detection.corner_ids[k]]);
+      const double error_px = (detection.corners_px[k] - truth).norm();
+      max_error = std::max(max_error, error_px);
+      sum += error_px * error_px;
+      ++count;
+    }
+  }
+  const double rms = std::sqrt(sum / std::max<size_t>(1, count));
+  std::printf("ChArUco: %zu corners in %zu views (%zu partly visible), RMS corner error %.4f px, max %.4f px\n", count,
+              poses.size(), partial_views, rms, max_error);
+  EXPECT_GE(partial_views, 8u);
+  EXPECT_LT(rms, 0.1);
+  EXPECT_LT(max_error, 0.25);
+  // No board: no markers, no corners.
+  CharucoDetection detection;
+  EXPECT_EQ(DetectCharuco(cv::Mat(480, 640, CV_8UC1, cv::Scalar(128)), board, &detection), 0);
+  EXPECT_TRUE(detection.corner_ids.empty());
+}
+
+TEST(PointsSpanPlane, CollinearCornersDoNot) {
+  const std::vector<Eigen::Vector3d> row = {{0, 0, 0}, {0.03, 0, 0}, {0.06, 0, 0}, {0.09, 0, 0}};
+  EXPECT_FALSE(PointsSpanPlane(row, 0.015));
+  std::vector<Eigen::Vector3d> diagonal = {{0, 0, 0}, {0.03, 0.03, 0}, {0.06, 0.06, 0}, {0.09, 0.09, 0}};
+  EXPECT_FALSE(PointsSpanPlane(diagonal, 0.015));
+  diagonal.emplace_back(0.03, 0, 0);
+  EXPECT_TRUE(PointsSpanPlane(diagonal, 0.015));
 }
 
 }  // namespace

@@ -6,6 +6,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "lib/calib/charuco.h"
 #include "lib/io/colmap_model.h"
 #include "tests/calib/synthetic_board.h"
 
@@ -139,6 +140,95 @@ TEST_F(MvgCalibrate, CalibratesRenderedFisheyeSequence) {
   ASSERT_EQ(result.exit_code, 0) << result.err;
   std::printf("%s", result.err.c_str());
   ExpectAcceptance(TrueFisheye(), ReadCamera(out + "/cameras.txt"), covered, 0.3);
+}
+
+// ChArUco sequences that cover the whole image: partly visible boards
+// anchored at the image's corners and edge midpoints (and anywhere), so that
+// no part of the image is extrapolated. Board 22 x 16 squares of 2.5 cm
+// (315 inner corners), markers 1.75 cm, DICT_5X5_250; every view shows at
+// least 100 corners, tilted 20 to 60 degrees from facing the camera.
+const char* kCharucoBoardFlag = "charuco:22x16:0.025:0.0175:DICT_5X5_250";
+
+CharucoSpec CharucoBoard() {
+  std::string error;
+  return ParseTargetSpec(kCharucoBoardFlag, &error)->charuco;
+}
+
+// A fisheye whose whole image a board in front of the camera can reach: the
+// image corners are 74.4 degrees off the axis (diagonal field of view 148
+// degrees, 120 degrees horizontally; the test prints them).
+Camera TrueWideFisheye() {
+  return Camera::Create(1, CameraModelId::kOpenCVFisheye, 1280, 960, {600, 601, 641.2, 481.7, 0.03, -0.01, 0.002, -0.0003});
+}
+
+// Off-axis angle of the ray through pixel xy, degrees.
+double OffAxisDeg(const Camera& camera, const Eigen::Vector2d& xy) {
+  return AngleBetweenDeg(camera.CamFromImg(xy), Eigen::Vector3d::UnitZ());
+}
+
+// Renders the covering ChArUco views into dir/images, plus a blank image and
+// one whose board is almost all out of view (both must be skipped by name);
+// returns the grid pixels inside the hull of the visible corners.
+std::vector<Eigen::Vector2d> RenderCharucoSequence(const Camera& truth, const std::string& dir, int num_views,
+                                                   double min_distance, double max_distance, uint64_t seed) {
+  const CharucoSpec board = CharucoBoard();
+  const cv::Mat texture = DrawCharucoBoard(board, 50);
+  std::mt19937_64 rng(seed);
+  // 3 x 3 samples a pixel: corner residuals about 0.065 px RMS (2 x 2 give
+  // 0.08 px, and the whole-image difference then spreads to 0.05-0.18 px
+  // over seeds).
+  const test::BoardRasterizer rasterizer(truth, 3);
+  RunCommand("mkdir -p " + dir + "/images");
+  const std::vector<Rigid3d> poses =
+      test::CoveringCharucoPoses(rng, truth, board, num_views, min_distance, max_distance, 4, 50, 100, 20, 60);
+  std::vector<Eigen::Vector2d> seen;
+  const std::vector<Eigen::Vector3d> targets = board.CornerPoints();
+  for (size_t v = 0; v < poses.size(); ++v) {
+    char name[64];
+    std::snprintf(name, sizeof(name), "/images/view_%02zu.png", v);
+    cv::imwrite(dir + name, rasterizer.Render(board, texture, poses[v]));
+    for (int k : test::VisibleCorners(truth, targets, poses[v], 4)) seen.push_back(*truth.ImgFromCam(poses[v] * targets[k]));
+  }
+  cv::imwrite(dir + "/images/zz_blank.png", cv::Mat(truth.height, truth.width, CV_8UC1, cv::Scalar(128)));
+  // The board's last corner just inside the top-left image corner: one
+  // corner at most, all else out of view.
+  const Eigen::Vector3d last = targets.back();
+  const Rigid3d outside = test::BoardPoseThrough(truth, Eigen::Vector2d(30, 30), last, 0.5 * (min_distance + max_distance),
+                                                 0, 0, 0);
+  cv::imwrite(dir + "/images/zz_outside.png", rasterizer.Render(board, texture, outside));
+  return test::GridInsideHull(seen, truth);
+}
+
+void CalibrateCharucoSequence(const Camera& truth, const std::string& dir, double min_distance, double max_distance,
+                              uint64_t seed) {
+  const auto covered = RenderCharucoSequence(truth, dir, 20, min_distance, max_distance, seed);
+  const std::string out = dir + "/run";
+  RunCommand("mkdir -p " + out);
+  const auto result = RunCommand(Calibrate() + " --images " + dir + "/images --board " + kCharucoBoardFlag + " --model " +
+                                 truth.ModelName() + " --out " + out + "/cameras.txt --report " + out + "/report.json");
+  ASSERT_EQ(result.exit_code, 0) << result.err;
+  std::printf("%s", result.err.c_str());
+  EXPECT_NE(result.err.find("20 views with a target, 2 skipped"), std::string::npos) << result.err;
+  EXPECT_NE(result.err.find("skipped zz_blank.png: 0 markers, 0 ChArUco corners (4 needed)"), std::string::npos);
+  EXPECT_NE(result.err.find("skipped zz_outside.png"), std::string::npos);
+  // The boards reach the whole image: the acceptance bar holds everywhere.
+  const Camera camera = ReadCamera(out + "/cameras.txt");
+  ExpectAcceptance(truth, camera, covered, 0.1);
+  const std::string report = test::ReadFile(out + "/report.json");
+  EXPECT_NE(report.find("\"corner_ids\""), std::string::npos);
+}
+
+TEST_F(MvgCalibrate, CalibratesCharucoFisheyeSequenceOverTheWholeImage) {
+  const Camera truth = TrueWideFisheye();
+  std::printf("lens: image corner %.1f deg off axis, diagonal field of view %.1f deg, horizontal %.1f deg\n",
+              OffAxisDeg(truth, {0, 0}), OffAxisDeg(truth, {0, 0}) + OffAxisDeg(truth, {1280, 960}),
+              OffAxisDeg(truth, {0, 481.7}) + OffAxisDeg(truth, {1280, 481.7}));
+  EXPECT_LT(OffAxisDeg(truth, {0, 0}), 80);
+  CalibrateCharucoSequence(truth, dir_ + "/charuco_fisheye", 0.25, 0.6, 44);
+}
+
+TEST_F(MvgCalibrate, CalibratesCharucoOpenCVSequenceOverTheWholeImage) {
+  CalibrateCharucoSequence(TrueOpenCV(), dir_ + "/charuco_opencv", 0.4, 0.9, 45);
 }
 
 TEST_F(MvgCalibrate, CorrespondenceFileInput) {

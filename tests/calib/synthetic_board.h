@@ -66,6 +66,86 @@ inline Rigid3d RandomBoardPose(std::mt19937_64& rng, const Camera& camera, const
   return Rigid3d();
 }
 
+// A cam_from_target that puts the board point `on_board` at pixel anchor_px,
+// `distance` along its ray, the board facing the camera along that ray and
+// then tilted by tilt_deg about an in-plane axis at tilt_axis_rad, spun by
+// spin_rad about its normal. The board may reach out of the image.
+inline Rigid3d BoardPoseThrough(const Camera& camera, const Eigen::Vector2d& anchor_px, const Eigen::Vector3d& on_board,
+                                double distance, double tilt_deg, double tilt_axis_rad, double spin_rad) {
+  const Eigen::Vector3d ray = camera.CamFromImg(anchor_px).normalized();
+  const Eigen::Quaterniond facing = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), ray);
+  const Eigen::Quaterniond tilt(Eigen::AngleAxisd(DegToRad(tilt_deg),
+                                                  Eigen::Vector3d(std::cos(tilt_axis_rad), std::sin(tilt_axis_rad), 0)));
+  const Eigen::Quaterniond spin(Eigen::AngleAxisd(spin_rad, Eigen::Vector3d::UnitZ()));
+  const Eigen::Quaterniond rotation = (facing * tilt * spin).normalized();
+  return Rigid3d(rotation, distance * ray - rotation * on_board);
+}
+
+// Board corners a detector can be expected to see: in front, inside the
+// image by margin_px, and on a part of the board not seen more edge-on than
+// max_incidence_deg.
+inline std::vector<int> VisibleCorners(const Camera& camera, const std::vector<Eigen::Vector3d>& corners,
+                                       const Rigid3d& cam_from_target, double margin_px, double max_incidence_deg = 70) {
+  std::vector<int> visible;
+  const Eigen::Vector3d normal_in_cam = cam_from_target.rotation * Eigen::Vector3d::UnitZ();
+  for (size_t k = 0; k < corners.size(); ++k) {
+    const Eigen::Vector3d in_cam = cam_from_target * corners[k];
+    if (in_cam.z() <= 0) continue;
+    if (AngleBetweenDeg(in_cam, normal_in_cam) > max_incidence_deg) continue;
+    const auto xy = camera.ImgFromCam(in_cam);
+    if (!xy || xy->x() < margin_px || xy->y() < margin_px || xy->x() > camera.width - margin_px ||
+        xy->y() > camera.height - margin_px) {
+      continue;
+    }
+    // Not folded back by a distortion polynomial that turns around.
+    if ((camera.CamFromImg(*xy).normalized() - in_cam.normalized()).norm() > 1e-6) continue;
+    visible.push_back(static_cast<int>(k));
+  }
+  return visible;
+}
+
+// Poses of a ChArUco board for a sequence that covers the whole image,
+// corners and edges included, with partly visible boards: view v is
+// anchored at one of the four image corners (v % 10 < 4), one of the four
+// edge midpoints (v % 10 < 8) or anywhere, and puts a random board point
+// there. A corner or edge view must have a visible corner (VisibleCorners,
+// margin_px) within reach_px of its anchor; every view needs min_corners
+// visible corners. Board distances in [min_distance, max_distance], tilts
+// from facing the camera in [min_tilt_deg, max_tilt_deg].
+inline std::vector<Rigid3d> CoveringCharucoPoses(std::mt19937_64& rng, const Camera& camera, const CharucoSpec& board,
+                                                 int num_views, double min_distance, double max_distance,
+                                                 double margin_px, double reach_px, int min_corners = 16,
+                                                 double min_tilt_deg = 10, double max_tilt_deg = 40) {
+  const std::vector<Eigen::Vector3d> corners = board.CornerPoints();
+  const double w = static_cast<double>(camera.width), h = static_cast<double>(camera.height);
+  const Eigen::Vector2d anchors[8] = {{0, 0}, {w, 0}, {0, h}, {w, h}, {w / 2, 0}, {w / 2, h}, {0, h / 2}, {w, h / 2}};
+  std::vector<Rigid3d> poses;
+  for (int v = 0; v < num_views; ++v) {
+    const int kind = v % 10;
+    bool found = false;
+    for (int attempt = 0; attempt < 20000 && !found; ++attempt) {
+      Eigen::Vector2d anchor(Uniform(rng, 0.15 * w, 0.85 * w), Uniform(rng, 0.15 * h, 0.85 * h));
+      if (kind < 8) anchor = anchors[kind];
+      // The point of the board at the anchor, at least 1.5 squares inside.
+      const Eigen::Vector3d on_board(Uniform(rng, 1.5, board.CornerCols() - 2.5) * board.square,
+                                     Uniform(rng, 1.5, board.CornerRows() - 2.5) * board.square, 0);
+      const Rigid3d pose = BoardPoseThrough(camera, anchor, on_board, Uniform(rng, min_distance, max_distance),
+                                            Uniform(rng, min_tilt_deg, max_tilt_deg), Uniform(rng, 0, 2 * M_PI), Uniform(rng, -0.6, 0.6));
+      const std::vector<int> visible = VisibleCorners(camera, corners, pose, margin_px);
+      if (static_cast<int>(visible.size()) < min_corners) continue;
+      if (kind < 8) {
+        double nearest = std::numeric_limits<double>::infinity();
+        for (int k : visible) nearest = std::min(nearest, (*camera.ImgFromCam(pose * corners[k]) - anchor).norm());
+        if (nearest > reach_px) continue;
+      }
+      poses.push_back(pose);
+      found = true;
+    }
+    if (!found) ADD_FAILURE() << "no board pose for view " << v;
+  }
+  return poses;
+}
+
 // Grid pixels (step_px apart) inside the convex hull of `points`: the part of
 // the image a calibration has data for.
 inline std::vector<Eigen::Vector2d> GridInsideHull(const std::vector<Eigen::Vector2d>& points, const Camera& camera,
@@ -139,6 +219,45 @@ class BoardRasterizer {
   }
 
   cv::Mat Render(const ChessboardSpec& board, const Rigid3d& cam_from_target) const {
+    return RenderPlane(cam_from_target, [&](double x, double y) {
+      // Squares: corner (c, r) of the inner grid is at (c, r) * square; the
+      // board spans one square beyond the inner corners, plus a white border
+      // of another square.
+      const double u = x / board.square + 1, v = y / board.square + 1;
+      if (u >= -1 && v >= -1 && u <= board.cols + 2 && v <= board.rows + 2) {
+        if (u >= 0 && v >= 0 && u < board.cols + 1 && v < board.rows + 1) {
+          return ((int(std::floor(u)) + int(std::floor(v))) % 2 == 0) ? 20 : 235;
+        }
+        return 255;
+      }
+      return 90;  // Background: mid grey.
+    });
+  }
+
+  // A ChArUco board, `texture` being DrawCharucoBoard(board, p) for some p
+  // (nearest texel: the square edges fall on texel edges, so they are exact;
+  // only the markers' insides are quantized), with a white border one square
+  // wide. Inner corner 0 is at the target origin (CharucoSpec).
+  cv::Mat Render(const CharucoSpec& board, const cv::Mat& texture, const Rigid3d& cam_from_target) const {
+    const double p = static_cast<double>(texture.cols) / board.squares_x;
+    return RenderPlane(cam_from_target, [&](double x, double y) {
+      const double u = x / board.square + 1, v = y / board.square + 1;
+      if (u >= -1 && v >= -1 && u <= board.squares_x + 1 && v <= board.squares_y + 1) {
+        if (u >= 0 && v >= 0 && u < board.squares_x && v < board.squares_y) {
+          const int col = std::min(texture.cols - 1, static_cast<int>(u * p));
+          const int row = std::min(texture.rows - 1, static_cast<int>(v * p));
+          return texture.at<uint8_t>(row, col) < 128 ? 20 : 235;
+        }
+        return 255;
+      }
+      return 90;
+    });
+  }
+
+ private:
+  // value(x, y) is the grey level at (x, y, 0) of the target plane.
+  template <typename Value>
+  cv::Mat RenderPlane(const Rigid3d& cam_from_target, const Value& value) const {
     const Rigid3d target_from_cam = cam_from_target.Inverse();
     const Eigen::Matrix3d R = target_from_cam.rotation.toRotationMatrix();
     const Eigen::Vector3d origin = target_from_cam.translation;
@@ -149,24 +268,15 @@ class BoardRasterizer {
         int sum = 0;
         for (int s = 0; s < ss_ * ss_; ++s) {
           const Eigen::Vector3d direction = R * rays_[i++].cast<double>();
-          int value = 90;  // Background: mid grey.
+          int sample = 90;  // Background: mid grey.
           if (std::abs(direction.z()) > 1e-12) {
             const double lambda = -origin.z() / direction.z();
             if (lambda > 0) {
               const Eigen::Vector3d X = origin + lambda * direction;
-              // Squares: corner (c, r) of the inner grid is at (c, r) * square;
-              // the board spans one square beyond the inner corners, plus a
-              // white border of another square.
-              const double u = X.x() / board.square + 1, v = X.y() / board.square + 1;
-              if (u >= -1 && v >= -1 && u <= board.cols + 2 && v <= board.rows + 2) {
-                value = 255;
-                if (u >= 0 && v >= 0 && u < board.cols + 1 && v < board.rows + 1) {
-                  value = ((int(std::floor(u)) + int(std::floor(v))) % 2 == 0) ? 20 : 235;
-                }
-              }
+              sample = value(X.x(), X.y());
             }
           }
-          sum += value;
+          sum += sample;
         }
         image.at<uint8_t>(y, x) = static_cast<uint8_t>(sum / (ss_ * ss_));
       }
@@ -174,7 +284,6 @@ class BoardRasterizer {
     return image;
   }
 
- private:
   Camera camera_;
   int ss_;
   int stride_ = 1;

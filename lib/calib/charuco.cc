@@ -1,0 +1,131 @@
+#include "lib/calib/charuco.h"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <opencv2/aruco/charuco.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "lib/calib/chessboard.h"
+
+namespace mvg {
+namespace {
+
+cv::Ptr<cv::aruco::CharucoBoard> MakeBoard(const CharucoSpec& spec) {
+  return cv::aruco::CharucoBoard::create(spec.squares_x, spec.squares_y, static_cast<float>(spec.square),
+                                         static_cast<float>(spec.marker),
+                                         cv::aruco::getPredefinedDictionary(spec.dictionary));
+}
+
+}  // namespace
+
+int DetectCharuco(const cv::Mat& image, const CharucoSpec& spec, CharucoDetection* detection) {
+  *detection = CharucoDetection();
+  if (image.empty()) return 0;
+  const cv::Mat gray = ToGray8(image);
+  const cv::Ptr<cv::aruco::CharucoBoard> board = MakeBoard(spec);
+  const cv::Ptr<cv::aruco::DetectorParameters> params = cv::aruco::DetectorParameters::create();
+  // Marker corners only seed the interpolation; the ChArUco corners are
+  // refined below.
+  params->cornerRefinementMethod = cv::aruco::CORNER_REFINE_NONE;
+  std::vector<std::vector<cv::Point2f>> marker_corners, rejected;
+  std::vector<int> marker_ids;
+  cv::aruco::detectMarkers(gray, board->dictionary, marker_corners, marker_ids, params, rejected);
+  if (marker_ids.empty()) return 0;
+  cv::aruco::refineDetectedMarkers(gray, board, marker_corners, marker_ids, rejected);
+  detection->num_markers = static_cast<int>(marker_ids.size());
+  std::vector<cv::Point2f> corners;
+  std::vector<int> ids;
+  cv::aruco::interpolateCornersCharuco(marker_corners, marker_ids, gray, board, corners, ids, cv::noArray(),
+                                       cv::noArray(), /*minMarkers=*/2);
+  // interpolateCornersCharuco stops cornerSubPix at 0.1 px, in windows that
+  // must stay clear of the markers. Refine again on a copy whose markers are
+  // painted over with the paper's white (each detected quad grown by 12% of
+  // its side, well inside the white square it sits in), so that around every
+  // corner the image is a plain chessboard and the window can be a third of
+  // the square spacing, as for chessboards.
+  cv::Mat clean = gray.clone();
+  for (const auto& marker : marker_corners) {
+    cv::Point2f center(0, 0);
+    for (const cv::Point2f& p : marker) center += 0.25f * p;
+    std::vector<cv::Point> grown;
+    for (const cv::Point2f& p : marker) grown.emplace_back(cv::Point(cvRound(center.x + 1.12f * (p.x - center.x)),
+                                                                      cvRound(center.y + 1.12f * (p.y - center.y))));
+    // The paper's white: the brightest tenth of the marker's bounding box
+    // (its white bits and the square around it).
+    const cv::Rect box = cv::boundingRect(grown) & cv::Rect(0, 0, gray.cols, gray.rows);
+    if (box.area() == 0) continue;
+    const cv::Mat roi = gray(box);
+    std::vector<uint8_t> values(roi.begin<uint8_t>(), roi.end<uint8_t>());
+    std::nth_element(values.begin(), values.begin() + values.size() * 9 / 10, values.end());
+    cv::fillConvexPoly(clean, grown, cv::Scalar(values[values.size() * 9 / 10]), cv::LINE_8);
+  }
+  const double square_per_marker = spec.square / spec.marker;
+  std::vector<std::pair<int, Eigen::Vector2d>> refined;
+  for (size_t k = 0; k < corners.size(); ++k) {
+    // The projected square spacing: the nearest other corner, or else the
+    // nearest marker's side scaled to a square.
+    double spacing = std::numeric_limits<double>::infinity();
+    for (size_t l = 0; l < corners.size(); ++l) {
+      if (l != k) spacing = std::min(spacing, double(cv::norm(corners[l] - corners[k])));
+    }
+    double nearest = std::numeric_limits<double>::infinity();
+    for (const auto& marker : marker_corners) {
+      for (const cv::Point2f& p : marker) {
+        const double d = cv::norm(p - corners[k]);
+        if (d < nearest) {
+          nearest = d;
+          if (!std::isfinite(spacing) || corners.size() == 1) spacing = square_per_marker * cv::norm(marker[0] - marker[1]);
+        }
+      }
+    }
+    const int half_window = std::max(2, std::min(10, static_cast<int>(spacing / 3)));
+    const cv::Point2f& c = corners[k];
+    if (c.x < half_window + 1 || c.y < half_window + 1 || c.x > gray.cols - half_window - 2 ||
+        c.y > gray.rows - half_window - 2) {
+      continue;
+    }
+    std::vector<cv::Point2f> one = {c};
+    cv::cornerSubPix(clean, one, cv::Size(half_window, half_window), cv::Size(-1, -1),
+                     cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 100, 1e-5));
+    // A corner that wanders off by more than its window found another edge.
+    if (cv::norm(one[0] - c) > half_window) continue;
+    refined.emplace_back(ids[k], Eigen::Vector2d(one[0].x + 0.5, one[0].y + 0.5));
+  }
+  std::sort(refined.begin(), refined.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  for (const auto& [id, xy] : refined) {
+    detection->corner_ids.push_back(id);
+    detection->corners_px.push_back(xy);
+  }
+  return static_cast<int>(detection->corner_ids.size());
+}
+
+cv::Mat DrawCharucoBoard(const CharucoSpec& spec, int px_per_square) {
+  cv::Mat image;
+  MakeBoard(spec)->draw(cv::Size(spec.squares_x * px_per_square, spec.squares_y * px_per_square), image, 0, 1);
+  return image;
+}
+
+bool PointsSpanPlane(const std::vector<Eigen::Vector3d>& target_points, double min_distance) {
+  if (target_points.size() < 3) return false;
+  // The two farthest apart (quadratic, but views have at most a few hundred).
+  size_t a = 0, b = 0;
+  double farthest = -1;
+  for (size_t i = 0; i < target_points.size(); ++i) {
+    for (size_t j = i + 1; j < target_points.size(); ++j) {
+      const double d = (target_points[i] - target_points[j]).squaredNorm();
+      if (d > farthest) {
+        farthest = d;
+        a = i;
+        b = j;
+      }
+    }
+  }
+  const Eigen::Vector3d direction = (target_points[b] - target_points[a]).normalized();
+  for (const Eigen::Vector3d& X : target_points) {
+    if ((X - target_points[a]).cross(direction).norm() > min_distance) return true;
+  }
+  return false;
+}
+
+}  // namespace mvg
