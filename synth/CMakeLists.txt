@@ -3,7 +3,7 @@
 find_library(MVG_OSMESA_LIBRARY NAMES OSMesa REQUIRED)
 find_path(MVG_OSMESA_INCLUDE_DIR GL/osmesa.h REQUIRED)
 find_package(TinyGLTF REQUIRED)
-find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs aruco)
 
 add_library(mvg_synth
   scene.cc
@@ -18,4 +18,4 @@ add_library(mvg_synth
 target_include_directories(mvg_synth SYSTEM PRIVATE ${MVG_OSMESA_INCLUDE_DIR})
 target_link_libraries(mvg_synth
   PUBLIC mvg_io mvg_scene mvg_camera mvg_geometry mvg_util Threads::Threads
-  PRIVATE ${MVG_OSMESA_LIBRARY} TinyGLTF::TinyGLTF opencv_core opencv_imgproc opencv_imgcodecs)
+  PRIVATE ${MVG_OSMESA_LIBRARY} TinyGLTF::TinyGLTF opencv_core opencv_imgproc opencv_imgcodecs opencv_aruco)

@@ -97,6 +97,11 @@ bool WriteCornerTruth(const std::string& path, const CornerTruth& truth, const s
          "#   CORNER_ID X Y in pixels, COLMAP convention (top-left image corner (0, 0), first pixel\n"
          "#   centre (0.5, 0.5)); only corners in front of the camera and inside the image.\n";
   out << "BOARD " << truth.board.cols << " " << truth.board.rows << " " << FormatDouble(truth.board.square) << "\n";
+  if (truth.board.IsCharuco()) {
+    out << "# CHARUCO MARKER DICT: a ChArUco board of COLS + 1 by ROWS + 1 squares, marker side in metres,\n"
+           "#   OpenCV dictionary; CORNER_ID is then its ChArUco corner id.\n";
+    out << "CHARUCO " << FormatDouble(truth.board.marker) << " " << truth.board.dictionary << "\n";
+  }
   out << "TARGET_FROM_WORLD" << PoseText(truth.board.target_from_world) << "\n";
   for (const CornerView& view : truth.views) {
     out << "VIEW " << view.image_id << " " << view.name << PoseText(view.cam_from_target) << " "
@@ -130,6 +135,15 @@ bool ReadCornerTruth(const std::string& path, CornerTruth* truth, std::string* e
       reader.Fail("board must have positive COLS, ROWS and SQUARE");
     }
     reader.ExpectTokens(&tokens, "TARGET_FROM_WORLD line");
+    if (!tokens.empty() && tokens[0] == "CHARUCO") {
+      if (tokens.size() != 3) reader.Fail("expected 'CHARUCO MARKER DICT'");
+      truth->board.marker = reader.ToDouble(tokens[1], "MARKER");
+      truth->board.dictionary = tokens[2];
+      if (!(truth->board.marker > 0) || !(truth->board.marker < truth->board.square)) {
+        reader.Fail("MARKER must be positive and smaller than SQUARE");
+      }
+      reader.ExpectTokens(&tokens, "TARGET_FROM_WORLD line");
+    }
     if (tokens.size() != 8 || tokens[0] != "TARGET_FROM_WORLD") reader.Fail("expected 'TARGET_FROM_WORLD QW QX QY QZ TX TY TZ'");
     truth->board.target_from_world = read_pose(tokens, 1);
     const int num_corners = truth->board.cols * truth->board.rows;

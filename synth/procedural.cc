@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <opencv2/aruco/charuco.hpp>
 #include <opencv2/imgproc.hpp>
 
 namespace mvg::synth {
@@ -292,6 +293,75 @@ Scene MakeChessboardScene(int cols, int rows, double square) {
   ViewHint hint;
   hint.center = Eigen::Vector3d(0.5 * (cols - 1) * square, 0.5 * (rows - 1) * square, 0);
   const double extent = std::max(cols + 1, rows + 1) * square;
+  hint.orbit_radius = 1.5 * extent;
+  hint.walk_start = hint.center + Eigen::Vector3d(0, 0, -3 * extent);
+  hint.walk_end = hint.center + Eigen::Vector3d(0, 0, -1.2 * extent);
+  hint.shell_min = 1.0 * extent;
+  hint.shell_max = 2.0 * extent;
+  scene.view_hint = hint;
+  return scene;
+}
+
+Scene MakeCharucoScene(int squares_x, int squares_y, double square, double marker, int dictionary,
+                       const std::string& dictionary_name, int px_per_square) {
+  Scene scene;
+  scene.name = "builtin:charuco";
+  scene.background = Eigen::Vector3f(0.5f, 0.5f, 0.5f);
+  scene.up_in_world = -Eigen::Vector3d::UnitZ();
+  const cv::Ptr<cv::aruco::CharucoBoard> board = cv::aruco::CharucoBoard::create(
+      squares_x, squares_y, static_cast<float>(square), static_cast<float>(marker),
+      cv::aruco::getPredefinedDictionary(dictionary));
+  cv::Mat image;
+  board->draw(cv::Size(squares_x * px_per_square, squares_y * px_per_square), image, 0, 1);
+  Texture texture;
+  texture.width = image.cols;
+  texture.height = image.rows;
+  texture.name = "charuco";
+  texture.rgba.resize(static_cast<size_t>(image.cols) * image.rows * 4);
+  for (int y = 0; y < image.rows; ++y) {
+    for (int x = 0; x < image.cols; ++x) {
+      uint8_t* p = &texture.rgba[(static_cast<size_t>(y) * image.cols + x) * 4];
+      p[0] = p[1] = p[2] = image.at<uint8_t>(y, x);
+      p[3] = 255;
+    }
+  }
+  texture.sampler.wrap_s = texture.sampler.wrap_t = Sampler::kClampToEdge;
+  // Texture row 0 (t = 0) at y = -square: the printed board's top edge.
+  Mesh board_mesh;
+  AddGridQuad(&board_mesh, Eigen::Vector3d(-square, -square, 0), Eigen::Vector3d(squares_x * square, 0, 0),
+              Eigen::Vector3d(0, squares_y * square, 0), squares_x, squares_y);
+  board_mesh.material = AddTexturedMaterial(&scene, std::move(texture));
+  scene.meshes.push_back(std::move(board_mesh));
+  // White margin, one square wide, as four strips.
+  Mesh margin;
+  const Eigen::Vector4f white(1, 1, 1, 1);
+  const auto add_quad = [&](double x0, double y0, double x1, double y1) {
+    const uint32_t base = static_cast<uint32_t>(margin.positions_in_world.size());
+    margin.positions_in_world.emplace_back(float(x0), float(y0), 0.f);
+    margin.positions_in_world.emplace_back(float(x1), float(y0), 0.f);
+    margin.positions_in_world.emplace_back(float(x1), float(y1), 0.f);
+    margin.positions_in_world.emplace_back(float(x0), float(y1), 0.f);
+    for (int k = 0; k < 4; ++k) margin.colors.push_back(white);
+    margin.indices.insert(margin.indices.end(), {base, base + 1, base + 2, base, base + 2, base + 3});
+  };
+  const double x0 = -2 * square, x1 = squares_x * square, y0 = -2 * square, y1 = squares_y * square;
+  add_quad(x0, y0, x1, -square);
+  add_quad(x0, (squares_y - 1) * square, x1, y1);
+  add_quad(x0, -square, -square, (squares_y - 1) * square);
+  add_quad((squares_x - 1) * square, -square, x1, (squares_y - 1) * square);
+  scene.meshes.push_back(std::move(margin));
+
+  ChessboardTarget target;
+  target.cols = squares_x - 1;
+  target.rows = squares_y - 1;
+  target.square = square;
+  target.marker = marker;
+  target.dictionary = dictionary_name;
+  scene.chessboard = target;
+
+  ViewHint hint;
+  hint.center = Eigen::Vector3d(0.5 * (squares_x - 2) * square, 0.5 * (squares_y - 2) * square, 0);
+  const double extent = std::max(squares_x, squares_y) * square;
   hint.orbit_radius = 1.5 * extent;
   hint.walk_start = hint.center + Eigen::Vector3d(0, 0, -3 * extent);
   hint.walk_end = hint.center + Eigen::Vector3d(0, 0, -1.2 * extent);

@@ -34,6 +34,17 @@ Scene MakeCourtyardScene(uint64_t seed, const CourtyardOptions& options = {});
 // background is mid-grey.
 Scene MakeChessboardScene(int cols, int rows, double square);
 
+// "charuco": OpenCV 4.6's ChArUco board (cv::aruco::CharucoBoard::create(
+// squares_x, squares_y, square, marker, dictionary), drawn into a texture of
+// px_per_square texels per square) with a white margin one square wide, in
+// the chessboard scene's frame: inner corner (i, j), ChArUco id
+// j * (squares_x - 1) + i, at (i * square, j * square, 0), the top-left
+// square (as printed, x right, y down) black at [-square, 0]^2, viewed from
+// z < 0. `dictionary` is a cv::aruco::PREDEFINED_DICTIONARY_NAME value,
+// dictionary_name its name (recorded in the target).
+Scene MakeCharucoScene(int squares_x, int squares_y, double square, double marker, int dictionary,
+                       const std::string& dictionary_name, int px_per_square = 64);
+
 // A deterministic generator for the procedural content: uniform in [0, 1)
 // from the top 53 bits of a splitmix64 stream.
 class SceneRng {

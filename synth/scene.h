@@ -54,10 +54,15 @@ struct Mesh {
 
 // A planar chessboard: inner corner (i, j), i < cols, j < rows, lies at
 // (i * square, j * square, 0) in the target frame; corner id = j * cols + i.
+// A ChArUco board (marker > 0) has cols + 1 by rows + 1 squares and the same
+// corners, whose ids are then OpenCV 4.6's ChArUco corner ids.
 struct ChessboardTarget {
   int cols = 0;  // Inner corners along the target's x axis.
   int rows = 0;  // Inner corners along y.
   double square = 0;  // Side of one square in metres.
+  double marker = 0;  // ChArUco only: marker side in metres (0: a plain chessboard).
+  std::string dictionary;  // ChArUco only: OpenCV dictionary name, e.g. DICT_5X5_250.
+  bool IsCharuco() const { return marker > 0; }
   Rigid3d target_from_world;
   std::vector<Eigen::Vector3d> CornersInTarget() const;
   std::vector<Eigen::Vector3d> CornersInWorld() const;

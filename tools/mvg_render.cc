@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 #include <regex>
 
+#include "lib/calib/target.h"
 #include "lib/io/colmap_model.h"
 #include "lib/util/atomic_file.h"
 #include "lib/util/progress.h"
@@ -32,6 +33,8 @@ constexpr const char* kFooter = R"(Scenes:
   builtin, builtin:courtyard  walled courtyard with boxes and spheres, ~100k triangles,
                               high-contrast procedural textures from --seed (default)
   builtin:chessboard          planar chessboard (--board), random views that keep it in view
+  builtin:charuco             OpenCV 4.6 ChArUco board (--board), random views that keep it in view;
+                              corners.txt carries the ChArUco corner ids
   FILE.gltf, FILE.glb         glTF 2.0 (meshes, node transforms, base-colour textures)
 
 Examples:
@@ -40,6 +43,8 @@ Examples:
       --camera SIMPLE_RADIAL:1000,640,480,-0.05 --seed 7 --out data/orbit
   mvg-render --scene builtin:chessboard --board 9x6:0.04 --views 40 --size 1280x960 \
       --camera OPENCV:900,900,640,480,-0.2,0.05,0.001,-0.001 --out data/calib
+  mvg-render --scene builtin:charuco --board 12x9:0.03:0.021:DICT_5X5_250 --size 1280x960 \
+      --camera OPENCV_FISHEYE:600,600,640,480,0.03,-0.01,0.002,-0.0003 --out data/charuco
   mvg-render --scene Duck.glb --trajectory random --views 20 --camera PINHOLE --out data/duck
   mvg-render --scene builtin --poses sparse/0 --out data/replay
 
@@ -55,7 +60,7 @@ struct Args {
   uint64_t seed = 0;
   std::string out;
   std::string poses;
-  std::string board = "9x6:0.04";
+  std::string board;  // Default: 9x6:0.04 (chessboard), 10x7:0.04:0.028 (ChArUco).
   double elevation_deg = 20;
   double radius = 0;
   int supersample = 2;
@@ -125,15 +130,25 @@ synth::Scene LoadScene(const Args& args) {
   } else if (args.scene == "builtin:chessboard") {
     static const std::regex pattern(R"((\d+)x(\d+):([0-9.eE+-]+))");
     std::smatch m;
-    if (!std::regex_match(args.board, m, pattern)) {
+    const std::string board = args.board.empty() ? "9x6:0.04" : args.board;
+    if (!std::regex_match(board, m, pattern)) {
       throw ToolError("--board must be COLSxROWS:SQUARE (inner corners, square side in metres): " + args.board);
     }
     const int cols = std::stoi(m[1]), rows = std::stoi(m[2]);
     const double square = std::stod(m[3]);
     if (cols < 2 || rows < 2 || !(square > 0)) throw ToolError("--board needs at least 2x2 inner corners and a positive square: " + args.board);
     scene = synth::MakeChessboardScene(cols, rows, square);
+  } else if (args.scene == "builtin:charuco") {
+    std::string error;
+    const auto board = ParseTargetSpec("charuco:" + (args.board.empty() ? std::string("10x7:0.04:0.028") : args.board),
+                                       &error);
+    if (!board) throw ToolError("--board for builtin:charuco: " + error, "e.g. --board 12x9:0.03:0.021:DICT_5X5_250");
+    const CharucoSpec& spec = board->charuco;
+    scene = synth::MakeCharucoScene(spec.squares_x, spec.squares_y, spec.square, spec.marker, spec.dictionary,
+                                    spec.dictionary_name);
   } else if (args.scene.rfind("builtin:", 0) == 0) {
-    throw ToolError("unknown builtin scene '" + args.scene + "'", "use builtin, builtin:courtyard or builtin:chessboard");
+    throw ToolError("unknown builtin scene '" + args.scene + "'",
+                    "use builtin, builtin:courtyard, builtin:chessboard or builtin:charuco");
   } else {
     RequireFile(args.scene, "scene file");
     std::string error;
@@ -251,6 +266,12 @@ int Run(const Args& args) {
     manifest["scene"]["board"] = {{"cols", scene.chessboard->cols}, {"rows", scene.chessboard->rows},
                                   {"square", scene.chessboard->square},
                                   {"target_from_world", PoseJson(scene.chessboard->target_from_world)}};
+    if (scene.chessboard->IsCharuco()) {
+      manifest["scene"]["board"]["squares_x"] = scene.chessboard->cols + 1;
+      manifest["scene"]["board"]["squares_y"] = scene.chessboard->rows + 1;
+      manifest["scene"]["board"]["marker"] = scene.chessboard->marker;
+      manifest["scene"]["board"]["dictionary"] = scene.chessboard->dictionary;
+    }
   }
   manifest["trajectory"] = {{"type", trajectory}, {"views", views.size()}};
   if (trajectory == "orbit") {
@@ -306,7 +327,8 @@ int Main(int argc, char** argv) {
   app.option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);  // The last of a repeated option wins.
   app.add_flag("-q,--quiet", quiet, "Print nothing but errors on stderr");
   app.add_flag("-v,--verbose", verbose, "Print more on stderr");
-  app.add_option("--scene", args.scene, "builtin, builtin:courtyard, builtin:chessboard, FILE.gltf or FILE.glb (default: builtin)");
+  app.add_option("--scene", args.scene,
+                 "builtin, builtin:courtyard, builtin:chessboard, builtin:charuco, FILE.gltf or FILE.glb (default: builtin)");
   app.add_option("--trajectory", args.trajectory,
                  "orbit (around the scene centre), forward (a walk through), random (look-at views in a shell; "
                  "for the chessboard: random views that keep the board in view) (default: orbit; random for the chessboard)")
@@ -319,7 +341,10 @@ int Main(int argc, char** argv) {
   app.add_option("--seed", args.seed, "Seed of the procedural textures, random poses, gt sampling and noise (default: 0)");
   app.add_option("--out", args.out, "Output folder (created if missing)")->required();
   app.add_option("--poses", args.poses, "Render the images of this COLMAP model (its poses and cameras) instead of a trajectory");
-  app.add_option("--board", args.board, "Chessboard COLSxROWS:SQUARE, inner corners and square side in metres (default: 9x6:0.04)");
+  app.add_option("--board", args.board,
+                 "builtin:chessboard: COLSxROWS:SQUARE, inner corners and square side in metres (default: 9x6:0.04); "
+                 "builtin:charuco: COLSxROWS:SQUARE:MARKER[:DICT], SQUARES (as cv::aruco::CharucoBoard::create), "
+                 "sides in metres, DICT an OpenCV dictionary (default: 10x7:0.04:0.028:DICT_5X5_250)");
   app.add_option("--elevation", args.elevation_deg, "Orbit elevation above the horizontal in degrees (default: 20)");
   app.add_option("--radius", args.radius, "Orbit radius in metres (default: the scene's)");
   app.add_option("--supersample", args.supersample, "Anti-aliasing: samples per pixel along each axis, 1-8 (default: 2)")

@@ -327,3 +327,62 @@ TEST(MvgCalibrateOnMvgRender, RecoversTheRenderedCamera) {
 
 }  // namespace
 }  // namespace mvg
+
+#ifdef MVG_HAVE_SYNTH
+#include "synth/ground_truth.h"
+
+namespace mvg {
+namespace {
+
+// mvg-render's builtin:charuco: the corners detected in its images carry the
+// ids and positions of its corners.txt, and mvg-calibrate recovers the
+// camera from them.
+TEST(MvgCalibrateOnMvgRender, CharucoCornerTruthIdsMatchDetections) {
+  const std::string dir = test::MakeTempDir();
+  const auto render = RunCommand(test::ToolPath("render") +
+                                 " -q --scene builtin:charuco --board 12x9:0.03:0.021:DICT_5X5_250 --views 10"
+                                 " --size 1280x960 --camera OPENCV:1000,1002,645.3,478.2,-0.22,0.06,0.0008,-0.0005"
+                                 " --supersample 2 --seed 4 --out " + dir);
+  ASSERT_EQ(render.exit_code, 0) << render.err;
+  synth::CornerTruth truth;
+  std::string error;
+  ASSERT_TRUE(synth::ReadCornerTruth(dir + "/corners.txt", &truth, &error)) << error;
+  EXPECT_TRUE(truth.board.IsCharuco());
+  EXPECT_EQ(truth.board.dictionary, "DICT_5X5_250");
+  const CharucoSpec board = ParseTargetSpec("charuco:12x9:0.03:0.021:DICT_5X5_250", &error)->charuco;
+  ASSERT_EQ(truth.board.cols, board.CornerCols());
+  ASSERT_EQ(truth.views.size(), 10u);
+  double sum = 0, max_error = 0;
+  size_t count = 0;
+  for (const synth::CornerView& view : truth.views) {
+    std::map<int, Eigen::Vector2d> true_xy;
+    for (const auto& corner : view.corners) true_xy[corner.corner_id] = corner.xy;
+    CharucoDetection detection;
+    DetectCharuco(cv::imread(dir + "/images/" + view.name, cv::IMREAD_GRAYSCALE), board, &detection);
+    EXPECT_GE(detection.corner_ids.size(), 0.9 * board.NumCorners()) << view.name;
+    for (size_t k = 0; k < detection.corner_ids.size(); ++k) {
+      ASSERT_TRUE(true_xy.count(detection.corner_ids[k])) << view.name << " corner " << detection.corner_ids[k];
+      const double e = (detection.corners_px[k] - true_xy[detection.corner_ids[k]]).norm();
+      sum += e * e;
+      max_error = std::max(max_error, e);
+      ++count;
+    }
+  }
+  std::printf("mvg-render ChArUco: %zu corners, RMS error against corners.txt %.4f px, max %.4f px\n", count,
+              std::sqrt(sum / count), max_error);
+  EXPECT_LT(std::sqrt(sum / count), 0.1);
+  EXPECT_LT(max_error, 0.3);
+  const auto result = RunCommand(Calibrate() + " --images " + dir + "/images --board charuco:12x9:0.03:0.021 --model OPENCV"
+                                 " --out " + dir + "/cameras.txt --compare " + dir + "/gt/cameras.txt");
+  ASSERT_EQ(result.exit_code, 0) << result.err;
+  std::printf("%s", result.err.c_str());
+  const Camera true_camera = ReadCamera(dir + "/gt/cameras.txt");
+  const Camera camera = ReadCamera(dir + "/cameras.txt");
+  EXPECT_NEAR(camera.FocalLengthX(), true_camera.FocalLengthX(), 1e-3 * true_camera.FocalLengthX());
+  EXPECT_NEAR(camera.PrincipalPointX(), true_camera.PrincipalPointX(), 0.5);
+  EXPECT_NEAR(camera.PrincipalPointY(), true_camera.PrincipalPointY(), 0.5);
+}
+
+}  // namespace
+}  // namespace mvg
+#endif
