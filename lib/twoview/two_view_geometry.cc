@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
 #include <stdexcept>
 
 #include "lib/geometry/rotation.h"
@@ -357,10 +356,17 @@ TwoViewGeometry EstimateTwoViewGeometry(const TwoViewGeometryOptions& options,
     if (have_pose && geometry.config == TwoViewConfig::kPlanar && E_report.success) {
       Rigid3d pose;
       if (RelativePoseFromEssential(E_report.model, in1, in2, &pose, nullptr) > 0) {
+        // MSAC over all matches, those behind a camera counted as outliers:
+        // the Sampson error alone cannot tell E's twisted pair apart.
         const double e2 = max_error_normalized * max_error_normalized;
         const auto score = [&](const Rigid3d& p) {
-          size_t num_inliers = 0;
-          return SampsonScore(r1, r2, EssentialFromRelativePose(p), e2, std::numeric_limits<double>::max(), &num_inliers);
+          std::vector<double> residuals;
+          std::vector<char> in_front;
+          SampsonSquaredErrors(r1, r2, EssentialFromRelativePose(p), &residuals);
+          CountPointsInFront(p, r1, r2, &in_front);
+          double sum = 0;
+          for (size_t i = 0; i < n; ++i) sum += in_front[i] ? std::min(residuals[i], e2) : e2;
+          return sum;
         };
         if (score(pose) < score(geometry.cam2_from_cam1)) {
           geometry.cam2_from_cam1 = pose;

@@ -20,46 +20,29 @@ bool MakeDir(const std::string& dir) {
 
 }  // namespace
 
-Scene MakeScene(const SceneOptions& options) {
-  std::mt19937_64 rng(options.seed);
+namespace {
+
+// The scene of `cameras` and `images` (poses set, points2D empty) looking at
+// `points`, `visible[image_id]` listing the points each image sees: noisy
+// keypoints of those plus 10% clutter, true tracks, matches with outliers and
+// 2D-3D correspondences with outliers, all drawn from `rng`.
+Scene Populate(const SceneOptions& options, const std::vector<Eigen::Vector3d>& points,
+               std::map<camera_t, Camera> cameras, std::map<image_t, Image> images,
+               const std::map<image_t, std::vector<int>>& visible, std::mt19937_64& rng) {
   std::normal_distribution<double> noise(0, options.noise_px);
   Scene scene;
   Reconstruction& truth = scene.truth;
-  truth.cameras[1] = Camera::Create(1, CameraModelId::kSimpleRadial, 1024, 768, {650, 512, 384, -0.03});
-  const Camera& camera = truth.cameras[1];
-  // Points in an 8 x 4 x 8 box; cameras on a 120-degree arc of radius 9 around it.
-  std::vector<Eigen::Vector3d> points;
-  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e9), hi = -lo;
-  for (int i = 0; i < options.num_points; ++i) {
-    points.emplace_back(U(rng, -4, 4), U(rng, -2, 2), U(rng, -4, 4));
-    lo = lo.cwiseMin(points.back());
-    hi = hi.cwiseMax(points.back());
+  truth.cameras = std::move(cameras);
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
+  for (const Eigen::Vector3d& X : points) {
+    lo = lo.cwiseMin(X);
+    hi = hi.cwiseMax(X);
   }
   scene.extent = (hi - lo).norm();
   std::map<image_t, std::vector<int>> point_of_keypoint;  // -1 = clutter
-  for (int v = 0; v < options.num_images; ++v) {
-    Image image;
-    image.image_id = v + 1;
-    image.camera_id = 1;
-    image.name = "view_" + std::to_string(v) + ".png";
-    const double angle = DegToRad(-60 + 120.0 * v / std::max(1, options.num_images - 1));
-    const Eigen::Vector3d center(9 * std::sin(angle), U(rng, -2, 2), -9 * std::cos(angle));
-    const Eigen::Vector3d target(U(rng, -0.5, 0.5), U(rng, -0.5, 0.5), U(rng, -0.5, 0.5));
-    const Eigen::Vector3d z = (target - center).normalized();
-    const Eigen::Vector3d x = Eigen::Vector3d::UnitY().cross(z).normalized();
-    const Eigen::Vector3d y = z.cross(x);
-    Eigen::Matrix3d world_from_cam;
-    world_from_cam << x, y, z;
-    const Eigen::Matrix3d roll = RotationFromAngleAxis(Eigen::Vector3d(0, 0, DegToRad(U(rng, -10, 10))));
-    const Eigen::Matrix3d cam_from_world = roll * world_from_cam.transpose();
-    image.cam_from_world = Rigid3d(cam_from_world, -(cam_from_world * center));
-    std::vector<int> owner;
-    for (int p = 0; p < options.num_points; ++p) {
-      const Eigen::Vector3d in_cam = image.cam_from_world * points[p];
-      const auto xy = camera.ImgFromCam(in_cam);
-      if (!xy || xy->x() < 1 || xy->y() < 1 || xy->x() > 1023 || xy->y() > 767) continue;
-      owner.push_back(p);
-    }
+  for (auto& [image_id, image] : images) {
+    const Camera& camera = truth.cameras.at(image.camera_id);
+    std::vector<int> owner = visible.at(image_id);
     const int clutter = static_cast<int>(owner.size() / 10);
     for (int c = 0; c < clutter; ++c) owner.push_back(-1);
     std::shuffle(owner.begin(), owner.end(), rng);
@@ -68,12 +51,12 @@ Scene MakeScene(const SceneOptions& options) {
       if (p >= 0) {
         point2D.xy = *camera.ImgFromCam(image.cam_from_world * points[p]) + Eigen::Vector2d(noise(rng), noise(rng));
       } else {
-        point2D.xy = Eigen::Vector2d(U(rng, 0, 1024), U(rng, 0, 768));
+        point2D.xy = Eigen::Vector2d(U(rng, 0, camera.width), U(rng, 0, camera.height));
       }
       image.points2D.push_back(point2D);
     }
-    point_of_keypoint[image.image_id] = owner;
-    truth.images[image.image_id] = image;
+    point_of_keypoint[image_id] = owner;
+    truth.images[image_id] = image;
   }
   // True points with their tracks.
   std::map<int, std::vector<TrackElement>> tracks;
@@ -131,13 +114,76 @@ Scene MakeScene(const SceneOptions& options) {
     const size_t num_outliers = static_cast<size_t>(
         std::round(options.outlier_ratio / (1 - options.outlier_ratio) * corr.correspondences.size()));
     for (size_t o = 0; o < num_outliers; ++o) {
-      corr.correspondences.push_back({Eigen::Vector2d(U(rng, 0, 1024), U(rng, 0, 768)),
+      const Camera& camera = truth.cameras.at(image.camera_id);
+      corr.correspondences.push_back({Eigen::Vector2d(U(rng, 0, camera.width), U(rng, 0, camera.height)),
                                       points[rng() % points.size()], -1});
     }
     std::shuffle(corr.correspondences.begin(), corr.correspondences.end(), rng);
     scene.correspondences.push_back(std::move(corr));
   }
   return scene;
+}
+
+}  // namespace
+
+Scene MakeScene(const SceneOptions& options) {
+  std::mt19937_64 rng(options.seed);
+  std::map<camera_t, Camera> cameras;
+  cameras[1] = Camera::Create(1, CameraModelId::kSimpleRadial, 1024, 768, {650, 512, 384, -0.03});
+  const Camera& camera = cameras[1];
+  // Points in an 8 x 4 x 8 box; cameras on a 120-degree arc of radius 9 around it.
+  std::vector<Eigen::Vector3d> points;
+  for (int i = 0; i < options.num_points; ++i) points.emplace_back(U(rng, -4, 4), U(rng, -2, 2), U(rng, -4, 4));
+  std::map<image_t, Image> images;
+  std::map<image_t, std::vector<int>> visible;
+  for (int v = 0; v < options.num_images; ++v) {
+    Image image;
+    image.image_id = v + 1;
+    image.camera_id = 1;
+    image.name = "view_" + std::to_string(v) + ".png";
+    const double angle = DegToRad(-60 + 120.0 * v / std::max(1, options.num_images - 1));
+    const Eigen::Vector3d center(9 * std::sin(angle), U(rng, -2, 2), -9 * std::cos(angle));
+    const Eigen::Vector3d target(U(rng, -0.5, 0.5), U(rng, -0.5, 0.5), U(rng, -0.5, 0.5));
+    const Eigen::Vector3d z = (target - center).normalized();
+    const Eigen::Vector3d x = Eigen::Vector3d::UnitY().cross(z).normalized();
+    const Eigen::Vector3d y = z.cross(x);
+    Eigen::Matrix3d world_from_cam;
+    world_from_cam << x, y, z;
+    const Eigen::Matrix3d roll = RotationFromAngleAxis(Eigen::Vector3d(0, 0, DegToRad(U(rng, -10, 10))));
+    const Eigen::Matrix3d cam_from_world = roll * world_from_cam.transpose();
+    image.cam_from_world = Rigid3d(cam_from_world, -(cam_from_world * center));
+    std::vector<int>& owner = visible[image.image_id];
+    for (int p = 0; p < options.num_points; ++p) {
+      const Eigen::Vector3d in_cam = image.cam_from_world * points[p];
+      const auto xy = camera.ImgFromCam(in_cam);
+      if (!xy || xy->x() < 1 || xy->y() < 1 || xy->x() > 1023 || xy->y() > 767) continue;
+      owner.push_back(p);
+    }
+    images[image.image_id] = image;
+  }
+  return Populate(options, points, cameras, images, visible, rng);
+}
+
+Scene SceneFromTruth(const Reconstruction& rendered, const SceneOptions& options) {
+  std::mt19937_64 rng(options.seed);
+  std::vector<Eigen::Vector3d> points;
+  std::map<point3D_t, int> index;
+  for (const auto& [id, point] : rendered.points3D) {
+    index[id] = static_cast<int>(points.size());
+    points.push_back(point.xyz);
+  }
+  std::map<image_t, Image> images;
+  std::map<image_t, std::vector<int>> visible;
+  for (const auto& [id, image] : rendered.images) {
+    Image copy = image;
+    copy.points2D.clear();
+    std::vector<int>& owner = visible[id];
+    for (const Point2D& p : image.points2D) {
+      if (p.point3D_id != kInvalidPoint3DId) owner.push_back(index.at(p.point3D_id));
+    }
+    images[id] = copy;
+  }
+  return Populate(options, points, rendered.cameras, images, visible, rng);
 }
 
 bool WriteScene(const Scene& scene, const std::string& dir, std::string* error) {
@@ -174,12 +220,13 @@ ErrorStats Summarize(std::vector<double> values) {
 }
 
 ErrorStats EvaluateGeometries(const Reconstruction& truth, const std::vector<TwoViewGeometry>& geometries,
-                              size_t* num_not_calibrated) {
+                              size_t* num_without_pose) {
   std::vector<double> errors;
-  *num_not_calibrated = 0;
+  *num_without_pose = 0;
   for (const TwoViewGeometry& g : geometries) {
-    if (g.config != TwoViewConfig::kCalibrated) {
-      ++*num_not_calibrated;
+    if (g.config != TwoViewConfig::kCalibrated && g.config != TwoViewConfig::kUncalibrated &&
+        g.config != TwoViewConfig::kPlanar && g.config != TwoViewConfig::kPanoramic) {
+      ++*num_without_pose;
       continue;
     }
     const Rigid3d& pose1 = truth.images.at(g.image_id1).cam_from_world;
@@ -187,8 +234,8 @@ ErrorStats EvaluateGeometries(const Reconstruction& truth, const std::vector<Two
     const Rigid3d cam2_from_cam1 = pose2 * pose1.Inverse();
     errors.push_back(RotationErrorDeg(g.cam2_from_cam1.rotation, cam2_from_cam1.rotation));
     if (getenv("TWOVIEW_SYNTH_VERBOSE")) {
-      std::printf("pair %u %u: %zu inliers, rotation error %.4f deg, baseline %.2f, view angle %.1f deg\n", g.image_id1,
-                  g.image_id2, g.inlier_matches.size(), errors.back(),
+      std::printf("pair %u %u: %s, %zu inliers, rotation error %.4f deg, baseline %.2f, view angle %.1f deg\n",
+                  g.image_id1, g.image_id2, TwoViewConfigName(g.config), g.inlier_matches.size(), errors.back(),
                   (pose1.OriginOfBInA() - pose2.OriginOfBInA()).norm(),
                   RotationErrorDeg(pose1.rotation, pose2.rotation));
     }
@@ -221,12 +268,14 @@ ErrorStats EvaluateModelPoses(const Reconstruction& truth, const Reconstruction&
   return Summarize(errors);
 }
 
-ErrorStats EvaluatePoints(const Reconstruction& truth, double extent, const Reconstruction& model, size_t* num_wrong) {
+ErrorStats EvaluatePoints(const Reconstruction& truth, double extent, const Reconstruction& model, size_t* num_wrong,
+                          size_t min_track_length) {
   std::map<std::string, const Image*> by_name;
   for (const auto& [id, image] : truth.images) by_name[image.name] = &image;
   std::vector<double> errors;
   *num_wrong = 0;
   for (const auto& [id, point] : model.points3D) {
+    if (point.track.size() < min_track_length) continue;
     std::map<point3D_t, int> votes;
     for (const TrackElement& e : point.track) {
       const Image* truth_image = by_name.at(model.images.at(e.image_id).name);

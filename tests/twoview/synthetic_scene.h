@@ -31,6 +31,11 @@ struct Scene {
 };
 
 Scene MakeScene(const SceneOptions& options);
+// The same from the truth of a rendered scene (mvg-render's gt/ model: true
+// cameras, poses, points3D and their exact projections): its tracks become
+// noisy keypoints, matches and correspondences as above (num_images and
+// num_points are the model's).
+Scene SceneFromTruth(const Reconstruction& rendered, const SceneOptions& options);
 
 // Writes DIR/{cameras.txt, matches.txt, matches.bin, correspondences.txt}
 // and the models DIR/truth (everything) and DIR/poses_only (true poses, no
@@ -43,18 +48,21 @@ struct ErrorStats {
 };
 ErrorStats Summarize(std::vector<double> values);
 
-// Relative rotation error (degrees) of every CALIBRATED geometry against the
-// truth; `num_not_calibrated` counts the other pairs.
+// Relative rotation error (degrees) of every geometry with a pose
+// (CALIBRATED, UNCALIBRATED, PLANAR, PANORAMIC) against the truth;
+// `num_without_pose` counts the other pairs.
 ErrorStats EvaluateGeometries(const Reconstruction& truth, const std::vector<TwoViewGeometry>& geometries,
-                              size_t* num_not_calibrated);
+                              size_t* num_without_pose);
 // Rotation error (degrees) of each pose against the truth image of the same
 // name; unsuccessful poses counted in num_failed.
 ErrorStats EvaluatePoses(const Reconstruction& truth, const std::vector<ImagePose>& poses, size_t* num_failed);
 ErrorStats EvaluateModelPoses(const Reconstruction& truth, const Reconstruction& model);
 // Distance of each point3D of `model` to the true point most of its track
 // observes (by image name and point2D index), as a fraction of the extent.
-// num_wrong counts points whose track mixes several true points.
-ErrorStats EvaluatePoints(const Reconstruction& truth, double extent, const Reconstruction& model, size_t* num_wrong);
+// num_wrong counts points whose track mixes several true points. Only points
+// with at least min_track_length observations count.
+ErrorStats EvaluatePoints(const Reconstruction& truth, double extent, const Reconstruction& model, size_t* num_wrong,
+                          size_t min_track_length = 0);
 
 // Removes one image (and its observations; points left with fewer than two
 // observations go too).

@@ -43,9 +43,9 @@ TEST(TwoViewTools, EndToEndAccuracyOnSyntheticScene) {
   std::vector<TwoViewGeometry> geometries;
   std::string error;
   ASSERT_TRUE(ReadTwoViewGeometries(d + "/geometries.txt", &geometries, &error)) << error;
-  size_t not_calibrated = 0;
-  const auto rotation = synthetic::EvaluateGeometries(s.scene.truth, geometries, &not_calibrated);
-  EXPECT_EQ(not_calibrated, 0u);
+  size_t without_pose = 0;
+  const auto rotation = synthetic::EvaluateGeometries(s.scene.truth, geometries, &without_pose);
+  EXPECT_EQ(without_pose, 0u);
   EXPECT_EQ(rotation.count, 45u);
   EXPECT_LT(rotation.max, 0.1);
   std::printf("mvg-essential rotation error: median %.4f, max %.4f deg\n", rotation.median, rotation.max);
@@ -101,6 +101,76 @@ TEST(TwoViewTools, EndToEndAccuracyOnSyntheticScene) {
     EXPECT_EQ(out.images.size(), 10u);
     EXPECT_TRUE(out.Check().empty());
   }
+}
+
+// The same chain on a rendered scene: mvg-render's courtyard (10 orbit
+// views, 1024x768, SIMPLE_RADIAL), whose ground-truth tracks become keypoints
+// (0.5 px noise) and matches (30% outliers). Its floor and walls make most
+// pairs PLANAR (as COLMAP classifies them), and many of its points are seen
+// by two or three views only, at 10-20 m with 10-degree angles: the
+// triangulation errors below are the noise floor of those points.
+TEST(TwoViewTools, EndToEndOnRenderedCourtyard) {
+  const std::string d = test::MakeTempDir();
+  auto r = RunCommand(ToolPath("render") + " -q --views 10 --size 1024x768 --camera SIMPLE_RADIAL:800,512,384,-0.03 "
+                      "--points-per-view 300 --supersample 1 --seed 1 --out " + d + "/render");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  Reconstruction rendered;
+  std::string error;
+  ASSERT_TRUE(ReadColmapModel(d + "/render/gt", &rendered, &error)) << error;
+  synthetic::SceneOptions options;
+  options.seed = 1;
+  const synthetic::Scene scene = synthetic::SceneFromTruth(rendered, options);
+  ASSERT_TRUE(synthetic::WriteScene(scene, d, &error)) << error;
+  ASSERT_EQ(scene.features.pairs.size(), 45u);
+
+  // Every pair has a pose within 0.1 degrees.
+  r = RunCommand(ToolPath("essential") + " --matches " + d + "/matches.bin --cameras " + d + "/cameras.txt --out " +
+                 d + "/geometries.txt --threads 2 --max-error-px 2");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::vector<TwoViewGeometry> geometries;
+  ASSERT_TRUE(ReadTwoViewGeometries(d + "/geometries.txt", &geometries, &error)) << error;
+  size_t without_pose = 0;
+  const auto rotation = synthetic::EvaluateGeometries(scene.truth, geometries, &without_pose);
+  EXPECT_EQ(without_pose, 0u);
+  EXPECT_EQ(rotation.count, 45u);
+  EXPECT_LT(rotation.max, 0.1);
+  std::printf("rendered: mvg-essential rotation error over %zu pairs: median %.4f, max %.4f deg\n", rotation.count,
+              rotation.median, rotation.max);
+
+  r = RunCommand(ToolPath("triangulate") + " --model " + d + "/poses_only --matches " + d + "/matches.bin --out " + d +
+                 "/triangulated --threads 2 --max-epipolar-error-px 2 --max-reproj-error-px 2");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  Reconstruction triangulated;
+  ASSERT_TRUE(ReadColmapModel(d + "/triangulated", &triangulated, &error)) << error;
+  EXPECT_TRUE(triangulated.Check().empty());
+  size_t wrong = 0;
+  const auto points = synthetic::EvaluatePoints(scene.truth, scene.extent, triangulated, &wrong);
+  std::printf("rendered: mvg-triangulate %zu points (truth %zu), %zu mixing true points; error / extent: median "
+              "%.4f%%, p95 %.4f%%, max %.4f%%\n", points.count, scene.truth.points3D.size(), wrong,
+              100 * points.median, 100 * points.p95, 100 * points.max);
+  EXPECT_GE(points.count, 95 * scene.truth.points3D.size() / 100);
+  EXPECT_LE(wrong, points.count / 200);
+  EXPECT_LT(points.median, 0.0005);
+  for (size_t length : {3, 4, 5}) {
+    const auto longer = synthetic::EvaluatePoints(scene.truth, scene.extent, triangulated, &wrong, length);
+    std::printf("rendered: tracks of %zu or more: %zu points, %zu mixing; median %.4f%%, p95 %.4f%%, max %.4f%%\n",
+                length, longer.count, wrong, 100 * longer.median, 100 * longer.p95, 100 * longer.max);
+    EXPECT_EQ(wrong, 0u);
+    if (length == 5) EXPECT_LT(longer.max, 0.001);
+  }
+
+  // Every view within 0.05 degrees.
+  r = RunCommand(ToolPath("pnp") + " --correspondences " + d + "/correspondences.txt --cameras " + d +
+                 "/cameras.txt --out " + d + "/poses.txt --threads 2");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::vector<ImagePose> poses;
+  ASSERT_TRUE(ReadPoses(d + "/poses.txt", &poses, &error)) << error;
+  size_t failed = 0;
+  const auto pnp = synthetic::EvaluatePoses(scene.truth, poses, &failed);
+  EXPECT_EQ(failed, 0u);
+  EXPECT_EQ(pnp.count, 10u);
+  EXPECT_LT(pnp.max, 0.05);
+  std::printf("rendered: mvg-pnp rotation error: median %.4f, max %.4f deg\n", pnp.median, pnp.max);
 }
 
 TEST(TwoViewTools, OutputsIdenticalForAnyThreadCount) {

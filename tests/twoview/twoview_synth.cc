@@ -1,8 +1,10 @@
 // twoview-synth: the test helper behind scripts/demo-twoview.sh.
 //   twoview-synth generate DIR [--seed N] [--noise-px S] [--outlier-ratio R] [--images N] [--points N]
+//   twoview-synth from-render GT_MODEL DIR [--seed N] [--noise-px S] [--outlier-ratio R]
 //   twoview-synth evaluate DIR [--geometries FILE] [--poses FILE] [--points MODEL] [--registered MODEL]
 //   twoview-synth drop MODEL NAME OUT
-// generate writes the scene of synthetic_scene.h; evaluate prints the errors
+// generate writes the scene of synthetic_scene.h; from-render the same from
+// the ground truth of mvg-render (its gt/ model); evaluate prints the errors
 // of tool outputs against DIR/truth; drop writes MODEL without image NAME.
 #include <cstdio>
 #include <cstdlib>
@@ -40,15 +42,24 @@ int Main(int argc, char** argv) {
     }
   }
   std::string error;
-  if (command == "generate") {
+  if (command == "generate" || command == "from-render") {
     SceneOptions options;
     if (flags.count("--seed")) options.seed = std::stoull(flags["--seed"]);
     if (flags.count("--noise-px")) options.noise_px = std::stod(flags["--noise-px"]);
     if (flags.count("--outlier-ratio")) options.outlier_ratio = std::stod(flags["--outlier-ratio"]);
     if (flags.count("--images")) options.num_images = std::stoi(flags["--images"]);
     if (flags.count("--points")) options.num_points = std::stoi(flags["--points"]);
-    const Scene scene = MakeScene(options);
-    if (!WriteScene(scene, args.at(0), &error)) return Fail(error);
+    Scene scene;
+    if (command == "generate") {
+      if (args.size() != 1) return Fail("usage: twoview-synth generate DIR [options]");
+      scene = MakeScene(options);
+    } else {
+      if (args.size() != 2) return Fail("usage: twoview-synth from-render GT_MODEL DIR [options]");
+      Reconstruction rendered;
+      if (!ReadColmapModel(args[0], &rendered, &error)) return Fail(error);
+      scene = SceneFromTruth(rendered, options);
+    }
+    if (!WriteScene(scene, args.back(), &error)) return Fail(error);
     size_t matches = 0;
     for (const auto& pair : scene.features.pairs) matches += pair.matches.size();
     std::printf("scene: %zu images, %zu points3D, %zu pairs, %zu matches (%.0f%% outliers), noise %.2f px, extent %.3f\n",
@@ -75,9 +86,13 @@ int Main(int argc, char** argv) {
   if (flags.count("--geometries")) {
     std::vector<TwoViewGeometry> geometries;
     if (!ReadTwoViewGeometries(flags["--geometries"], &geometries, &error)) return Fail(error);
-    size_t not_calibrated = 0;
-    Print("mvg-essential relative rotation error of CALIBRATED pairs", EvaluateGeometries(truth, geometries, &not_calibrated), " deg");
-    std::printf("mvg-essential pairs not CALIBRATED: %zu of %zu\n", not_calibrated, geometries.size());
+    size_t without_pose = 0;
+    std::map<std::string, int> configs;
+    for (const TwoViewGeometry& g : geometries) configs[TwoViewConfigName(g.config)]++;
+    Print("mvg-essential relative rotation error", EvaluateGeometries(truth, geometries, &without_pose), " deg");
+    std::printf("mvg-essential pairs:");
+    for (const auto& [name, count] : configs) std::printf(" %s=%d", name.c_str(), count);
+    std::printf("; without a pose: %zu of %zu\n", without_pose, geometries.size());
   }
   if (flags.count("--poses")) {
     std::vector<ImagePose> poses;
