@@ -171,16 +171,26 @@ std::unique_ptr<Refinement> Refine(const std::vector<CalibrationView>& views,
 std::vector<double> ParamStddevs(Refinement* refinement, const Camera& camera) {
   const int n = static_cast<int>(camera.params.size());
   std::vector<double> stddevs(n, 0.0);
-  ceres::Covariance::Options covariance_options;
-  covariance_options.algorithm_type = ceres::DENSE_SVD;
-  covariance_options.null_space_rank = -1;
-  covariance_options.num_threads = 1;
-  ceres::Covariance covariance(covariance_options);
   const double* params = refinement->params;
   const std::vector<std::pair<const double*, const double*>> blocks = {{params, params}};
-  if (!covariance.Compute(blocks, refinement->problem.get())) return stddevs;
+  // Sparse QR of the Jacobian is several times faster than the dense SVD
+  // (which took two thirds of a calibration's time) but needs full rank;
+  // a rank-deficient problem falls back to the SVD's pseudo-inverse.
+  ceres::Covariance::Options sparse_options;
+  sparse_options.algorithm_type = ceres::SPARSE_QR;
+  sparse_options.num_threads = 1;
+  ceres::Covariance::Options dense_options;
+  dense_options.algorithm_type = ceres::DENSE_SVD;
+  dense_options.null_space_rank = -1;
+  dense_options.num_threads = 1;
+  ceres::Covariance sparse(sparse_options), dense(dense_options);
+  ceres::Covariance* covariance = &sparse;
+  if (!sparse.Compute(blocks, refinement->problem.get())) {
+    covariance = &dense;
+    if (!dense.Compute(blocks, refinement->problem.get())) return stddevs;
+  }
   Eigen::MatrixXd cov(n, n);
-  covariance.GetCovarianceBlock(params, params, cov.data());
+  covariance->GetCovarianceBlock(params, params, cov.data());
   const int dof = static_cast<int>(refinement->num_residuals) - refinement->num_effective_parameters;
   const double variance = dof > 0 ? 2 * refinement->final_cost / dof : 0;
   for (int i = 0; i < n; ++i) stddevs[i] = std::sqrt(std::max(0.0, cov(i, i) * variance));

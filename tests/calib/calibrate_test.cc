@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <opencv2/aruco/charuco.hpp>
 #include <opencv2/calib3d.hpp>
 
 #include "lib/calib/charuco.h"
@@ -166,6 +167,60 @@ TEST(Calibrate, AgreesWithOpenCVCalibrateCamera) {
   EXPECT_LT(std::abs(ours.camera.FocalLengthX() - theirs.FocalLengthX()), ours.param_stddevs[0]);
   EXPECT_LT(std::abs(ours.camera.PrincipalPointX() - theirs.PrincipalPointX()), ours.param_stddevs[2]);
   EXPECT_LE(our_proj, their_proj + 0.05);
+}
+
+// The same beside cv::aruco::calibrateCameraCharuco on partly visible
+// ChArUco boards that reach the whole image (ids and corners, 0.2 px noise).
+TEST(Calibrate, AgreesWithOpenCVCalibrateCameraCharuco) {
+  auto rng = test::TestRng();
+  const Camera truth = TrueOpenCV();
+  std::string error;
+  const CharucoSpec board = ParseTargetSpec("charuco:22x16:0.025:0.0175:DICT_5X5_250", &error)->charuco;
+  const std::vector<Eigen::Vector3d> targets = board.CornerPoints();
+  std::normal_distribution<double> noise(0, 0.2);
+  std::vector<CalibrationView> views;
+  std::vector<std::vector<int>> ids;
+  std::vector<std::vector<cv::Point2f>> corners;
+  for (const Rigid3d& pose : test::CoveringCharucoPoses(rng, truth, board, 20, 0.4, 0.9, 4, 50, 100, 20, 60)) {
+    CalibrationView view;
+    ids.emplace_back();
+    corners.emplace_back();
+    for (int k : test::VisibleCorners(truth, targets, pose, 4)) {
+      const Eigen::Vector2d xy = *truth.ImgFromCam(pose * targets[k]) + Eigen::Vector2d(noise(rng), noise(rng));
+      view.points2D_px.push_back(xy);
+      view.target_points.push_back(targets[k]);
+      ids.back().push_back(k);
+      corners.back().emplace_back(xy.x() - 0.5, xy.y() - 0.5);  // OpenCV's first pixel centre is (0, 0).
+    }
+    views.push_back(view);
+  }
+  const CalibrationResult ours = Calibrate(views, OptionsFor(truth));
+  ASSERT_TRUE(ours.success) << ours.error;
+  cv::Mat K, dist;
+  std::vector<cv::Mat> rvecs, tvecs;
+  const double cv_rms = cv::aruco::calibrateCameraCharuco(
+      corners, ids,
+      cv::aruco::CharucoBoard::create(board.squares_x, board.squares_y, board.square, board.marker,
+                                      cv::aruco::getPredefinedDictionary(board.dictionary)),
+      cv::Size(1280, 960), K, dist, rvecs, tvecs, cv::CALIB_FIX_K3,
+      cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 200, 1e-15));
+  const Camera theirs = Camera::Create(
+      1, CameraModelId::kOpenCV, 1280, 960,
+      {K.at<double>(0, 0), K.at<double>(1, 1), K.at<double>(0, 2) + 0.5, K.at<double>(1, 2) + 0.5,
+       dist.at<double>(0), dist.at<double>(1), dist.at<double>(2), dist.at<double>(3)});
+  const double our_proj = MaxProjectionDifferencePx(truth, ours.camera, 16, true);
+  const double their_proj = MaxProjectionDifferencePx(truth, theirs, 16, true);
+  const double our_f = std::abs(ours.camera.FocalLengthX() - truth.FocalLengthX());
+  const double their_f = std::abs(theirs.FocalLengthX() - truth.FocalLengthX());
+  std::printf("ChArUco, %zu views: RMS ours %.6f OpenCV %.6f; |f - f_true| ours %.4f OpenCV %.4f; max proj diff "
+              "ours %.4f OpenCV %.4f (whole image, fitted rotation)\n",
+              views.size(), ours.rms_px, cv_rms, our_f, their_f, our_proj, their_proj);
+  EXPECT_NEAR(ours.rms_px, cv_rms, 0.01 * cv_rms);
+  EXPECT_LE(ours.rms_px, cv_rms * (1 + 1e-9));
+  EXPECT_LE(our_f, their_f + 0.25 * ours.param_stddevs[0]);
+  EXPECT_LT(std::abs(ours.camera.PrincipalPointX() - theirs.PrincipalPointX()), ours.param_stddevs[2]);
+  EXPECT_LE(our_proj, their_proj + 0.05);
+  PrintErrors("OPENCV, ChArUco, 20 views, 0.2 px noise", truth, ours);
 }
 
 TEST(Calibrate, RejectsOutlyingCornersAndReportsThem) {
