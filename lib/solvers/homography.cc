@@ -2,6 +2,8 @@
 
 #include <Eigen/LU>
 #include <Eigen/SVD>
+#include <cmath>
+#include <limits>
 
 #include "lib/geometry/rotation.h"
 #include "lib/solvers/linear_internal.h"
@@ -24,64 +26,104 @@ bool Finalize(Eigen::Matrix3d H, std::vector<Eigen::Matrix3d>* Hs) {
   return true;
 }
 
+// Two doubles processed together (GCC/Clang vector extension, SSE2 on
+// x86-64, so portable flags): lane 0 is the first image, lane 1 the second.
+// The two point sets of the minimal solver go through identical steps.
+typedef double Pair __attribute__((vector_size(16)));
+
 // Exactly four points: H = B2 B1^-1 with B = [p1 p2 p3] diag(l),
 // l = [p1 p2 p3]^-1 p4 (the map from the canonical projective basis).
-// Written to avoid divisions (a third of the time in the first version):
-// each set is only centred (translation), the collinearity threshold scales
-// with the squared spread, and the diagonal ratio l2 / l1 is replaced by a
-// proportional product.
+// Each set is centred, q = T p with T = [I -c; 0 1], which keeps pixel
+// inputs well conditioned. With c_ij = x_i y_j - x_j y_i, the triple
+// product det[q_a q_b q_c] of (x, y, 1) points (twice the signed triangle
+// area) is c_ab + c_bc + c_ca. By Cramer, l = (d423, d143, d124) / d123
+// and [q1 q2 q3]^-1 = adj / d123, so up to a common scale
+// Hn = sum_i (l2_i / l1_i) q2_i adj1_i with adj1_i the rows of the
+// adjugate of set 1; the ratio l2_i / l1_i is replaced by
+// l2_i prod_{j != i} l1_j (no divisions). H = T2^-1 Hn T1 =
+// sum_i r_i p2_i (adj1_i T1): the original second-image points, and T1
+// folded into the adjugate rows. Collinearity: each triple product is
+// compared with the mean squared centred coordinate times a fixed relative
+// threshold (scale- and translation-invariant). Scalar code (Eigen's expression templates and a
+// generic finalization were 5x the instructions).
 int Homography4Minimal(const std::vector<Eigen::Vector2d>& points1,
                        const std::vector<Eigen::Vector2d>& points2,
                        std::vector<Eigen::Matrix3d>* Hs) {
-  Eigen::Vector3d p[2][4];
-  Eigen::Vector2d c[2];
-  const std::vector<Eigen::Vector2d>* sets[2] = {&points1, &points2};
-  // Triple determinants are twice triangle areas; relative to the squared
-  // mean |coordinate| (spread / 8)^2 a fixed threshold detects collinearity.
   constexpr double kCollinear = 1e-9;
-  double l[2][3];
-  for (int k = 0; k < 2; ++k) {
-    const auto& pts = *sets[k];
-    c[k] = 0.25 * (pts[0] + pts[1] + pts[2] + pts[3]);
-    double spread = 0;
-    for (int i = 0; i < 4; ++i) {
-      const Eigen::Vector2d d = pts[i] - c[k];
-      spread += std::abs(d.x()) + std::abs(d.y());
-      p[k][i] << d, 1.0;
-    }
-    if (!(spread > 0) || !std::isfinite(spread)) return 0;
-    const double threshold = kCollinear * (spread * spread * (1.0 / 64.0));
-    const double d123 = Det3(p[k][0], p[k][1], p[k][2]);
-    const double d423 = Det3(p[k][3], p[k][1], p[k][2]);
-    const double d143 = Det3(p[k][0], p[k][3], p[k][2]);
-    const double d124 = Det3(p[k][0], p[k][1], p[k][3]);
-    if (!(std::abs(d123) > threshold) || !(std::abs(d423) > threshold) ||
-        !(std::abs(d143) > threshold) || !(std::abs(d124) > threshold)) {
-      return 0;
-    }
-    l[k][0] = d423;
-    l[k][1] = d143;
-    l[k][2] = d124;
+  const Eigen::Vector2d* p1 = points1.data();
+  const Eigen::Vector2d* p2 = points2.data();
+  Pair x[4], y[4];
+  for (int i = 0; i < 4; ++i) {
+    x[i] = Pair{p1[i].x(), p2[i].x()};
+    y[i] = Pair{p1[i].y(), p2[i].y()};
   }
-  Eigen::Matrix3d M2;
-  M2 << p[1][0], p[1][1], p[1][2];
-  // adj(M1) = det(M1) M1^-1; the overall scale is irrelevant.
-  Eigen::Matrix3d adj1;
-  adj1.row(0) = p[0][1].cross(p[0][2]).transpose();
-  adj1.row(1) = p[0][2].cross(p[0][0]).transpose();
-  adj1.row(2) = p[0][0].cross(p[0][1]).transpose();
-  // diag(l2_i / l1_i) up to the common factor l1_0 l1_1 l1_2.
-  const Eigen::Vector3d ratio(l[1][0] * l[0][1] * l[0][2], l[1][1] * l[0][0] * l[0][2],
-                              l[1][2] * l[0][0] * l[0][1]);
-  const Eigen::Matrix3d Hn = M2 * ratio.asDiagonal() * adj1;
-  // Undo the centring: H = T2^-1 Hn T1 with T = [I -c; 0 1].
-  Eigen::Matrix3d H = Hn;
-  // Hn T1: last column -= Hn_{:,0:2} c1.
-  H.col(2) -= Hn.leftCols<2>() * c[0];
-  // T2^-1 (H): rows 0, 1 += c2 * row 2.
-  H.row(0) += c[1].x() * H.row(2);
-  H.row(1) += c[1].y() * H.row(2);
-  return Finalize(H, Hs) ? 1 : 0;
+  const Pair cx = 0.25 * ((x[0] + x[1]) + (x[2] + x[3]));
+  const Pair cy = 0.25 * ((y[0] + y[1]) + (y[2] + y[3]));
+  Pair sum_sq = Pair{0.0, 0.0};
+  for (int i = 0; i < 4; ++i) {
+    x[i] -= cx;
+    y[i] -= cy;
+    sum_sq += x[i] * x[i] + y[i] * y[i];
+  }
+  const Pair c01 = x[0] * y[1] - x[1] * y[0];
+  const Pair c02 = x[0] * y[2] - x[2] * y[0];
+  const Pair c03 = x[0] * y[3] - x[3] * y[0];
+  const Pair c12 = x[1] * y[2] - x[2] * y[1];
+  const Pair c13 = x[1] * y[3] - x[3] * y[1];
+  const Pair c23 = x[2] * y[3] - x[3] * y[2];
+  const Pair d123 = c01 + c12 - c02;
+  const Pair d423 = c12 + c23 - c13;
+  const Pair d143 = c03 - c23 - c02;
+  const Pair d124 = c01 + c13 - c03;
+  // |d| > kCollinear * mean squared coordinate, compared squared. NaN or
+  // infinite coordinates make the threshold NaN or infinite, and all points
+  // equal make every d zero: the comparison fails in each case.
+  const auto Min = [](Pair a, Pair b) { return a < b ? a : b; };
+  const Pair min_d2 = Min(Min(d123 * d123, d423 * d423), Min(d143 * d143, d124 * d124));
+  const Pair mean_sq = sum_sq * (1.0 / 8.0);
+  const auto ok = min_d2 > (kCollinear * kCollinear) * (mean_sq * mean_sq);
+  if (!ok[0] || !ok[1]) return 0;
+  const double r0 = d423[1] * (d143[0] * d124[0]), r1 = d143[1] * (d423[0] * d124[0]),
+               r2 = d124[1] * (d423[0] * d143[0]);
+  // Rows of adj[q1 q2 q3] for q = (x, y, 1): q2 x q3, q3 x q1, q1 x q2,
+  // times r_i, then times T1 (last entry -= first two . c1).
+  double w[3][3];
+  w[0][0] = r0 * (y[1][0] - y[2][0]);
+  w[0][1] = r0 * (x[2][0] - x[1][0]);
+  w[0][2] = r0 * c12[0];
+  w[1][0] = r1 * (y[2][0] - y[0][0]);
+  w[1][1] = r1 * (x[0][0] - x[2][0]);
+  w[1][2] = -r1 * c02[0];
+  w[2][0] = r2 * (y[0][0] - y[1][0]);
+  w[2][1] = r2 * (x[1][0] - x[0][0]);
+  w[2][2] = r2 * c01[0];
+  for (int i = 0; i < 3; ++i) w[i][2] -= w[i][0] * cx[0] + w[i][1] * cy[0];
+  // Rows 0 and 1 of H together: column c is sum_i w_ic (x2_i, y2_i).
+  Pair p2xy[3];
+  for (int i = 0; i < 3; ++i) p2xy[i] = Pair{p2[i].x(), p2[i].y()};
+  Pair h01[3];
+  double h2[3];
+  Pair norm2_pair = Pair{0.0, 0.0};
+  double norm2 = 0;
+  for (int c = 0; c < 3; ++c) {
+    h01[c] = w[0][c] * p2xy[0] + w[1][c] * p2xy[1] + w[2][c] * p2xy[2];
+    h2[c] = w[0][c] + w[1][c] + w[2][c];
+    norm2_pair += h01[c] * h01[c];
+    norm2 += h2[c] * h2[c];
+  }
+  norm2 += norm2_pair[0] + norm2_pair[1];
+  // Finite inputs that pass the collinearity test give a finite, non-zero
+  // H unless the products overflow or underflow: norm2 catches both.
+  if (!(norm2 > 0 && norm2 < std::numeric_limits<double>::max())) return 0;
+  const double scale = (h2[2] < 0 ? -1.0 : 1.0) / std::sqrt(norm2);
+  Hs->emplace_back();
+  Eigen::Matrix3d& H = Hs->back();
+  for (int c = 0; c < 3; ++c) {
+    H(0, c) = scale * h01[c][0];
+    H(1, c) = scale * h01[c][1];
+    H(2, c) = scale * h2[c];
+  }
+  return 1;
 }
 
 }  // namespace

@@ -509,6 +509,32 @@ TEST(Homography4Point, DegenerateInputGivesNoSolution) {
   auto nan = square;
   nan[1].x() = std::nan("");
   EXPECT_EQ(Homography4Point(nan, square, &Hs), 0);
+  // Nearly collinear (relative area 1e-12 of the spread) in either image.
+  const std::vector<Eigen::Vector2d> near_collinear = {{0, 0}, {1, 1}, {2, 2 + 1e-12}, {0, 1}};
+  EXPECT_EQ(Homography4Point(square, near_collinear, &Hs), 0);
+  EXPECT_EQ(Homography4Point(near_collinear, square, &Hs), 0);
+  auto inf = square;
+  inf[2].y() = std::numeric_limits<double>::infinity();
+  EXPECT_EQ(Homography4Point(square, inf, &Hs), 0);
+  // The minimal solver is scale- and translation-invariant: tiny, huge and
+  // far-from-origin quadrilaterals are solved exactly.
+  const Eigen::Matrix3d H_known = (Eigen::Matrix3d() << 1.1, 0.2, 0.3, -0.1, 0.9, 0.2, 0.05, -0.02, 1).finished();
+  for (const double s : {1e-6, 1.0, 1e6}) {
+    for (const double offset : {0.0, 1e3}) {
+      std::vector<Eigen::Vector2d> a, b;
+      for (const auto& q : square) {
+        const Eigen::Vector2d u = q + Eigen::Vector2d(0.1 * q.y(), 0.0);
+        const Eigen::Vector2d v = (H_known * u.homogeneous()).hnormalized();
+        a.push_back(s * (u + Eigen::Vector2d::Constant(offset)));
+        b.push_back(s * (v + Eigen::Vector2d::Constant(offset)));
+      }
+      ASSERT_EQ(Homography4Point(a, b, &Hs), 1) << s << " " << offset;
+      EXPECT_TRUE(Hs[0].allFinite());
+      for (int k = 0; k < 4; ++k) {
+        EXPECT_LT(((Hs[0] * a[k].homogeneous()).hnormalized() - b[k]).norm(), 1e-9 * s * (1 + offset));
+      }
+    }
+  }
   // All points on one line (N > 4): the DLT system is rank deficient.
   std::vector<Eigen::Vector2d> line;
   for (int i = 0; i < 8; ++i) line.emplace_back(i, 2 * i + 1);
