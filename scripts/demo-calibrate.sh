@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Demo stage: render a chessboard sequence with a known OPENCV camera, then
-# calibrate from the images alone and score against the render's truth.
+# calibrate from the images alone and score against the render's truth; the
+# same with a ChArUco board (builtin:charuco, --board charuco:...).
 # Usage: scripts/demo-calibrate.sh BUILD OUT
 set -euo pipefail
 bin=$1/bin
@@ -12,3 +13,8 @@ mkdir -p "$out"
 "$bin/mvg-calibrate" --images "$out/render/images" --board chessboard:12x9:0.025 --model OPENCV \
   --out "$out/cameras.txt" --report "$out/report.json" --plots "$out/plots" --compare "$out/render/gt/cameras.txt"
 echo "calibration plots: $out/plots/residuals.png $out/plots/distortion.png" >&2
+# ChArUco: 12 views of a 12x9-square board (squares counted, not inner corners).
+"$bin/mvg-render" -q --scene builtin:charuco --board 12x9:0.03:0.021:DICT_5X5_250 --views 12 --size 1280x960 \
+  --camera OPENCV:1000,1002,645.3,478.2,-0.22,0.06,0.0008,-0.0005 --supersample 2 --seed 4 --out "$out/charuco"
+"$bin/mvg-calibrate" --images "$out/charuco/images" --board charuco:12x9:0.03:0.021:DICT_5X5_250 --model OPENCV \
+  --out "$out/charuco_cameras.txt" --report "$out/charuco_report.json" --compare "$out/charuco/gt/cameras.txt"
