@@ -20,7 +20,8 @@ constexpr const char* kDescription =
     "the inliers of a two-view geometries file), joined into tracks by union-find (a track holding two "
     "keypoints of one image is split), triangulated (DLT, midpoint or optimal), refined with Ceres, and "
     "filtered by reprojection error (worst observations dropped first), cheirality and triangulation angle. "
-    "Existing points3D are replaced. Writes a COLMAP model. Formats: docs/twoview.md.";
+    "Existing points3D are kept, and continued by new observations that reproject within the threshold "
+    "(--clear-points replaces them). Writes a COLMAP model. Formats: docs/twoview.md.";
 
 constexpr const char* kFooter = R"(Examples:
   mvg-triangulate --model sparse/poses_only --matches matches.txt --out sparse/triangulated
@@ -34,11 +35,11 @@ int Main(int argc, char** argv) {
   CLI::App app(kDescription, "mvg-triangulate");
   app.footer(kFooter);
   app.set_version_flag("--version", std::string("mvg-triangulate ") + MVG_VERSION);
-  bool quiet = false, verbose = false, no_refine = false, no_split = false;
+  bool quiet = false, verbose = false, no_refine = false, no_split = false, clear_points = false;
   std::string model, matches, geometries_path, out, method = "dlt", format = "txt";
   double min_tri_angle_deg = 1.5, max_reproj_error_px = 4.0, max_epipolar_error_px = 4.0;
   int threads = 1, min_track_length = 2;
-  app.add_option("--model", model, "COLMAP model folder with the known poses (its points3D are replaced)")->required();
+  app.add_option("--model", model, "COLMAP model folder with the known poses (its points3D are kept)")->required();
   app.add_option("--matches", matches, "Keypoints and matches file (images matched to the model by name)")->required();
   app.add_option("--geometries", geometries_path, "Use the inlier matches of this two-view geometries file "
                                                   "(mvg-essential output) instead of the epipolar filter");
@@ -52,6 +53,7 @@ int Main(int argc, char** argv) {
   app.add_option("--max-epipolar-error-px", max_epipolar_error_px,
                  "Sampson error threshold for raw matches in pixels (default: 4)");
   app.add_option("--min-track-length", min_track_length, "Shorter tracks are dropped (default: 2)");
+  app.add_flag("--clear-points", clear_points, "Remove the model's points3D before triangulating");
   app.add_flag("--no-split", no_split, "Drop conflicting tracks instead of splitting them");
   app.add_flag("--no-refine", no_refine, "Skip the Ceres refinement of each point");
   app.add_option("--threads", threads, "Tracks triangulated in parallel; output identical for any value (default: 1)");
@@ -87,12 +89,17 @@ int Main(int argc, char** argv) {
     options.triangulation.refine = !no_refine;
     options.triangulation.num_threads = threads;
     options.max_epipolar_error_px = max_epipolar_error_px;
+    options.clear_points = clear_points;
     Log(1, "mvg-triangulate: model with %zu images; %zu images and %zu pairs in %s\n", reconstruction.images.size(),
         features.images.size(), features.pairs.size(), matches.c_str());
     TriangulateJobStats stats;
     if (!TriangulateModel(options, features, geometries_path.empty() ? nullptr : &geometries, &reconstruction, &stats,
                           &error)) {
       throw ToolError(error);
+    }
+    if (stats.num_existing_points > 0) {
+      Log(1, "mvg-triangulate: kept %zu points3D of the model, continued with %zu new observations\n",
+          stats.num_existing_points, stats.num_continued_observations);
     }
     const auto& t = stats.triangulation;
     Log(1, "mvg-triangulate: %zu pairs, %zu of %zu matches kept; %zu tracks (%zu conflicting components, %zu "

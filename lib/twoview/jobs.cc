@@ -1,5 +1,6 @@
 #include "lib/twoview/jobs.h"
 
+#include <algorithm>
 #include <atomic>
 #include <thread>
 
@@ -257,9 +258,12 @@ bool TriangulateModel(const TriangulateJobOptions& options, const FeatureMatches
     *error = "no image of the matches file is in the model (images are matched by name)";
     return false;
   }
-  std::vector<point3D_t> existing;
-  for (const auto& [id, point] : reconstruction->points3D) existing.push_back(id);
-  for (point3D_t id : existing) reconstruction->DeletePoint3D(id);
+  if (options.clear_points) {
+    std::vector<point3D_t> existing;
+    for (const auto& [id, point] : reconstruction->points3D) existing.push_back(id);
+    for (point3D_t id : existing) reconstruction->DeletePoint3D(id);
+  }
+  stats->num_existing_points = reconstruction->points3D.size();
 
   std::vector<ImagePairMatches> pairs;
   std::vector<std::vector<double>> costs;
@@ -316,7 +320,49 @@ bool TriangulateModel(const TriangulateJobOptions& options, const FeatureMatches
     }
   }
   const auto tracks = BuildTracks(options.tracks, pairs, &stats->tracks, geometries == nullptr ? &costs : nullptr);
-  stats->triangulation = TriangulateTracks(options.triangulation, tracks, reconstruction);
+  // Tracks that touch existing points3D continue them (COLMAP's point
+  // triangulator keeps the model's points): each free observation of such a
+  // track joins the touched point that reprojects closest to it, if within
+  // max_reprojection_error_px and the point has no observation in that image
+  // yet. The rest of the track is not triangulated anew.
+  std::vector<std::vector<TrackElement>> fresh;
+  const double max_error = options.triangulation.max_reprojection_error_px;
+  for (const auto& track : tracks) {
+    std::vector<point3D_t> touched;
+    for (const TrackElement& e : track) {
+      const point3D_t id = reconstruction->images.at(e.image_id).points2D.at(e.point2D_idx).point3D_id;
+      if (id != kInvalidPoint3DId && std::find(touched.begin(), touched.end(), id) == touched.end()) {
+        touched.push_back(id);
+      }
+    }
+    if (touched.empty()) {
+      fresh.push_back(track);
+      continue;
+    }
+    for (const TrackElement& e : track) {
+      Point2D& point2D = reconstruction->images.at(e.image_id).points2D.at(e.point2D_idx);
+      if (point2D.HasPoint3D()) continue;
+      point3D_t best = kInvalidPoint3DId;
+      double best_error = max_error;
+      for (point3D_t id : touched) {
+        const Point3D& point = reconstruction->points3D.at(id);
+        const bool seen = std::any_of(point.track.begin(), point.track.end(),
+                                      [&](const TrackElement& t) { return t.image_id == e.image_id; });
+        if (seen) continue;
+        const double error = reconstruction->ReprojectionErrorPx(point, e);
+        if (error <= best_error) {
+          best_error = error;
+          best = id;
+        }
+      }
+      if (best == kInvalidPoint3DId) continue;
+      reconstruction->points3D.at(best).track.push_back(e);
+      point2D.point3D_id = best;
+      ++stats->num_continued_observations;
+    }
+  }
+  stats->triangulation = TriangulateTracks(options.triangulation, fresh, reconstruction);
+  if (stats->num_continued_observations > 0) reconstruction->UpdatePointErrors();
   return true;
 }
 

@@ -75,9 +75,13 @@ struct TriangulateJobOptions {
   // Raw matches are kept if their Sampson error under the known relative
   // pose is below this (pixels, via the mean focal length of the pair).
   double max_epipolar_error_px = 4.0;
+  // Remove the model's points3D first (else they are kept and continued).
+  bool clear_points = false;
 };
 
 struct TriangulateJobStats {
+  size_t num_existing_points = 0;        // Kept from the model.
+  size_t num_continued_observations = 0;  // New observations of kept points.
   size_t num_pairs = 0;
   size_t num_matches = 0;
   size_t num_kept_matches = 0;
@@ -87,7 +91,8 @@ struct TriangulateJobStats {
 
 // Triangulates the matches (or, if `geometries` is not null, their inlier
 // matches) between the reconstruction's images (by name) into new points3D.
-// Existing points3D are removed first. Images without points2D get the
+// Existing points3D are kept and continued by the tracks that reach them (or
+// removed first with clear_points). Images without points2D get the
 // keypoints of `features`; otherwise the counts must agree. Pairs with an
 // image missing from the model are skipped (counted in neither stats).
 bool TriangulateModel(const TriangulateJobOptions& options, const FeatureMatches& features,

@@ -3,6 +3,8 @@
 // tracks became keypoints (0.5 px noise) and matches (30% outliers).
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include "lib/io/colmap_model.h"
 #include "lib/io/features.h"
 #include "tests/test_util.h"
@@ -191,6 +193,57 @@ TEST(TwoViewTools, OutputsIdenticalForAnyThreadCount) {
   EXPECT_TRUE(body(test::ReadFile(d + "/tri1/points3D.txt")) == body(test::ReadFile(d + "/tri2/points3D.txt")));
   EXPECT_TRUE(body(test::ReadFile(d + "/p1.txt")) == body(test::ReadFile(d + "/p2.txt")));
   EXPECT_GT(test::ReadFile(d + "/tri1/points3D.txt").size(), 10000u);
+}
+
+// Like COLMAP's point_triangulator, mvg-triangulate keeps the model's points
+// (ids and positions) and continues their tracks; --clear-points starts over.
+TEST(TwoViewTools, TriangulateKeepsAndContinuesExistingPoints) {
+  const SceneDir s = MakeSceneDir(4, 400);
+  const std::string& d = s.dir;
+  ASSERT_EQ(RunCommand(ToolPath("triangulate") + " -q --model " + d + "/poses_only --matches " + d +
+                       "/matches.txt --out " + d + "/full").exit_code, 0);
+  Reconstruction full;
+  std::string error;
+  ASSERT_TRUE(ReadColmapModel(d + "/full", &full, &error)) << error;
+  // Unlink the last image's observations from every point (points keep >= 2).
+  Reconstruction partial = full;
+  const image_t last = partial.images.rbegin()->first;
+  size_t removed = 0;
+  for (auto& [id, point] : partial.points3D) {
+    if (point.track.size() < 3) continue;
+    auto& track = point.track;
+    const auto it = std::find_if(track.begin(), track.end(), [&](const TrackElement& e) { return e.image_id == last; });
+    if (it == track.end()) continue;
+    partial.images.at(last).points2D.at(it->point2D_idx).point3D_id = kInvalidPoint3DId;
+    track.erase(it);
+    ++removed;
+  }
+  ASSERT_GT(removed, 50u);
+  ASSERT_TRUE(partial.Check().empty());
+  RunCommand("mkdir -p " + d + "/partial");
+  ASSERT_TRUE(WriteColmapModel(partial, d + "/partial", ModelFormat::kText, &error)) << error;
+  auto r = RunCommand(ToolPath("triangulate") + " --model " + d + "/partial --matches " + d + "/matches.txt --out " +
+                      d + "/continued");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("kept " + std::to_string(partial.points3D.size()) + " points3D"), std::string::npos) << r.err;
+  Reconstruction continued;
+  ASSERT_TRUE(ReadColmapModel(d + "/continued", &continued, &error)) << error;
+  EXPECT_TRUE(continued.Check().empty());
+  size_t restored = 0;
+  for (const auto& [id, point] : partial.points3D) {
+    ASSERT_TRUE(continued.points3D.count(id)) << id;
+    const Point3D& now = continued.points3D.at(id);
+    EXPECT_EQ(now.xyz, point.xyz);
+    EXPECT_GE(now.track.size(), point.track.size());
+    restored += now.track.size() - point.track.size();
+  }
+  EXPECT_GE(restored, removed * 95 / 100);
+  EXPECT_LE(restored, removed);
+  // --clear-points: the same as triangulating from scratch.
+  ASSERT_EQ(RunCommand(ToolPath("triangulate") + " -q --clear-points --model " + d + "/partial --matches " + d +
+                       "/matches.txt --out " + d + "/cleared").exit_code, 0);
+  const auto body = [](const std::string& text) { return text.substr(text.find('\n')); };
+  EXPECT_TRUE(body(test::ReadFile(d + "/cleared/points3D.txt")) == body(test::ReadFile(d + "/full/points3D.txt")));
 }
 
 TEST(TwoViewTools, HelpBadInputAndNoSolution) {
