@@ -48,7 +48,7 @@ std::vector<double> ParseList(const std::string& text, const char* what) {
 int Run(const std::string& matches_path, const std::string& cameras_path, const std::string& camera_model,
         const std::string& camera_params, const std::string& image_size, const std::string& out_path,
         const std::string& method, double max_error_px, int min_inliers, double confidence, int max_trials,
-        uint64_t seed, int threads, bool no_refine, bool no_watermark) {
+        uint64_t seed, int threads, bool no_refine, bool no_watermark, bool multiple_models) {
   RequireFile(matches_path, "matches file");
   if (!cameras_path.empty()) RequireFile(cameras_path, "cameras file");
   if (!(max_error_px > 0)) throw ToolError("--max-error-px must be > 0: " + FormatDouble(max_error_px));
@@ -111,6 +111,7 @@ int Run(const std::string& matches_path, const std::string& cameras_path, const 
   options.random_seed = seed;
   options.refine = !no_refine;
   options.detect_watermark = !no_watermark;
+  options.multiple_models = multiple_models;
   Log(1, "mvg-essential: %zu images (%zu calibrated), %zu pairs, method %s, threshold %g px\n",
       features.images.size(), num_calibrated_images, features.pairs.size(), method.c_str(), max_error_px);
   Progress progress("pairs verified", features.pairs.size());
@@ -148,7 +149,7 @@ int Main(int argc, char** argv) {
   CLI::App app(kDescription, "mvg-essential");
   app.footer(kFooter);
   app.set_version_flag("--version", std::string("mvg-essential ") + MVG_VERSION);
-  bool quiet = false, verbose = false, no_refine = false, no_watermark = false;
+  bool quiet = false, verbose = false, no_refine = false, no_watermark = false, multiple_models = false;
   std::string matches, cameras, camera_model, camera_params, image_size, out, method = "auto";
   double max_error_px = 4.0, confidence = 0.9999;
   int min_inliers = 15, max_trials = 10000, threads = 1;
@@ -171,11 +172,14 @@ int Main(int argc, char** argv) {
   app.add_option("--threads", threads, "Pairs verified in parallel; output identical for any value (default: 1)");
   app.add_flag("--no-refine", no_refine, "Skip the Ceres refinement of cam2_from_cam1");
   app.add_flag("--no-watermark", no_watermark, "Skip watermark detection");
+  app.add_flag("--multiple-models", multiple_models,
+               "Look for further geometries among each pair's remaining matches (e.g. a moving object); two or "
+               "more give MULTIPLE with all their inliers (COLMAP's multiple_models)");
   app.add_flag("-q,--quiet", quiet, "Print nothing but errors on stderr");
   app.add_flag("-v,--verbose", verbose, "Print per-pair results on stderr");
   return ParseAndRun(app, argc, argv, quiet, verbose, [&] {
     return Run(matches, cameras, camera_model, camera_params, image_size, out, method, max_error_px, min_inliers,
-               confidence, max_trials, seed, threads, no_refine, no_watermark);
+               confidence, max_trials, seed, threads, no_refine, no_watermark, multiple_models);
   });
 }
 

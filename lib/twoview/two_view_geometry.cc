@@ -162,11 +162,12 @@ size_t CountPointsInFront(const Rigid3d& cam2_from_cam1, const std::vector<Eigen
   return count;
 }
 
-TwoViewGeometry EstimateTwoViewGeometry(const TwoViewGeometryOptions& options,
-                                        const Camera* camera1, const std::vector<Eigen::Vector2d>& keypoints1,
-                                        const Camera* camera2, const std::vector<Eigen::Vector2d>& keypoints2,
-                                        const std::vector<FeatureMatch>& matches, TwoViewStats* stats) {
-  options.Check();
+namespace {
+
+TwoViewGeometry EstimateSingleTwoViewGeometry(const TwoViewGeometryOptions& options,
+                                              const Camera* camera1, const std::vector<Eigen::Vector2d>& keypoints1,
+                                              const Camera* camera2, const std::vector<Eigen::Vector2d>& keypoints2,
+                                              const std::vector<FeatureMatch>& matches, TwoViewStats* stats) {
   const bool calibrated = camera1 != nullptr && camera2 != nullptr;
   if (!calibrated && (options.method == TwoViewMethod::kFivePoint || options.method == TwoViewMethod::kEightPoint)) {
     throw std::invalid_argument("EstimateTwoViewGeometry: the 5-point and 8-point E methods need both cameras");
@@ -420,6 +421,75 @@ TwoViewGeometry EstimateTwoViewGeometry(const TwoViewGeometryOptions& options,
     geometry.num_in_front = 0;
   }
   return geometry;
+}
+
+}  // namespace
+
+TwoViewGeometry EstimateTwoViewGeometry(const TwoViewGeometryOptions& options,
+                                        const Camera* camera1, const std::vector<Eigen::Vector2d>& keypoints1,
+                                        const Camera* camera2, const std::vector<Eigen::Vector2d>& keypoints2,
+                                        const std::vector<FeatureMatch>& matches, TwoViewStats* stats) {
+  options.Check();
+  if (!options.multiple_models) {
+    return EstimateSingleTwoViewGeometry(options, camera1, keypoints1, camera2, keypoints2, matches, stats);
+  }
+  // COLMAP's EstimateMultipleTwoViewGeometries: estimate, remove the
+  // inliers, repeat on the rest until nothing is found.
+  TwoViewStats total;
+  total.num_matches = matches.size();
+  std::vector<TwoViewGeometry> found;
+  std::vector<FeatureMatch> remaining = matches;
+  TwoViewGeometryOptions round_options = options;
+  for (int round = 0; remaining.size() >= static_cast<size_t>(options.min_num_inliers); ++round) {
+    round_options.random_seed = MixSeed(options.random_seed, 100 + static_cast<uint64_t>(round));
+    TwoViewStats st;
+    TwoViewGeometry g =
+        EstimateSingleTwoViewGeometry(round_options, camera1, keypoints1, camera2, keypoints2, remaining, &st);
+    total.num_trials += st.num_trials;
+    if (round == 0) {
+      total.num_E_inliers = st.num_E_inliers;
+      total.num_F_inliers = st.num_F_inliers;
+      total.num_H_inliers = st.num_H_inliers;
+    }
+    if (g.config == TwoViewConfig::kDegenerate) break;
+    std::vector<char> inlier(remaining.size(), 0);
+    {
+      // inlier_matches keep the order of `remaining`.
+      size_t j = 0;
+      for (size_t i = 0; i < remaining.size() && j < g.inlier_matches.size(); ++i) {
+        if (remaining[i].point2D_idx1 == g.inlier_matches[j].point2D_idx1 &&
+            remaining[i].point2D_idx2 == g.inlier_matches[j].point2D_idx2) {
+          inlier[i] = 1;
+          ++j;
+        }
+      }
+    }
+    std::vector<FeatureMatch> rest;
+    for (size_t i = 0; i < remaining.size(); ++i) {
+      if (!inlier[i]) rest.push_back(remaining[i]);
+    }
+    remaining = std::move(rest);
+    if (g.config == TwoViewConfig::kWatermark && options.multiple_ignore_watermark) continue;
+    found.push_back(std::move(g));
+  }
+  if (stats != nullptr) *stats = total;
+  if (found.empty()) {
+    TwoViewGeometry none;
+    none.config = TwoViewConfig::kDegenerate;
+    return none;
+  }
+  if (found.size() == 1) return found.front();
+  // MULTIPLE: the first (largest) model's matrices and pose, every model's
+  // inliers.
+  TwoViewGeometry multiple = found.front();
+  multiple.config = TwoViewConfig::kMultiple;
+  multiple.num_in_front = 0;
+  for (size_t k = 1; k < found.size(); ++k) {
+    multiple.inlier_matches.insert(multiple.inlier_matches.end(), found[k].inlier_matches.begin(),
+                                   found[k].inlier_matches.end());
+  }
+  for (const TwoViewGeometry& g : found) multiple.num_in_front += g.num_in_front;
+  return multiple;
 }
 
 }  // namespace mvg

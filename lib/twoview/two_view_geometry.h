@@ -48,6 +48,13 @@ struct TwoViewGeometryOptions {
   int max_num_trials = 10000;
   int min_num_trials = 0;
   uint64_t random_seed = 0;
+  // COLMAP's multiple_models: after a geometry is found, its inliers are
+  // removed and another one is sought among the remaining matches, until
+  // none is found; two or more give config MULTIPLE (the first model's
+  // matrices and pose, all models' inlier matches). Watermark models are
+  // removed but not counted when multiple_ignore_watermark.
+  bool multiple_models = false;
+  bool multiple_ignore_watermark = true;
   // Ceres refinement of cam2_from_cam1 on the E inliers (Cauchy loss at the
   // threshold), then E = [t]_x R and the inliers re-selected.
   bool refine = true;

@@ -16,6 +16,57 @@
 namespace mvg {
 namespace {
 
+// Two rigid motions in one pair (a moving object before a static scene):
+// one geometry by default, MULTIPLE with both sets of inliers with
+// multiple_models.
+TEST(TwoViewGeometry, MultipleModels) {
+  auto rng = test::TestRng();
+  const auto scene = synthetic::MakeTwoViewProblem(rng, 300, 0.2, 0.5);
+  const auto object = synthetic::MakeTwoViewProblem(rng, 150, 0.0, 0.5);
+  std::vector<Eigen::Vector2d> k1 = scene.keypoints1, k2 = scene.keypoints2;
+  std::vector<FeatureMatch> matches = scene.matches;
+  std::vector<int> owner(scene.matches.size());  // 0 outlier, 1 scene, 2 object
+  for (size_t i = 0; i < owner.size(); ++i) owner[i] = scene.is_inlier[i] ? 1 : 0;
+  for (size_t i = 0; i < object.keypoints1.size(); ++i) {
+    matches.push_back({static_cast<uint32_t>(k1.size()), static_cast<uint32_t>(k2.size())});
+    k1.push_back(object.keypoints1[i]);
+    k2.push_back(object.keypoints2[i]);
+    owner.push_back(2);
+  }
+  TwoViewGeometryOptions options;
+  options.max_error_px = 2.0;
+  const TwoViewGeometry single =
+      EstimateTwoViewGeometry(options, &scene.camera1, k1, &scene.camera2, k2, matches);
+  EXPECT_EQ(single.config, TwoViewConfig::kCalibrated);
+  EXPECT_LT(RotationErrorDeg(single.cam2_from_cam1.rotation, scene.cam2_from_cam1.rotation), 0.5);
+  options.multiple_models = true;
+  const TwoViewGeometry multiple =
+      EstimateTwoViewGeometry(options, &scene.camera1, k1, &scene.camera2, k2, matches);
+  ASSERT_EQ(multiple.config, TwoViewConfig::kMultiple);
+  // The first model is the larger (the scene's); the inliers are both sets.
+  EXPECT_LT(RotationErrorDeg(multiple.cam2_from_cam1.rotation, scene.cam2_from_cam1.rotation), 0.5);
+  size_t of_scene = 0, of_object = 0;
+  std::set<std::pair<uint32_t, uint32_t>> unique;
+  for (const FeatureMatch& m : multiple.inlier_matches) {
+    unique.insert({m.point2D_idx1, m.point2D_idx2});
+    const int o = owner[m.point2D_idx1];
+    of_scene += o == 1;
+    of_object += o == 2;
+  }
+  EXPECT_EQ(unique.size(), multiple.inlier_matches.size());
+  EXPECT_GE(of_scene, 0.95 * 240);
+  EXPECT_GE(of_object, 0.95 * 150);
+  EXPECT_LE(multiple.inlier_matches.size() - of_scene - of_object, 5u);
+  // Deterministic.
+  const TwoViewGeometry again = EstimateTwoViewGeometry(options, &scene.camera1, k1, &scene.camera2, k2, matches);
+  EXPECT_EQ(again.inlier_matches.size(), multiple.inlier_matches.size());
+  EXPECT_EQ(again.cam2_from_cam1.translation, multiple.cam2_from_cam1.translation);
+  // A single motion stays single.
+  const TwoViewGeometry one = EstimateTwoViewGeometry(options, &scene.camera1, scene.keypoints1, &scene.camera2,
+                                                      scene.keypoints2, scene.matches);
+  EXPECT_EQ(one.config, TwoViewConfig::kCalibrated);
+}
+
 TEST(TwoViewGeometry, CalibratedWithOutliers) {
   auto rng = test::TestRng();
   for (double outliers : {0.0, 0.3, 0.6}) {
