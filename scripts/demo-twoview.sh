@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
-# The two-view chain on a synthetic scene with ground truth: ground-truth
-# tracks become keypoints (0.5 px noise) and matches (30% outliers); then
-# mvg-essential, mvg-triangulate (on the true poses) and mvg-pnp (each view
-# removed from the triangulated model and registered back), with the errors
-# against the truth. Usage: scripts/demo-twoview.sh BUILD OUT
+# The two-view chain on scenes with ground truth, a generated one and
+# mvg-render's courtyard: ground-truth tracks become keypoints (0.5 px noise)
+# and matches (30% outliers); then mvg-essential, mvg-triangulate (on the
+# true poses) and mvg-pnp (each view removed from the triangulated model and
+# registered back), with the errors against the truth.
+# Usage: scripts/demo-twoview.sh BUILD OUT
 set -euo pipefail
 build=$(cd "${1:-build}" && pwd)
 out=${2:-$build/demo}/twoview
@@ -39,3 +40,18 @@ for view in $(awk '$1 == "IMAGE" {print $4}' "$scene/matches.txt"); do
   grep -v '^#' "$out/registered/$view.poses.txt" >> "$out/registered_poses.txt"
 done
 "$bin/twoview-synth" evaluate "$scene" --poses "$out/registered_poses.txt"
+
+step "rendered courtyard (mvg-render, 10 orbit views, 1024x768): its gt/ tracks, 0.5 px noise, 30% outlier matches"
+"$bin/mvg-render" -q --views 10 --size 1024x768 --camera SIMPLE_RADIAL:800,512,384,-0.03 --points-per-view 300 \
+  --supersample 1 --seed 1 --out "$out/courtyard/render"
+"$bin/twoview-synth" from-render "$out/courtyard/render/gt" "$out/courtyard" --seed 1
+court=$out/courtyard
+"$bin/mvg-essential" -q --matches "$court/matches.bin" --cameras "$court/cameras.txt" \
+  --out "$court/geometries.txt" --threads 2 --max-error-px 2
+"$bin/twoview-synth" evaluate "$court" --geometries "$court/geometries.txt"
+"$bin/mvg-triangulate" -q --model "$court/poses_only" --matches "$court/matches.bin" \
+  --out "$court/triangulated" --threads 2 --max-epipolar-error-px 2 --max-reproj-error-px 2
+"$bin/twoview-synth" evaluate "$court" --points "$court/triangulated"
+"$bin/mvg-pnp" -q --correspondences "$court/correspondences.txt" --cameras "$court/cameras.txt" \
+  --out "$court/poses.txt" --threads 2
+"$bin/twoview-synth" evaluate "$court" --poses "$court/poses.txt"
