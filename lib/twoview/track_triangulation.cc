@@ -101,6 +101,33 @@ TrackResult TriangulateOne(const TrackTriangulationOptions& options, std::vector
       return result;
     }
   }
+  if (options.refine) {
+    // The observations left are all within the threshold: least squares on
+    // them is the maximum-likelihood point under Gaussian noise (the Huber
+    // loss above, there to resist the observations now dropped, weighs
+    // residuals beyond its scale linearly). Kept if every observation stays
+    // within the threshold.
+    std::vector<const Camera*> cameras;
+    std::vector<Rigid3d> poses;
+    std::vector<Eigen::Vector2d> xys;
+    for (const View& v : views) {
+      cameras.push_back(v.camera);
+      poses.push_back(v.cam_from_world);
+      xys.push_back(v.xy);
+    }
+    RefineOptions refine;
+    refine.loss = LossFunctionType::kTrivial;
+    refine.max_num_iterations = 20;
+    Eigen::Vector3d polished = X;
+    if (RefinePoint3D(refine, cameras, poses, xys, &polished)) {
+      std::vector<double> polished_errors;
+      for (const View& v : views) polished_errors.push_back(ReprojectionErrorPx(v, polished));
+      if (*std::max_element(polished_errors.begin(), polished_errors.end()) <= options.max_reprojection_error_px) {
+        X = polished;
+        errors = polished_errors;
+      }
+    }
+  }
   std::vector<Eigen::Matrix3x4d> Ps;
   for (const View& v : views) Ps.push_back(v.P);
   if (!HasPositiveDepth(Ps, X)) {

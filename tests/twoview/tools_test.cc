@@ -4,8 +4,11 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <map>
+#include <set>
 
 #include "lib/io/colmap_model.h"
+#include "lib/optim/refine.h"
 #include "lib/io/features.h"
 #include "tests/test_util.h"
 #include "tests/twoview/synthetic_scene.h"
@@ -34,6 +37,42 @@ SceneDir MakeSceneDir(int num_images = 10, int num_points = 2000) {
   return s;
 }
 
+struct OracleStats {
+  synthetic::ErrorStats oracle;  // ML point from the truth, / extent
+  synthetic::ErrorStats excess;  // |ours - truth| - |oracle - truth|, / extent
+};
+
+// For each point of `model` whose track observes a single true point: the
+// least-squares (ML under Gaussian noise) point from the same observations,
+// refined from the true position.
+OracleStats OraclePointErrors(const synthetic::Scene& scene, const Reconstruction& model) {
+  std::map<std::string, const Image*> by_name;
+  for (const auto& [id, image] : scene.truth.images) by_name[image.name] = &image;
+  std::vector<double> oracle, excess;
+  RefineOptions refine;
+  refine.loss = LossFunctionType::kTrivial;
+  for (const auto& [id, point] : model.points3D) {
+    std::vector<const Camera*> cameras;
+    std::vector<Rigid3d> poses;
+    std::vector<Eigen::Vector2d> xys;
+    std::set<point3D_t> owners;
+    for (const TrackElement& e : point.track) {
+      const Image& image = *by_name.at(model.images.at(e.image_id).name);
+      owners.insert(image.points2D.at(e.point2D_idx).point3D_id);
+      cameras.push_back(&scene.truth.cameras.at(image.camera_id));
+      poses.push_back(image.cam_from_world);
+      xys.push_back(image.points2D.at(e.point2D_idx).xy);
+    }
+    if (owners.size() != 1 || *owners.begin() == kInvalidPoint3DId) continue;
+    const Eigen::Vector3d truth = scene.truth.points3D.at(*owners.begin()).xyz;
+    Eigen::Vector3d X = truth;
+    RefinePoint3D(refine, cameras, poses, xys, &X);
+    oracle.push_back((X - truth).norm() / scene.extent);
+    excess.push_back(((point.xyz - truth).norm() - (X - truth).norm()) / scene.extent);
+  }
+  return {synthetic::Summarize(oracle), synthetic::Summarize(excess)};
+}
+
 TEST(TwoViewTools, EndToEndAccuracyOnSyntheticScene) {
   const SceneDir s = MakeSceneDir();
   const std::string& d = s.dir;
@@ -53,8 +92,8 @@ TEST(TwoViewTools, EndToEndAccuracyOnSyntheticScene) {
   std::printf("mvg-essential rotation error: median %.4f, max %.4f deg\n", rotation.median, rotation.max);
 
   // mvg-triangulate on the true poses: points within 0.1% of the extent
-  // (95% of them; the rest within 0.2%, the noise floor of 0.5 px), no
-  // track mixing true points.
+  // (95% of them; the rest within 0.2%, the noise floor of 0.5 px: see the
+  // oracle below), no track mixing true points.
   r = RunCommand(ToolPath("triangulate") + " --model " + d + "/poses_only --matches " + d + "/matches.bin --out " + d +
                  "/triangulated --threads 2 --max-epipolar-error-px 2 --max-reproj-error-px 2");
   ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -70,6 +109,15 @@ TEST(TwoViewTools, EndToEndAccuracyOnSyntheticScene) {
   EXPECT_LT(points.max, 0.002);
   std::printf("mvg-triangulate point error / extent: median %.4f%%, p95 %.4f%%, max %.4f%%\n", 100 * points.median,
               100 * points.p95, 100 * points.max);
+  // The noise floor: each point's maximum-likelihood position from the same
+  // observations, refined by least squares starting at the truth. Our
+  // points are as close to the truth as that, point by point.
+  const auto oracle = OraclePointErrors(s.scene, triangulated);
+  std::printf("oracle (ML from the truth) point error / extent: median %.4f%%, p95 %.4f%%, max %.4f%%; ours - oracle: "
+              "median %.5f%%, max %.5f%%\n", 100 * oracle.oracle.median, 100 * oracle.oracle.p95,
+              100 * oracle.oracle.max, 100 * oracle.excess.median, 100 * oracle.excess.max);
+  EXPECT_EQ(oracle.oracle.count, points.count);
+  EXPECT_LT(oracle.excess.max, 1e-6);
 
   // mvg-pnp on 2D-3D correspondences with 30% outliers: every view within 0.05 deg.
   r = RunCommand(ToolPath("pnp") + " --correspondences " + d + "/correspondences.txt --cameras " + d +
@@ -153,6 +201,11 @@ TEST(TwoViewTools, EndToEndOnRenderedCourtyard) {
   EXPECT_GE(points.count, 95 * scene.truth.points3D.size() / 100);
   EXPECT_LE(wrong, points.count / 200);
   EXPECT_LT(points.median, 0.0005);
+  const auto oracle = OraclePointErrors(scene, triangulated);
+  std::printf("rendered: oracle (ML from the truth) error / extent of the %zu points with one true point: median "
+              "%.4f%%, p95 %.4f%%, max %.4f%%; ours - oracle: max %.5f%%\n", oracle.oracle.count,
+              100 * oracle.oracle.median, 100 * oracle.oracle.p95, 100 * oracle.oracle.max, 100 * oracle.excess.max);
+  EXPECT_LT(oracle.excess.max, 1e-6);
   for (size_t length : {3, 4, 5}) {
     const auto longer = synthetic::EvaluatePoints(scene.truth, scene.extent, triangulated, &wrong, length);
     std::printf("rendered: tracks of %zu or more: %zu points, %zu mixing; median %.4f%%, p95 %.4f%%, max %.4f%%\n",
