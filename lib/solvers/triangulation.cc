@@ -2,6 +2,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
+#include <algorithm>
 #include <cmath>
 
 #include "lib/geometry/rotation.h"
@@ -13,33 +14,94 @@ using solvers_internal::AllFinite;
 
 namespace {
 
-// Smallest-eigenvalue eigenvector of the symmetric 4x4 A^T A, the
-// homogeneous DLT point. Instead of a full eigen-decomposition: the
-// inhomogeneous solution (X4 = 1) of the normal equations as the start, then
-// two steps of inverse iteration with (A^T A + mu I), which converge to the
-// same eigenvector (a shift changes eigenvalues, not eigenvectors) at the
-// rate (l1 + mu) / (l2 + mu), i.e. immediately for a well-posed point.
-// Rejected when the 3x3 block is (nearly) singular: parallel rays, a point at
-// infinity, or coincident camera centres, where the point is undetermined.
-bool PointFromNormalMatrix(const Eigen::Matrix4d& AtA, Eigen::Vector3d* point3D) {
-  if (!AllFinite(AtA)) return false;
-  const Eigen::Matrix3d B = AtA.topLeftCorner<3, 3>();
-  const double tr = B.trace();
-  const double det = B.determinant();
-  if (!(tr > 0) || !(det > 1e-14 * tr * tr * tr)) return false;
-  Eigen::Vector4d X;
-  X.head<3>() = B.inverse() * -AtA.topRightCorner<3, 1>();
-  X(3) = 1.0;
-  X.normalize();
-  const Eigen::LDLT<Eigen::Matrix4d> ldlt(AtA + Eigen::Matrix4d::Identity() * (1e-12 * AtA.trace()));
-  for (int it = 0; it < 2; ++it) {
-    const Eigen::Vector4d next = ldlt.solve(X);
-    const double n = next.norm();
-    if (!(n > 0) || !std::isfinite(n)) break;
-    X = next / n;
+// Smallest-eigenvalue eigenvector of the symmetric 4x4 A^T A (upper
+// triangle in S), the homogeneous DLT point. Instead of a full
+// eigen-decomposition: the inhomogeneous solution (X4 = 1) of the normal
+// equations as the start, then two steps of inverse iteration with
+// C = A^T A + mu I, which converge to the same eigenvector (a shift changes
+// eigenvalues, not eigenvectors) at the rate (l1 + mu) / (l2 + mu), i.e.
+// immediately for a well-posed point. Both use one hand-written Cholesky
+// factor L of C (Eigen's pivoting LDLT and its solves were 60% of the
+// time): the last row of L is L11^-1 b, so the inhomogeneous solution is
+// -L11^-T (that row). Rejected when the 3x3 block is (nearly) singular:
+// parallel rays, a point at infinity, or coincident camera centres, where
+// the point is undetermined.
+bool PointFromNormalMatrix(const double S[4][4], Eigen::Vector3d* point3D) {
+  const double tr3 = S[0][0] + S[1][1] + S[2][2];
+  const double det3 = S[0][0] * (S[1][1] * S[2][2] - S[1][2] * S[1][2]) -
+                      S[0][1] * (S[0][1] * S[2][2] - S[1][2] * S[0][2]) +
+                      S[0][2] * (S[0][1] * S[1][2] - S[1][1] * S[0][2]);
+  // Also false for NaN (every comparison with NaN fails).
+  if (!(tr3 > 0) || !(det3 > 1e-14 * tr3 * tr3 * tr3) || !std::isfinite(det3) ||
+      !std::isfinite(S[3][3] + S[0][3] + S[1][3] + S[2][3])) {
+    return false;
   }
-  if (!(std::abs(X(3)) > 1e-12)) return false;
-  const Eigen::Vector3d p = X.head<3>() / X(3);
+  const double mu = 1e-12 * (tr3 + S[3][3]);
+  // C = L L^T, L lower triangular, l[i][j] for j <= i.
+  double l[4][4], inv_diag[4];
+  for (int j = 0; j < 4; ++j) {
+    double d = S[j][j] + mu;
+    for (int k = 0; k < j; ++k) d -= l[j][k] * l[j][k];
+    if (j < 3 && !(d > 0)) return false;
+    if (j == 3) {
+      // C's smallest eigenvalue is ~mu on exact data: rounding can make the
+      // last pivot vanish. The kernel of A^T A is then exactly the
+      // inhomogeneous solution below (the 3x3 block is well conditioned).
+      l[3][3] = d > 0 ? std::sqrt(d) : 0.0;
+      inv_diag[3] = d > 0 ? 1.0 / l[3][3] : 0.0;
+      break;
+    }
+    l[j][j] = std::sqrt(d);
+    const double inv = 1.0 / l[j][j];
+    inv_diag[j] = inv;
+    for (int i = j + 1; i < 4; ++i) {
+      double v = S[j][i];
+      for (int k = 0; k < j; ++k) v -= l[i][k] * l[j][k];
+      l[i][j] = v * inv;
+    }
+  }
+  // Back substitution L^T x = y for the first three unknowns given x3.
+  const auto back3 = [&l, &inv_diag](const double y[4], double x3, double x[4]) {
+    x[3] = x3;
+    for (int i = 2; i >= 0; --i) {
+      double v = y[i];
+      for (int k = i + 1; k < 4; ++k) v -= l[k][i] * x[k];
+      x[i] = v * inv_diag[i];
+    }
+  };
+  double X[4];
+  {
+    const double y[4] = {-l[3][0], -l[3][1], -l[3][2], 0.0};
+    double x[4];
+    // (B + mu I) x = -b: L11 z = -b has z = -l[3][0..2], then L11^T x = z
+    // (back3 with x3 = 0 does exactly that).
+    back3(y, 0.0, x);
+    X[0] = x[0];
+    X[1] = x[1];
+    X[2] = x[2];
+    X[3] = 1.0;
+  }
+  if (l[3][3] > 0) {
+    for (int it = 0; it < 2; ++it) {
+      // C x = X: L y = X, then L^T x = y.
+      double y[4];
+      for (int i = 0; i < 4; ++i) {
+        double v = X[i];
+        for (int k = 0; k < i; ++k) v -= l[i][k] * y[k];
+        y[i] = v * inv_diag[i];
+      }
+      double x[4];
+      back3(y, y[3] * inv_diag[3], x);
+      // Keep the scale bounded (each step grows it by up to 1 / mu).
+      const double n = std::max({std::abs(x[0]), std::abs(x[1]), std::abs(x[2]), std::abs(x[3])});
+      if (!(n > 0) || !std::isfinite(n)) break;
+      const double inv = 1.0 / n;
+      for (int i = 0; i < 4; ++i) X[i] = x[i] * inv;
+    }
+  }
+  const double norm = std::sqrt(X[0] * X[0] + X[1] * X[1] + X[2] * X[2] + X[3] * X[3]);
+  if (!(std::abs(X[3]) > 1e-12 * norm)) return false;
+  const Eigen::Vector3d p(X[0] / X[3], X[1] / X[3], X[2] / X[3]);
   if (!AllFinite(p)) return false;
   *point3D = p;
   return true;
@@ -51,17 +113,24 @@ bool TriangulateDlt(const std::vector<Eigen::Matrix3x4d>& cams_from_world,
                     const std::vector<Eigen::Vector2d>& points, Eigen::Vector3d* point3D_in_world) {
   const size_t n = cams_from_world.size();
   if (n < 2 || points.size() != n) return false;
-  Eigen::Matrix4d AtA = Eigen::Matrix4d::Zero();
+  // Upper triangle of A^T A with unit-length rows x P3 - P1, y P3 - P2.
+  double S[4][4] = {};
   for (size_t i = 0; i < n; ++i) {
     const Eigen::Matrix3x4d& P = cams_from_world[i];
-    const Eigen::RowVector4d r1 = points[i](0) * P.row(2) - P.row(0);
-    const Eigen::RowVector4d r2 = points[i](1) * P.row(2) - P.row(1);
-    const double n1 = r1.squaredNorm(), n2 = r2.squaredNorm();
-    if (!(n1 > 0) || !(n2 > 0)) return false;
-    AtA.noalias() += r1.transpose() * r1 / n1;
-    AtA.noalias() += r2.transpose() * r2 / n2;
+    for (int k = 0; k < 2; ++k) {
+      double r[4];
+      const double u = points[i](k);
+      for (int c = 0; c < 4; ++c) r[c] = u * P(2, c) - P(k, c);
+      const double n2 = r[0] * r[0] + r[1] * r[1] + r[2] * r[2] + r[3] * r[3];
+      if (!(n2 > 0)) return false;
+      const double inv = 1.0 / n2;
+      for (int a = 0; a < 4; ++a) {
+        const double ra = r[a] * inv;
+        for (int b = a; b < 4; ++b) S[a][b] += ra * r[b];
+      }
+    }
   }
-  return PointFromNormalMatrix(AtA, point3D_in_world);
+  return PointFromNormalMatrix(S, point3D_in_world);
 }
 
 bool TriangulateMidpoint(const std::vector<Eigen::Matrix3x4d>& cams_from_world,
