@@ -1,6 +1,8 @@
 #include "synth/trajectory.h"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include "synth/procedural.h"
@@ -151,6 +153,88 @@ std::optional<std::vector<Rigid3d>> ChessboardTrajectory(const Scene& scene, con
       }
     }
     if (ok) poses.push_back(cam_from_target * board.target_from_world);
+  }
+  return poses;
+}
+
+std::optional<std::vector<Rigid3d>> CoveringBoardTrajectory(const Scene& scene, const Camera& camera, int n,
+                                                            uint64_t seed, int min_corners, std::string* error) {
+  if (!scene.chessboard) {
+    *error = "scene '" + scene.name + "' has no board target";
+    return std::nullopt;
+  }
+  const ChessboardTarget& board = *scene.chessboard;
+  SceneRng rng(seed ^ 0x636f766572ull);
+  const std::vector<Eigen::Vector3d> corners = board.CornersInTarget();
+  const double w = static_cast<double>(camera.width), h = static_cast<double>(camera.height);
+  const Eigen::Vector2d anchors[8] = {{0, 0}, {w, 0}, {0, h}, {w, h}, {w / 2, 0}, {w / 2, h}, {0, h / 2}, {w, h / 2}};
+  const double margin_px = 4, reach_px = 60;
+  std::vector<Rigid3d> poses;
+  for (int k = 0; k < n; ++k) {
+    const int kind = k % 10;
+    bool found = false;
+    for (int attempt = 0; attempt < 20000 && !found; ++attempt) {
+      const Eigen::Vector2d anchor =
+          kind < 8 ? anchors[kind] : Eigen::Vector2d(rng.Uniform(0.15, 0.85) * w, rng.Uniform(0.15, 0.85) * h);
+      const Eigen::Vector3d on_board(rng.Uniform(1.5, board.cols - 2.5) * board.square,
+                                     rng.Uniform(1.5, board.rows - 2.5) * board.square, 0);
+      const double distance = camera.FocalLengthX() * board.square / rng.Uniform(25, 55);
+      const Eigen::Vector3d ray = camera.CamFromImg(anchor).normalized();
+      const double tilt_axis = rng.Uniform(0, 2 * M_PI);
+      const Eigen::Quaterniond facing = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), ray);
+      const Eigen::Quaterniond tilt(Eigen::AngleAxisd(rng.Uniform(20, 60) * M_PI / 180,
+                                                      Eigen::Vector3d(std::cos(tilt_axis), std::sin(tilt_axis), 0)));
+      const Eigen::Quaterniond spin(Eigen::AngleAxisd(rng.Uniform(-0.6, 0.6), Eigen::Vector3d::UnitZ()));
+      const Eigen::Quaterniond rotation = (facing * tilt * spin).normalized();
+      const Rigid3d cam_from_target(rotation, distance * ray - rotation * on_board);
+      const Eigen::Vector3d normal_in_cam = rotation * Eigen::Vector3d::UnitZ();
+      // A point of the target seen inside the image (and the rendered field),
+      // not edge-on and not folded back by the distortion polynomial.
+      const auto seen = [&](const Eigen::Vector3d& point_in_target, Eigen::Vector2d* xy_out) {
+        const Eigen::Vector3d p = cam_from_target * point_in_target;
+        if (!(p.z() > 0) || std::abs(p.x()) > 3.7 * p.z() || std::abs(p.y()) > 3.7 * p.z()) return false;
+        if (std::acos(std::clamp(p.normalized().dot(normal_in_cam), -1.0, 1.0)) > 70 * M_PI / 180) return false;
+        const std::optional<Eigen::Vector2d> xy = camera.ImgFromCam(p);
+        if (!xy || xy->x() < margin_px || xy->y() < margin_px || xy->x() > w - margin_px || xy->y() > h - margin_px) {
+          return false;
+        }
+        if (xy_out) *xy_out = *xy;
+        return (camera.CamFromImg(*xy).normalized() - p.normalized()).norm() <= 1e-6;
+      };
+      int visible = 0;
+      double nearest = std::numeric_limits<double>::infinity();
+      for (int j = 0; j < board.rows; ++j) {
+        for (int i = 0; i < board.cols; ++i) {
+          Eigen::Vector2d xy;
+          if (!seen(corners[j * board.cols + i], &xy)) continue;
+          // A ChArUco corner is found only with both markers beside it: the
+          // two white squares among the four around it must be in view.
+          bool detectable = true;
+          for (int a = i; a <= i + 1 && detectable && board.IsCharuco(); ++a) {
+            for (int b = j; b <= j + 1 && detectable; ++b) {
+              if ((a + b) % 2 == 0) continue;  // Black square (a, b) spans [(a-1) s, a s] x [(b-1) s, b s].
+              for (int da = -1; da <= 0 && detectable; ++da) {
+                for (int db = -1; db <= 0 && detectable; ++db) {
+                  detectable = seen(Eigen::Vector3d((a + da) * board.square, (b + db) * board.square, 0), nullptr);
+                }
+              }
+            }
+          }
+          if (!detectable) continue;
+          ++visible;
+          nearest = std::min(nearest, (xy - anchor).norm());
+        }
+      }
+      if (visible < min_corners || (kind < 8 && nearest > reach_px)) continue;
+      poses.push_back(cam_from_target * board.target_from_world);
+      found = true;
+    }
+    if (!found) {
+      *error = "found no board view for view " + std::to_string(k + 1) + " of a covering trajectory with " +
+               std::to_string(min_corners) + " corners in a " + std::to_string(camera.width) + "x" +
+               std::to_string(camera.height) + " " + camera.ModelName() + " image";
+      return std::nullopt;
+    }
   }
   return poses;
 }

@@ -43,4 +43,20 @@ std::vector<Rigid3d> RandomTrajectory(const Scene& scene, int n, uint64_t seed);
 std::optional<std::vector<Rigid3d>> ChessboardTrajectory(const Scene& scene, const Camera& camera,
                                                          int n, uint64_t seed, std::string* error);
 
+// For a board scene (chessboard or ChArUco): n views of a partly visible
+// board that together cover the whole image, corners and edges included, for
+// calibrating wide lenses (ChArUco detection keeps partial boards; a
+// chessboard detector needs the whole board, so this is for ChArUco). View k
+// is anchored at an image corner (k % 10 < 4), an edge midpoint (k % 10 < 8)
+// or a random pixel, puts a random board point at least 1.5 squares inside
+// the board there, faces the camera along that ray tilted 20-60 degrees and
+// spun up to +-35 degrees, at a distance where a square spans 25-55 pixels
+// (at the focal length); it needs min_corners inner corners in the image (4
+// px margin, not seen more edge-on than 70 degrees, within the rendered
+// field; for ChArUco with both markers beside it in view, so that it can be
+// detected) and, anchored, one within 60 px of its anchor. nullopt (and
+// `error`) when no such view is found.
+std::optional<std::vector<Rigid3d>> CoveringBoardTrajectory(const Scene& scene, const Camera& camera, int n,
+                                                            uint64_t seed, int min_corners, std::string* error);
+
 }  // namespace mvg::synth

@@ -207,6 +207,14 @@ int Run(const Args& args) {
       poses = synth::OrbitTrajectory(scene, args.views, args.elevation_deg, args.radius);
     } else if (trajectory == "forward") {
       poses = synth::ForwardTrajectory(scene, args.views);
+    } else if (trajectory == "cover") {
+      if (!scene.chessboard) throw ToolError("--trajectory cover needs a board scene (builtin:charuco)");
+      std::string error;
+      const auto board_poses = synth::CoveringBoardTrajectory(scene, camera, args.views, args.seed,
+                                                              std::min(100, scene.chessboard->cols * scene.chessboard->rows / 3),
+                                                              &error);
+      if (!board_poses) throw ToolError(error, "use a larger board");
+      poses = *board_poses;
     } else if (scene.chessboard) {
       std::string error;
       const auto board_poses = synth::ChessboardTrajectory(scene, camera, args.views, args.seed, &error);
@@ -331,8 +339,10 @@ int Main(int argc, char** argv) {
                  "builtin, builtin:courtyard, builtin:chessboard, builtin:charuco, FILE.gltf or FILE.glb (default: builtin)");
   app.add_option("--trajectory", args.trajectory,
                  "orbit (around the scene centre), forward (a walk through), random (look-at views in a shell; "
-                 "for the chessboard: random views that keep the board in view) (default: orbit; random for the chessboard)")
-      ->check(CLI::IsMember({"orbit", "forward", "random"}));
+                 "for the chessboard: random views that keep the board in view), cover (board scenes: partly visible "
+                 "boards anchored at the image corners, edge midpoints and anywhere, so that the views cover the "
+                 "whole image; for ChArUco) (default: orbit; random for the board scenes)")
+      ->check(CLI::IsMember({"orbit", "forward", "random", "cover"}));
   app.add_option("--views", args.views, "Number of views (default: 20)");
   app.add_option("--size", args.size, "Image size WxH (default: 640x480)");
   app.add_option("--camera", args.camera,

@@ -383,6 +383,35 @@ TEST(MvgCalibrateOnMvgRender, CharucoCornerTruthIdsMatchDetections) {
   EXPECT_NEAR(camera.PrincipalPointY(), true_camera.PrincipalPointY(), 0.5);
 }
 
+// --trajectory cover: partly visible ChArUco boards whose detectable corners
+// reach every image corner, rendered through a wide fisheye.
+TEST(MvgCalibrateOnMvgRender, CoverTrajectoryReachesTheImageCorners) {
+  const std::string dir = test::MakeTempDir();
+  const auto render = RunCommand(test::ToolPath("render") +
+                                 " -q --scene builtin:charuco --board 22x16:0.025:0.0175 --trajectory cover --views 4"
+                                 " --size 640x480 --camera OPENCV_FISHEYE:300,300.5,320.6,240.8,0.03,-0.01,0.002,-0.0003"
+                                 " --supersample 2 --seed 1 --out " + dir);
+  ASSERT_EQ(render.exit_code, 0) << render.err;
+  synth::CornerTruth truth;
+  std::string error;
+  ASSERT_TRUE(synth::ReadCornerTruth(dir + "/corners.txt", &truth, &error)) << error;
+  const CharucoSpec board = ParseTargetSpec("charuco:22x16:0.025:0.0175", &error)->charuco;
+  ASSERT_EQ(truth.views.size(), 4u);
+  const Eigen::Vector2d image_corners[4] = {{0, 0}, {640, 0}, {0, 480}, {640, 480}};
+  for (size_t v = 0; v < 4; ++v) {
+    CharucoDetection detection;
+    DetectCharuco(cv::imread(dir + "/images/" + truth.views[v].name, cv::IMREAD_GRAYSCALE), board, &detection);
+    // Partly visible, and detected up to its image corner.
+    EXPECT_LT(truth.views[v].corners.size(), static_cast<size_t>(board.NumCorners())) << v;
+    EXPECT_GE(detection.corner_ids.size(), 50u) << v;
+    double nearest = 1e9;
+    for (const Eigen::Vector2d& xy : detection.corners_px) nearest = std::min(nearest, (xy - image_corners[v]).norm());
+    std::printf("cover view %zu: %zu of %d corners in view, %zu detected, nearest %.1f px from its image corner\n", v,
+                truth.views[v].corners.size(), board.NumCorners(), detection.corner_ids.size(), nearest);
+    EXPECT_LT(nearest, 80) << v;
+  }
+}
+
 }  // namespace
 }  // namespace mvg
 #endif
