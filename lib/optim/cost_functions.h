@@ -225,7 +225,72 @@ struct PointReprojectionErrorCost {
   double params_[CameraModel::kNumParams];
 };
 
+// Derivatives dR/dq_k of R(q) = I + 2 w [v]_x + 2 [v]_x^2, v = (x, y, z)
+// (the rotation of a unit quaternion as Eigen computes it, which is also what
+// Eigen's q * X evaluates), k in Eigen's coefficient order x y z w.
+inline void QuaternionRotationDerivatives(double x, double y, double z, double w, Eigen::Matrix3d dR[4]) {
+  dR[0] << 0, 2 * y, 2 * z, 2 * y, -4 * x, -2 * w, 2 * z, 2 * w, -4 * x;
+  dR[1] << -4 * y, 2 * x, 2 * w, 2 * x, 0, 2 * z, -2 * w, 2 * z, -4 * y;
+  dR[2] << -4 * z, -2 * w, 2 * x, 2 * w, -4 * z, 2 * y, 2 * x, 2 * y, 0;
+  dR[3] << 0, -2 * z, 2 * y, 2 * z, 0, -2 * x, -2 * y, 2 * x, 0;
+}
+
+// PoseReprojectionErrorCost with the pose derivatives in closed form (dp/dt
+// = I, dp/dq_k = dR_k X) chained with the camera model's 2x3 projection
+// Jacobian from 3-dimensional Jets; same residuals and blocks. Several times
+// cheaper than 7-dimensional autodiff through the quaternion rotation; the
+// tests compare the two.
+template <typename CameraModel>
+class PoseReprojectionAnalyticCost : public ceres::SizedCostFunction<2, 4, 3> {
+ public:
+  PoseReprojectionAnalyticCost(const Eigen::Vector2d& xy, const Eigen::Vector3d& point3D, const double* params)
+      : xy_(xy), point3D_(point3D) {
+    std::copy(params, params + CameraModel::kNumParams, params_);
+  }
+
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
+    const double* q = parameters[0];
+    const Eigen::Map<const Eigen::Quaterniond> rotation(q);
+    const Eigen::Map<const Eigen::Vector3d> t(parameters[1]);
+    const Eigen::Vector3d p = rotation * point3D_ + t;
+    if (jacobians == nullptr || (jacobians[0] == nullptr && jacobians[1] == nullptr)) {
+      double x, y;
+      if (!CameraModel::ImgFromCam(params_, p[0], p[1], p[2], &x, &y)) return false;
+      residuals[0] = x - xy_.x();
+      residuals[1] = y - xy_.y();
+      return true;
+    }
+    using Jet3 = ceres::Jet<double, 3>;
+    Jet3 params[CameraModel::kNumParams];
+    for (int k = 0; k < CameraModel::kNumParams; ++k) params[k] = Jet3(params_[k]);
+    Jet3 x, y;
+    if (!CameraModel::ImgFromCam(params, Jet3(p[0], 0), Jet3(p[1], 1), Jet3(p[2], 2), &x, &y)) return false;
+    residuals[0] = x.a - xy_.x();
+    residuals[1] = y.a - xy_.y();
+    Eigen::Matrix<double, 2, 3> J;
+    J.row(0) = x.v.transpose();
+    J.row(1) = y.v.transpose();
+    if (jacobians[1] != nullptr) {
+      Eigen::Map<Eigen::Matrix<double, 2, 3, Eigen::RowMajor>> dt(jacobians[1]);
+      dt = J;
+    }
+    if (jacobians[0] != nullptr) {
+      Eigen::Matrix3d dR[4];
+      QuaternionRotationDerivatives(q[0], q[1], q[2], q[3], dR);
+      Eigen::Map<Eigen::Matrix<double, 2, 4, Eigen::RowMajor>> dq(jacobians[0]);
+      for (int k = 0; k < 4; ++k) dq.col(k) = J * (dR[k] * point3D_);
+    }
+    return true;
+  }
+
+ private:
+  Eigen::Vector2d xy_;
+  Eigen::Vector3d point3D_;
+  double params_[CameraModel::kNumParams];
+};
+
 // Runtime-model factories; throw std::invalid_argument for an unknown model.
+// The pose-only cost is PoseReprojectionAnalyticCost.
 ceres::CostFunction* CreatePoseReprojectionErrorCost(const Camera& camera, const Eigen::Vector2d& xy,
                                                      const Eigen::Vector3d& point3D_in_world);
 ceres::CostFunction* CreatePointReprojectionErrorCost(const Camera& camera, const Eigen::Vector2d& xy,

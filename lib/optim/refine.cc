@@ -86,7 +86,7 @@ ceres::CostFunction* CreatePoseReprojectionErrorCost(const Camera& camera, const
                                                      const Eigen::Vector3d& point3D_in_world) {
   ceres::CostFunction* cost = nullptr;
   if (!VisitCameraModel(camera.model_id, [&](auto model) {
-        cost = PoseReprojectionErrorCost<decltype(model)>::Create(xy, point3D_in_world, camera.params.data());
+        cost = new PoseReprojectionAnalyticCost<decltype(model)>(xy, point3D_in_world, camera.params.data());
       })) {
     throw std::invalid_argument("CreatePoseReprojectionErrorCost: unknown camera model id " +
                                 std::to_string(static_cast<int>(camera.model_id)));
@@ -136,14 +136,9 @@ bool SampsonEssentialAnalyticCost::Evaluate(double const* const* parameters, dou
   if (jacobians[0] != nullptr) {
     // dr/dq_k = <G, [t]_x dR_k> = <[t]_x^T G, dR_k>.
     const Eigen::Matrix3d M = tx.transpose() * G;
-    const Eigen::Matrix3d dRx = (Eigen::Matrix3d() << 0, 2 * y, 2 * z, 2 * y, -4 * x, -2 * w, 2 * z, 2 * w, -4 * x).finished();
-    const Eigen::Matrix3d dRy = (Eigen::Matrix3d() << -4 * y, 2 * x, 2 * w, 2 * x, 0, 2 * z, -2 * w, 2 * z, -4 * y).finished();
-    const Eigen::Matrix3d dRz = (Eigen::Matrix3d() << -4 * z, -2 * w, 2 * x, 2 * w, -4 * z, 2 * y, 2 * x, 2 * y, 0).finished();
-    const Eigen::Matrix3d dRw = (Eigen::Matrix3d() << 0, -2 * z, 2 * y, 2 * z, 0, -2 * x, -2 * y, 2 * x, 0).finished();
-    jacobians[0][0] = M.cwiseProduct(dRx).sum();
-    jacobians[0][1] = M.cwiseProduct(dRy).sum();
-    jacobians[0][2] = M.cwiseProduct(dRz).sum();
-    jacobians[0][3] = M.cwiseProduct(dRw).sum();
+    Eigen::Matrix3d dR[4];
+    QuaternionRotationDerivatives(x, y, z, w, dR);
+    for (int k = 0; k < 4; ++k) jacobians[0][k] = M.cwiseProduct(dR[k]).sum();
   }
   if (jacobians[1] != nullptr) {
     // dr/dt_k = <G, [e_k]_x R> = <G R^T, [e_k]_x>.

@@ -286,5 +286,44 @@ TEST(CostFunctions, AutodiffMatchesNumericDifferences) {
   for (int k = 0; k < 6; ++k) EXPECT_NEAR(Q0[k], A2[k], 1e-9 * (1 + std::abs(A2[k])));
 }
 
+// The analytic pose-only cost against autodiff of the same residual, for
+// every camera model (distortion included).
+TEST(CostFunctions, PoseReprojectionAnalyticMatchesAutodiff) {
+  const std::vector<std::pair<CameraModelId, std::vector<double>>> cameras = {
+      {CameraModelId::kSimplePinhole, {500, 320, 240}},
+      {CameraModelId::kPinhole, {500, 510, 320, 240}},
+      {CameraModelId::kSimpleRadial, {500, 320, 240, -0.1}},
+      {CameraModelId::kRadial, {500, 320, 240, -0.1, 0.02}},
+      {CameraModelId::kOpenCV, {500, 510, 320, 240, -0.1, 0.02, 0.001, -0.002}},
+      {CameraModelId::kFullOpenCV, {500, 510, 320, 240, -0.1, 0.02, 0.001, -0.002, 0.01, 0.001, -0.001, 0.0005}},
+      {CameraModelId::kOpenCVFisheye, {300, 310, 320, 240, 0.05, -0.01, 0.002, -0.0005}},
+  };
+  const Eigen::Vector3d X(0.3, -0.2, 4.0);
+  Eigen::Quaterniond q(RotationFromAngleAxis(Eigen::Vector3d(0.05, -0.02, 0.01)));
+  Eigen::Vector3d t(0.1, 0.2, 0.3);
+  for (const auto& [model_id, params] : cameras) {
+    const Camera camera = Camera::Create(1, model_id, 640, 480, params);
+    std::unique_ptr<ceres::CostFunction> analytic(CreatePoseReprojectionErrorCost(camera, {300, 250}, X));
+    ceres::CostFunction* autodiff = nullptr;
+    ASSERT_TRUE(VisitCameraModel(model_id, [&](auto model) {
+      autodiff = PoseReprojectionErrorCost<decltype(model)>::Create({300, 250}, X, camera.params.data());
+    }));
+    std::unique_ptr<ceres::CostFunction> owned(autodiff);
+    const double* p[] = {q.coeffs().data(), t.data()};
+    double ra[2], rb[2], A0[8], A1[6], B0[8], B1[6];
+    double* ja[] = {A0, A1};
+    double* jb[] = {B0, B1};
+    ASSERT_TRUE(analytic->Evaluate(p, ra, ja));
+    ASSERT_TRUE(owned->Evaluate(p, rb, jb));
+    for (int k = 0; k < 2; ++k) EXPECT_NEAR(ra[k], rb[k], 1e-10) << CameraModelName(model_id);
+    for (int k = 0; k < 8; ++k) EXPECT_NEAR(A0[k], B0[k], 1e-9 * (1 + std::abs(B0[k]))) << CameraModelName(model_id);
+    for (int k = 0; k < 6; ++k) EXPECT_NEAR(A1[k], B1[k], 1e-9 * (1 + std::abs(B1[k]))) << CameraModelName(model_id);
+    double rc[2];
+    ASSERT_TRUE(analytic->Evaluate(p, rc, nullptr));
+    EXPECT_EQ(rc[0], ra[0]);
+    EXPECT_EQ(rc[1], ra[1]);
+  }
+}
+
 }  // namespace
 }  // namespace mvg
