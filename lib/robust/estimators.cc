@@ -72,14 +72,12 @@ double MsacScore(size_t n, const Residual& residual, double max_residual, double
   size_t inliers = 0;
   for (size_t begin = 0; begin < n; begin += kBlock) {
     const size_t end = std::min(n, begin + kBlock);
+    // Branch-free: at 50% outliers an inlier test as a branch is a coin
+    // flip the predictor loses half the time.
     for (size_t i = begin; i < end; ++i) {
       const double r = residual(i);
-      if (r <= max_residual) {
-        ++inliers;
-        score += r;
-      } else {
-        score += max_residual;
-      }
+      inliers += r <= max_residual;
+      score += std::min(r, max_residual);
     }
     if (score >= score_to_beat) break;
   }
