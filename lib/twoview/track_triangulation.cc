@@ -61,6 +61,19 @@ double ReprojectionErrorPx(const View& view, const Eigen::Vector3d& X) {
   return (*xy - view.xy).norm();
 }
 
+// RefinePoint3D over the views' cameras, poses and observations.
+bool Refine(const RefineOptions& refine, const std::vector<View>& views, Eigen::Vector3d* X) {
+  std::vector<const Camera*> cameras;
+  std::vector<Rigid3d> poses;
+  std::vector<Eigen::Vector2d> xys;
+  for (const View& v : views) {
+    cameras.push_back(v.camera);
+    poses.push_back(v.cam_from_world);
+    xys.push_back(v.xy);
+  }
+  return RefinePoint3D(refine, cameras, poses, xys, X);
+}
+
 TrackResult TriangulateOne(const TrackTriangulationOptions& options, std::vector<View> views) {
   TrackResult result;
   Eigen::Vector3d X;
@@ -73,19 +86,11 @@ TrackResult TriangulateOne(const TrackTriangulationOptions& options, std::vector
     }
     X = *triangulated;
     if (options.refine) {
-      std::vector<const Camera*> cameras;
-      std::vector<Rigid3d> poses;
-      std::vector<Eigen::Vector2d> xys;
-      for (const View& v : views) {
-        cameras.push_back(v.camera);
-        poses.push_back(v.cam_from_world);
-        xys.push_back(v.xy);
-      }
       RefineOptions refine;
       refine.loss = LossFunctionType::kHuber;
       refine.loss_scale = options.max_reprojection_error_px / 2;
       refine.max_num_iterations = 20;
-      RefinePoint3D(refine, cameras, poses, xys, &X);  // Keeps X on failure.
+      Refine(refine, views, &X);  // Keeps X on failure.
     }
     errors.clear();
     size_t worst = 0;
@@ -107,19 +112,11 @@ TrackResult TriangulateOne(const TrackTriangulationOptions& options, std::vector
     // loss above, there to resist the observations now dropped, weighs
     // residuals beyond its scale linearly). Kept if every observation stays
     // within the threshold.
-    std::vector<const Camera*> cameras;
-    std::vector<Rigid3d> poses;
-    std::vector<Eigen::Vector2d> xys;
-    for (const View& v : views) {
-      cameras.push_back(v.camera);
-      poses.push_back(v.cam_from_world);
-      xys.push_back(v.xy);
-    }
     RefineOptions refine;
     refine.loss = LossFunctionType::kTrivial;
     refine.max_num_iterations = 20;
     Eigen::Vector3d polished = X;
-    if (RefinePoint3D(refine, cameras, poses, xys, &polished)) {
+    if (Refine(refine, views, &polished)) {
       std::vector<double> polished_errors;
       for (const View& v : views) polished_errors.push_back(ReprojectionErrorPx(v, polished));
       if (*std::max_element(polished_errors.begin(), polished_errors.end()) <= options.max_reprojection_error_px) {

@@ -73,72 +73,96 @@ OracleStats OraclePointErrors(const synthetic::Scene& scene, const Reconstructio
   return {synthetic::Summarize(oracle), synthetic::Summarize(excess)};
 }
 
-TEST(TwoViewTools, EndToEndAccuracyOnSyntheticScene) {
-  const SceneDir s = MakeSceneDir();
-  const std::string& d = s.dir;
-  // mvg-essential: every pair CALIBRATED, relative rotation within 0.1 deg.
+// The three tools on a scene written to `d`, as a user runs them (2 px
+// thresholds, 2 threads), each checked against the truth: every pair has a
+// pose within 0.1 degrees, the triangulated points equal the ML oracle and
+// no track mixes true points, every view is registered within 0.05
+// degrees. Returns mvg-essential's stderr and the triangulated model.
+struct ChainResult {
+  std::string essential_log;
+  Reconstruction triangulated;
+  synthetic::ErrorStats points;
+};
+
+void RunChain(const synthetic::Scene& scene, const std::string& d, const char* label, ChainResult* out) {
   auto r = RunCommand(ToolPath("essential") + " --matches " + d + "/matches.bin --cameras " + d +
                       "/cameras.txt --out " + d + "/geometries.txt --threads 2 --max-error-px 2");
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_NE(r.err.find("CALIBRATED=45"), std::string::npos) << r.err;
+  out->essential_log = r.err;
   std::vector<TwoViewGeometry> geometries;
   std::string error;
   ASSERT_TRUE(ReadTwoViewGeometries(d + "/geometries.txt", &geometries, &error)) << error;
   size_t without_pose = 0;
-  const auto rotation = synthetic::EvaluateGeometries(s.scene.truth, geometries, &without_pose);
-  EXPECT_EQ(without_pose, 0u);
-  EXPECT_EQ(rotation.count, 45u);
-  EXPECT_LT(rotation.max, 0.1);
-  std::printf("mvg-essential rotation error: median %.4f, max %.4f deg\n", rotation.median, rotation.max);
+  const auto rotation = synthetic::EvaluateGeometries(scene.truth, geometries, &without_pose);
+  EXPECT_EQ(without_pose, 0u) << label;
+  EXPECT_EQ(rotation.count, scene.features.pairs.size()) << label;
+  EXPECT_LT(rotation.max, 0.1) << label;
+  std::printf("%s: mvg-essential rotation error over %zu pairs: median %.4f, max %.4f deg\n", label, rotation.count,
+              rotation.median, rotation.max);
 
-  // mvg-triangulate on the true poses: points within 0.1% of the extent
-  // (95% of them; the rest within 0.2%, the noise floor of 0.5 px: see the
-  // oracle below), no track mixing true points.
   r = RunCommand(ToolPath("triangulate") + " --model " + d + "/poses_only --matches " + d + "/matches.bin --out " + d +
                  "/triangulated --threads 2 --max-epipolar-error-px 2 --max-reproj-error-px 2");
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  Reconstruction triangulated;
-  ASSERT_TRUE(ReadColmapModel(d + "/triangulated", &triangulated, &error)) << error;
-  EXPECT_TRUE(triangulated.Check().empty());
+  ASSERT_TRUE(ReadColmapModel(d + "/triangulated", &out->triangulated, &error)) << error;
+  EXPECT_TRUE(out->triangulated.Check().empty()) << label;
   size_t wrong = 0;
-  const auto points = synthetic::EvaluatePoints(s.scene.truth, s.scene.extent, triangulated, &wrong);
-  EXPECT_EQ(wrong, 0u);
-  EXPECT_GE(points.count, 1990u);
-  EXPECT_LT(points.median, 0.0005);
-  EXPECT_LT(points.p95, 0.001);
-  EXPECT_LT(points.max, 0.002);
-  std::printf("mvg-triangulate point error / extent: median %.4f%%, p95 %.4f%%, max %.4f%%\n", 100 * points.median,
-              100 * points.p95, 100 * points.max);
+  out->points = synthetic::EvaluatePoints(scene.truth, scene.extent, out->triangulated, &wrong);
+  std::printf("%s: mvg-triangulate %zu points (truth %zu), %zu mixing true points; error / extent: median %.4f%%, "
+              "p95 %.4f%%, max %.4f%%\n", label, out->points.count, scene.truth.points3D.size(), wrong,
+              100 * out->points.median, 100 * out->points.p95, 100 * out->points.max);
   // The noise floor: each point's maximum-likelihood position from the same
   // observations, refined by least squares starting at the truth. Our
   // points are as close to the truth as that, point by point.
-  const auto oracle = OraclePointErrors(s.scene, triangulated);
-  std::printf("oracle (ML from the truth) point error / extent: median %.4f%%, p95 %.4f%%, max %.4f%%; ours - oracle: "
-              "median %.5f%%, max %.5f%%\n", 100 * oracle.oracle.median, 100 * oracle.oracle.p95,
-              100 * oracle.oracle.max, 100 * oracle.excess.median, 100 * oracle.excess.max);
-  EXPECT_EQ(oracle.oracle.count, points.count);
-  EXPECT_LT(oracle.excess.max, 1e-6);
+  const auto oracle = OraclePointErrors(scene, out->triangulated);
+  std::printf("%s: oracle (ML from the truth) error / extent of the %zu points with one true point: median %.4f%%, "
+              "p95 %.4f%%, max %.4f%%; ours - oracle: max %.5f%%\n", label, oracle.oracle.count,
+              100 * oracle.oracle.median, 100 * oracle.oracle.p95, 100 * oracle.oracle.max, 100 * oracle.excess.max);
+  EXPECT_GE(oracle.oracle.count + wrong, out->points.count) << label;
+  EXPECT_LT(oracle.excess.max, 1e-6) << label;
 
-  // mvg-pnp on 2D-3D correspondences with 30% outliers: every view within 0.05 deg.
   r = RunCommand(ToolPath("pnp") + " --correspondences " + d + "/correspondences.txt --cameras " + d +
                  "/cameras.txt --out " + d + "/poses.txt --threads 2");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   std::vector<ImagePose> poses;
   ASSERT_TRUE(ReadPoses(d + "/poses.txt", &poses, &error)) << error;
   size_t failed = 0;
-  const auto pnp = synthetic::EvaluatePoses(s.scene.truth, poses, &failed);
-  EXPECT_EQ(failed, 0u);
-  EXPECT_EQ(pnp.count, 10u);
-  EXPECT_LT(pnp.max, 0.05);
+  const auto pnp = synthetic::EvaluatePoses(scene.truth, poses, &failed);
+  EXPECT_EQ(failed, 0u) << label;
+  EXPECT_EQ(pnp.count, scene.truth.images.size()) << label;
+  EXPECT_LT(pnp.max, 0.05) << label;
+  std::printf("%s: mvg-pnp rotation error: median %.4f, max %.4f deg\n", label, pnp.median, pnp.max);
+}
+
+TEST(TwoViewTools, EndToEndAccuracyOnSyntheticScene) {
+  const SceneDir s = MakeSceneDir();
+  const std::string& d = s.dir;
+  ChainResult chain;
+  ASSERT_NO_FATAL_FAILURE(RunChain(s.scene, d, "generated", &chain));
+  // Every pair CALIBRATED; points within 0.1% of the extent (95% of them;
+  // the rest within 0.2%: the noise floor of 0.5 px, as the oracle shows),
+  // no track mixing true points.
+  EXPECT_NE(chain.essential_log.find("CALIBRATED=45"), std::string::npos) << chain.essential_log;
+  const Reconstruction& triangulated = chain.triangulated;
+  const auto& points = chain.points;
+  size_t wrong = 0;
+  synthetic::EvaluatePoints(s.scene.truth, s.scene.extent, triangulated, &wrong);
+  EXPECT_EQ(wrong, 0u);
+  EXPECT_GE(points.count, 1990u);
+  EXPECT_LT(points.median, 0.0005);
+  EXPECT_LT(points.p95, 0.001);
+  EXPECT_LT(points.max, 0.002);
 
   // mvg-pnp registering views back into the triangulated model.
+  std::string error;
+  std::vector<ImagePose> poses;
+  size_t failed = 0;
   for (const std::string view : {"view_0.png", "view_4.png", "view_9.png"}) {
     Reconstruction without = triangulated;
     synthetic::RemoveImage(&without, view);
     const std::string model = d + "/without_" + view;
     RunCommand("mkdir -p " + model);
     ASSERT_TRUE(WriteColmapModel(without, model, ModelFormat::kBinary, &error)) << error;
-    r = RunCommand(ToolPath("pnp") + " --model " + model + " --matches " + d + "/matches.txt --out " + d +
+    const auto r = RunCommand(ToolPath("pnp") + " --model " + model + " --matches " + d + "/matches.txt --out " + d +
                    "/registered_" + view + " --poses " + d + "/poses_" + view + ".txt");
     ASSERT_EQ(r.exit_code, 0) << r.err;
     ASSERT_TRUE(ReadPoses(d + "/poses_" + view + ".txt", &poses, &error)) << error;
@@ -173,39 +197,14 @@ TEST(TwoViewTools, EndToEndOnRenderedCourtyard) {
   ASSERT_TRUE(synthetic::WriteScene(scene, d, &error)) << error;
   ASSERT_EQ(scene.features.pairs.size(), 45u);
 
-  // Every pair has a pose within 0.1 degrees.
-  r = RunCommand(ToolPath("essential") + " --matches " + d + "/matches.bin --cameras " + d + "/cameras.txt --out " +
-                 d + "/geometries.txt --threads 2 --max-error-px 2");
-  ASSERT_EQ(r.exit_code, 0) << r.err;
-  std::vector<TwoViewGeometry> geometries;
-  ASSERT_TRUE(ReadTwoViewGeometries(d + "/geometries.txt", &geometries, &error)) << error;
-  size_t without_pose = 0;
-  const auto rotation = synthetic::EvaluateGeometries(scene.truth, geometries, &without_pose);
-  EXPECT_EQ(without_pose, 0u);
-  EXPECT_EQ(rotation.count, 45u);
-  EXPECT_LT(rotation.max, 0.1);
-  std::printf("rendered: mvg-essential rotation error over %zu pairs: median %.4f, max %.4f deg\n", rotation.count,
-              rotation.median, rotation.max);
-
-  r = RunCommand(ToolPath("triangulate") + " --model " + d + "/poses_only --matches " + d + "/matches.bin --out " + d +
-                 "/triangulated --threads 2 --max-epipolar-error-px 2 --max-reproj-error-px 2");
-  ASSERT_EQ(r.exit_code, 0) << r.err;
-  Reconstruction triangulated;
-  ASSERT_TRUE(ReadColmapModel(d + "/triangulated", &triangulated, &error)) << error;
-  EXPECT_TRUE(triangulated.Check().empty());
+  ChainResult chain;
+  ASSERT_NO_FATAL_FAILURE(RunChain(scene, d, "rendered", &chain));
+  const Reconstruction& triangulated = chain.triangulated;
   size_t wrong = 0;
-  const auto points = synthetic::EvaluatePoints(scene.truth, scene.extent, triangulated, &wrong);
-  std::printf("rendered: mvg-triangulate %zu points (truth %zu), %zu mixing true points; error / extent: median "
-              "%.4f%%, p95 %.4f%%, max %.4f%%\n", points.count, scene.truth.points3D.size(), wrong,
-              100 * points.median, 100 * points.p95, 100 * points.max);
-  EXPECT_GE(points.count, 95 * scene.truth.points3D.size() / 100);
-  EXPECT_LE(wrong, points.count / 200);
-  EXPECT_LT(points.median, 0.0005);
-  const auto oracle = OraclePointErrors(scene, triangulated);
-  std::printf("rendered: oracle (ML from the truth) error / extent of the %zu points with one true point: median "
-              "%.4f%%, p95 %.4f%%, max %.4f%%; ours - oracle: max %.5f%%\n", oracle.oracle.count,
-              100 * oracle.oracle.median, 100 * oracle.oracle.p95, 100 * oracle.oracle.max, 100 * oracle.excess.max);
-  EXPECT_LT(oracle.excess.max, 1e-6);
+  EXPECT_GE(chain.points.count, 95 * scene.truth.points3D.size() / 100);
+  EXPECT_LT(chain.points.median, 0.0005);
+  synthetic::EvaluatePoints(scene.truth, scene.extent, triangulated, &wrong);
+  EXPECT_LE(wrong, chain.points.count / 200);
   for (size_t length : {3, 4, 5}) {
     const auto longer = synthetic::EvaluatePoints(scene.truth, scene.extent, triangulated, &wrong, length);
     std::printf("rendered: tracks of %zu or more: %zu points, %zu mixing; median %.4f%%, p95 %.4f%%, max %.4f%%\n",
@@ -213,19 +212,6 @@ TEST(TwoViewTools, EndToEndOnRenderedCourtyard) {
     EXPECT_EQ(wrong, 0u);
     if (length == 5) EXPECT_LT(longer.max, 0.001);
   }
-
-  // Every view within 0.05 degrees.
-  r = RunCommand(ToolPath("pnp") + " --correspondences " + d + "/correspondences.txt --cameras " + d +
-                 "/cameras.txt --out " + d + "/poses.txt --threads 2");
-  ASSERT_EQ(r.exit_code, 0) << r.err;
-  std::vector<ImagePose> poses;
-  ASSERT_TRUE(ReadPoses(d + "/poses.txt", &poses, &error)) << error;
-  size_t failed = 0;
-  const auto pnp = synthetic::EvaluatePoses(scene.truth, poses, &failed);
-  EXPECT_EQ(failed, 0u);
-  EXPECT_EQ(pnp.count, 10u);
-  EXPECT_LT(pnp.max, 0.05);
-  std::printf("rendered: mvg-pnp rotation error: median %.4f, max %.4f deg\n", pnp.median, pnp.max);
 }
 
 TEST(TwoViewTools, OutputsIdenticalForAnyThreadCount) {
