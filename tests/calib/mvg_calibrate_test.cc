@@ -319,7 +319,10 @@ TEST(MvgCalibrateOnMvgRender, RecoversTheRenderedCamera) {
   // The acceptance bar over the whole image (measured: 0.085 px).
   EXPECT_LT(MaxProjectionDifferencePx(truth, camera, 16, true), 0.1);
   EXPECT_NE(test::ReadFile(dir + "/report.json").find("\"max_projection_difference_px\""), std::string::npos);
-  const auto mismatch = RunCommand(Calibrate() + " --images " + dir + "/images --board chessboard:12x9:0.025 --model PINHOLE"
+  // A model mismatch is caught after calibrating: 3 images suffice (and a
+  // third of the detection time).
+  RunCommand("mkdir -p " + dir + "/three && cp " + dir + "/images/00000[1-3].png " + dir + "/three");
+  const auto mismatch = RunCommand(Calibrate() + " --images " + dir + "/three --board chessboard:12x9:0.025 --model PINHOLE"
                                    " --out " + dir + "/pinhole.txt --compare " + dir + "/gt/cameras.txt");
   EXPECT_EQ(mismatch.exit_code, 1);
   EXPECT_NE(mismatch.err.find("holds a OPENCV 1280x960 camera, the result is PINHOLE"), std::string::npos) << mismatch.err;
