@@ -40,8 +40,8 @@ int DetectCharuco(const cv::Mat& image, const CharucoSpec& spec, CharucoDetectio
                                        cv::noArray(), /*minMarkers=*/2);
   // interpolateCornersCharuco stops cornerSubPix at 0.1 px, in windows that
   // must stay clear of the markers. Refine again on a copy whose markers are
-  // painted over with the paper's white (each detected quad grown by 12% of
-  // its side, well inside the white square it sits in), so that around every
+  // painted over with the paper's white (each detected quad scaled by 1.12
+  // about its centre, well inside the white square it sits in), so that around every
   // corner the image is a plain chessboard and the window can be a third of
   // the square spacing, as for chessboards.
   cv::Mat clean = gray.clone();
@@ -63,19 +63,21 @@ int DetectCharuco(const cv::Mat& image, const CharucoSpec& spec, CharucoDetectio
   const double square_per_marker = spec.square / spec.marker;
   std::vector<std::pair<int, Eigen::Vector2d>> refined;
   for (size_t k = 0; k < corners.size(); ++k) {
-    // The projected square spacing: the nearest other corner, or else the
-    // nearest marker's side scaled to a square.
+    // The projected square spacing: the nearest other corner, or for a
+    // lone corner the side of the nearest marker scaled to a square.
     double spacing = std::numeric_limits<double>::infinity();
     for (size_t l = 0; l < corners.size(); ++l) {
       if (l != k) spacing = std::min(spacing, double(cv::norm(corners[l] - corners[k])));
     }
-    double nearest = std::numeric_limits<double>::infinity();
-    for (const auto& marker : marker_corners) {
-      for (const cv::Point2f& p : marker) {
-        const double d = cv::norm(p - corners[k]);
-        if (d < nearest) {
-          nearest = d;
-          if (!std::isfinite(spacing) || corners.size() == 1) spacing = square_per_marker * cv::norm(marker[0] - marker[1]);
+    if (!std::isfinite(spacing)) {
+      double nearest = std::numeric_limits<double>::infinity();
+      for (const auto& marker : marker_corners) {
+        for (const cv::Point2f& p : marker) {
+          const double d = cv::norm(p - corners[k]);
+          if (d < nearest) {
+            nearest = d;
+            spacing = square_per_marker * cv::norm(marker[0] - marker[1]);
+          }
         }
       }
     }

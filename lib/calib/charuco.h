@@ -20,11 +20,12 @@ struct CharucoDetection {
 // refineDetectedMarkers against the board layout), interpolates the inner
 // corners between them (cv::aruco::interpolateCornersCharuco with the local
 // homography of the two adjacent markers: a corner needs both), and refines
-// each with cv::cornerSubPix to 1e-5 px in a window that stays inside the
-// marker-free band around the corner (three quarters of the projected gap
-// between the corner and its nearest marker corner, 2 to 10 px half-width),
-// so that the markers' edges do not pull it. Corners whose window would
-// leave the image are dropped. A partly visible board gives the corners it
+// each with cv::cornerSubPix to 1e-5 px on a copy of the image whose
+// detected markers are painted over with the paper's white, so that the
+// markers' edges do not pull it and the window can be a third of the
+// projected square spacing (2 to 10 px half-width), as for chessboards.
+// Corners whose window would leave the image, or that move by more than
+// the window, are dropped. A partly visible board gives the corners it
 // shows. Returns the number of corners found (0 when no marker is found).
 int DetectCharuco(const cv::Mat& image, const CharucoSpec& spec, CharucoDetection* detection);
 
