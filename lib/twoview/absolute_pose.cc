@@ -90,6 +90,24 @@ AbsolutePoseResult EstimateAbsolutePose(const AbsolutePoseOptions& options, cons
       cam_from_world = pose;
       refined_camera = cam;
     }
+    // Then least squares (the ML pose under Gaussian noise) on the matches
+    // within the threshold of the Huber pose.
+    in2D.clear();
+    in3D.clear();
+    for (size_t i = 0; i < n; ++i) {
+      const auto xy = refined_camera.ImgFromCam(cam_from_world * points3D_in_world[i]);
+      if (xy && (*xy - points2D_px[i]).norm() <= options.max_error_px) {
+        in2D.push_back(points2D_px[i]);
+        in3D.push_back(points3D_in_world[i]);
+      }
+    }
+    refine.loss = LossFunctionType::kTrivial;
+    pose = cam_from_world;
+    cam = refined_camera;
+    if (RefineAbsolutePose(refine, in2D, in3D, &pose, &cam)) {
+      cam_from_world = pose;
+      refined_camera = cam;
+    }
   }
   // Inliers by the final pose and camera, in pixels.
   result.inlier_mask.assign(n, 0);

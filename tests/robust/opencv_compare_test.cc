@@ -4,9 +4,9 @@
 // mvg's absolute pose, triangulatePoints against mvg's triangulation. Our
 // median rotation and translation errors must be no worse and our success
 // rate no lower, for every outlier level and every OpenCV method, strictly.
-// The medians are taken over enough problems (100 beside MAGSAC, the close
-// competitor; 30 beside RANSAC, three times worse than either and slow) that
-// they measure the methods rather than the draw. The printed table is the
+// The medians are taken over enough problems (100 beside the close
+// competitors, MAGSAC and SQPnP; 30 beside RANSAC, P3P and EPnP, all
+// clearly worse) that they measure the methods rather than the draw. The printed table is the
 // record.
 #include <gtest/gtest.h>
 
@@ -148,9 +148,11 @@ void CompareEssential(const std::string& cv_name, int cv_method, int num_problem
 TEST(OpenCVComparison, EssentialBesideMagsac) { CompareEssential("MAGSAC", cv::USAC_MAGSAC, 100); }
 TEST(OpenCVComparison, EssentialBesideRansac) { CompareEssential("RANSAC", cv::RANSAC, 30); }
 
-TEST(OpenCVComparison, AbsolutePose) {
+// mvg-pnp's estimation beside solvePnPRansac with each of `cv_methods` on
+// `num_problems` random problems per outlier level.
+void CompareAbsolutePose(const std::vector<std::pair<std::string, int>>& cv_methods, int num_problems) {
   auto rng = test::TestRng();
-  const int kProblems = 30;
+  const int kProblems = num_problems;
   for (double outliers : {0.0, 0.1, 0.3, 0.5, 0.7}) {
     Errors ours;
     std::map<std::string, Errors> theirs;
@@ -173,8 +175,7 @@ TEST(OpenCVComparison, AbsolutePose) {
         image.emplace_back(problem.points2D[i].x() - 0.5, problem.points2D[i].y() - 0.5);
       }
       const cv::Mat K = (cv::Mat_<double>(3, 3) << 500, 0, 319.5, 0, 500, 239.5, 0, 0, 1);
-      for (const auto& [name, flag] : std::vector<std::pair<std::string, int>>{
-               {"P3P", cv::SOLVEPNP_P3P}, {"EPNP", cv::SOLVEPNP_EPNP}, {"SQPNP", cv::SOLVEPNP_SQPNP}}) {
+      for (const auto& [name, flag] : cv_methods) {
         cv::setRNGSeed(p);
         cv::Mat rvec, tvec;
         const bool cv_ok = cv::solvePnPRansac(object, image, K, cv::Mat(), rvec, tvec, false, 10000,
@@ -191,6 +192,12 @@ TEST(OpenCVComparison, AbsolutePose) {
     // "translation" here is the camera-centre error (world units).
     ExpectNoWorse("pnp", outliers, ours, theirs);
   }
+}
+
+// SQPnP is the close competitor: 100 problems; P3P and EPnP: 30.
+TEST(OpenCVComparison, AbsolutePoseBesideSqpnp) { CompareAbsolutePose({{"SQPNP", cv::SOLVEPNP_SQPNP}}, 100); }
+TEST(OpenCVComparison, AbsolutePoseBesideP3PAndEPnP) {
+  CompareAbsolutePose({{"P3P", cv::SOLVEPNP_P3P}, {"EPNP", cv::SOLVEPNP_EPNP}}, 30);
 }
 
 TEST(OpenCVComparison, Triangulation) {
