@@ -17,35 +17,48 @@ using solvers_internal::AllFinite;
 
 namespace {
 
-// The largest of the three cross products of the rows of a rank-2 matrix:
-// a (non-normalized) null vector.
+// The largest of the three cross products of the rows of a rank-2
+// symmetric matrix: a (non-normalized) null vector. Scalar code (Eigen's
+// cross products and norms here were a tenth of P3P).
 inline Eigen::Vector3d NullOfRank2(const Eigen::Matrix3d& A) {
-  const Eigen::Vector3d c01 = A.row(0).cross(A.row(1)), c02 = A.row(0).cross(A.row(2)),
-                        c12 = A.row(1).cross(A.row(2));
+  const double a = A(0, 0), b = A(0, 1), c = A(0, 2), d = A(1, 1), e = A(1, 2), f = A(2, 2);
+  // rows r0 = (a b c), r1 = (b d e), r2 = (c e f).
+  const Eigen::Vector3d c01(b * e - c * d, c * b - a * e, a * d - b * b);
+  const Eigen::Vector3d c02(b * f - c * e, c * c - a * f, a * e - b * c);
+  const Eigen::Vector3d c12(d * f - e * e, e * c - b * f, b * e - d * c);
   const double n01 = c01.squaredNorm(), n02 = c02.squaredNorm(), n12 = c12.squaredNorm();
   if (n01 >= n02 && n01 >= n12) return c01;
   return n02 >= n12 ? c02 : c12;
 }
 
-// Gauss-Newton on the three P3P distance equations.
+// Gauss-Newton on the three P3P distance equations. The Jacobian is solved
+// by its adjugate (Eigen's general 3x3 inverse was the costliest step).
 inline void RefineLambdas(const double a12, const double a13, const double a23, const double b12,
                           const double b13, const double b23, Eigen::Vector3d* lambda) {
-  Eigen::Vector3d& l = *lambda;
+  double l0 = (*lambda)(0), l1 = (*lambda)(1), l2 = (*lambda)(2);
+  const double tol = 1e-15 * (a12 + a13 + a23);
   for (int it = 0; it < 5; ++it) {
-    const Eigen::Vector3d r(l(0) * l(0) + l(1) * l(1) - 2 * b12 * l(0) * l(1) - a12,
-                            l(0) * l(0) + l(2) * l(2) - 2 * b13 * l(0) * l(2) - a13,
-                            l(1) * l(1) + l(2) * l(2) - 2 * b23 * l(1) * l(2) - a23);
-    if (r.cwiseAbs().maxCoeff() < 1e-15 * (a12 + a13 + a23)) break;
-    Eigen::Matrix3d J;
-    J << 2 * (l(0) - b12 * l(1)), 2 * (l(1) - b12 * l(0)), 0,  //
-        2 * (l(0) - b13 * l(2)), 0, 2 * (l(2) - b13 * l(0)),   //
-        0, 2 * (l(1) - b23 * l(2)), 2 * (l(2) - b23 * l(1));
-    const double det = J.determinant();
+    const double r0 = l0 * l0 + l1 * l1 - 2 * b12 * l0 * l1 - a12;
+    const double r1 = l0 * l0 + l2 * l2 - 2 * b13 * l0 * l2 - a13;
+    const double r2 = l1 * l1 + l2 * l2 - 2 * b23 * l1 * l2 - a23;
+    if (std::max({std::abs(r0), std::abs(r1), std::abs(r2)}) < tol) break;
+    // J = [[j00 j01 0], [j10 0 j12], [0 j21 j22]].
+    const double j00 = 2 * (l0 - b12 * l1), j01 = 2 * (l1 - b12 * l0);
+    const double j10 = 2 * (l0 - b13 * l2), j12 = 2 * (l2 - b13 * l0);
+    const double j21 = 2 * (l1 - b23 * l2), j22 = 2 * (l2 - b23 * l1);
+    const double det = -j00 * j12 * j21 - j01 * j10 * j22;
     if (!(std::abs(det) > 0)) break;
-    const Eigen::Vector3d step = J.inverse() * r;
-    if (!AllFinite(step)) break;
-    l -= step;
+    const double inv = 1.0 / det;
+    // J^-1 = adj(J) / det.
+    const double s0 = (-j12 * j21 * r0 - j01 * j22 * r1 + j01 * j12 * r2) * inv;
+    const double s1 = (-j10 * j22 * r0 + j00 * j22 * r1 - j00 * j12 * r2) * inv;
+    const double s2 = (j10 * j21 * r0 - j00 * j21 * r1 - j01 * j10 * r2) * inv;
+    if (!std::isfinite(s0 + s1 + s2)) break;
+    l0 -= s0;
+    l1 -= s1;
+    l2 -= s2;
   }
+  *lambda = Eigen::Vector3d(l0, l1, l2);
 }
 
 }  // namespace
@@ -75,8 +88,13 @@ int P3P(const std::array<Eigen::Vector3d, 3>& rays_in_cam,
   D1 << a23, -a23 * b12, 0, -a23 * b12, a23 - a12, a12 * b23, 0, a12 * b23, -a12;
   D2 << a23, 0, -a23 * b13, 0, -a13, a13 * b23, -a23 * b13, a13 * b23, a23 - a13;
   // det(D1 + g D2) = c3 g^3 + c2 g^2 + c1 g + c0, by exact interpolation.
-  const double c0 = D1.determinant(), c3 = D2.determinant();
-  const double dp = (D1 + D2).determinant(), dm = (D1 - D2).determinant();
+  // Determinants of symmetric 3x3 matrices from their upper triangles.
+  const auto sym_det = [](const Eigen::Matrix3d& M) {
+    const double p = M(0, 0), q = M(0, 1), r = M(0, 2), s = M(1, 1), t = M(1, 2), u = M(2, 2);
+    return p * (s * u - t * t) - q * (q * u - r * t) + r * (q * t - s * r);
+  };
+  const double c0 = sym_det(D1), c3 = sym_det(D2);
+  const double dp = sym_det(D1 + D2), dm = sym_det(D1 - D2);
   const double c2 = 0.5 * (dp + dm) - c0, c1 = 0.5 * (dp - dm) - c3;
   double gammas[3];
   const int num_gammas = solvers_internal::SolveCubicReal(c3, c2, c1, c0, gammas);
