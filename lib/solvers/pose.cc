@@ -258,6 +258,10 @@ struct RayResiduals {
   }
   void Refine(const std::vector<Eigen::Vector3d>& X, Rigid3d* cam_from_world, int iterations) const {
     double cost = Cost(X, *cam_from_world);
+    // Already an exact fit (RMS tangent error below 1e-12 rad, as on
+    // noise-free data): a Gauss-Newton step cannot improve it, and building
+    // the normal equations was a fifth of EPnP.
+    if (cost < 1e-24 * X.size()) return;
     for (int it = 0; it < iterations; ++it) {
       Eigen::Matrix<double, 6, 6> JtJ = Eigen::Matrix<double, 6, 6>::Zero();
       Eigen::Matrix<double, 6, 1> Jtr = Eigen::Matrix<double, 6, 1>::Zero();
@@ -352,13 +356,14 @@ bool EPnPWithControlPoints(const std::vector<Eigen::Vector3d>& rays,
   const double shift = 1e-12 * MtM.trace();
   // Cholesky L L^T of MtM + shift I, hand-written (Eigen's solve with a
   // matrix right-hand side takes its blocked GEMM/TRSM paths at this size).
-  double chol[kU][kU];
+  double chol[kU][kU], inv_diag[kU];
   for (int c = 0; c < kU; ++c) {
     double d = MtM(c, c) + shift;
     for (int k = 0; k < c; ++k) d -= chol[c][k] * chol[c][k];
     if (!(d > 0)) return false;
     chol[c][c] = std::sqrt(d);
     const double inv = 1.0 / chol[c][c];
+    inv_diag[c] = inv;
     for (int r = c + 1; r < kU; ++r) {
       double v = MtM(r, c);
       for (int k = 0; k < c; ++k) v -= chol[r][k] * chol[c][k];
@@ -374,18 +379,31 @@ bool EPnPWithControlPoints(const std::vector<Eigen::Vector3d>& rays,
   }();
   Eigen::Matrix<double, kU, kMaxN> V = kStart;
   for (int it = 0; it < 3; ++it) {
-    for (int k = 0; k < kMaxN; ++k) {
-      double y[kU];
-      for (int r = 0; r < kU; ++r) {
-        double v = V(r, k);
-        for (int q = 0; q < r; ++q) v -= chol[r][q] * y[q];
-        y[r] = v / chol[r][r];
+    // L L^T X = V for all kMaxN columns at once (rows of kMaxN contiguous
+    // values: each factor entry is loaded once per row and the column loop
+    // vectorizes; one column at a time was a quarter of EPnP).
+    double Y[kU][kMaxN];
+    for (int r = 0; r < kU; ++r) {
+      double v[kMaxN];
+      for (int k = 0; k < kMaxN; ++k) v[k] = V(r, k);
+      for (int q = 0; q < r; ++q) {
+        const double l = chol[r][q];
+        for (int k = 0; k < kMaxN; ++k) v[k] -= l * Y[q][k];
       }
-      for (int r = kU - 1; r >= 0; --r) {
-        double v = y[r];
-        for (int q = r + 1; q < kU; ++q) v -= chol[q][r] * V(q, k);
-        V(r, k) = v / chol[r][r];
+      for (int k = 0; k < kMaxN; ++k) Y[r][k] = v[k] * inv_diag[r];
+    }
+    double Xs[kU][kMaxN];
+    for (int r = kU - 1; r >= 0; --r) {
+      double v[kMaxN];
+      for (int k = 0; k < kMaxN; ++k) v[k] = Y[r][k];
+      for (int q = r + 1; q < kU; ++q) {
+        const double l = chol[q][r];
+        for (int k = 0; k < kMaxN; ++k) v[k] -= l * Xs[q][k];
       }
+      for (int k = 0; k < kMaxN; ++k) Xs[r][k] = v[k] * inv_diag[r];
+    }
+    for (int r = 0; r < kU; ++r) {
+      for (int k = 0; k < kMaxN; ++k) V(r, k) = Xs[r][k];
     }
     // Modified Gram-Schmidt.
     for (int k = 0; k < kMaxN; ++k) {
