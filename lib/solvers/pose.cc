@@ -314,7 +314,9 @@ bool EPnPWithControlPoints(const std::vector<Eigen::Vector3d>& rays,
   // Barycentric coordinates and the normal matrix M^T M.
   thread_local std::vector<Eigen::Matrix<double, K, 1>> alphas;
   alphas.resize(n);
-  Eigen::Matrix<double, kU, kU> MtM = Eigen::Matrix<double, kU, kU>::Zero();
+  Eigen::Matrix<double, kU, kU> MtM;
+  double mtm_upper[kU][kU] = {};
+  double aat[K][K] = {};
   for (size_t i = 0; i < n; ++i) {
     const Eigen::Vector3d dX = X[i] - centroid;
     Eigen::Matrix<double, K, 1> a;
@@ -327,18 +329,28 @@ bool EPnPWithControlPoints(const std::vector<Eigen::Vector3d>& rays,
     alphas[i] = a;
     // The two rows of point i are alpha^T (x) b1^T and alpha^T (x) b2^T, so
     // their contribution is (alpha alpha^T) (x) (b1 b1^T + b2 b2^T) =
-    // (alpha alpha^T) (x) (I - d d^T). Upper triangle only; mirrored below.
+    // (alpha alpha^T) (x) I - w w^T with w = alpha (x) d: a K x K sum for
+    // the identity part (added to the diagonal blocks below) and a rank-1
+    // update on contiguous rows (upper triangle only; mirrored below).
     const Eigen::Vector3d& d = residuals.d[i];
-    const double P[3][3] = {{1 - d(0) * d(0), -d(0) * d(1), -d(0) * d(2)},
-                            {-d(1) * d(0), 1 - d(1) * d(1), -d(1) * d(2)},
-                            {-d(2) * d(0), -d(2) * d(1), 1 - d(2) * d(2)}};
+    double w[kU];
     for (int j = 0; j < K; ++j) {
-      for (int k = j; k < K; ++k) {
-        const double ajk = a(j) * a(k);
-        for (int u = 0; u < 3; ++u) {
-          for (int v = (k == j ? u : 0); v < 3; ++v) MtM(3 * j + u, 3 * k + v) += ajk * P[u][v];
-        }
-      }
+      for (int u = 0; u < 3; ++u) w[3 * j + u] = a(j) * d(u);
+    }
+    for (int j = 0; j < K; ++j) {
+      for (int k = j; k < K; ++k) aat[j][k] += a(j) * a(k);
+    }
+    for (int r = 0; r < kU; ++r) {
+      const double wr = w[r];
+      for (int c = r; c < kU; ++c) mtm_upper[r][c] -= wr * w[c];
+    }
+  }
+  for (int r = 0; r < kU; ++r) {
+    for (int c = r; c < kU; ++c) MtM(r, c) = mtm_upper[r][c];
+  }
+  for (int j = 0; j < K; ++j) {
+    for (int k = j; k < K; ++k) {
+      for (int u = 0; u < 3; ++u) MtM(3 * j + u, 3 * k + u) += aat[j][k];
     }
   }
   for (int u = 0; u < kU; ++u) {
