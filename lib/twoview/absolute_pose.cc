@@ -77,33 +77,16 @@ AbsolutePoseResult EstimateAbsolutePose(const AbsolutePoseOptions& options, cons
       }
     }
     AbsolutePoseRefineOptions refine;
-    // Huber: convex and nearly least squares on the inliers' Gaussian
-    // noise, linear on the rare match that passed the threshold by chance.
+    // Huber at the threshold: least squares (the ML pose under Gaussian
+    // noise) on every RANSAC inlier, linear only for a match the refinement
+    // pushes beyond the threshold.
     refine.loss = LossFunctionType::kHuber;
-    refine.loss_scale = options.max_error_px / 2;
+    refine.loss_scale = options.max_error_px;
     refine.function_tolerance = 1e-8;
     refine.refine_focal_length = options.refine_focal_length;
     refine.refine_extra_params = options.refine_extra_params;
     Rigid3d pose = cam_from_world;
     Camera cam = refined_camera;
-    if (RefineAbsolutePose(refine, in2D, in3D, &pose, &cam)) {
-      cam_from_world = pose;
-      refined_camera = cam;
-    }
-    // Then least squares (the ML pose under Gaussian noise) on the matches
-    // within the threshold of the Huber pose.
-    in2D.clear();
-    in3D.clear();
-    for (size_t i = 0; i < n; ++i) {
-      const auto xy = refined_camera.ImgFromCam(cam_from_world * points3D_in_world[i]);
-      if (xy && (*xy - points2D_px[i]).norm() <= options.max_error_px) {
-        in2D.push_back(points2D_px[i]);
-        in3D.push_back(points3D_in_world[i]);
-      }
-    }
-    refine.loss = LossFunctionType::kTrivial;
-    pose = cam_from_world;
-    cam = refined_camera;
     if (RefineAbsolutePose(refine, in2D, in3D, &pose, &cam)) {
       cam_from_world = pose;
       refined_camera = cam;
