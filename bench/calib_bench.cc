@@ -42,8 +42,9 @@ const Data& GetData() {
   return data;
 }
 
-void BM_MvgCalibrate(benchmark::State& state) {
-  const Data& data = GetData();
+// mvg's Calibrate on `views` (OPENCV, 1280x960) with range(0) outlier
+// rounds, and its errors against `truth`.
+void RunMvgCalibrate(benchmark::State& state, const std::vector<CalibrationView>& views, const Camera& truth) {
   CalibrationOptions options;
   options.model_id = CameraModelId::kOpenCV;
   options.width = 1280;
@@ -51,15 +52,17 @@ void BM_MvgCalibrate(benchmark::State& state) {
   options.max_outlier_rounds = static_cast<int>(state.range(0));
   CalibrationResult result;
   for (auto _ : state) {
-    result = Calibrate(data.views, options);
+    result = Calibrate(views, options);
     benchmark::ClobberMemory();
   }
   if (!result.success) state.SkipWithError(result.error.c_str());
   state.counters["rms_px"] = result.rms_px;
   state.counters["iterations"] = result.num_iterations;
-  state.counters["f_err_px"] = std::abs(result.camera.FocalLengthX() - data.truth.FocalLengthX());
-  state.counters["max_proj_px"] = MaxProjectionDifferencePx(data.truth, result.camera, 16, true);
+  state.counters["f_err_px"] = std::abs(result.camera.FocalLengthX() - truth.FocalLengthX());
+  state.counters["max_proj_px"] = MaxProjectionDifferencePx(truth, result.camera, 16, true);
 }
+
+void BM_MvgCalibrate(benchmark::State& state) { RunMvgCalibrate(state, GetData().views, GetData().truth); }
 BENCHMARK(BM_MvgCalibrate)->Arg(0)->Arg(3)->Unit(benchmark::kMillisecond);
 
 void BM_OpenCVCalibrateCamera(benchmark::State& state) {
@@ -121,22 +124,8 @@ const CharucoData& GetCharucoData() {
 
 void BM_MvgCalibrateCharuco(benchmark::State& state) {
   const CharucoData& data = GetCharucoData();
-  CalibrationOptions options;
-  options.model_id = CameraModelId::kOpenCV;
-  options.width = 1280;
-  options.height = 960;
-  options.max_outlier_rounds = static_cast<int>(state.range(0));
-  CalibrationResult result;
-  for (auto _ : state) {
-    result = Calibrate(data.views, options);
-    benchmark::ClobberMemory();
-  }
-  if (!result.success) state.SkipWithError(result.error.c_str());
+  RunMvgCalibrate(state, data.views, data.truth);
   state.counters["corners"] = static_cast<double>(data.num_corners);
-  state.counters["rms_px"] = result.rms_px;
-  state.counters["iterations"] = result.num_iterations;
-  state.counters["f_err_px"] = std::abs(result.camera.FocalLengthX() - data.truth.FocalLengthX());
-  state.counters["max_proj_px"] = MaxProjectionDifferencePx(data.truth, result.camera, 16, true);
 }
 BENCHMARK(BM_MvgCalibrateCharuco)->Arg(0)->Arg(3)->Unit(benchmark::kMillisecond);
 

@@ -171,6 +171,18 @@ Mesh MakeSphere(const Eigen::Vector3d& center, double radius, int nlat, int nlon
   return mesh;
 }
 
+// An axis-aligned quad [x0, x1] x [y0, y1] on the plane z = 0 of one
+// colour: two triangles (board squares and margins).
+void AddPlaneQuad(Mesh* mesh, double x0, double y0, double x1, double y1, const Eigen::Vector4f& color) {
+  const uint32_t base = static_cast<uint32_t>(mesh->positions_in_world.size());
+  mesh->positions_in_world.emplace_back(float(x0), float(y0), 0.f);
+  mesh->positions_in_world.emplace_back(float(x1), float(y0), 0.f);
+  mesh->positions_in_world.emplace_back(float(x1), float(y1), 0.f);
+  mesh->positions_in_world.emplace_back(float(x0), float(y1), 0.f);
+  for (int k = 0; k < 4; ++k) mesh->colors.push_back(color);
+  mesh->indices.insert(mesh->indices.end(), {base, base + 1, base + 2, base, base + 2, base + 3});
+}
+
 }  // namespace
 
 Scene MakeCourtyardScene(uint64_t seed, const CourtyardOptions& options) {
@@ -260,13 +272,7 @@ Scene MakeChessboardScene(int cols, int rows, double square) {
   Mesh mesh;
   const Eigen::Vector4f black(0, 0, 0, 1), white(1, 1, 1, 1);
   const auto add_quad = [&](double x0, double y0, double x1, double y1, const Eigen::Vector4f& color) {
-    const uint32_t base = static_cast<uint32_t>(mesh.positions_in_world.size());
-    mesh.positions_in_world.emplace_back(float(x0), float(y0), 0.f);
-    mesh.positions_in_world.emplace_back(float(x1), float(y0), 0.f);
-    mesh.positions_in_world.emplace_back(float(x1), float(y1), 0.f);
-    mesh.positions_in_world.emplace_back(float(x0), float(y1), 0.f);
-    for (int k = 0; k < 4; ++k) mesh.colors.push_back(color);
-    mesh.indices.insert(mesh.indices.end(), {base, base + 1, base + 2, base, base + 2, base + 3});
+    AddPlaneQuad(&mesh, x0, y0, x1, y1, color);
   };
   // Squares (a, b), a in [0, cols], b in [0, rows], span [(a - 1) s, a s] x
   // [(b - 1) s, b s]; square (1, 1) touches corner 0 along +x, +y: black.
@@ -336,13 +342,7 @@ Scene MakeCharucoScene(int squares_x, int squares_y, double square, double marke
   Mesh margin;
   const Eigen::Vector4f white(1, 1, 1, 1);
   const auto add_quad = [&](double x0, double y0, double x1, double y1) {
-    const uint32_t base = static_cast<uint32_t>(margin.positions_in_world.size());
-    margin.positions_in_world.emplace_back(float(x0), float(y0), 0.f);
-    margin.positions_in_world.emplace_back(float(x1), float(y0), 0.f);
-    margin.positions_in_world.emplace_back(float(x1), float(y1), 0.f);
-    margin.positions_in_world.emplace_back(float(x0), float(y1), 0.f);
-    for (int k = 0; k < 4; ++k) margin.colors.push_back(white);
-    margin.indices.insert(margin.indices.end(), {base, base + 1, base + 2, base, base + 2, base + 3});
+    AddPlaneQuad(&margin, x0, y0, x1, y1, white);
   };
   const double x0 = -2 * square, x1 = squares_x * square, y0 = -2 * square, y1 = squares_y * square;
   add_quad(x0, y0, x1, -square);
