@@ -61,6 +61,57 @@ inline void RefineLambdas(const double a12, const double a13, const double a23, 
   *lambda = Eigen::Vector3d(l0, l1, l2);
 }
 
+// Real roots of the monic cubic x^3 + a x^2 + b x + c without cbrt, acos or
+// cos (libm's cbrt was the costliest step of P3P). One outer root by Newton
+// from Persson & Nordberg's start (the root of the second-order expansion at
+// the stationary point on the root's side, or the inflection point when the
+// cubic is monotone); with three real roots (local maximum >= 0 >= local
+// minimum) the other two come from the deflated quadratic, Newton-polished
+// on the cubic. Returns the number written to roots.
+inline int SolveMonicCubicNewton(const double a, const double b, const double c,
+                                 double roots[3]) {
+  const auto f = [&](double x) { return ((x + a) * x + b) * x + c; };
+  const auto newton = [&](double x, int max_it) {
+    for (int it = 0; it < max_it; ++it) {
+      const double fx = f(x);
+      const double df = (3 * x + 2 * a) * x + b;
+      if (!(df != 0)) break;
+      const double dx = fx / df;
+      x -= dx;
+      // Quadratic convergence: after a step of 1e-9 |x| the error is ~1e-18 |x|.
+      if (!(std::abs(dx) > 1e-9 * std::abs(x))) break;
+    }
+    return x;
+  };
+  const double d = a * a - 3 * b;  // stationary points at (-a +- sqrt(d)) / 3
+  if (d > 0) {
+    const double v = std::sqrt(d);
+    const double t1 = (-a - v) / 3;  // local maximum; f'' = -2v there
+    const double k1 = f(t1);
+    if (k1 > 0) {
+      // A root left of t1: the leftmost.
+      roots[0] = newton(t1 - std::sqrt(k1 / v), 20);
+      const double t2 = (-a + v) / 3;  // local minimum
+      if (!(f(t2) < 0)) return 1;
+      // Deflate: x^3 + a x^2 + b x + c = (x - r)(x^2 + p1 x + p0).
+      const double r = roots[0];
+      const double p1 = a + r, p0 = b + p1 * r;
+      const double disc = p1 * p1 - 4 * p0;
+      if (!(disc >= 0)) return 1;
+      const double q = -0.5 * (p1 + std::copysign(std::sqrt(disc), p1));
+      if (!(q != 0)) return 1;
+      roots[1] = newton(p0 / q, 3);
+      roots[2] = newton(q, 3);
+      return 3;
+    }
+    const double t2 = (-a + v) / 3;  // the only root is right of the local minimum
+    roots[0] = newton(t2 + std::sqrt(std::max(-f(t2), 0.0) / v), 20);
+    return 1;
+  }
+  roots[0] = newton(-a / 3, 20);
+  return 1;
+}
+
 }  // namespace
 
 int P3P(const std::array<Eigen::Vector3d, 3>& rays_in_cam,
@@ -97,7 +148,11 @@ int P3P(const std::array<Eigen::Vector3d, 3>& rays_in_cam,
   const double dp = sym_det(D1 + D2), dm = sym_det(D1 - D2);
   const double c2 = 0.5 * (dp + dm) - c0, c1 = 0.5 * (dp - dm) - c3;
   double gammas[3];
-  const int num_gammas = solvers_internal::SolveCubicReal(c3, c2, c1, c0, gammas);
+  const double cubic_scale = std::max({std::abs(c3), std::abs(c2), std::abs(c1), std::abs(c0)});
+  const int num_gammas =
+      std::abs(c3) > 1e-14 * cubic_scale
+          ? SolveMonicCubicNewton(c2 / c3, c1 / c3, c0 / c3, gammas)
+          : solvers_internal::SolveCubicReal(c3, c2, c1, c0, gammas);
   // Any real root makes D0 = D1 + g D2 degenerate; use the one for which D0
   // is most clearly indefinite (a pair of real planes).
   int best_g = -1;
@@ -127,10 +182,13 @@ int P3P(const std::array<Eigen::Vector3d, 3>& rays_in_cam,
   const Eigen::Vector3d e2 = e3.cross(e1);
   const double s = std::sqrt(-sigma2 / sigma1);
 
-  // World triangle frame, inverted once.
-  Eigen::Matrix3d X;
-  X << d12, d13, normal_w;
-  const Eigen::Matrix3d X_inv = X.inverse();
+  // World triangle frame X = [d12 d13 n], n = d12 x d13, inverted once:
+  // the rows of X^-1 are (d13 x n, n x d12, n) / |n|^2.
+  Eigen::Matrix3d X_inv;
+  X_inv.row(0) = d13.cross(normal_w);
+  X_inv.row(1) = normal_w.cross(d12);
+  X_inv.row(2) = normal_w;
+  X_inv *= 1.0 / normal_w.squaredNorm();
 
   for (int sign = -1; sign <= 1; sign += 2) {
     // Lambda lies on the plane p^T Lambda = 0, i.e. lambda1 = w0 lambda2 + w1 lambda3.
@@ -142,8 +200,18 @@ int P3P(const std::array<Eigen::Vector3d, 3>& rays_in_cam,
     const double A = a23 * (w0 * w0 + 1 - 2 * b12 * w0) - a12;
     const double B = 2 * a23 * w1 * (w0 - b12) + 2 * a12 * b23;
     const double C = a23 * w1 * w1 - a12;
-    double taus[3];
-    const int num_taus = solvers_internal::SolveCubicReal(0.0, A, B, C, taus);
+    double taus[2];
+    int num_taus = 0;
+    const double quad_scale = std::max({std::abs(A), std::abs(B), std::abs(C)});
+    if (std::abs(A) < 1e-14 * quad_scale) {
+      if (std::abs(B) >= 1e-14 * quad_scale) taus[num_taus++] = -C / B;
+    } else {
+      const double disc = B * B - 4 * A * C;
+      if (!(disc >= 0)) continue;
+      const double q = -0.5 * (B + std::copysign(std::sqrt(disc), B));
+      if (q != 0) taus[num_taus++] = C / q;
+      taus[num_taus++] = q / A;
+    }
     for (int i = 0; i < num_taus; ++i) {
       const double tau = taus[i];
       if (!(tau > 0)) continue;
@@ -165,7 +233,7 @@ int P3P(const std::array<Eigen::Vector3d, 3>& rays_in_cam,
       Y << z1 - z2, z1 - z3, (z1 - z2).cross(z1 - z3);
       const Eigen::Matrix3d R = Y * X_inv;
       const Eigen::Quaterniond q_rot = Eigen::Quaterniond(R).normalized();
-      const Eigen::Vector3d t = z1 - q_rot * x1;
+      const Eigen::Vector3d t = z1 - R * x1;
       if (!AllFinite(t) || !std::isfinite(q_rot.w())) continue;
       // The two planes can produce the same root: keep distinct solutions.
       bool duplicate = false;
