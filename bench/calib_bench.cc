@@ -65,6 +65,18 @@ void RunMvgCalibrate(benchmark::State& state, const std::vector<CalibrationView>
 void BM_MvgCalibrate(benchmark::State& state) { RunMvgCalibrate(state, GetData().views, GetData().truth); }
 BENCHMARK(BM_MvgCalibrate)->Arg(0)->Arg(3)->Unit(benchmark::kMillisecond);
 
+// OpenCV's K and 8 distortion coefficients as our OPENCV camera (pixel
+// centres at integers there, at +0.5 here) and its errors against `truth`.
+void ReportOpenCV(benchmark::State& state, const cv::Mat& K, const cv::Mat& dist, double rms, const Camera& truth) {
+  const Camera theirs = Camera::Create(
+      1, CameraModelId::kOpenCV, 1280, 960,
+      {K.at<double>(0, 0), K.at<double>(1, 1), K.at<double>(0, 2) + 0.5, K.at<double>(1, 2) + 0.5, dist.at<double>(0),
+       dist.at<double>(1), dist.at<double>(2), dist.at<double>(3)});
+  state.counters["rms_px"] = rms;
+  state.counters["f_err_px"] = std::abs(theirs.FocalLengthX() - truth.FocalLengthX());
+  state.counters["max_proj_px"] = MaxProjectionDifferencePx(truth, theirs, 16, true);
+}
+
 void BM_OpenCVCalibrateCamera(benchmark::State& state) {
   const Data& data = GetData();
   cv::Mat K, dist;
@@ -76,13 +88,7 @@ void BM_OpenCVCalibrateCamera(benchmark::State& state) {
                               cv::CALIB_FIX_K3);
     benchmark::DoNotOptimize(rms);
   }
-  const Camera theirs = Camera::Create(
-      1, CameraModelId::kOpenCV, 1280, 960,
-      {K.at<double>(0, 0), K.at<double>(1, 1), K.at<double>(0, 2) + 0.5, K.at<double>(1, 2) + 0.5, dist.at<double>(0),
-       dist.at<double>(1), dist.at<double>(2), dist.at<double>(3)});
-  state.counters["rms_px"] = rms;
-  state.counters["f_err_px"] = std::abs(theirs.FocalLengthX() - data.truth.FocalLengthX());
-  state.counters["max_proj_px"] = MaxProjectionDifferencePx(data.truth, theirs, 16, true);
+  ReportOpenCV(state, K, dist, rms, data.truth);
 }
 BENCHMARK(BM_OpenCVCalibrateCamera)->Unit(benchmark::kMillisecond);
 
@@ -144,14 +150,8 @@ void BM_OpenCVCalibrateCameraCharuco(benchmark::State& state) {
                                             cv::CALIB_FIX_K3);
     benchmark::DoNotOptimize(rms);
   }
-  const Camera theirs = Camera::Create(
-      1, CameraModelId::kOpenCV, 1280, 960,
-      {K.at<double>(0, 0), K.at<double>(1, 1), K.at<double>(0, 2) + 0.5, K.at<double>(1, 2) + 0.5, dist.at<double>(0),
-       dist.at<double>(1), dist.at<double>(2), dist.at<double>(3)});
   state.counters["corners"] = static_cast<double>(data.num_corners);
-  state.counters["rms_px"] = rms;
-  state.counters["f_err_px"] = std::abs(theirs.FocalLengthX() - data.truth.FocalLengthX());
-  state.counters["max_proj_px"] = MaxProjectionDifferencePx(data.truth, theirs, 16, true);
+  ReportOpenCV(state, K, dist, rms, data.truth);
 }
 BENCHMARK(BM_OpenCVCalibrateCameraCharuco)->Unit(benchmark::kMillisecond);
 
