@@ -1,5 +1,6 @@
 #include "lib/twoview/track_triangulation.h"
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <limits>
@@ -61,6 +62,14 @@ double ReprojectionErrorPx(const View& view, const Eigen::Vector3d& X) {
   return (*xy - view.xy).norm();
 }
 
+// ReprojectionErrorPx of X in every view.
+std::vector<double> ReprojectionErrorsPx(const std::vector<View>& views, const Eigen::Vector3d& X) {
+  std::vector<double> errors;
+  errors.reserve(views.size());
+  for (const View& v : views) errors.push_back(ReprojectionErrorPx(v, X));
+  return errors;
+}
+
 // RefinePoint3D over the views' cameras, poses and observations.
 bool Refine(const RefineOptions& refine, const std::vector<View>& views, Eigen::Vector3d* X) {
   std::vector<const Camera*> cameras;
@@ -92,12 +101,8 @@ TrackResult TriangulateOne(const TrackTriangulationOptions& options, std::vector
       refine.max_num_iterations = 20;
       Refine(refine, views, &X);  // Keeps X on failure.
     }
-    errors.clear();
-    size_t worst = 0;
-    for (size_t i = 0; i < views.size(); ++i) {
-      errors.push_back(ReprojectionErrorPx(views[i], X));
-      if (errors[i] > errors[worst]) worst = i;
-    }
+    errors = ReprojectionErrorsPx(views, X);
+    const size_t worst = std::max_element(errors.begin(), errors.end()) - errors.begin();
     if (errors[worst] <= options.max_reprojection_error_px) break;
     views.erase(views.begin() + worst);
     ++result.num_dropped;
@@ -117,8 +122,7 @@ TrackResult TriangulateOne(const TrackTriangulationOptions& options, std::vector
     refine.max_num_iterations = 20;
     Eigen::Vector3d polished = X;
     if (Refine(refine, views, &polished)) {
-      std::vector<double> polished_errors;
-      for (const View& v : views) polished_errors.push_back(ReprojectionErrorPx(v, polished));
+      const std::vector<double> polished_errors = ReprojectionErrorsPx(views, polished);
       if (*std::max_element(polished_errors.begin(), polished_errors.end()) <= options.max_reprojection_error_px) {
         X = polished;
         errors = polished_errors;
