@@ -77,11 +77,10 @@ void ExpectNoWorse(const char* what, double outliers, const Errors& ours, const 
 // problems per outlier level.
 void CompareEssential(const std::string& cv_name, int cv_method, int num_problems) {
   auto rng = test::TestRng();
-  const int kProblems = num_problems;
   for (double outliers : {0.0, 0.1, 0.3, 0.5, 0.7}) {
     Errors ours;
     std::map<std::string, Errors> theirs;
-    for (int p = 0; p < kProblems; ++p) {
+    for (int p = 0; p < num_problems; ++p) {
       const auto problem = synthetic::MakeTwoViewProblem(rng, 200, outliers, kNoisePx);
       const Rigid3d& truth = problem.cam2_from_cam1;
       // mvg: what mvg-essential does, with the 5-point method.
@@ -152,11 +151,10 @@ TEST(OpenCVComparison, EssentialBesideRansac) { CompareEssential("RANSAC", cv::R
 // `num_problems` random problems per outlier level.
 void CompareAbsolutePose(const std::vector<std::pair<std::string, int>>& cv_methods, int num_problems) {
   auto rng = test::TestRng();
-  const int kProblems = num_problems;
   for (double outliers : {0.0, 0.1, 0.3, 0.5, 0.7}) {
     Errors ours;
     std::map<std::string, Errors> theirs;
-    for (int p = 0; p < kProblems; ++p) {
+    for (int p = 0; p < num_problems; ++p) {
       const auto problem = synthetic::MakePnPProblem(rng, 200, outliers, kNoisePx);
       const Rigid3d& truth = problem.cam_from_world;
       const Eigen::Vector3d center = truth.OriginOfBInA();
