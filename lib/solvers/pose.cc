@@ -269,6 +269,77 @@ int SelectPoseByFourthPoint(const std::vector<Rigid3d>& cams_from_world,
 
 namespace {
 
+// The rotation nearest to S in the Frobenius norm (orthogonal Procrustes:
+// U V^T for S = U Sigma V^T when det(S) > 0), as the polar factor of S by
+// Higham's Newton iteration X <- (g X + X^-T / g) / 2 with Frobenius-norm
+// scaling g while far from orthogonal (Higham, "Computing the polar
+// decomposition", SIAM J. Sci. Stat. Comput. 1986); a 3x3 JacobiSVD here was
+// a tenth of EPnP. Falls back to the SVD (with the reflection fix) when
+// det(S) <= 0 or S is nearly singular (coplanar points), where the polar
+// factor is not the answer or is ill-determined, and if it fails to converge.
+Eigen::Matrix3d NearestRotation(const Eigen::Matrix3d& S) {
+  const double norm = S.norm();
+  if (!(norm > 0) || !std::isfinite(norm)) return ProjectToRotation(S);
+  const double inv_norm = 1.0 / norm;
+  double x[3][3];
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) x[r][c] = S(r, c) * inv_norm;
+  }
+  bool scaled = true;
+  for (int it = 0; it < 30; ++it) {
+    // Cofactors: X^-T = cof(X) / det(X).
+    const double c00 = x[1][1] * x[2][2] - x[1][2] * x[2][1];
+    const double c01 = x[1][2] * x[2][0] - x[1][0] * x[2][2];
+    const double c02 = x[1][0] * x[2][1] - x[1][1] * x[2][0];
+    const double c10 = x[0][2] * x[2][1] - x[0][1] * x[2][2];
+    const double c11 = x[0][0] * x[2][2] - x[0][2] * x[2][0];
+    const double c12 = x[0][1] * x[2][0] - x[0][0] * x[2][1];
+    const double c20 = x[0][1] * x[1][2] - x[0][2] * x[1][1];
+    const double c21 = x[0][2] * x[1][0] - x[0][0] * x[1][2];
+    const double c22 = x[0][0] * x[1][1] - x[0][1] * x[1][0];
+    const double det = x[0][0] * c00 + x[0][1] * c01 + x[0][2] * c02;
+    double nx2 = 0;
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 3; ++c) nx2 += x[r][c] * x[r][c];
+    }
+    // det / |X|^3 is at most 3^-1.5 (orthogonal X); below 1e-6 the singular
+    // values are spread by 1e6 or more.
+    if (!(det > 1e-6 * nx2 * std::sqrt(nx2))) break;
+    const double cof[3][3] = {{c00, c01, c02}, {c10, c11, c12}, {c20, c21, c22}};
+    double g = 1;
+    if (scaled) {
+      double nc2 = 0;
+      for (int r = 0; r < 3; ++r) {
+        for (int c = 0; c < 3; ++c) nc2 += cof[r][c] * cof[r][c];
+      }
+      // g = sqrt(|X^-1| / |X|).
+      g = std::sqrt(std::sqrt(nc2 / nx2) / det);
+    }
+    const double a = 0.5 * g, b = 0.5 / (g * det);
+    double delta2 = 0;
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 3; ++c) {
+        const double next = a * x[r][c] + b * cof[r][c];
+        const double dx = next - x[r][c];
+        delta2 += dx * dx;
+        x[r][c] = next;
+      }
+    }
+    if (!(delta2 < 1e300)) break;
+    // Quadratic convergence: after a step of 1e-8 the error is ~1e-16.
+    if (delta2 < 1e-16) {
+      Eigen::Matrix3d R;
+      for (int r = 0; r < 3; ++r) {
+        for (int c = 0; c < 3; ++c) R(r, c) = x[r][c];
+      }
+      return R;
+    }
+    // Scaling only pays far from convergence (and would slow the final steps).
+    if (delta2 < 1e-4) scaled = false;
+  }
+  return ProjectToRotation(S);
+}
+
 // Kabsch: the rigid (R, t) minimizing sum |points_in_cam - (R X + t)|^2.
 bool RigidFromPoints(const std::vector<Eigen::Vector3d>& points_in_world,
                      const Eigen::Vector3d* points_in_cam, Rigid3d* cam_from_world) {
@@ -283,7 +354,7 @@ bool RigidFromPoints(const std::vector<Eigen::Vector3d>& points_in_world,
   Eigen::Matrix3d S = Eigen::Matrix3d::Zero();
   for (size_t i = 0; i < n; ++i) S += (points_in_cam[i] - cc) * (points_in_world[i] - cw).transpose();
   if (!AllFinite(S)) return false;
-  const Eigen::Matrix3d R = ProjectToRotation(S);
+  const Eigen::Matrix3d R = NearestRotation(S);
   *cam_from_world = Rigid3d(Eigen::Quaterniond(R).normalized(), cc - R * cw);
   return cam_from_world->AllFinite();
 }
