@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 
 #include "lib/solvers/essential.h"
 #include "lib/solvers/linear_internal.h"
@@ -161,27 +162,42 @@ inline void BuildSturm(const double* c, int d, Sturm* s) {
   }
 }
 
-// A root of p in (lo, hi) where p(lo), p(hi) differ in sign: safeguarded
-// Newton (falls back to bisection).
-inline double RefineRoot(const double* p, int d, double lo, double hi) {
-  double flo = EvalDyn(p, d, lo);
-  double x = 0.5 * (lo + hi);
+// A root of p in (lo, hi) where flo = p(lo) and fhi = p(hi) differ in sign:
+// Newton from the regula falsi point, safeguarded as in rtsafe (Numerical
+// Recipes): a step that leaves the bracket, or does not halve the previous
+// one (the slow linear phase of Newton far from a root of a degree-10
+// polynomial), is replaced by bisection. It stops at a relative step of
+// 1e-12 (the caller's Newton polish on the unscaled polynomial takes it to
+// full precision) or when p(x) is within the rounding error of its
+// evaluation, where further steps only bounce.
+inline double RefineRoot(const double* p, int d, double lo, double hi, double flo, double fhi) {
+  double x = lo - flo * (hi - lo) / (fhi - flo);
+  if (!(x > lo && x < hi)) x = 0.5 * (lo + hi);
+  double last_step = hi - lo;
   for (int it = 0; it < 100; ++it) {
-    double f = p[d], df = 0;
+    const double ax = std::abs(x);
+    double f = p[d], df = 0, bound = std::abs(p[d]);
     for (int i = d - 1; i >= 0; --i) {
       df = df * x + f;
       f = f * x + p[i];
+      bound = bound * ax + std::abs(p[i]);
     }
-    if (f == 0) return x;
+    if (std::abs(f) <= 2 * d * std::numeric_limits<double>::epsilon() * bound) return x;
     if ((f > 0) == (flo > 0)) {
       lo = x;
       flo = f;
     } else {
       hi = x;
     }
-    double xn = (df != 0) ? x - f / df : 0.5 * (lo + hi);
-    if (!(xn > lo && xn < hi)) xn = 0.5 * (lo + hi);
-    if (std::abs(xn - x) <= 1e-15 * std::max(1.0, std::abs(x))) return xn;
+    const double step = f / df;
+    double xn = x - step;
+    if (!(xn > lo && xn < hi) || !(2 * std::abs(step) <= last_step)) {
+      xn = 0.5 * (lo + hi);
+      last_step = 0.5 * (hi - lo);
+    } else {
+      if (std::abs(step) <= 1e-12 * std::max(1.0, ax)) return xn;
+      last_step = std::abs(step);
+    }
     x = xn;
     if (hi - lo <= 1e-15 * std::max(1.0, std::abs(x))) break;
   }
@@ -195,7 +211,7 @@ void Isolate(const Sturm& s, double lo, double hi, int n_lo, int n_hi, int depth
   if (count == 1) {
     const double flo = EvalDyn(s.p[0], s.deg[0], lo), fhi = EvalDyn(s.p[0], s.deg[0], hi);
     if ((flo > 0) != (fhi > 0) || flo == 0 || fhi == 0) {
-      roots[(*num_roots)++] = RefineRoot(s.p[0], s.deg[0], lo, hi);
+      roots[(*num_roots)++] = RefineRoot(s.p[0], s.deg[0], lo, hi, flo, fhi);
       return;
     }
   }
@@ -252,6 +268,110 @@ int RealRoots(const double* c_in, int d, double* roots) {
   return num_roots;
 }
 
+// Gauss-Newton on the ten cubic constraints in their reduced form
+// [I | G] m(x, y, z) = 0 (row r: mono_r + x gx_r(z) + y gy_r(z) + g1_r(z)):
+// the hidden-variable elimination to the degree-10 polynomial and the
+// back-substitution through B(z) each lose digits when B(z) is
+// ill-conditioned; two or three steps restore full precision. Scalar code:
+// the residuals and the 10x3 Jacobian cost ~25 flops per row.
+// Returns the final residual relative to |[I G]| |m| (scale-free).
+struct Residuals {
+  double r[10], J[10][3];
+  double cost, mono_norm2;
+};
+
+inline void Evaluate(const double (&G)[10][10], double x, double y, double z, Residuals* out) {
+  const double x2 = x * x, y2 = y * y, z2 = z * z, xy = x * y, xz = x * z, yz = y * z;
+  // Leading monomials x^3, y^3, x^2y, xy^2, x^2z, x^2, y^2z, y^2, xyz, xy
+  // and their gradients.
+  const double f[10] = {x2 * x, y2 * y, x2 * y, x * y2, x2 * z, x2, y2 * z, y2, xy * z, xy};
+  const double fx[10] = {3 * x2, 0, 2 * xy, y2, 2 * xz, 2 * x, 0, 0, yz, y};
+  const double fy[10] = {0, 3 * y2, x2, 2 * xy, 0, 0, 2 * yz, 2 * y, xz, x};
+  const double fz[10] = {0, 0, 0, 0, x2, 0, y2, 0, xy, 0};
+  double cost = 0;
+  for (int r = 0; r < 10; ++r) {
+    const double* g = G[r];
+    const double gx = (g[0] * z + g[1]) * z + g[2];
+    const double gy = (g[3] * z + g[4]) * z + g[5];
+    const double g1 = ((g[6] * z + g[7]) * z + g[8]) * z + g[9];
+    const double dgx = 2 * g[0] * z + g[1], dgy = 2 * g[3] * z + g[4];
+    const double dg1 = (3 * g[6] * z + 2 * g[7]) * z + g[8];
+    const double res = f[r] + x * gx + y * gy + g1;
+    out->r[r] = res;
+    out->J[r][0] = fx[r] + gx;
+    out->J[r][1] = fy[r] + gy;
+    out->J[r][2] = fz[r] + x * dgx + y * dgy + dg1;
+    cost += res * res;
+  }
+  out->cost = cost;
+  // |m|^2 over all 20 monomials.
+  double m2 = 0;
+  for (double v : f) m2 += v * v;
+  const double zz = z2 * z2;
+  m2 += (x2 + y2) * (zz + z2 + 1) + zz * z2 + zz + z2 + 1;
+  out->mono_norm2 = m2;
+}
+
+// |A m(x, y, z)| / (|A| |m|) for the 10x20 row-major constraint matrix.
+inline double RelativeResidual(const double* A, double a_norm, double x, double y, double z) {
+  const double x2 = x * x, y2 = y * y, z2 = z * z, xy = x * y, xz = x * z, yz = y * z;
+  const double m[20] = {x2 * x, y2 * y, x2 * y, x * y2, x2 * z, x2,     y2 * z, y2, xy * z, xy,
+                        xz * z, xz,     x,      yz * z, yz,     y,      z2 * z, z2, z,      1.0};
+  double m2 = 0;
+  for (double v : m) m2 += v * v;
+  double cost = 0;
+  for (int r = 0; r < 10; ++r) {
+    double s = 0;
+    for (int k = 0; k < 20; ++k) s += A[20 * r + k] * m[k];
+    cost += s * s;
+  }
+  return std::sqrt(cost / m2) / a_norm;
+}
+
+inline double PolishRoot(const double (&G)[10][10], double g_norm, double* x, double* y, double* z) {
+  Residuals cur, next;
+  Evaluate(G, *x, *y, *z, &cur);
+  auto relative = [&](const Residuals& e) { return std::sqrt(e.cost / e.mono_norm2) / g_norm; };
+  for (int it = 0; it < 4; ++it) {
+    if (relative(cur) < 1e-15) break;  // already at rounding level
+    // Normal equations J^T J step = -J^T r, solved by Cramer's rule.
+    double a00 = 0, a01 = 0, a02 = 0, a11 = 0, a12 = 0, a22 = 0, b0 = 0, b1 = 0, b2 = 0;
+    for (int r = 0; r < 10; ++r) {
+      const double j0 = cur.J[r][0], j1 = cur.J[r][1], j2 = cur.J[r][2], res = cur.r[r];
+      a00 += j0 * j0;
+      a01 += j0 * j1;
+      a02 += j0 * j2;
+      a11 += j1 * j1;
+      a12 += j1 * j2;
+      a22 += j2 * j2;
+      b0 -= j0 * res;
+      b1 -= j1 * res;
+      b2 -= j2 * res;
+    }
+    const double c00 = a11 * a22 - a12 * a12, c01 = a02 * a12 - a01 * a22,
+                 c02 = a01 * a12 - a02 * a11;
+    const double det = a00 * c00 + a01 * c01 + a02 * c02;
+    if (!(std::abs(det) > 0)) break;
+    const double c11 = a00 * a22 - a02 * a02, c12 = a01 * a02 - a00 * a12,
+                 c22 = a00 * a11 - a01 * a01;
+    const double inv = 1.0 / det;
+    const double s0 = (c00 * b0 + c01 * b1 + c02 * b2) * inv;
+    const double s1 = (c01 * b0 + c11 * b1 + c12 * b2) * inv;
+    const double s2 = (c02 * b0 + c12 * b1 + c22 * b2) * inv;
+    if (!std::isfinite(s0 + s1 + s2)) break;
+    const double nx = *x + s0, ny = *y + s1, nz = *z + s2;
+    Evaluate(G, nx, ny, nz, &next);
+    if (!(next.cost < cur.cost)) break;
+    *x = nx;
+    *y = ny;
+    *z = nz;
+    const bool converged = next.cost > 0.25 * cur.cost;
+    cur = next;
+    if (converged || s0 * s0 + s1 * s1 + s2 * s2 < 1e-30 * (nx * nx + ny * ny + nz * nz)) break;
+  }
+  return relative(cur);
+}
+
 // Monomials of kCubicExp at (x, y, z) and their gradients.
 inline void Monomials(const Eigen::Vector3d& p, Eigen::Matrix<double, 20, 1>* m,
                       Eigen::Matrix<double, 20, 3>* dm) {
@@ -269,11 +389,10 @@ inline void Monomials(const Eigen::Vector3d& p, Eigen::Matrix<double, 20, 1>* m,
   }
 }
 
-// Gauss-Newton on the ten cubic constraints A m(x, y, z) = 0: the hidden
-// variable elimination and the back-substitution each lose digits when B(z)
-// is ill-conditioned; two or three steps restore full precision.
+// Gauss-Newton on the original ten cubic constraints A m(x, y, z) = 0, for
+// the roots whose reduced form was not accurate enough (see the caller).
 // Returns the final residual relative to |A| |m| (scale-free).
-inline double PolishRoot(const Eigen::Matrix<double, 10, 20>& A, Eigen::Vector3d* xyz) {
+inline double PolishRootFull(const Eigen::Matrix<double, 10, 20, Eigen::RowMajor>& A, Eigen::Vector3d* xyz) {
   Eigen::Matrix<double, 20, 1> m;
   Eigen::Matrix<double, 20, 3> dm;
   Monomials(*xyz, &m, &dm);
@@ -339,7 +458,7 @@ int EssentialMatrix5Point(const std::vector<Eigen::Vector3d>& rays1,
   Quad trace{};
   for (int k = 0; k < 10; ++k) trace[k] = EEt[0][0][k] + EEt[1][1][k] + EEt[2][2][k];
 
-  Eigen::Matrix<double, 10, 20> A;
+  Eigen::Matrix<double, 10, 20, Eigen::RowMajor> A;
   // Row 0: det(E) by cofactor expansion along the first row.
   {
     Cubic det{};
@@ -367,7 +486,7 @@ int EssentialMatrix5Point(const std::vector<Eigen::Vector3d>& rays1,
   // Gauss-Jordan with partial pivoting to [I | G] (hand-written: Eigen's LU
   // solve with 10 right-hand sides goes through its blocked GEMM paths and
   // cost a quarter of the solver).
-  Eigen::Matrix<double, 10, 10> G;
+  double G[10][10];
   {
     double M[10][20];
     for (int r = 0; r < 10; ++r) {
@@ -396,7 +515,7 @@ int EssentialMatrix5Point(const std::vector<Eigen::Vector3d>& rays1,
       }
     }
     for (int r = 0; r < 10; ++r) {
-      for (int c = 0; c < 10; ++c) G(r, c) = M[r][10 + c];
+      for (int c = 0; c < 10; ++c) G[r][c] = M[r][10 + c];
     }
   }
 
@@ -408,9 +527,9 @@ int EssentialMatrix5Point(const std::vector<Eigen::Vector3d>& rays1,
   ZPoly<4> b1[3];
   for (int q = 0; q < 3; ++q) {
     const int r = 4 + 2 * q, s = 5 + 2 * q;
-    bx[q] = {G(r, 2), G(r, 1) - G(s, 2), G(r, 0) - G(s, 1), -G(s, 0)};
-    by[q] = {G(r, 5), G(r, 4) - G(s, 5), G(r, 3) - G(s, 4), -G(s, 3)};
-    b1[q] = {G(r, 9), G(r, 8) - G(s, 9), G(r, 7) - G(s, 8), G(r, 6) - G(s, 7), -G(s, 6)};
+    bx[q] = {G[r][2], G[r][1] - G[s][2], G[r][0] - G[s][1], -G[s][0]};
+    by[q] = {G[r][5], G[r][4] - G[s][5], G[r][3] - G[s][4], -G[s][3]};
+    b1[q] = {G[r][9], G[r][8] - G[s][9], G[r][7] - G[s][8], G[r][6] - G[s][7], -G[s][6]};
   }
   // det [bx by b1] (rows q = 0, 1, 2), degree 10.
   const ZPoly<7> m0 = Sub<7>(Mul<3, 4>(by[1], b1[2]), Mul<3, 4>(by[2], b1[1]));
@@ -418,6 +537,13 @@ int EssentialMatrix5Point(const std::vector<Eigen::Vector3d>& rays1,
   const ZPoly<6> m2 = Sub<6>(Mul<3, 3>(bx[1], by[2]), Mul<3, 3>(bx[2], by[1]));
   const ZPoly<10> det = Add<10>(Sub<10>(Mul<3, 7>(bx[0], m0), Mul<3, 7>(by[0], m1)),
                                 Mul<4, 6>(b1[0], m2));
+
+  double g_norm2 = 10;  // |[I G]|^2
+  for (int r = 0; r < 10; ++r) {
+    for (int c = 0; c < 10; ++c) g_norm2 += G[r][c] * G[r][c];
+  }
+  const double g_norm = std::sqrt(g_norm2);
+  const double a_norm = A.norm();
 
   double roots[kMaxDeg];
   const int num_roots = RealRoots(det.data(), 10, roots);
@@ -436,10 +562,18 @@ int EssentialMatrix5Point(const std::vector<Eigen::Vector3d>& rays1,
     if (c02.squaredNorm() > v.squaredNorm()) v = c02;
     if (c12.squaredNorm() > v.squaredNorm()) v = c12;
     if (!(std::abs(v(2)) > 1e-12 * v.norm())) continue;
-    Eigen::Vector3d xyz(v(0) / v(2), v(1) / v(2), z);
-    // Spurious roots (from an ill-conditioned B(z) or Sturm clusters) do not
-    // satisfy the ten constraints after polishing; true ones do to ~1e-14.
-    if (PolishRoot(A, &xyz) > 1e-9) continue;
+    double x = v(0) / v(2), y = v(1) / v(2), zp = z;
+    // Polish on the reduced constraints [I G] (cheap). When the Gauss-Jordan
+    // step was ill-conditioned G itself is off and the root does not satisfy
+    // the original ten constraints A m = 0 to rounding level (about 1% of
+    // roots): those are polished on A. Spurious roots (from an
+    // ill-conditioned B(z) or Sturm clusters) do not satisfy A m = 0 even
+    // then; true ones do to ~1e-14.
+    PolishRoot(G, g_norm, &x, &y, &zp);
+    Eigen::Vector3d xyz(x, y, zp);
+    if (!(RelativeResidual(A.data(), a_norm, x, y, zp) < 1e-13) && PolishRootFull(A, &xyz) > 1e-9) {
+      continue;
+    }
     const Eigen::Matrix<double, 9, 1> e = basis * Eigen::Vector4d(xyz(0), xyz(1), xyz(2), 1.0);
     Eigen::Matrix3d Em;
     Em << e(0), e(1), e(2), e(3), e(4), e(5), e(6), e(7), e(8);
