@@ -340,23 +340,43 @@ Eigen::Matrix3d NearestRotation(const Eigen::Matrix3d& S) {
   return ProjectToRotation(S);
 }
 
-// Kabsch: the rigid (R, t) minimizing sum |points_in_cam - (R X + t)|^2.
+// Kabsch: the rigid (R, t) minimizing sum |points_in_cam - (R X + t)|^2, given
+// the centroid of the world points.
 bool RigidFromPoints(const std::vector<Eigen::Vector3d>& points_in_world,
-                     const Eigen::Vector3d* points_in_cam, Rigid3d* cam_from_world) {
+                     const Eigen::Vector3d& centroid_in_world, const Eigen::Vector3d* points_in_cam,
+                     Eigen::Matrix3d* R, Eigen::Vector3d* t) {
   const size_t n = points_in_world.size();
-  Eigen::Vector3d cw = Eigen::Vector3d::Zero(), cc = Eigen::Vector3d::Zero();
+  double cc[3] = {0, 0, 0};
   for (size_t i = 0; i < n; ++i) {
-    cw += points_in_world[i];
-    cc += points_in_cam[i];
+    for (int u = 0; u < 3; ++u) cc[u] += points_in_cam[i](u);
   }
-  cw /= n;
-  cc /= n;
-  Eigen::Matrix3d S = Eigen::Matrix3d::Zero();
-  for (size_t i = 0; i < n; ++i) S += (points_in_cam[i] - cc) * (points_in_world[i] - cw).transpose();
-  if (!AllFinite(S)) return false;
-  const Eigen::Matrix3d R = NearestRotation(S);
-  *cam_from_world = Rigid3d(Eigen::Quaterniond(R).normalized(), cc - R * cw);
-  return cam_from_world->AllFinite();
+  for (int u = 0; u < 3; ++u) cc[u] /= n;
+  double s[3][3] = {};
+  for (size_t i = 0; i < n; ++i) {
+    double dw[3], dc[3];
+    for (int u = 0; u < 3; ++u) {
+      dw[u] = points_in_world[i](u) - centroid_in_world(u);
+      dc[u] = points_in_cam[i](u) - cc[u];
+    }
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 3; ++c) s[r][c] += dc[r] * dw[c];
+    }
+  }
+  Eigen::Matrix3d S;
+  double sum = 0;
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) {
+      S(r, c) = s[r][c];
+      sum += s[r][c];
+    }
+  }
+  if (!std::isfinite(sum)) return false;
+  *R = NearestRotation(S);
+  for (int u = 0; u < 3; ++u) {
+    (*t)(u) = cc[u] - ((*R)(u, 0) * centroid_in_world(0) + (*R)(u, 1) * centroid_in_world(1) +
+                       (*R)(u, 2) * centroid_in_world(2));
+  }
+  return std::isfinite(R->sum() + t->sum());
 }
 
 // Tangent-plane residuals (b1.p, b2.p) / (d.p), about the angular error, and
@@ -365,42 +385,60 @@ struct RayResiduals {
   // Per-thread buffers reused across calls: no heap allocation once warm
   // (EPnP is called in RANSAC inner loops).
   std::vector<Eigen::Vector3d>& d;
-  std::vector<Eigen::Vector3d>& b1;
-  std::vector<Eigen::Vector3d>& b2;
   static std::vector<Eigen::Vector3d>& Buffer(int k) {
     thread_local std::vector<Eigen::Vector3d> buffers[3];
     return buffers[k];
   }
-  explicit RayResiduals(const std::vector<Eigen::Vector3d>& rays) : d(Buffer(0)), b1(Buffer(1)), b2(Buffer(2)) {
+  explicit RayResiduals(const std::vector<Eigen::Vector3d>& rays) : d(Buffer(0)) {
     d.resize(rays.size());
-    b1.resize(rays.size());
-    b2.resize(rays.size());
     for (size_t i = 0; i < rays.size(); ++i) {
-      d[i] = rays[i].normalized();
-      solvers_internal::TangentBasis(d[i], &b1[i], &b2[i]);
+      const double x = rays[i](0), y = rays[i](1), z = rays[i](2);
+      const double inv = 1.0 / std::sqrt(x * x + y * y + z * z);
+      d[i] = Eigen::Vector3d(x * inv, y * inv, z * inv);
     }
   }
-  double Cost(const std::vector<Eigen::Vector3d>& X, const Rigid3d& cam_from_world) const {
+  // e1^2 + e2^2 = |d x p|^2 / (d.p)^2 for any orthonormal tangent basis, so
+  // the cost needs no basis (building one per ray was a tenth of EPnP). The
+  // cross product, unlike |p|^2 - (d.p)^2, keeps tiny errors accurate.
+  double Cost(const std::vector<Eigen::Vector3d>& X, const Eigen::Matrix3d& R,
+              const Eigen::Vector3d& t) const {
+    const double r00 = R(0, 0), r01 = R(0, 1), r02 = R(0, 2);
+    const double r10 = R(1, 0), r11 = R(1, 1), r12 = R(1, 2);
+    const double r20 = R(2, 0), r21 = R(2, 1), r22 = R(2, 2);
+    const double t0 = t(0), t1 = t(1), t2 = t(2);
     double cost = 0;
     for (size_t i = 0; i < X.size(); ++i) {
-      const Eigen::Vector3d p = cam_from_world * X[i];
-      const double z = d[i].dot(p);
+      const double x0 = X[i](0), x1 = X[i](1), x2 = X[i](2);
+      const double p0 = r00 * x0 + r01 * x1 + r02 * x2 + t0;
+      const double p1 = r10 * x0 + r11 * x1 + r12 * x2 + t1;
+      const double p2 = r20 * x0 + r21 * x1 + r22 * x2 + t2;
+      const double d0 = d[i](0), d1 = d[i](1), d2 = d[i](2);
+      const double z = d0 * p0 + d1 * p1 + d2 * p2;
       // Behind the camera: the maximal tangent error plus the depth deficit.
       if (!(z > 0)) {
-        cost += 1e6 + p.squaredNorm();
+        cost += 1e6 + p0 * p0 + p1 * p1 + p2 * p2;
         continue;
       }
-      const double e1 = b1[i].dot(p) / z, e2 = b2[i].dot(p) / z;
-      cost += e1 * e1 + e2 * e2;
+      const double c0 = d1 * p2 - d2 * p1, c1 = d2 * p0 - d0 * p2, c2 = d0 * p1 - d1 * p0;
+      cost += (c0 * c0 + c1 * c1 + c2 * c2) / (z * z);
     }
     return cost;
   }
-  void Refine(const std::vector<Eigen::Vector3d>& X, Rigid3d* cam_from_world, int iterations) const {
-    double cost = Cost(X, *cam_from_world);
+  double Cost(const std::vector<Eigen::Vector3d>& X, const Rigid3d& cam_from_world) const {
+    return Cost(X, cam_from_world.rotation.toRotationMatrix(), cam_from_world.translation);
+  }
+  // From cam_from_world with the given Cost.
+  void Refine(const std::vector<Eigen::Vector3d>& X, double cost, Rigid3d* cam_from_world,
+              int iterations) const {
     // Already an exact fit (RMS tangent error below 1e-12 rad, as on
     // noise-free data): a Gauss-Newton step cannot improve it, and building
     // the normal equations was a fifth of EPnP.
     if (cost < 1e-24 * X.size()) return;
+    std::vector<Eigen::Vector3d>& b1 = Buffer(1);
+    std::vector<Eigen::Vector3d>& b2 = Buffer(2);
+    b1.resize(d.size());
+    b2.resize(d.size());
+    for (size_t i = 0; i < d.size(); ++i) solvers_internal::TangentBasis(d[i], &b1[i], &b2[i]);
     for (int it = 0; it < iterations; ++it) {
       Eigen::Matrix<double, 6, 6> JtJ = Eigen::Matrix<double, 6, 6>::Zero();
       Eigen::Matrix<double, 6, 1> Jtr = Eigen::Matrix<double, 6, 1>::Zero();
@@ -436,64 +474,101 @@ struct RayResiduals {
   }
 };
 
+// V <- (L L^T)^-1 V for C columns at once, in place (rows of C contiguous
+// values: each factor entry is loaded once per row and the column loop
+// vectorizes; one column at a time was a quarter of EPnP).
+template <int kU, int C>
+inline void CholeskySolveInPlace(const double (&chol)[kU][kU], const double (&inv_diag)[kU],
+                                 double (&v)[kU][C]) {
+  for (int r = 0; r < kU; ++r) {
+    double y[C];
+    for (int k = 0; k < C; ++k) y[k] = v[r][k];
+    for (int q = 0; q < r; ++q) {
+      const double l = chol[r][q];
+      for (int k = 0; k < C; ++k) y[k] -= l * v[q][k];
+    }
+    for (int k = 0; k < C; ++k) v[r][k] = y[k] * inv_diag[r];
+  }
+  for (int r = kU - 1; r >= 0; --r) {
+    double y[C];
+    for (int k = 0; k < C; ++k) y[k] = v[r][k];
+    for (int q = r + 1; q < kU; ++q) {
+      const double l = chol[q][r];
+      for (int k = 0; k < C; ++k) y[k] -= l * v[q][k];
+    }
+    for (int k = 0; k < C; ++k) v[r][k] = y[k] * inv_diag[r];
+  }
+}
+
 // EPnP with K control points (4 general, 3 planar): unknowns are the 3K
-// camera-frame control-point coordinates.
+// camera-frame control-point coordinates. On success, *cost is
+// residuals.Cost of *cam_from_world.
 template <int K>
-bool EPnPWithControlPoints(const std::vector<Eigen::Vector3d>& rays,
-                           const std::vector<Eigen::Vector3d>& X, const Eigen::Vector3d& centroid,
+bool EPnPWithControlPoints(const std::vector<Eigen::Vector3d>& X, const Eigen::Vector3d& centroid,
                            const Eigen::Matrix3d& axes, const Eigen::Vector3d& extents,
-                           const RayResiduals& residuals, Rigid3d* cam_from_world) {
+                           const RayResiduals& residuals, Rigid3d* cam_from_world, double* cost) {
   constexpr int kU = 3 * K;
   constexpr int kPairs = K * (K - 1) / 2;
+  constexpr int kBlocks = K * (K + 1) / 2;
   const size_t n = X.size();
   // World control points: centroid and centroid + extent * axis.
   Eigen::Vector3d cw[K];
   cw[0] = centroid;
   for (int j = 1; j < K; ++j) cw[j] = centroid + extents(j - 1) * axes.col(j - 1);
-  // Barycentric coordinates and the normal matrix M^T M.
+  double scaled_axes[K - 1][3];
+  for (int j = 0; j < K - 1; ++j) {
+    for (int u = 0; u < 3; ++u) scaled_axes[j][u] = axes(u, j) / extents(j);
+  }
+  // Barycentric coordinates and the normal matrix M^T M. The two rows of
+  // point i are alpha^T (x) b1^T and alpha^T (x) b2^T, so their contribution
+  // is (alpha alpha^T) (x) (b1 b1^T + b2 b2^T) = (alpha alpha^T) (x) (I - d d^T):
+  // K (K + 1) / 2 symmetric 3 x 3 blocks, each a multiple of I minus a
+  // multiple of the 6 distinct entries of d d^T (a 12 x 12 rank-1 update per
+  // point was a sixth of EPnP).
   thread_local std::vector<Eigen::Matrix<double, K, 1>> alphas;
   alphas.resize(n);
-  Eigen::Matrix<double, kU, kU> MtM;
-  double mtm_upper[kU][kU] = {};
-  double aat[K][K] = {};
+  double aat[kBlocks] = {};
+  double add[kBlocks][6] = {};
   for (size_t i = 0; i < n; ++i) {
-    const Eigen::Vector3d dX = X[i] - centroid;
-    Eigen::Matrix<double, K, 1> a;
+    const double dX0 = X[i](0) - centroid(0), dX1 = X[i](1) - centroid(1),
+                 dX2 = X[i](2) - centroid(2);
+    double a[K];
     double sum = 0;
     for (int j = 1; j < K; ++j) {
-      a(j) = axes.col(j - 1).dot(dX) / extents(j - 1);
-      sum += a(j);
+      a[j] = scaled_axes[j - 1][0] * dX0 + scaled_axes[j - 1][1] * dX1 + scaled_axes[j - 1][2] * dX2;
+      sum += a[j];
     }
-    a(0) = 1 - sum;
-    alphas[i] = a;
-    // The two rows of point i are alpha^T (x) b1^T and alpha^T (x) b2^T, so
-    // their contribution is (alpha alpha^T) (x) (b1 b1^T + b2 b2^T) =
-    // (alpha alpha^T) (x) I - w w^T with w = alpha (x) d: a K x K sum for
-    // the identity part (added to the diagonal blocks below) and a rank-1
-    // update on contiguous rows (upper triangle only; mirrored below).
-    const Eigen::Vector3d& d = residuals.d[i];
-    double w[kU];
+    a[0] = 1 - sum;
+    for (int j = 0; j < K; ++j) alphas[i](j) = a[j];
+    const double d0 = residuals.d[i](0), d1 = residuals.d[i](1), d2 = residuals.d[i](2);
+    const double dd[6] = {d0 * d0, d0 * d1, d0 * d2, d1 * d1, d1 * d2, d2 * d2};
+    int b = 0;
     for (int j = 0; j < K; ++j) {
-      for (int u = 0; u < 3; ++u) w[3 * j + u] = a(j) * d(u);
+      for (int k = j; k < K; ++k, ++b) {
+        const double aa = a[j] * a[k];
+        aat[b] += aa;
+        for (int e = 0; e < 6; ++e) add[b][e] += aa * dd[e];
+      }
     }
+  }
+  static constexpr int kSym[3][3] = {{0, 1, 2}, {1, 3, 4}, {2, 4, 5}};
+  double MtM[kU][kU];
+  {
+    double sum = 0;
+    int b = 0;
     for (int j = 0; j < K; ++j) {
-      for (int k = j; k < K; ++k) aat[j][k] += a(j) * a(k);
+      for (int k = j; k < K; ++k, ++b) {
+        for (int u = 0; u < 3; ++u) {
+          for (int v = 0; v < 3; ++v) {
+            const double value = (u == v ? aat[b] : 0.0) - add[b][kSym[u][v]];
+            MtM[3 * j + u][3 * k + v] = value;
+            MtM[3 * k + v][3 * j + u] = value;
+            sum += value;
+          }
+        }
+      }
     }
-    for (int r = 0; r < kU; ++r) {
-      const double wr = w[r];
-      for (int c = r; c < kU; ++c) mtm_upper[r][c] -= wr * w[c];
-    }
-  }
-  for (int r = 0; r < kU; ++r) {
-    for (int c = r; c < kU; ++c) MtM(r, c) = mtm_upper[r][c];
-  }
-  for (int j = 0; j < K; ++j) {
-    for (int k = j; k < K; ++k) {
-      for (int u = 0; u < 3; ++u) MtM(3 * j + u, 3 * k + u) += aat[j][k];
-    }
-  }
-  for (int u = 0; u < kU; ++u) {
-    for (int v = 0; v < u; ++v) MtM(u, v) = MtM(v, u);
+    if (!std::isfinite(sum)) return false;
   }
   constexpr int kMaxN = K == 4 ? 4 : 3;
   // Null-space vectors v_1..v_N, smallest eigenvalues first. A full 12 x 12
@@ -503,20 +578,21 @@ bool EPnPWithControlPoints(const std::vector<Eigen::Vector3d>& rays,
   // at once for the exact-data kernel.
   // Inaccuracy in the higher vectors only affects the initial betas, which
   // are refined below, and the pose is refined at the end.
-  if (!AllFinite(MtM)) return false;
-  const double shift = 1e-12 * MtM.trace();
+  double trace = 0;
+  for (int u = 0; u < kU; ++u) trace += MtM[u][u];
+  const double shift = 1e-12 * trace;
   // Cholesky L L^T of MtM + shift I, hand-written (Eigen's solve with a
   // matrix right-hand side takes its blocked GEMM/TRSM paths at this size).
   double chol[kU][kU], inv_diag[kU];
   for (int c = 0; c < kU; ++c) {
-    double d = MtM(c, c) + shift;
+    double d = MtM[c][c] + shift;
     for (int k = 0; k < c; ++k) d -= chol[c][k] * chol[c][k];
     if (!(d > 0)) return false;
     chol[c][c] = std::sqrt(d);
     const double inv = 1.0 / chol[c][c];
     inv_diag[c] = inv;
     for (int r = c + 1; r < kU; ++r) {
-      double v = MtM(r, c);
+      double v = MtM[r][c];
       for (int k = 0; k < c; ++k) v -= chol[r][k] * chol[c][k];
       chol[r][c] = v * inv;
     }
@@ -528,56 +604,150 @@ bool EPnPWithControlPoints(const std::vector<Eigen::Vector3d>& rays,
     }
     return start;
   }();
-  Eigen::Matrix<double, kU, kMaxN> V = kStart;
-  for (int it = 0; it < 3; ++it) {
-    // L L^T X = V for all kMaxN columns at once (rows of kMaxN contiguous
-    // values: each factor entry is loaded once per row and the column loop
-    // vectorizes; one column at a time was a quarter of EPnP).
-    double Y[kU][kMaxN];
-    for (int r = 0; r < kU; ++r) {
-      double v[kMaxN];
-      for (int k = 0; k < kMaxN; ++k) v[k] = V(r, k);
-      for (int q = 0; q < r; ++q) {
-        const double l = chol[r][q];
-        for (int k = 0; k < kMaxN; ++k) v[k] -= l * Y[q][k];
-      }
-      for (int k = 0; k < kMaxN; ++k) Y[r][k] = v[k] * inv_diag[r];
-    }
-    double Xs[kU][kMaxN];
-    for (int r = kU - 1; r >= 0; --r) {
-      double v[kMaxN];
-      for (int k = 0; k < kMaxN; ++k) v[k] = Y[r][k];
-      for (int q = r + 1; q < kU; ++q) {
-        const double l = chol[q][r];
-        for (int k = 0; k < kMaxN; ++k) v[k] -= l * Xs[q][k];
-      }
-      for (int k = 0; k < kMaxN; ++k) Xs[r][k] = v[k] * inv_diag[r];
-    }
-    for (int r = 0; r < kU; ++r) {
-      for (int k = 0; k < kMaxN; ++k) V(r, k) = Xs[r][k];
-    }
-    // Modified Gram-Schmidt.
-    for (int k = 0; k < kMaxN; ++k) {
-      for (int l = 0; l < k; ++l) V.col(k) -= V.col(l).dot(V.col(k)) * V.col(l);
-      const double norm = V.col(k).norm();
+  constexpr int kIterations = 3;
+  // With Gram-Schmidt in column order this is orthogonal iteration, whose
+  // k-th column converges to the k-th smallest eigenvector and depends only
+  // on columns 1..k (no Rayleigh-Ritz step: a 4x4 eigensolver here cost 14%
+  // of EPnP). So v_1 is iterated alone first, keeping its iterates for the
+  // others: on exact data the N = 1 candidate is exact and they are never
+  // needed.
+  double v1[kIterations][kU][1];
+  {
+    double v[kU][1];
+    for (int r = 0; r < kU; ++r) v[r][0] = kStart(r, 0);
+    for (int it = 0; it < kIterations; ++it) {
+      CholeskySolveInPlace<kU, 1>(chol, inv_diag, v);
+      double norm2 = 0;
+      for (int r = 0; r < kU; ++r) norm2 += v[r][0] * v[r][0];
+      const double norm = std::sqrt(norm2);
       if (!(norm > 0) || !std::isfinite(norm)) return false;
-      V.col(k) /= norm;
+      const double inv = 1.0 / norm;
+      for (int r = 0; r < kU; ++r) v1[it][r][0] = v[r][0] *= inv;
     }
   }
-  // No Rayleigh-Ritz step: with Gram-Schmidt in column order this is
-  // orthogonal iteration, whose k-th column converges to the k-th smallest
-  // eigenvector (a 4x4 eigensolver here cost 14% of EPnP).
+
+  double best_cost = std::numeric_limits<double>::infinity();
+  bool found = false;
+  thread_local std::vector<Eigen::Vector3d> Xc;
+  Xc.resize(n);
+  // Camera-frame points from the control points cc (3K values), sign fixed
+  // by positive depth, then Procrustes and the cost.
+  const auto try_control_points = [&](const double* cc) {
+    double side = 0;
+    for (size_t i = 0; i < n; ++i) {
+      double p[3] = {0, 0, 0};
+      for (int j = 0; j < K; ++j) {
+        const double a = alphas[i](j);
+        for (int u = 0; u < 3; ++u) p[u] += a * cc[3 * j + u];
+      }
+      Xc[i] = Eigen::Vector3d(p[0], p[1], p[2]);
+      side += residuals.d[i](0) * p[0] + residuals.d[i](1) * p[1] + residuals.d[i](2) * p[2];
+    }
+    if (side < 0) {
+      for (auto& p : Xc) p = -p;
+    }
+    Eigen::Matrix3d R;
+    Eigen::Vector3d t;
+    if (!RigidFromPoints(X, centroid, Xc.data(), &R, &t)) return;
+    const double candidate_cost = residuals.Cost(X, R, t);
+    if (candidate_cost < best_cost) {
+      const Rigid3d candidate(Eigen::Quaterniond(R).normalized(), t);
+      if (!candidate.AllFinite()) return;
+      best_cost = candidate_cost;
+      *cam_from_world = candidate;
+      found = true;
+    }
+  };
+
+  // N = 1: beta from the distances between control points, |beta dv|^2 =
+  // rho, linearized in beta^2, then Gauss-Newton on beta (scalar code for the
+  // common exact-data path).
+  double rho[kPairs];
+  {
+    double L0[kPairs];
+    double L0L0 = 0, L0rho = 0;
+    int pair = 0;
+    for (int a = 0; a < K; ++a) {
+      for (int b = a + 1; b < K; ++b, ++pair) {
+        rho[pair] = (cw[a] - cw[b]).squaredNorm();
+        double l = 0;
+        for (int u = 0; u < 3; ++u) {
+          const double dv = v1[kIterations - 1][3 * a + u][0] - v1[kIterations - 1][3 * b + u][0];
+          l += dv * dv;
+        }
+        L0[pair] = l;
+        L0L0 += l * l;
+        L0rho += l * rho[pair];
+      }
+    }
+    const double prod = L0rho / L0L0;
+    double beta = std::sqrt(std::abs(prod));
+    if (L0L0 > 0 && std::isfinite(prod) && beta > 0) {
+      for (int it = 0; it < 8; ++it) {
+        double JtJ = 0, Jtr = 0;
+        for (int p = 0; p < kPairs; ++p) {
+          const double r = beta * beta * L0[p] - rho[p];
+          const double J = 2 * beta * L0[p];
+          JtJ += J * J;
+          Jtr += J * r;
+        }
+        const double step = -Jtr / JtJ;
+        if (!std::isfinite(step)) break;
+        beta += step;
+        if (std::abs(step) < 1e-13 * std::abs(beta)) break;
+      }
+      double cc[kU];
+      for (int r = 0; r < kU; ++r) cc[r] = beta * v1[kIterations - 1][r][0];
+      try_control_points(cc);
+    }
+  }
+  // An exact fit (noise-free data, 1-dimensional kernel) cannot improve.
+  if (best_cost < 1e-24 * n) {
+    *cost = best_cost;
+    return found;
+  }
+
+  // v_2..v_kMaxN: the same orthogonal iteration against the stored v_1.
+  Eigen::Matrix<double, kU, kMaxN> V;
+  {
+    double w[kU][kMaxN - 1];
+    for (int r = 0; r < kU; ++r) {
+      for (int k = 1; k < kMaxN; ++k) w[r][k - 1] = kStart(r, k);
+    }
+    for (int it = 0; it < kIterations; ++it) {
+      CholeskySolveInPlace<kU, kMaxN - 1>(chol, inv_diag, w);
+      // Modified Gram-Schmidt.
+      for (int k = 0; k < kMaxN - 1; ++k) {
+        double dot = 0;
+        for (int r = 0; r < kU; ++r) dot += v1[it][r][0] * w[r][k];
+        for (int r = 0; r < kU; ++r) w[r][k] -= dot * v1[it][r][0];
+        for (int l = 0; l < k; ++l) {
+          dot = 0;
+          for (int r = 0; r < kU; ++r) dot += w[r][l] * w[r][k];
+          for (int r = 0; r < kU; ++r) w[r][k] -= dot * w[r][l];
+        }
+        double norm2 = 0;
+        for (int r = 0; r < kU; ++r) norm2 += w[r][k] * w[r][k];
+        const double norm = std::sqrt(norm2);
+        if (!(norm > 0) || !std::isfinite(norm)) return found;
+        const double inv = 1.0 / norm;
+        for (int r = 0; r < kU; ++r) w[r][k] *= inv;
+      }
+    }
+    for (int r = 0; r < kU; ++r) {
+      V(r, 0) = v1[kIterations - 1][r][0];
+      for (int k = 1; k < kMaxN; ++k) V(r, k) = w[r][k - 1];
+    }
+  }
   // Distances between control points, and L: |sum_k beta_k dv_k|^2 as a
   // linear function of the products beta_k beta_l (k <= l).
   constexpr int kProducts = kMaxN * (kMaxN + 1) / 2;
   Eigen::Matrix<double, kPairs, kProducts> L;
-  Eigen::Matrix<double, kPairs, 1> rho;
   Eigen::Matrix<double, 3, kMaxN> dv[kPairs];
   {
     int pair = 0;
     for (int a = 0; a < K; ++a) {
       for (int b = a + 1; b < K; ++b, ++pair) {
-        rho(pair) = (cw[a] - cw[b]).squaredNorm();
         for (int k = 0; k < kMaxN; ++k) {
           dv[pair].col(k) = V.template block<3, 1>(3 * a, k) - V.template block<3, 1>(3 * b, k);
         }
@@ -590,15 +760,12 @@ bool EPnPWithControlPoints(const std::vector<Eigen::Vector3d>& rays,
       }
     }
   }
+  const Eigen::Map<const Eigen::Matrix<double, kPairs, 1>> rho_vec(rho);
   auto product_index = [](int k, int l) {  // k <= l
     return k * kMaxN - k * (k - 1) / 2 + (l - k);
   };
 
-  double best_cost = std::numeric_limits<double>::infinity();
-  bool found = false;
-  thread_local std::vector<Eigen::Vector3d> Xc;
-  Xc.resize(n);
-  for (int N = 1; N <= kMaxN; ++N) {
+  for (int N = 2; N <= kMaxN; ++N) {
     // Linearized initial betas from the products that involve beta_1 (and
     // for small N all products), as in the paper / OpenCV.
     Eigen::Matrix<double, kMaxN, 1> beta = Eigen::Matrix<double, kMaxN, 1>::Zero();
@@ -612,16 +779,9 @@ bool EPnPWithControlPoints(const std::vector<Eigen::Vector3d>& rays,
         }
       }
       Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kProducts, 1> prod(num_cols);
-      if (N == 1) {
-        // One unknown: closed-form least squares (the common exact-data path).
-        const double denom = L.col(0).squaredNorm();
-        if (!(denom > 0)) continue;
-        prod(0) = L.col(0).dot(rho) / denom;
-      } else {
-        Eigen::Matrix<double, kPairs, Eigen::Dynamic, 0, kPairs, kProducts> Lsub(kPairs, num_cols);
-        for (int c = 0; c < num_cols; ++c) Lsub.col(c) = L.col(cols[c]);
-        prod = Lsub.colPivHouseholderQr().solve(rho);
-      }
+      Eigen::Matrix<double, kPairs, Eigen::Dynamic, 0, kPairs, kProducts> Lsub(kPairs, num_cols);
+      for (int c = 0; c < num_cols; ++c) Lsub.col(c) = L.col(cols[c]);
+      prod = Lsub.colPivHouseholderQr().solve(rho_vec);
       if (!AllFinite(prod)) continue;
       // prod[0] = beta1^2 and prod[k] = beta1 beta_{k+1} for k < N (both when
       // only the beta_1 products are used and when all are, in that order).
@@ -637,7 +797,7 @@ bool EPnPWithControlPoints(const std::vector<Eigen::Vector3d>& rays,
       Eigen::Matrix<double, kMaxN, 1> Jtr = Eigen::Matrix<double, kMaxN, 1>::Zero();
       for (int pair = 0; pair < kPairs; ++pair) {
         const Eigen::Vector3d diff = dv[pair] * beta;
-        const double r = diff.squaredNorm() - rho(pair);
+        const double r = diff.squaredNorm() - rho[pair];
         Eigen::Matrix<double, kMaxN, 1> J = Eigen::Matrix<double, kMaxN, 1>::Zero();
         for (int k = 0; k < N; ++k) J(k) = 2 * diff.dot(dv[pair].col(k));
         JtJ += J * J.transpose();
@@ -649,28 +809,11 @@ bool EPnPWithControlPoints(const std::vector<Eigen::Vector3d>& rays,
       beta += step;
       if (step.norm() < 1e-13 * beta.norm()) break;
     }
-    // Camera-frame control points and points.
     const Eigen::Matrix<double, kU, 1> cc = V.leftCols(N) * beta.head(N);
-    double side = 0;
-    for (size_t i = 0; i < n; ++i) {
-      Xc[i].setZero();
-      for (int j = 0; j < K; ++j) Xc[i] += alphas[i](j) * cc.template segment<3>(3 * j);
-      side += residuals.d[i].dot(Xc[i]);
-    }
-    if (side < 0) {
-      for (auto& p : Xc) p = -p;
-    }
-    Rigid3d candidate;
-    if (!RigidFromPoints(X, Xc.data(), &candidate)) continue;
-    const double cost = residuals.Cost(X, candidate);
-    if (cost < best_cost) {
-      best_cost = cost;
-      *cam_from_world = candidate;
-      found = true;
-    }
-    // An exact fit (noise-free data, 1-dimensional kernel) cannot improve.
+    try_control_points(cc.data());
     if (best_cost < 1e-24 * n) break;
   }
+  *cost = best_cost;
   return found;
 }
 
@@ -682,17 +825,31 @@ int EPnP(const std::vector<Eigen::Vector3d>& rays_in_cam,
   cams_from_world->clear();
   const size_t n = points3D_in_world.size();
   if (n < 4 || rays_in_cam.size() != n) return 0;
-  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  double sum[3] = {0, 0, 0};
   for (size_t i = 0; i < n; ++i) {
-    if (!AllFinite(points3D_in_world[i]) || !AllFinite(rays_in_cam[i]) ||
-        !(rays_in_cam[i].squaredNorm() > 0)) {
+    const Eigen::Vector3d& X = points3D_in_world[i];
+    const Eigen::Vector3d& x = rays_in_cam[i];
+    // (v - v == 0) is false for infinities and NaNs.
+    if (!(X(0) - X(0) == 0 && X(1) - X(1) == 0 && X(2) - X(2) == 0 && x(0) - x(0) == 0 &&
+          x(1) - x(1) == 0 && x(2) - x(2) == 0) ||
+        !(x(0) * x(0) + x(1) * x(1) + x(2) * x(2) > 0)) {
       return 0;
     }
-    centroid += points3D_in_world[i];
+    for (int u = 0; u < 3; ++u) sum[u] += X(u);
   }
-  centroid /= n;
-  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-  for (const auto& X : points3D_in_world) cov += (X - centroid) * (X - centroid).transpose();
+  const Eigen::Vector3d centroid(sum[0] / n, sum[1] / n, sum[2] / n);
+  double c00 = 0, c01 = 0, c02 = 0, c11 = 0, c12 = 0, c22 = 0;
+  for (const auto& X : points3D_in_world) {
+    const double x0 = X(0) - centroid(0), x1 = X(1) - centroid(1), x2 = X(2) - centroid(2);
+    c00 += x0 * x0;
+    c01 += x0 * x1;
+    c02 += x0 * x2;
+    c11 += x1 * x1;
+    c12 += x1 * x2;
+    c22 += x2 * x2;
+  }
+  Eigen::Matrix3d cov;
+  cov << c00, c01, c02, c01, c11, c12, c02, c12, c22;
   cov /= n;
   // Closed-form 3x3 eigen-decomposition: the principal axes only need to be
   // a well-conditioned basis, not accurate eigenvectors.
@@ -707,17 +864,17 @@ int EPnP(const std::vector<Eigen::Vector3d>& rays_in_cam,
   const bool planar = extents(2) < 1e-4 * extents(0);
   const RayResiduals residuals(rays_in_cam);
   Rigid3d cam_from_world;
-  bool ok = planar ? EPnPWithControlPoints<3>(rays_in_cam, points3D_in_world, centroid, axes,
-                                                   extents, residuals, &cam_from_world)
-                         : EPnPWithControlPoints<4>(rays_in_cam, points3D_in_world, centroid, axes,
-                                                   extents, residuals, &cam_from_world);
+  double best_cost = std::numeric_limits<double>::infinity();
+  bool ok = planar ? EPnPWithControlPoints<3>(points3D_in_world, centroid, axes, extents, residuals,
+                                              &cam_from_world, &best_cost)
+                   : EPnPWithControlPoints<4>(points3D_in_world, centroid, axes, extents, residuals,
+                                              &cam_from_world, &best_cost);
+  if (!ok) best_cost = std::numeric_limits<double>::infinity();
   // With 4 or 5 general points the EPnP kernel has dimension 4 or 2 and the
   // linearized betas are only approximations; Gauss-Newton from them can
   // settle in a wrong basin. The P3P solutions of the first three points,
   // scored on all points, are exact candidates there (a deviation from the
   // paper that makes the minimal-ish cases exact on exact data).
-  double best_cost = ok ? residuals.Cost(points3D_in_world, cam_from_world)
-                        : std::numeric_limits<double>::infinity();
   if (!planar && n < 6) {
     thread_local std::vector<Rigid3d> p3p;
     P3P({rays_in_cam[0], rays_in_cam[1], rays_in_cam[2]},
@@ -732,7 +889,7 @@ int EPnP(const std::vector<Eigen::Vector3d>& rays_in_cam,
     }
   }
   if (!ok) return 0;
-  residuals.Refine(points3D_in_world, &cam_from_world, 5);
+  residuals.Refine(points3D_in_world, best_cost, &cam_from_world, 5);
   if (!cam_from_world.AllFinite()) return 0;
   cams_from_world->push_back(cam_from_world);
   return 1;
