@@ -107,6 +107,12 @@ struct Sturm {
   double p[kMaxDeg + 2][kMaxDeg + 1];  // p[k] has degree deg[k], p[k][i] * z^i
   int deg[kMaxDeg + 2];
   int num = 0;
+  // In the generic case every remainder has degree one less than its
+  // divisor and p[k - 1] = (qa[k] z + qb[k]) p[k] - scale[k] p[k + 1]: the
+  // sequence is evaluated by this three-term recurrence (4 flops per element
+  // instead of a Horner pass over each polynomial).
+  bool recurrence = false;
+  double qa[kMaxDeg + 1], qb[kMaxDeg + 1], scale[kMaxDeg + 1];
 };
 
 inline double EvalDyn(const double* p, int d, double z) {
@@ -118,12 +124,27 @@ inline double EvalDyn(const double* p, int d, double z) {
 inline int SignChanges(const Sturm& s, double z) {
   int changes = 0;
   double last = 0;
-  for (int k = 0; k < s.num; ++k) {
-    const double v = EvalDyn(s.p[k], s.deg[k], z);
-    if (v == 0) continue;
+  auto count = [&](double v) {
+    if (v == 0) return;
     if (last != 0 && ((v > 0) != (last > 0))) ++changes;
     last = v;
+  };
+  if (s.recurrence) {
+    // From the constant end up (stable, like Clenshaw's recurrence):
+    // p[k - 1] = (qa[k] z + qb[k]) p[k] - scale[k] p[k + 1].
+    const int n = s.num - 1;
+    double next = s.p[n][0], cur = s.p[n - 1][1] * z + s.p[n - 1][0];
+    count(next);
+    count(cur);
+    for (int k = n - 1; k >= 1; --k) {
+      const double prev = (s.qa[k] * z + s.qb[k]) * cur - s.scale[k] * next;
+      count(prev);
+      next = cur;
+      cur = prev;
+    }
+    return changes;
   }
+  for (int k = 0; k < s.num; ++k) count(EvalDyn(s.p[k], s.deg[k], z));
   return changes;
 }
 
@@ -134,15 +155,19 @@ inline void BuildSturm(const double* c, int d, Sturm* s) {
   for (int i = 1; i <= d; ++i) s->p[1][i - 1] = i * c[i];
   s->deg[1] = d - 1;
   s->num = 2;
+  bool recurrence = true;
   while (s->deg[s->num - 1] > 0) {
     const double* a = s->p[s->num - 2];
     const double* b = s->p[s->num - 1];
     const int da = s->deg[s->num - 2], db = s->deg[s->num - 1];
     double r[kMaxDeg + 1];
     for (int i = 0; i <= da; ++i) r[i] = a[i];
-    // Polynomial remainder of a / b.
+    // Polynomial remainder of a / b; the quotient's coefficients are kept
+    // for the recurrence when it is linear.
+    double quotient[2] = {0, 0};
     for (int k = da; k >= db; --k) {
       const double q = r[k] / b[db];
+      if (k - db < 2) quotient[k - db] = q;
       for (int i = 0; i <= db; ++i) r[k - db + i] -= q * b[i];
       r[k] = 0;
     }
@@ -157,9 +182,15 @@ inline void BuildSturm(const double* c, int d, Sturm* s) {
     // Negated remainder, scaled to unit max coefficient (scaling by a
     // positive number keeps the sign pattern).
     for (int i = 0; i <= dr; ++i) out[i] = -r[i] / scale;
+    if (da != db + 1 || dr != db - 1) recurrence = false;
+    const int k = s->num - 1;
+    s->qa[k] = quotient[1];
+    s->qb[k] = quotient[0];
+    s->scale[k] = scale;
     s->deg[s->num] = dr;
     ++s->num;
   }
+  s->recurrence = recurrence && s->deg[s->num - 1] == 0;
 }
 
 // A root of p in (lo, hi) where flo = p(lo) and fhi = p(hi) differ in sign:
