@@ -56,15 +56,20 @@ using Lin = std::array<double, 4>;
 using Quad = std::array<double, 10>;
 using Cubic = std::array<double, 20>;
 
+// Fully unrolled, the table lookups fold to constant offsets.
 inline void AddLinLin(const Lin& a, const Lin& b, double scale, Quad* out) {
+#pragma GCC unroll 4
   for (int i = 0; i < 4; ++i) {
     const double ai = scale * a[i];
+#pragma GCC unroll 4
     for (int j = 0; j < 4; ++j) (*out)[kTables.lin_lin[i][j]] += ai * b[j];
   }
 }
 inline void AddQuadLin(const Quad& a, const Lin& b, double scale, Cubic* out) {
+#pragma GCC unroll 10
   for (int i = 0; i < 10; ++i) {
     const double ai = scale * a[i];
+#pragma GCC unroll 4
     for (int j = 0; j < 4; ++j) (*out)[kTables.quad_lin[i][j]] += ai * b[j];
   }
 }
@@ -343,20 +348,15 @@ inline void Evaluate(const double (&G)[10][10], double x, double y, double z, Re
   out->mono_norm2 = m2;
 }
 
-// |A m(x, y, z)| / (|A| |m|) for the 10x20 row-major constraint matrix.
-inline double RelativeResidual(const double* A, double a_norm, double x, double y, double z) {
-  const double x2 = x * x, y2 = y * y, z2 = z * z, xy = x * y, xz = x * z, yz = y * z;
-  const double m[20] = {x2 * x, y2 * y, x2 * y, x * y2, x2 * z, x2,     y2 * z, y2, xy * z, xy,
-                        xz * z, xz,     x,      yz * z, yz,     y,      z2 * z, z2, z,      1.0};
-  double m2 = 0;
-  for (double v : m) m2 += v * v;
-  double cost = 0;
-  for (int r = 0; r < 10; ++r) {
-    double s = 0;
-    for (int k = 0; k < 20; ++k) s += A[20 * r + k] * m[k];
-    cost += s * s;
-  }
-  return std::sqrt(cost / m2) / a_norm;
+// The ten cubic constraints at E itself, det(E) and
+// 2 E E^T E - tr(E E^T) E, relative to |E|^3 (scale-free).
+inline double EssentialResidual(const Eigen::Matrix3d& E) {
+  const Eigen::Matrix3d EEt = E * E.transpose();
+  const double trace = EEt.trace();
+  const Eigen::Matrix3d C = 2 * EEt * E - trace * E;
+  const double det = E.determinant();
+  const double norm2 = E.squaredNorm();
+  return std::sqrt((C.squaredNorm() + det * det) / (norm2 * norm2 * norm2));
 }
 
 inline double PolishRoot(const double (&G)[10][10], double g_norm, double* x, double* y, double* z) {
@@ -423,7 +423,7 @@ inline void Monomials(const Eigen::Vector3d& p, Eigen::Matrix<double, 20, 1>* m,
 // Gauss-Newton on the original ten cubic constraints A m(x, y, z) = 0, for
 // the roots whose reduced form was not accurate enough (see the caller).
 // Returns the final residual relative to |A| |m| (scale-free).
-inline double PolishRootFull(const Eigen::Matrix<double, 10, 20, Eigen::RowMajor>& A, Eigen::Vector3d* xyz) {
+inline double PolishRootFull(const Eigen::Matrix<double, 10, 20>& A, Eigen::Vector3d* xyz) {
   Eigen::Matrix<double, 20, 1> m;
   Eigen::Matrix<double, 20, 3> dm;
   Monomials(*xyz, &m, &dm);
@@ -489,7 +489,7 @@ int EssentialMatrix5Point(const std::vector<Eigen::Vector3d>& rays1,
   Quad trace{};
   for (int k = 0; k < 10; ++k) trace[k] = EEt[0][0][k] + EEt[1][1][k] + EEt[2][2][k];
 
-  Eigen::Matrix<double, 10, 20, Eigen::RowMajor> A;
+  Eigen::Matrix<double, 10, 20> A;
   // Row 0: det(E) by cofactor expansion along the first row.
   {
     Cubic det{};
@@ -504,49 +504,58 @@ int EssentialMatrix5Point(const std::vector<Eigen::Vector3d>& rays1,
     }
     for (int k = 0; k < 20; ++k) A(0, k) = det[k];
   }
-  // Rows 1..9: 2 E E^T E - tr(E E^T) E = 0.
+  // Rows 1..9: 2 E E^T E - tr(E E^T) E = (2 E E^T - tr(E E^T) I) E = 0.
   for (int i = 0; i < 3; ++i) {
+    Quad Q[3];
+    for (int k = 0; k < 3; ++k) {
+      for (int c = 0; c < 10; ++c) Q[k][c] = 2 * EEt[i][k][c] - (k == i ? trace[c] : 0.0);
+    }
     for (int j = 0; j < 3; ++j) {
       Cubic c{};
-      for (int k = 0; k < 3; ++k) AddQuadLin(EEt[i][k], E[k][j], 2.0, &c);
-      AddQuadLin(trace, E[i][j], -1.0, &c);
+      for (int k = 0; k < 3; ++k) AddQuadLin(Q[k], E[k][j], 1.0, &c);
       for (int k = 0; k < 20; ++k) A(1 + 3 * i + j, k) = c[k];
     }
   }
 
   // Gauss-Jordan with partial pivoting to [I | G] (hand-written: Eigen's LU
   // solve with 10 right-hand sides goes through its blocked GEMM paths and
-  // cost a quarter of the solver).
-  double G[10][10];
+  // cost a quarter of the solver). Both blocks are updated in whole aligned
+  // rows of 10, which vectorize: the left block's entries at and left of
+  // the pivot column are not kept (they are never read again).
+  alignas(16) double G[10][10];
   {
-    double M[10][20];
+    alignas(16) double L[10][10];
     for (int r = 0; r < 10; ++r) {
-      for (int c = 0; c < 20; ++c) M[r][c] = A(r, c);
+      for (int c = 0; c < 10; ++c) {
+        L[r][c] = A(r, c);
+        G[r][c] = A(r, 10 + c);
+      }
     }
     const double scale = A.leftCols<10>().cwiseAbs().maxCoeff();
     if (!(scale > 0) || !std::isfinite(scale)) return 0;
     for (int c = 0; c < 10; ++c) {
       int pivot = c;
       for (int r = c + 1; r < 10; ++r) {
-        if (std::abs(M[r][c]) > std::abs(M[pivot][c])) pivot = r;
+        if (std::abs(L[r][c]) > std::abs(L[pivot][c])) pivot = r;
       }
-      if (!(std::abs(M[pivot][c]) > 1e-13 * scale)) return 0;
+      if (!(std::abs(L[pivot][c]) > 1e-13 * scale)) return 0;
       if (pivot != c) {
-        for (int k = c; k < 20; ++k) std::swap(M[c][k], M[pivot][k]);
+        for (int k = c; k < 10; ++k) std::swap(L[c][k], L[pivot][k]);
+        for (int k = 0; k < 10; ++k) std::swap(G[c][k], G[pivot][k]);
       }
-      const double inv = 1.0 / M[c][c];
-      for (int k = c + 1; k < 20; ++k) M[c][k] *= inv;
-      M[c][c] = 1.0;
+      const double inv = 1.0 / L[c][c];
+      for (int k = 0; k < 10; ++k) {
+        L[c][k] *= inv;
+        G[c][k] *= inv;
+      }
       for (int r = 0; r < 10; ++r) {
         if (r == c) continue;
-        const double f = M[r][c];
-        if (f == 0) continue;
-        for (int k = c + 1; k < 20; ++k) M[r][k] -= f * M[c][k];
-        M[r][c] = 0.0;
+        const double f = L[r][c];
+        for (int k = 0; k < 10; ++k) {
+          L[r][k] -= f * L[c][k];
+          G[r][k] -= f * G[c][k];
+        }
       }
-    }
-    for (int r = 0; r < 10; ++r) {
-      for (int c = 0; c < 10; ++c) G[r][c] = M[r][10 + c];
     }
   }
 
@@ -574,7 +583,6 @@ int EssentialMatrix5Point(const std::vector<Eigen::Vector3d>& rays1,
     for (int c = 0; c < 10; ++c) g_norm2 += G[r][c] * G[r][c];
   }
   const double g_norm = std::sqrt(g_norm2);
-  const double a_norm = A.norm();
 
   double roots[kMaxDeg];
   const int num_roots = RealRoots(det.data(), 10, roots);
@@ -595,19 +603,24 @@ int EssentialMatrix5Point(const std::vector<Eigen::Vector3d>& rays1,
     if (!(std::abs(v(2)) > 1e-12 * v.norm())) continue;
     double x = v(0) / v(2), y = v(1) / v(2), zp = z;
     // Polish on the reduced constraints [I G] (cheap). When the Gauss-Jordan
-    // step was ill-conditioned G itself is off and the root does not satisfy
-    // the original ten constraints A m = 0 to rounding level (about 1% of
-    // roots): those are polished on A. Spurious roots (from an
-    // ill-conditioned B(z) or Sturm clusters) do not satisfy A m = 0 even
-    // then; true ones do to ~1e-14.
+    // step was ill-conditioned G itself is off and E does not satisfy the
+    // essential constraints to rounding level (relative 1e-13; about 2% of
+    // roots): those are polished on the original constraints A m = 0.
+    // Spurious roots (from an ill-conditioned B(z) or Sturm clusters) do not
+    // satisfy A m = 0 even then; true ones do to ~1e-14.
     PolishRoot(G, g_norm, &x, &y, &zp);
-    Eigen::Vector3d xyz(x, y, zp);
-    if (!(RelativeResidual(A.data(), a_norm, x, y, zp) < 1e-13) && PolishRootFull(A, &xyz) > 1e-9) {
-      continue;
-    }
-    const Eigen::Matrix<double, 9, 1> e = basis * Eigen::Vector4d(xyz(0), xyz(1), xyz(2), 1.0);
     Eigen::Matrix3d Em;
-    Em << e(0), e(1), e(2), e(3), e(4), e(5), e(6), e(7), e(8);
+    auto essential = [&](double ex, double ey, double ez) {
+      for (int i = 0; i < 9; ++i) {
+        Em(i / 3, i % 3) = basis(i, 0) * ex + basis(i, 1) * ey + basis(i, 2) * ez + basis(i, 3);
+      }
+    };
+    essential(x, y, zp);
+    if (!(EssentialResidual(Em) < 1e-13)) {
+      Eigen::Vector3d xyz(x, y, zp);
+      if (PolishRootFull(A, &xyz) > 1e-9) continue;
+      essential(xyz(0), xyz(1), xyz(2));
+    }
     const double norm = Em.norm();
     if (!(norm > 0) || !std::isfinite(norm)) continue;
     Es->push_back(Em * (std::sqrt(2.0) / norm));
