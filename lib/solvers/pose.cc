@@ -500,6 +500,23 @@ inline void CholeskySolveInPlace(const double (&chol)[kU][kU], const double (&in
   }
 }
 
+// v <- (L L^T)^-1 v for one vector: forward substitution as dot products and
+// back substitution as updates, both along contiguous rows of L.
+template <int kU>
+inline void CholeskySolveInPlace(const double (&chol)[kU][kU], const double (&inv_diag)[kU],
+                                 double (&v)[kU]) {
+  for (int r = 0; r < kU; ++r) {
+    double y = v[r];
+    for (int q = 0; q < r; ++q) y -= chol[r][q] * v[q];
+    v[r] = y * inv_diag[r];
+  }
+  for (int r = kU - 1; r >= 0; --r) {
+    const double y = v[r] * inv_diag[r];
+    v[r] = y;
+    for (int q = 0; q < r; ++q) v[q] -= chol[r][q] * y;
+  }
+}
+
 // EPnP with K control points (4 general, 3 planar): unknowns are the 3K
 // camera-frame control-point coordinates. On success, *cost is
 // residuals.Cost of *cam_from_world.
@@ -528,7 +545,7 @@ bool EPnPWithControlPoints(const std::vector<Eigen::Vector3d>& X, const Eigen::V
   thread_local std::vector<Eigen::Matrix<double, K, 1>> alphas;
   alphas.resize(n);
   double aat[kBlocks] = {};
-  double add[kBlocks][6] = {};
+  double add[6][kBlocks] = {};
   for (size_t i = 0; i < n; ++i) {
     const double dX0 = X[i](0) - centroid(0), dX1 = X[i](1) - centroid(1),
                  dX2 = X[i](2) - centroid(2);
@@ -542,13 +559,15 @@ bool EPnPWithControlPoints(const std::vector<Eigen::Vector3d>& X, const Eigen::V
     for (int j = 0; j < K; ++j) alphas[i](j) = a[j];
     const double d0 = residuals.d[i](0), d1 = residuals.d[i](1), d2 = residuals.d[i](2);
     const double dd[6] = {d0 * d0, d0 * d1, d0 * d2, d1 * d1, d1 * d2, d2 * d2};
+    double aa[kBlocks];
     int b = 0;
     for (int j = 0; j < K; ++j) {
-      for (int k = j; k < K; ++k, ++b) {
-        const double aa = a[j] * a[k];
-        aat[b] += aa;
-        for (int e = 0; e < 6; ++e) add[b][e] += aa * dd[e];
-      }
+      for (int k = j; k < K; ++k, ++b) aa[b] = a[j] * a[k];
+    }
+    // Contiguous block index innermost: the loops vectorize.
+    for (int b = 0; b < kBlocks; ++b) aat[b] += aa[b];
+    for (int e = 0; e < 6; ++e) {
+      for (int b = 0; b < kBlocks; ++b) add[e][b] += dd[e] * aa[b];
     }
   }
   static constexpr int kSym[3][3] = {{0, 1, 2}, {1, 3, 4}, {2, 4, 5}};
@@ -560,7 +579,7 @@ bool EPnPWithControlPoints(const std::vector<Eigen::Vector3d>& X, const Eigen::V
       for (int k = j; k < K; ++k, ++b) {
         for (int u = 0; u < 3; ++u) {
           for (int v = 0; v < 3; ++v) {
-            const double value = (u == v ? aat[b] : 0.0) - add[b][kSym[u][v]];
+            const double value = (u == v ? aat[b] : 0.0) - add[kSym[u][v]][b];
             MtM[3 * j + u][3 * k + v] = value;
             MtM[3 * k + v][3 * j + u] = value;
             sum += value;
@@ -613,16 +632,16 @@ bool EPnPWithControlPoints(const std::vector<Eigen::Vector3d>& X, const Eigen::V
   // needed.
   double v1[kIterations][kU][1];
   {
-    double v[kU][1];
-    for (int r = 0; r < kU; ++r) v[r][0] = kStart(r, 0);
+    double v[kU];
+    for (int r = 0; r < kU; ++r) v[r] = kStart(r, 0);
     for (int it = 0; it < kIterations; ++it) {
-      CholeskySolveInPlace<kU, 1>(chol, inv_diag, v);
+      CholeskySolveInPlace<kU>(chol, inv_diag, v);
       double norm2 = 0;
-      for (int r = 0; r < kU; ++r) norm2 += v[r][0] * v[r][0];
+      for (int r = 0; r < kU; ++r) norm2 += v[r] * v[r];
       const double norm = std::sqrt(norm2);
       if (!(norm > 0) || !std::isfinite(norm)) return false;
       const double inv = 1.0 / norm;
-      for (int r = 0; r < kU; ++r) v1[it][r][0] = v[r][0] *= inv;
+      for (int r = 0; r < kU; ++r) v1[it][r][0] = v[r] *= inv;
     }
   }
 
