@@ -126,30 +126,38 @@ inline double EvalDyn(const double* p, int d, double z) {
   return v;
 }
 
+// Number of sign changes in the sequence at z, zeros skipped.
 inline int SignChanges(const Sturm& s, double z) {
-  int changes = 0;
-  double last = 0;
-  auto count = [&](double v) {
-    if (v == 0) return;
-    if (last != 0 && ((v > 0) != (last > 0))) ++changes;
-    last = v;
-  };
   if (s.recurrence) {
     // From the constant end up (stable, like Clenshaw's recurrence):
-    // p[k - 1] = (qa[k] z + qb[k]) p[k] - scale[k] p[k + 1].
+    // p[k - 1] = (qa[k] z + qb[k]) p[k] - scale[k] p[k + 1]. Branch-free
+    // count (the signs are unpredictable): an interior zero has neighbours
+    // of exactly opposite signs (p[k - 1] = -scale[k] p[k + 1] there), which
+    // is one change once the zero is skipped; a zero p[0] (z is a root) is
+    // skipped by the pairwise test alone.
     const int n = s.num - 1;
     double next = s.p[n][0], cur = s.p[n - 1][1] * z + s.p[n - 1][0];
-    count(next);
-    count(cur);
+    auto sign = [](double v) { return static_cast<int>(v > 0) - static_cast<int>(v < 0); };
+    int s_next = sign(next), s_cur = sign(cur);
+    int changes = (s_next * s_cur < 0) + (n - 1 >= 1 ? (s_cur == 0) : 0);
     for (int k = n - 1; k >= 1; --k) {
       const double prev = (s.qa[k] * z + s.qb[k]) * cur - s.scale[k] * next;
-      count(prev);
+      const int s_prev = sign(prev);
+      changes += (s_prev * s_cur < 0) + (k - 1 >= 1 ? (s_prev == 0) : 0);
       next = cur;
       cur = prev;
+      s_cur = s_prev;
     }
     return changes;
   }
-  for (int k = 0; k < s.num; ++k) count(EvalDyn(s.p[k], s.deg[k], z));
+  int changes = 0;
+  double last = 0;
+  for (int k = 0; k < s.num; ++k) {
+    const double v = EvalDyn(s.p[k], s.deg[k], z);
+    if (v == 0) continue;
+    if (last != 0 && ((v > 0) != (last > 0))) ++changes;
+    last = v;
+  }
   return changes;
 }
 
@@ -276,11 +284,20 @@ int RealRoots(const double* c_in, int d, double* roots) {
   for (int i = 0; i <= d; ++i, power *= scale) c[i] = c_in[i] * power;
   const double lead = c[d];
   for (int i = 0; i <= d; ++i) c[i] /= lead;
-  // Cauchy bound on the magnitude of the roots.
-  double bound = 0;
-  for (int i = 0; i < d; ++i) bound = std::max(bound, std::abs(c[i]));
-  bound += 1.0;
-  if (!std::isfinite(bound)) return 0;
+  // Bound on the magnitude of the roots: the smallest power of two above
+  // the positive root of z^d - sum |c_i| z^i (Cauchy). Balanced, the roots'
+  // magnitudes multiply to 1, so the search starts at 1; this is typically
+  // 2-8 where 1 + max |c_i| is 2^7 (the bisection depth drops accordingly).
+  double bound = 1.0, bound_d = 1.0;  // bound^d
+  const double step_d = std::ldexp(1.0, d);
+  while (std::isfinite(bound_d)) {
+    double sum = std::abs(c[d - 1]);
+    for (int i = d - 2; i >= 0; --i) sum = sum * bound + std::abs(c[i]);
+    if (sum < bound_d) break;
+    bound *= 2;
+    bound_d *= step_d;
+  }
+  if (!std::isfinite(bound_d)) return 0;
   Sturm s;
   BuildSturm(c, d, &s);
   int num_roots = 0;
