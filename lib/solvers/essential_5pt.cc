@@ -619,13 +619,15 @@ int EssentialMatrix5Point(const std::vector<Eigen::Vector3d>& rays1,
     if (c12.squaredNorm() > v.squaredNorm()) v = c12;
     if (!(std::abs(v(2)) > 1e-12 * v.norm())) continue;
     double x = v(0) / v(2), y = v(1) / v(2), zp = z;
-    // Polish on the reduced constraints [I G] (cheap). When the Gauss-Jordan
-    // step was ill-conditioned G itself is off and E does not satisfy the
-    // essential constraints to rounding level (relative 1e-13; about 2% of
-    // roots): those are polished on the original constraints A m = 0.
-    // Spurious roots (from an ill-conditioned B(z) or Sturm clusters) do not
-    // satisfy A m = 0 even then; true ones do to ~1e-14.
-    PolishRoot(G, g_norm, &x, &y, &zp);
+    // E must satisfy the essential constraints to rounding level (relative
+    // 1e-13); 79% of the roots do so straight from B(z). The others are
+    // polished on the reduced constraints [I G] (cheap), and when the
+    // Gauss-Jordan step was ill-conditioned G itself is off and that is
+    // not enough (2% of roots): those are polished on the original
+    // constraints A m = 0. Spurious roots (from an ill-conditioned B(z) or
+    // Sturm clusters) do not satisfy A m = 0 even then; true ones do to
+    // ~1e-14.
+    constexpr double kTolerance = 1e-13;
     Eigen::Matrix3d Em;
     auto essential = [&](double ex, double ey, double ez) {
       for (int i = 0; i < 9; ++i) {
@@ -633,10 +635,14 @@ int EssentialMatrix5Point(const std::vector<Eigen::Vector3d>& rays1,
       }
     };
     essential(x, y, zp);
-    if (!(EssentialResidual(Em) < 1e-13)) {
-      Eigen::Vector3d xyz(x, y, zp);
-      if (PolishRootFull(A, &xyz) > 1e-9) continue;
-      essential(xyz(0), xyz(1), xyz(2));
+    if (!(EssentialResidual(Em) < kTolerance)) {
+      PolishRoot(G, g_norm, &x, &y, &zp);
+      essential(x, y, zp);
+      if (!(EssentialResidual(Em) < kTolerance)) {
+        Eigen::Vector3d xyz(x, y, zp);
+        if (PolishRootFull(A, &xyz) > 1e-9) continue;
+        essential(xyz(0), xyz(1), xyz(2));
+      }
     }
     const double norm = Em.norm();
     if (!(norm > 0) || !std::isfinite(norm)) continue;
