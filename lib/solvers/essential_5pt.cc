@@ -65,13 +65,26 @@ inline void AddLinLin(const Lin& a, const Lin& b, double scale, Quad* out) {
     for (int j = 0; j < 4; ++j) (*out)[kTables.lin_lin[i][j]] += ai * b[j];
   }
 }
-inline void AddQuadLin(const Quad& a, const Lin& b, double scale, Cubic* out) {
+// sum_k q[k] (x) l[k] for K quadratic-linear pairs: the products are
+// grouped by the linear monomial j first, r_j = sum_k l[k][j] q[k] (ten
+// coefficients at a time, which vectorizes), and each r_j times its
+// monomial is then only an index shift into the cubic.
+template <int K>
+inline Cubic SumQuadLin(const Quad (&q)[K], const Lin (&l)[K], const double (&scale)[K]) {
+  alignas(16) double r[4][10] = {};
+  for (int j = 0; j < 4; ++j) {
+    for (int k = 0; k < K; ++k) {
+      const double w = scale[k] * l[k][j];
+      for (int i = 0; i < 10; ++i) r[j][i] += w * q[k][i];
+    }
+  }
+  Cubic out{};
 #pragma GCC unroll 10
   for (int i = 0; i < 10; ++i) {
-    const double ai = scale * a[i];
 #pragma GCC unroll 4
-    for (int j = 0; j < 4; ++j) (*out)[kTables.quad_lin[i][j]] += ai * b[j];
+    for (int j = 0; j < 4; ++j) out[kTables.quad_lin[i][j]] += r[j][i];
   }
+  return out;
 }
 
 // Polynomials in z, coefficient k multiplies z^k.
@@ -509,16 +522,14 @@ int EssentialMatrix5Point(const std::vector<Eigen::Vector3d>& rays1,
   Eigen::Matrix<double, 10, 20> A;
   // Row 0: det(E) by cofactor expansion along the first row.
   {
-    Cubic det{};
-    Quad minor;
+    Quad minor[3];
     const int c1[3] = {1, 0, 0}, c2[3] = {2, 2, 1};
-    const double sign[3] = {1, -1, 1};
     for (int j = 0; j < 3; ++j) {
-      minor.fill(0);
-      AddLinLin(E[1][c1[j]], E[2][c2[j]], 1.0, &minor);
-      AddLinLin(E[1][c2[j]], E[2][c1[j]], -1.0, &minor);
-      AddQuadLin(minor, E[0][j], sign[j], &det);
+      minor[j].fill(0);
+      AddLinLin(E[1][c1[j]], E[2][c2[j]], 1.0, &minor[j]);
+      AddLinLin(E[1][c2[j]], E[2][c1[j]], -1.0, &minor[j]);
     }
+    const Cubic det = SumQuadLin<3>(minor, E[0], {1.0, -1.0, 1.0});
     for (int k = 0; k < 20; ++k) A(0, k) = det[k];
   }
   // Rows 1..9: 2 E E^T E - tr(E E^T) E = (2 E E^T - tr(E E^T) I) E = 0.
@@ -528,8 +539,8 @@ int EssentialMatrix5Point(const std::vector<Eigen::Vector3d>& rays1,
       for (int c = 0; c < 10; ++c) Q[k][c] = 2 * EEt[i][k][c] - (k == i ? trace[c] : 0.0);
     }
     for (int j = 0; j < 3; ++j) {
-      Cubic c{};
-      for (int k = 0; k < 3; ++k) AddQuadLin(Q[k], E[k][j], 1.0, &c);
+      const Lin column[3] = {E[0][j], E[1][j], E[2][j]};
+      const Cubic c = SumQuadLin<3>(Q, column, {1.0, 1.0, 1.0});
       for (int k = 0; k < 20; ++k) A(1 + 3 * i + j, k) = c[k];
     }
   }
