@@ -501,18 +501,24 @@ inline void CholeskySolveInPlace(const double (&chol)[kU][kU], const double (&in
 }
 
 // v <- (L L^T)^-1 v for one vector: forward substitution as dot products and
-// back substitution as updates, both along contiguous rows of L.
+// back substitution as updates, both along contiguous rows of L. Fully
+// unrolled (the pragmas; bounds are constant once the outer loop is): the
+// short variable-length loops cost 6 instructions per multiply-add.
 template <int kU>
 inline void CholeskySolveInPlace(const double (&chol)[kU][kU], const double (&inv_diag)[kU],
                                  double (&v)[kU]) {
+#pragma GCC unroll 16
   for (int r = 0; r < kU; ++r) {
     double y = v[r];
+#pragma GCC unroll 16
     for (int q = 0; q < r; ++q) y -= chol[r][q] * v[q];
     v[r] = y * inv_diag[r];
   }
+#pragma GCC unroll 16
   for (int r = kU - 1; r >= 0; --r) {
     const double y = v[r] * inv_diag[r];
     v[r] = y;
+#pragma GCC unroll 16
     for (int q = 0; q < r; ++q) v[q] -= chol[r][q] * y;
   }
 }
@@ -601,17 +607,22 @@ bool EPnPWithControlPoints(const std::vector<Eigen::Vector3d>& X, const Eigen::V
   for (int u = 0; u < kU; ++u) trace += MtM[u][u];
   const double shift = 1e-12 * trace;
   // Cholesky L L^T of MtM + shift I, hand-written (Eigen's solve with a
-  // matrix right-hand side takes its blocked GEMM/TRSM paths at this size).
+  // matrix right-hand side takes its blocked GEMM/TRSM paths at this size),
+  // fully unrolled like the solve below.
   double chol[kU][kU], inv_diag[kU];
+#pragma GCC unroll 16
   for (int c = 0; c < kU; ++c) {
     double d = MtM[c][c] + shift;
+#pragma GCC unroll 16
     for (int k = 0; k < c; ++k) d -= chol[c][k] * chol[c][k];
     if (!(d > 0)) return false;
     chol[c][c] = std::sqrt(d);
     const double inv = 1.0 / chol[c][c];
     inv_diag[c] = inv;
+#pragma GCC unroll 16
     for (int r = c + 1; r < kU; ++r) {
       double v = MtM[r][c];
+#pragma GCC unroll 16
       for (int k = 0; k < c; ++k) v -= chol[r][k] * chol[c][k];
       chol[r][c] = v * inv;
     }
