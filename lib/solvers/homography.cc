@@ -1,5 +1,6 @@
 #include "lib/solvers/homography.h"
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <Eigen/SVD>
 #include <cmath>
@@ -162,16 +163,19 @@ int DecomposeHomography(const Eigen::Matrix3d& H_in, std::vector<Rigid3d>* cam2_
   cam2_from_cam1->clear();
   normals->clear();
   if (!AllFinite(H_in)) return 0;
-  Eigen::JacobiSVD<Eigen::Matrix3d> svd0(H_in);
-  const Eigen::Vector3d s0 = svd0.singularValues();
-  if (!(s0(2) > 1e-12 * s0(0))) return 0;
-  Eigen::Matrix3d H = H_in / s0(1);
+  // Singular values and right singular vectors from the eigen-decomposition
+  // of H^T H (eigenvalues s_i^2, ascending): one symmetric 3x3 solve instead
+  // of a JacobiSVD (this and the rotations' SVDs were 4 SVDs per call).
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
+  eig.computeDirect(H_in.transpose() * H_in);
+  if (eig.info() != Eigen::Success) return 0;
+  const Eigen::Vector3d ev = eig.eigenvalues();
+  if (!(ev(0) > 1e-14 * ev(2))) return 0;  // s3 / s1 > 1e-7
+  // Scaled so that the middle singular value is 1, with det H > 0.
+  const double scale = 1.0 / std::sqrt(ev(1));
+  Eigen::Matrix3d H = H_in * scale;
   if (H.determinant() < 0) H = -H;
-  Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullV);
-  const Eigen::Vector3d s = svd.singularValues();
-  Eigen::Matrix3d V = svd.matrixV();
-  if (V.determinant() < 0) V = -V;
-  const double s1_sq = s(0) * s(0), s3_sq = s(2) * s(2);
+  const double s1_sq = ev(2) * scale * scale, s3_sq = ev(0) * scale * scale;
   if (s1_sq - s3_sq < 1e-12) {
     // H^T H = I: pure rotation, the plane is not observable.
     cam2_from_cam1->emplace_back(Eigen::Quaterniond(ProjectToRotation(H)).normalized(),
@@ -179,17 +183,23 @@ int DecomposeHomography(const Eigen::Matrix3d& H_in, std::vector<Rigid3d>* cam2_
     normals->push_back(Eigen::Vector3d::Zero());
     return 1;
   }
-  const Eigen::Vector3d v1 = V.col(0), v2 = V.col(1), v3 = V.col(2);
+  const Eigen::Matrix3d& V = eig.eigenvectors();
+  const Eigen::Vector3d v1 = V.col(2), v2 = V.col(1), v3 = V.col(0);
   const double a = std::sqrt(std::max(1.0 - s3_sq, 0.0)), b = std::sqrt(std::max(s1_sq - 1.0, 0.0));
   const double denom = std::sqrt(s1_sq - s3_sq);
   const Eigen::Vector3d u[2] = {(a * v1 + b * v3) / denom, (a * v1 - b * v3) / denom};
   for (int k = 0; k < 2; ++k) {
-    Eigen::Matrix3d U, W;
-    U << v2, u[k], v2.cross(u[k]);
-    const Eigen::Vector3d Hv2 = H * v2, Hu = H * u[k];
-    W << Hv2, Hu, Hv2.cross(Hu);
-    const Eigen::Matrix3d R = ProjectToRotation(W * U.transpose());
+    // v2 and u keep their length under H, so R maps the orthonormal frame
+    // U = [v2, u, v2 x u] to W = [H v2, H u, H v2 x H u]; W is
+    // re-orthonormalized (Gram-Schmidt) against rounding, R = W U^T.
     const Eigen::Vector3d n = v2.cross(u[k]).normalized();
+    Eigen::Matrix3d U, W;
+    U << v2, u[k], n;
+    const Eigen::Vector3d w1 = (H * v2).normalized();
+    const Eigen::Vector3d Hu = H * u[k];
+    const Eigen::Vector3d w2 = (Hu - w1.dot(Hu) * w1).normalized();
+    W << w1, w2, w1.cross(w2);
+    const Eigen::Matrix3d R = W * U.transpose();
     const Eigen::Vector3d t = (H - R) * n;
     const Eigen::Quaterniond q = Eigen::Quaterniond(R).normalized();
     if (!AllFinite(t) || !AllFinite(n)) continue;
