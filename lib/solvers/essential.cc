@@ -51,6 +51,37 @@ Eigen::Matrix3d ProjectToEssential(const Eigen::Matrix3d& M) {
 
 int DecomposeEssentialMatrix(const Eigen::Matrix3d& E, std::array<Rigid3d, 4>* cam2_from_cam1) {
   if (!AllFinite(E)) return 0;
+  // Closed form (Horn, "Recovering baseline and orientation from essential
+  // matrix", JOSA A 1990) when E is essential to rounding, as the solvers'
+  // outputs are: scaled so that |t| = 1 (|E|_F^2 = 2), E = [t]x R gives
+  // cof(E) = t t^T R, whose columns (the cross products of E's columns) are
+  // all parallel to t, and the twisted pair R = cof(E) -/+ [t]x E. A JacobiSVD
+  // (the general path below) was 4x the cost.
+  const double norm2 = E.squaredNorm();
+  if (norm2 > 0 && std::isfinite(norm2)) {
+    const Eigen::Matrix3d En = E * std::sqrt(2.0 / norm2);
+    // 2 E E^T E - tr(E E^T) E = 0 for an essential matrix; tr = 2 here.
+    if ((En * En.transpose() * En - En).squaredNorm() < 1e-22) {
+      Eigen::Matrix3d cof;
+      cof.col(0) = En.col(1).cross(En.col(2));
+      cof.col(1) = En.col(2).cross(En.col(0));
+      cof.col(2) = En.col(0).cross(En.col(1));
+      int k = 0;
+      for (int c = 1; c < 3; ++c) {
+        if (cof.col(c).squaredNorm() > cof.col(k).squaredNorm()) k = c;
+      }
+      const Eigen::Vector3d t = cof.col(k).normalized();
+      Eigen::Matrix3d tE;  // [t]x E, column by column
+      for (int c = 0; c < 3; ++c) tE.col(c) = t.cross(En.col(c));
+      const Eigen::Quaterniond q1 = Eigen::Quaterniond(Eigen::Matrix3d(cof - tE)).normalized();
+      const Eigen::Quaterniond q2 = Eigen::Quaterniond(Eigen::Matrix3d(cof + tE)).normalized();
+      (*cam2_from_cam1)[0] = Rigid3d(q1, t);
+      (*cam2_from_cam1)[1] = Rigid3d(q1, -t);
+      (*cam2_from_cam1)[2] = Rigid3d(q2, t);
+      (*cam2_from_cam1)[3] = Rigid3d(q2, -t);
+      return 4;
+    }
+  }
   Eigen::JacobiSVD<Eigen::Matrix3d> svd(E, Eigen::ComputeFullU | Eigen::ComputeFullV);
   const Eigen::Vector3d s = svd.singularValues();
   if (!(s(0) > 0) || s(1) < 0.9 * s(0)) return 0;

@@ -387,6 +387,30 @@ TEST(DecomposeEssentialMatrix, ContainsTruthAndMatchesOpenCV) {
   EXPECT_EQ(RelativePoseFromEssential(Eigen::Matrix3d::Zero(), {}, {}, &untouched, nullptr), 0);
 }
 
+// An exactly essential E takes the closed-form path; one perturbed off the
+// essential manifold (as a fitted E may be) takes the SVD path, which
+// decomposes the nearest essential matrix. Both give proper rotations, and
+// the same candidates where they overlap.
+TEST(DecomposeEssentialMatrix, NearlyEssentialInputUsesTheNearestEssentialMatrix) {
+  auto rng = test::TestRng();
+  std::array<Rigid3d, 4> exact, perturbed;
+  for (int i = 0; i < 500; ++i) {
+    const auto p = test::RandomTwoView(rng, 8);
+    const Eigen::Matrix3d E = TrueE(p);
+    ASSERT_EQ(DecomposeEssentialMatrix(E, &exact), 4);
+    const double level = (i % 2 == 0) ? 1e-9 : 1e-5;
+    const Eigen::Matrix3d noisy = E + level * E.norm() * Eigen::Matrix3d::Random();
+    ASSERT_EQ(DecomposeEssentialMatrix(noisy, &perturbed), 4);
+    for (int k = 0; k < 4; ++k) {
+      EXPECT_NEAR(perturbed[k].rotation.norm(), 1.0, 1e-12);
+      EXPECT_NEAR(perturbed[k].translation.norm(), 1.0, 1e-12);
+      double best = 1e9;
+      for (int j = 0; j < 4; ++j) best = std::min(best, test::PoseDistance(perturbed[k], exact[j]));
+      EXPECT_LT(best, 100 * level) << "instance " << i << " candidate " << k;
+    }
+  }
+}
+
 // Points on the plane n^T X = d in camera 1: H = R + t n^T / d.
 struct PlanarTwoView {
   Eigen::Matrix3d H;  // normalized
