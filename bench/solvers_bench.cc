@@ -14,10 +14,12 @@
 #include <vector>
 
 #include "lib/geometry/rotation.h"
+#include "lib/solvers/calibration.h"
 #include "lib/solvers/essential.h"
 #include "lib/solvers/fundamental.h"
 #include "lib/solvers/homography.h"
 #include "lib/solvers/pose.h"
+#include "lib/solvers/resection.h"
 #include "lib/solvers/triangulation.h"
 
 namespace mvg {
@@ -442,7 +444,12 @@ void BM_TriangulateOptimal_Ours(benchmark::State& state) {
 void BM_DecomposeE_Ours(benchmark::State& state) {
   const auto& data = TwoViews(5);
   std::array<Rigid3d, 4> poses;
-  Run(state, [&](int i) { return DecomposeEssentialMatrix(data[i].E, &poses); }, [&](int) { return true; });
+  Run(state, [&](int i) { return DecomposeEssentialMatrix(data[i].E, &poses); },
+      [&](int i) {
+        DecomposeEssentialMatrix(data[i].E, &poses);
+        for (const auto& p : poses) if (PoseDistance(p, data[i].cam2_from_cam1) < kFoundTolerance) return true;
+        return false;
+      });
 }
 void BM_DecomposeE_OpenCV(benchmark::State& state) {
   const auto& data = TwoViews(5);
@@ -453,7 +460,174 @@ void BM_DecomposeE_OpenCV(benchmark::State& state) {
     Es.push_back(E);
   }
   cv::Mat R1, R2, t;
-  Run(state, [&](int i) { cv::decomposeEssentialMat(Es[i], R1, R2, t); return 4; }, [&](int) { return true; });
+  Run(state, [&](int i) { cv::decomposeEssentialMat(Es[i], R1, R2, t); return 4; },
+      [&](int i) {
+        cv::decomposeEssentialMat(Es[i], R1, R2, t);
+        const Eigen::Vector3d te(t.at<double>(0), t.at<double>(1), t.at<double>(2));
+        for (const cv::Mat& R : {R1, R2}) {
+          for (double sign : {1.0, -1.0}) {
+            if (PoseDistance(Rigid3d(FromCv3x3(R), sign * te), data[i].cam2_from_cam1) < kFoundTolerance) return true;
+          }
+        }
+        return false;
+      });
+}
+
+// ---- Homography decomposition ----
+void BM_DecomposeH_Ours(benchmark::State& state) {
+  const auto& data = TwoViews(4, true);
+  std::vector<Rigid3d> poses;
+  std::vector<Eigen::Vector3d> normals;
+  Run(state, [&](int i) { return DecomposeHomography(data[i].H, &poses, &normals); },
+      [&](int i) {
+        DecomposeHomography(data[i].H, &poses, &normals);
+        for (const auto& p : poses) {
+          if (RotationErrorDeg(p.rotation, data[i].cam2_from_cam1.rotation) < RadToDeg(kFoundTolerance)) return true;
+        }
+        return false;
+      });
+}
+void BM_DecomposeH_OpenCV(benchmark::State& state) {
+  const auto& data = TwoViews(4, true);
+  std::vector<cv::Mat> Hs;
+  for (const auto& v : data) {
+    cv::Mat H(3, 3, CV_64F);
+    for (int r = 0; r < 3; ++r) for (int c = 0; c < 3; ++c) H.at<double>(r, c) = v.H(r, c);
+    Hs.push_back(H);
+  }
+  const cv::Mat K = cv::Mat::eye(3, 3, CV_64F);
+  std::vector<cv::Mat> Rs, ts, ns;
+  Run(state, [&](int i) { return cv::decomposeHomographyMat(Hs[i], K, Rs, ts, ns); },
+      [&](int i) {
+        const int n = cv::decomposeHomographyMat(Hs[i], K, Rs, ts, ns);
+        for (int k = 0; k < n; ++k) {
+          if (RotationErrorDeg(Eigen::Quaterniond(FromCv3x3(Rs[k])), data[i].cam2_from_cam1.rotation) < RadToDeg(kFoundTolerance)) return true;
+        }
+        return false;
+      });
+}
+
+// ---- Calibration: DLT resection, RQ, Zhang (pixels, f = 1000) ----
+const Eigen::Matrix3d kPixelK = (Eigen::Matrix3d() << 1000, 0, 640, 0, 1000, 480, 0, 0, 1).finished();
+bool SameCamera(const Eigen::Matrix3d& K, const Rigid3d& pose, const Eigen::Matrix3d& K_true, const Rigid3d& pose_true) {
+  return (K - K_true).norm() / K_true.norm() < kFoundTolerance && PoseDistance(pose, pose_true) < kFoundTolerance;
+}
+struct Resections {
+  std::vector<std::vector<Eigen::Vector2d>> px;
+  std::vector<Eigen::Matrix3x4d> P;
+  std::vector<cv::Mat> cvP;
+};
+const Resections& ResectionData() {
+  static Resections d;
+  if (d.px.empty()) {
+    for (const auto& a : AbsPoses(10)) {
+      std::vector<Eigen::Vector2d> px;
+      for (const auto& X : a.points) px.push_back((kPixelK * (a.cam_from_world * X)).hnormalized());
+      d.px.push_back(px);
+      d.P.push_back(kPixelK * a.cam_from_world.ToMatrix());
+      cv::Mat P(3, 4, CV_64F);
+      for (int r = 0; r < 3; ++r) for (int c = 0; c < 4; ++c) P.at<double>(r, c) = d.P.back()(r, c);
+      d.cvP.push_back(P);
+    }
+  }
+  return d;
+}
+void BM_DltResection10_Ours(benchmark::State& state) {
+  const auto& data = AbsPoses(10);
+  const auto& d = ResectionData();
+  Eigen::Matrix3x4d P;
+  Run(state, [&](int i) { return int(ResectionDlt(d.px[i], data[i].points, &P)); },
+      [&](int i) {
+        Eigen::Matrix3d K;
+        Rigid3d pose;
+        return ResectionDlt(d.px[i], data[i].points, &P) && DecomposeProjectionMatrix(P, &K, &pose) &&
+               SameCamera(K, pose, kPixelK, data[i].cam_from_world);
+      });
+}
+void BM_DecomposeP_Ours(benchmark::State& state) {
+  const auto& data = AbsPoses(10);
+  const auto& d = ResectionData();
+  Eigen::Matrix3d K;
+  Rigid3d pose;
+  Run(state, [&](int i) { return int(DecomposeProjectionMatrix(d.P[i], &K, &pose)); },
+      [&](int i) { return DecomposeProjectionMatrix(d.P[i], &K, &pose) && SameCamera(K, pose, kPixelK, data[i].cam_from_world); });
+}
+void BM_DecomposeP_OpenCV(benchmark::State& state) {
+  const auto& data = AbsPoses(10);
+  const auto& d = ResectionData();
+  cv::Mat K, R, C;
+  Run(state, [&](int i) { cv::decomposeProjectionMatrix(d.cvP[i], K, R, C); return 1; },
+      [&](int i) {
+        cv::decomposeProjectionMatrix(d.cvP[i], K, R, C);
+        const Eigen::Matrix3d Ke = FromCv3x3(K) / K.at<double>(2, 2), Re = FromCv3x3(R);
+        const Eigen::Vector3d center(C.at<double>(0) / C.at<double>(3), C.at<double>(1) / C.at<double>(3), C.at<double>(2) / C.at<double>(3));
+        return SameCamera(Ke, Rigid3d(Re, -Re * center), kPixelK, data[i].cam_from_world);
+      });
+}
+
+// Zhang: 5 views of an 8 x 6 planar grid (square 3 cm), each view tilted up
+// to 40 degrees and 0.4..1 m away, zero skew.
+struct ZhangInstance {
+  std::vector<std::vector<Eigen::Vector2d>> px, target;
+  std::vector<Rigid3d> cams_from_target;
+  std::vector<std::vector<cv::Point3f>> cv_object;
+  std::vector<std::vector<cv::Point2f>> cv_image;
+};
+const std::vector<ZhangInstance>& ZhangData() {
+  static std::vector<ZhangInstance> v;
+  if (v.empty()) {
+    std::mt19937_64 rng(3000);
+    std::vector<Eigen::Vector2d> grid;
+    for (int r = 0; r < 6; ++r) for (int c = 0; c < 8; ++c) grid.emplace_back(0.03 * (c - 3.5), 0.03 * (r - 2.5));
+    while (static_cast<int>(v.size()) < kInstances) {
+      ZhangInstance z;
+      for (int view = 0; view < 5; ++view) {
+        const Eigen::Quaterniond R = RandomRotation(rng, 40);
+        const Eigen::Vector3d t(Uniform(rng, -0.1, 0.1), Uniform(rng, -0.1, 0.1), Uniform(rng, 0.4, 1.0));
+        z.cams_from_target.emplace_back(R, t);
+        std::vector<Eigen::Vector2d> px;
+        std::vector<cv::Point3f> obj;
+        std::vector<cv::Point2f> img;
+        for (const auto& g : grid) {
+          px.push_back((kPixelK * (z.cams_from_target.back() * Eigen::Vector3d(g.x(), g.y(), 0))).hnormalized());
+          obj.emplace_back(g.x(), g.y(), 0.f);
+          img.emplace_back(px.back().x(), px.back().y());
+        }
+        z.px.push_back(px);
+        z.target.push_back(grid);
+        z.cv_object.push_back(obj);
+        z.cv_image.push_back(img);
+      }
+      v.push_back(z);
+    }
+  }
+  return v;
+}
+void BM_Zhang5Views_Ours(benchmark::State& state) {
+  const auto& data = ZhangData();
+  Eigen::Matrix3d K;
+  std::vector<Rigid3d> poses;
+  Run(state, [&](int i) { return int(CalibrateZhang(data[i].px, data[i].target, &K, &poses)); },
+      [&](int i) {
+        if (!CalibrateZhang(data[i].px, data[i].target, &K, &poses)) return false;
+        for (int v = 0; v < 5; ++v) if (!SameCamera(K, poses[v], kPixelK, data[i].cams_from_target[v])) return false;
+        return true;
+      });
+}
+// OpenCV has no closed-form-only entry point with a free principal point:
+// calibrateCamera (its closed-form start, then Levenberg-Marquardt) with
+// the distortion fixed at zero, on float points.
+void BM_Zhang5Views_OpenCV_calibrateCamera(benchmark::State& state) {
+  const auto& data = ZhangData();
+  cv::Mat K, dist;
+  std::vector<cv::Mat> rvecs, tvecs;
+  const int flags = cv::CALIB_ZERO_TANGENT_DIST | cv::CALIB_FIX_K1 | cv::CALIB_FIX_K2 | cv::CALIB_FIX_K3;
+  Run(state, [&](int i) { cv::calibrateCamera(data[i].cv_object, data[i].cv_image, cv::Size(1280, 960), K, dist, rvecs, tvecs, flags); return 1; },
+      [&](int i) {
+        cv::calibrateCamera(data[i].cv_object, data[i].cv_image, cv::Size(1280, 960), K, dist, rvecs, tvecs, flags);
+        for (int v = 0; v < 5; ++v) if (!SameCamera(FromCv3x3(K), FromCvPose(rvecs[v], tvecs[v]), kPixelK, data[i].cams_from_target[v])) return false;
+        return true;
+      });
 }
 
 BENCHMARK(BM_P3P_Ours);
@@ -480,6 +654,13 @@ BENCHMARK(BM_TriangulateMidpoint2_Ours);
 BENCHMARK(BM_TriangulateOptimal_Ours);
 BENCHMARK(BM_DecomposeE_Ours);
 BENCHMARK(BM_DecomposeE_OpenCV);
+BENCHMARK(BM_DecomposeH_Ours);
+BENCHMARK(BM_DecomposeH_OpenCV);
+BENCHMARK(BM_DltResection10_Ours);
+BENCHMARK(BM_DecomposeP_Ours);
+BENCHMARK(BM_DecomposeP_OpenCV);
+BENCHMARK(BM_Zhang5Views_Ours);
+BENCHMARK(BM_Zhang5Views_OpenCV_calibrateCamera);
 
 }  // namespace
 }  // namespace mvg
