@@ -1,5 +1,6 @@
 #include "lib/solvers/fundamental.h"
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <Eigen/SVD>
 
@@ -26,7 +27,15 @@ inline Eigen::Matrix3d FromRowMajor(const Eigen::Matrix<double, 9, 1>& f) {
   return F;
 }
 
+// The nearest rank-2 matrix (Frobenius): with F = sum s_i u_i v_i^T,
+// F - (F v3) v3^T drops the smallest term, so only v3 is needed, the
+// eigenvector of F^T F with the smallest eigenvalue (closed-form symmetric
+// 3x3 solve; a full JacobiSVD was half of the 8-point solver).
 Eigen::Matrix3d EnforceRank2(const Eigen::Matrix3d& F) {
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
+  eig.computeDirect(F.transpose() * F);
+  const Eigen::Vector3d v3 = eig.eigenvectors().col(0);
+  if (eig.info() == Eigen::Success && AllFinite(v3)) return F - (F * v3) * v3.transpose();
   Eigen::JacobiSVD<Eigen::Matrix3d> svd(F, Eigen::ComputeFullU | Eigen::ComputeFullV);
   Eigen::Vector3d s = svd.singularValues();
   s(2) = 0;

@@ -78,6 +78,32 @@ TEST(FundamentalMatrix8Point, ExactDataMatchesTruth) {
   EXPECT_GE(found, 0.999 * kInstances);
 }
 
+// With noise the linear solution has rank 3; the result must be exactly of
+// rank 2 and close to the truth, the error growing with the noise.
+TEST(FundamentalMatrix8Point, NoisyDataGivesRankTwo) {
+  auto rng = test::TestRng();
+  std::vector<Eigen::Matrix3d> Fs;
+  double median_error[2];
+  const double levels[2] = {0.5, 1.0};
+  for (int l = 0; l < 2; ++l) {
+    std::vector<double> errors;
+    for (int i = 0; i < 500; ++i) {
+      const auto p = test::RandomTwoView(rng, 30, levels[l]);
+      const auto px1 = ToPixels(p.x1), px2 = ToPixels(p.x2);
+      ASSERT_EQ(FundamentalMatrix8Point(px1, px2, &Fs), 1);
+      const Eigen::Matrix3d& F = Fs[0];
+      EXPECT_NEAR(F.norm(), 1.0, 1e-12);
+      EXPECT_LT(std::abs(F.determinant()), 1e-12);
+      errors.push_back(ProjectiveDistance(F, FundamentalFromEssential(TrueE(p), kK, kK)));
+    }
+    median_error[l] = test::Median(errors);
+  }
+  std::printf("[noise] FundamentalMatrix8Point (30 points) median distance to truth: %.3g at 0.5 px, %.3g at 1 px\n",
+              median_error[0], median_error[1]);
+  EXPECT_GT(median_error[1] / median_error[0], 1.4);
+  EXPECT_LT(median_error[1] / median_error[0], 3.0);
+}
+
 TEST(FundamentalMatrix7Point, ExactDataMatchesTruth) {
   auto rng = test::TestRng();
   constexpr int kInstances = 5000;
