@@ -123,6 +123,31 @@ TEST(EPnP, ExactDataMatchesTruth) {
   }
 }
 
+// Nearly coplanar points (thickness 1e-2 .. 3e-5 of the depth, around the
+// planar switch at 1e-4): the Procrustes matrix is ill-conditioned (polar
+// iteration) or of rank 2 (3 control points; its SVD fallback).
+TEST(EPnP, ThinPointCloudsMatchTruth) {
+  auto rng = test::TestRng();
+  std::uniform_real_distribution<double> uniform(-1, 1);
+  std::vector<Rigid3d> poses;
+  for (const double thickness : {1e-2, 1e-3, 1e-4, 3e-5}) {
+    constexpr int kInstances = 1000;
+    int found = 0;
+    for (int i = 0; i < kInstances; ++i) {
+      auto p = test::RandomAbsolutePose(rng, 10, 0, true);
+      // Moving each point along its ray keeps the observations exact.
+      for (auto& X : p.points3D_in_world) {
+        X = p.cam_from_world.Inverse() * ((1 + thickness * uniform(rng)) * (p.cam_from_world * X));
+      }
+      ASSERT_EQ(EPnP(p.rays_in_cam, p.points3D_in_world, &poses), 1);
+      ExpectConsistent(poses[0], p, 10, 1e-5);
+      if (test::PoseDistance(poses[0], p.cam_from_world) < kExactTolerance) ++found;
+    }
+    test::PrintRate("EPnP exact thin (" + std::to_string(thickness) + ") 10 points", found, kInstances);
+    EXPECT_GE(found, 0.999 * kInstances) << thickness;
+  }
+}
+
 TEST(EPnP, AgreesWithOpenCVAndDegradesWithNoise) {
   auto rng = test::TestRng();
   std::vector<Rigid3d> poses;
