@@ -7,7 +7,7 @@
 #include <opencv2/imgproc.hpp>
 #include <thread>
 
-#include "lib/util/atomic_file.h"
+#include "lib/io/png.h"
 #include "synth/procedural.h"
 
 namespace mvg::synth {
@@ -343,12 +343,7 @@ bool WritePng(const std::string& path, const RgbImage& image, std::string* error
   cv::Mat rgb(image.height, image.width, CV_8UC3, const_cast<uint8_t*>(image.rgb.data()));
   cv::Mat bgr;
   cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
-  std::vector<uchar> bytes;
-  if (!cv::imencode(".png", bgr, bytes, {cv::IMWRITE_PNG_COMPRESSION, 3})) {
-    *error = "PNG encoding failed for " + path;
-    return false;
-  }
-  return WriteFileAtomic(path, std::string(bytes.begin(), bytes.end()), error);
+  return WritePngAtomic(path, bgr, error, {cv::IMWRITE_PNG_COMPRESSION, 3});
 }
 
 bool ReadPng(const std::string& path, RgbImage* image, std::string* error) {

@@ -7,5 +7,5 @@ add_library(mvg_calib_cv chessboard.cc charuco.cc plots.cc)
 # opencv_aruco (OpenCV 4.6's contrib module, in libopencv-dev) is not among
 # the top-level find_package components; its imported target is defined by
 # OpenCVConfig all the same.
-target_link_libraries(mvg_calib_cv PUBLIC mvg_calib mvg_util ${OpenCV_LIBS} opencv_aruco)
+target_link_libraries(mvg_calib_cv PUBLIC mvg_calib mvg_util mvg_png ${OpenCV_LIBS} opencv_aruco)
 target_include_directories(mvg_calib_cv PUBLIC ${OpenCV_INCLUDE_DIRS})

@@ -3,25 +3,15 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "lib/util/atomic_file.h"
+#include "lib/io/png.h"
 
 namespace mvg {
 namespace {
 
 // Plots are drawn at most this wide, with the image's aspect ratio.
 constexpr int kPlotWidth = 1280;
-
-bool WritePng(const std::string& path, const cv::Mat& canvas, std::string* error) {
-  std::vector<uchar> png;
-  if (!cv::imencode(".png", canvas, png)) {
-    *error = "cannot encode PNG for " + path;
-    return false;
-  }
-  return WriteFileAtomic(path, std::string(png.begin(), png.end()), error);
-}
 
 cv::Scalar ViewColor(size_t view, size_t num_views) {
   // Evenly spaced hues, fixed saturation and value: distinct and printable.
@@ -79,7 +69,7 @@ bool WriteResidualPlot(const std::string& path, const std::vector<CalibrationVie
   std::snprintf(line2, sizeof(line2), "one colour per view; %zu rejected corners as red crosses",
                 result.rejected.size());
   Caption(&canvas, {line1, line2});
-  return WritePng(path, canvas, error);
+  return WritePngAtomic(path, canvas, error);
 }
 
 bool WriteDistortionPlot(const std::string& path, const Camera& camera, std::string* error) {
@@ -151,7 +141,7 @@ bool WriteDistortionPlot(const std::string& path, const Camera& camera, std::str
   std::snprintf(line2, sizeof(line2), "arrows from pinhole to distorted position%s",
                 magnification > 1 ? (", magnified " + std::to_string(int(magnification)) + "x").c_str() : " (true length)");
   Caption(&heat, {line1, line2});
-  return WritePng(path, heat, error);
+  return WritePngAtomic(path, heat, error);
 }
 
 }  // namespace mvg
