@@ -29,6 +29,13 @@ struct CharucoDetection {
 // shows. Returns the number of corners found (0 when no marker is found).
 int DetectCharuco(const cv::Mat& image, const CharucoSpec& spec, CharucoDetection* detection);
 
+// The same for the three faces of a ChArUco cube: the markers are detected
+// once (over the whole dictionary), refined against each face's board, and
+// each face's corners interpolated from its own markers and refined as
+// above; corner_ids are CharucoCubeSpec::CornerPoints() indices (face f's
+// corner k is f * face.NumCorners() + k), ascending.
+int DetectCharucoCube(const cv::Mat& image, const CharucoCubeSpec& spec, CharucoDetection* detection);
+
 // The printed board as cv::aruco::CharucoBoard::draw renders it:
 // squares_x * px_per_square by squares_y * px_per_square pixels, 8-bit grey,
 // no margin, square (a, b) covering pixels [a p, (a + 1) p) x [b p, (b + 1) p).
@@ -38,5 +45,11 @@ cv::Mat DrawCharucoBoard(const CharucoSpec& spec, int px_per_square);
 // min_distance from the line through the two farthest apart (Zhang's
 // homography needs 4 points not on one line).
 bool PointsSpanPlane(const std::vector<Eigen::Vector3d>& target_points, double min_distance);
+
+// Whether the target points span space (DLT resectioning needs 6 points not
+// on one plane): they span a plane, and some point is farther than
+// min_distance from the plane through the two farthest apart and the point
+// farthest from their line.
+bool PointsSpanSpace(const std::vector<Eigen::Vector3d>& target_points, double min_distance);
 
 }  // namespace mvg

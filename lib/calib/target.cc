@@ -4,6 +4,7 @@
 #include <cctype>
 #include <cmath>
 #include <cstdlib>
+#include <stdexcept>
 
 namespace mvg {
 namespace {
@@ -53,6 +54,8 @@ std::vector<std::string> Split(const std::string& text, char separator) {
 constexpr const char* kCharucoUsage =
     "charuco:COLSxROWS:SQUARE:MARKER[:DICT] (squares, as cv::aruco::CharucoBoard::create counts them; "
     "sides in metres)";
+constexpr const char* kCharucoCubeUsage =
+    "charuco-cube:COLSxROWS:SQUARE:MARKER[:DICT] (squares of each of the 3 faces; sides in metres)";
 
 }  // namespace
 
@@ -74,7 +77,39 @@ std::vector<Eigen::Vector3d> CharucoSpec::CornerPoints() const {
   return points;
 }
 
+Rigid3d CharucoCubeSpec::TargetFromFace(int f) const {
+  if (f < 0 || f >= kNumFaces) throw std::invalid_argument("CharucoCubeSpec: no face " + std::to_string(f));
+  return CharucoCubeTargetFromFace(f, face.square);
+}
+
+std::vector<Eigen::Vector3d> CharucoCubeSpec::CornerPoints() const {
+  std::vector<Eigen::Vector3d> points;
+  points.reserve(NumCorners());
+  const std::vector<Eigen::Vector3d> face_points = face.CornerPoints();
+  for (int f = 0; f < kNumFaces; ++f) {
+    // The matrix, not the quaternion: the points stay exactly on their planes.
+    Eigen::Matrix3d rotation;
+    Eigen::Vector3d translation;
+    CharucoCubeFaceAxes(f, face.square, &rotation, &translation);
+    for (const Eigen::Vector3d& point_in_face : face_points) points.push_back(rotation * point_in_face + translation);
+  }
+  return points;
+}
+
+std::vector<Eigen::Vector3d> BoardSpec::CornerPoints() const {
+  switch (kind) {
+    case Kind::kChessboard: return chessboard.CornerPoints();
+    case Kind::kCharuco: return charuco.CornerPoints();
+    case Kind::kCharucoCube: return charuco_cube.CornerPoints();
+  }
+  return {};
+}
+
 std::string BoardSpec::Describe() const {
+  if (kind == Kind::kCharucoCube) {
+    return "ChArUco cube of 3 faces of " + std::to_string(charuco.squares_x) + "x" +
+           std::to_string(charuco.squares_y) + " squares (" + charuco.dictionary_name + ")";
+  }
   if (kind == Kind::kChessboard) {
     return "chessboard of " + std::to_string(chessboard.cols) + "x" + std::to_string(chessboard.rows) +
            " inner corners";
@@ -130,10 +165,11 @@ std::optional<ChessboardSpec> ParseBoardSpec(const std::string& text, std::strin
 
 std::optional<BoardSpec> ParseTargetSpec(const std::string& text, std::string* error) {
   BoardSpec board;
-  if (text.compare(0, 8, "charuco:") != 0) {
+  const bool cube = text.compare(0, 13, "charuco-cube:") == 0;
+  if (!cube && text.compare(0, 8, "charuco:") != 0) {
     if (text.compare(0, 11, "chessboard:") != 0) {
-      *error = "expected chessboard:COLSxROWS:SQUARE (inner corners, square in metres) or " +
-               std::string(kCharucoUsage) + ", got '" + text + "'";
+      *error = "expected chessboard:COLSxROWS:SQUARE (inner corners, square in metres), " +
+               std::string(kCharucoUsage) + " or " + kCharucoCubeUsage + ", got '" + text + "'";
       return std::nullopt;
     }
     const auto chessboard = ParseBoardSpec(text, error);
@@ -141,10 +177,10 @@ std::optional<BoardSpec> ParseTargetSpec(const std::string& text, std::string* e
     board.chessboard = *chessboard;
     return board;
   }
-  board.kind = BoardSpec::Kind::kCharuco;
+  board.kind = cube ? BoardSpec::Kind::kCharucoCube : BoardSpec::Kind::kCharuco;
   CharucoSpec& spec = board.charuco;
-  const std::string usage = "expected " + std::string(kCharucoUsage) + ", got '" + text + "'";
-  const std::vector<std::string> fields = Split(text.substr(8), ':');
+  const std::string usage = "expected " + std::string(cube ? kCharucoCubeUsage : kCharucoUsage) + ", got '" + text + "'";
+  const std::vector<std::string> fields = Split(text.substr(cube ? 13 : 8), ':');
   if (fields.size() < 3 || fields.size() > 4) {
     *error = usage;
     return std::nullopt;
@@ -175,11 +211,14 @@ std::optional<BoardSpec> ParseTargetSpec(const std::string& text, std::string* e
     return std::nullopt;
   }
   spec.dictionary = *id;
-  if (spec.NumMarkers() > kDictionaries[*id].size) {
-    *error = "a " + fields[0] + " ChArUco board needs " + std::to_string(spec.NumMarkers()) + " markers, " +
-             spec.dictionary_name + " has " + std::to_string(kDictionaries[*id].size);
+  const int faces = cube ? CharucoCubeSpec::kNumFaces : 1;
+  if (faces * spec.NumMarkers() > kDictionaries[*id].size) {
+    *error = (cube ? "a ChArUco cube of 3 " + fields[0] + " faces" : "a " + fields[0] + " ChArUco board") +
+             " needs " + std::to_string(faces * spec.NumMarkers()) + " markers, " + spec.dictionary_name + " has " +
+             std::to_string(kDictionaries[*id].size);
     return std::nullopt;
   }
+  board.charuco_cube.face = spec;
   return board;
 }
 

@@ -6,6 +6,8 @@
 #include <string>
 #include <vector>
 
+#include "lib/geometry/rigid3d.h"
+
 namespace mvg {
 
 // A chessboard with cols x rows INNER corners (OpenCV's patternSize) and
@@ -43,14 +45,61 @@ struct CharucoSpec {
   std::vector<Eigen::Vector3d> CornerPoints() const;
 };
 
-// The target given by --board: one of the two.
+// The ChArUco cube's face f (see CharucoCubeSpec below) for boards of square
+// side `square`: target_from_face's rotation [v_f u_f -n_f], exactly (entries
+// 0, +-1), and translation 2 square (u_f + v_f). Header-only: synth's
+// builtin:charuco-cube draws the same faces without linking lib/calib.
+inline void CharucoCubeFaceAxes(int face, double square, Eigen::Matrix3d* rotation, Eigen::Vector3d* translation) {
+  // (u, v, n) cycles through (x, y, z); the face's (x, y, z) is (v, u, -n),
+  // a rotation (det [v u -n] = det [u v n] = 1).
+  const Eigen::Vector3d u = Eigen::Vector3d::Unit(face), v = Eigen::Vector3d::Unit((face + 1) % 3),
+                        n = Eigen::Vector3d::Unit((face + 2) % 3);
+  *rotation << v, u, -n;
+  *translation = 2 * square * (u + v);
+}
+// The same as a Rigid3d (throws nothing; face must be 0, 1 or 2).
+inline Rigid3d CharucoCubeTargetFromFace(int face, double square) {
+  Eigen::Matrix3d rotation;
+  Eigen::Vector3d translation;
+  CharucoCubeFaceAxes(face, square, &rotation, &translation);
+  return Rigid3d(rotation, translation);
+}
+
+// A non-planar target: three mutually perpendicular ChArUco boards, the
+// inside of a cube's corner, each a CharucoSpec `face` board with its own
+// markers. Face f lies in the target plane n_f = 0 with (u_f, v_f, n_f) =
+// (x, y, z), (y, z, x), (z, x, y) for f = 0, 1, 2, seen from the positive
+// octant. TargetFromFace(f) maps the face board's frame
+// (CharucoSpec's: x right, y down, z into the board) by
+//   X_in_target = 2 square (u_f + v_f) + X_face.x v_f + X_face.y u_f - X_face.z n_f,
+// so that each board's one-square white margin ends at the shared edges and
+// no two faces share a corner. Face f's markers have ids f * face.NumMarkers() +
+// (0, 1, ...) (the same layout, offset), its corner k has id
+// f * face.NumCorners() + k. The dictionary must hold 3 * face.NumMarkers().
+struct CharucoCubeSpec {
+  static constexpr int kNumFaces = 3;
+  CharucoSpec face;
+  int NumCorners() const { return kNumFaces * face.NumCorners(); }
+  int NumMarkers() const { return kNumFaces * face.NumMarkers(); }
+  // Throws std::invalid_argument unless 0 <= f < 3.
+  Rigid3d TargetFromFace(int f) const;
+  // Indexed by corner id: face 0's corners, then face 1's, then face 2's;
+  // exact (the coordinate n_f of face f's corners is exactly 0).
+  std::vector<Eigen::Vector3d> CornerPoints() const;
+};
+
+// The target given by --board: one of the three.
 struct BoardSpec {
-  enum class Kind { kChessboard, kCharuco };
+  enum class Kind { kChessboard, kCharuco, kCharucoCube };
   Kind kind = Kind::kChessboard;
   ChessboardSpec chessboard;
-  CharucoSpec charuco;
-  // "chessboard 12x9 inner corners" or "ChArUco 13x10 squares".
+  CharucoSpec charuco;  // kCharuco's board; kCharucoCube's face board (also in charuco_cube.face).
+  CharucoCubeSpec charuco_cube;
+  // "chessboard 12x9 inner corners", "ChArUco 13x10 squares" or "ChArUco
+  // cube of 3 faces of 8x6 squares".
   std::string Describe() const;
+  // The target points indexed by corner id.
+  std::vector<Eigen::Vector3d> CornerPoints() const;
 };
 
 // The dictionaries a ChArUco board may use, by OpenCV's names without and
@@ -69,7 +118,9 @@ std::optional<ChessboardSpec> ParseBoardSpec(const std::string& text, std::strin
 // "charuco:COLSxROWS:SQUARE:MARKER[:DICT]" (COLS, ROWS squares, as
 // CharucoBoard::create counts them; SQUARE and MARKER sides in metres,
 // MARKER < SQUARE; DICT an OpenCV predefined dictionary, default
-// DICT_5X5_250, with at least COLS * ROWS / 2 markers).
+// DICT_5X5_250, with at least COLS * ROWS / 2 markers), or
+// "charuco-cube:COLSxROWS:SQUARE:MARKER[:DICT]" (a CharucoCubeSpec whose
+// faces are that ChArUco board; DICT must hold 3 * (COLS * ROWS / 2) markers).
 std::optional<BoardSpec> ParseTargetSpec(const std::string& text, std::string* error);
 
 }  // namespace mvg

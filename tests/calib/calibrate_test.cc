@@ -472,6 +472,65 @@ TEST(BoardSpec, ParsesCharucoAndRejects) {
   EXPECT_NE(error.find("needs 54 markers, DICT_4X4_50 has 50"), std::string::npos) << error;
 }
 
+TEST(BoardSpec, ParsesCharucoCubeAndRejects) {
+  std::string error;
+  const auto spec = ParseTargetSpec("charuco-cube:8x6:0.04:0.028", &error);
+  ASSERT_TRUE(spec) << error;
+  ASSERT_EQ(spec->kind, BoardSpec::Kind::kCharucoCube);
+  const CharucoCubeSpec& cube = spec->charuco_cube;
+  EXPECT_EQ(cube.face.squares_x, 8);
+  EXPECT_EQ(cube.face.squares_y, 6);
+  EXPECT_EQ(cube.face.dictionary_name, "DICT_5X5_250");
+  EXPECT_EQ(spec->charuco.squares_x, 8);
+  EXPECT_EQ(cube.NumCorners(), 3 * 35);
+  EXPECT_EQ(cube.NumMarkers(), 3 * 24);
+  EXPECT_NE(spec->Describe().find("ChArUco cube of 3 faces of 8x6 squares"), std::string::npos) << spec->Describe();
+  // Face f lies in the plane n_f = 0 (z, x, y), inside the positive octant,
+  // its board frame's z into the wall (toward -n_f), every map a rotation;
+  // corner ids run face after face, and no two corners coincide.
+  const std::vector<Eigen::Vector3d> points = spec->CornerPoints();
+  ASSERT_EQ(points.size(), 105u);
+  for (int f = 0; f < 3; ++f) {
+    const Rigid3d target_from_face = cube.TargetFromFace(f);
+    const int normal_axis = (f + 2) % 3;
+    EXPECT_NEAR(target_from_face.rotation.toRotationMatrix().determinant(), 1, 1e-12);
+    EXPECT_NEAR((target_from_face.rotation * Eigen::Vector3d::UnitZ() + Eigen::Vector3d::Unit(normal_axis)).norm(), 0, 1e-12);
+    for (int k = 0; k < 35; ++k) {
+      const Eigen::Vector3d& X = points[f * 35 + k];
+      EXPECT_EQ(X[normal_axis], 0) << f << " " << k;
+      // A square of white margin and one of board from the shared edges.
+      EXPECT_GE(X[f], 0.08) << f << " " << k;
+      EXPECT_GE(X[(f + 1) % 3], 0.08) << f << " " << k;
+    }
+    EXPECT_LT((points[f * 35] - target_from_face * Eigen::Vector3d::Zero()).norm(), 1e-12);
+    EXPECT_LT((points[f * 35 + 1] - target_from_face * Eigen::Vector3d(0.04, 0, 0)).norm(), 1e-12);
+  }
+  for (size_t a = 0; a < points.size(); ++a) {
+    for (size_t b = a + 1; b < points.size(); ++b) EXPECT_GT((points[a] - points[b]).norm(), 0.039) << a << " " << b;
+  }
+  EXPECT_FALSE(PointsSpanSpace({points.begin(), points.begin() + 35}, 0.02));
+  EXPECT_TRUE(PointsSpanSpace({points.begin() + 30, points.begin() + 40}, 0.02));
+  // 3 x 24 = 72 markers fit DICT_4X4_100 but not DICT_4X4_50, though one face would.
+  EXPECT_TRUE(ParseTargetSpec("charuco-cube:8x6:0.04:0.028:4X4_100", &error)) << error;
+  EXPECT_TRUE(ParseTargetSpec("charuco:8x6:0.04:0.028:4X4_50", &error)) << error;
+  EXPECT_FALSE(ParseTargetSpec("charuco-cube:8x6:0.04:0.028:4X4_50", &error));
+  EXPECT_NE(error.find("a ChArUco cube of 3 8x6 faces needs 72 markers, DICT_4X4_50 has 50"), std::string::npos) << error;
+  for (const auto& [bad, fragment] : std::vector<std::pair<std::string, std::string>>{
+           {"charuco-cube:8x6:0.04", "expected charuco-cube:COLSxROWS:SQUARE:MARKER[:DICT]"},
+           {"charuco-cube:8by6:0.04:0.028", "expected charuco-cube:COLSxROWS:SQUARE:MARKER[:DICT]"},
+           {"charuco-cube:8x6:0.04:0.028:5X5_250:extra", "expected charuco-cube:"},
+           {"charuco-cube:2x6:0.04:0.028", "at least 3x3 squares"},
+           {"charuco-cube:8x6:0:0.028", "square size must be positive"},
+           {"charuco-cube:8x6:0.04:0.05", "marker size must be positive and smaller than the square"},
+           {"charuco-cube:8x6:0.04:0.028:DICT_9X9_1", "unknown ArUco dictionary 'DICT_9X9_1'"},
+           {"cube:8x6:0.04:0.028", "charuco-cube:COLSxROWS:SQUARE:MARKER[:DICT]"}}) {
+    EXPECT_FALSE(ParseTargetSpec(bad, &error)) << bad;
+    EXPECT_NE(error.find(fragment), std::string::npos) << bad << ": " << error;
+  }
+  CharucoDetection detection;
+  EXPECT_EQ(DetectCharucoCube(cv::Mat(480, 640, CV_8UC1, cv::Scalar(128)), cube, &detection), 0);
+}
+
 // ChArUco detection on rasterized images of partly visible boards: every
 // corner found has the id of the truth's corner at that place, within a
 // tenth of a pixel, and a view of a board mostly out of the image still
