@@ -65,9 +65,17 @@ CornerView ProjectCorners(const ChessboardTarget& board, const Camera& camera,
   CornerView view;
   view.cam_from_target = cam_from_world * board.target_from_world.Inverse();
   const std::vector<Eigen::Vector3d> corners = board.CornersInTarget();
+  const size_t corners_per_face = static_cast<size_t>(board.cols) * board.rows;
   for (size_t k = 0; k < corners.size(); ++k) {
     const Eigen::Vector3d point_in_cam = view.cam_from_target * corners[k];
     if (!(point_in_cam.z() > 0)) continue;
+    // Of several boards, only those seen from the front (the ray goes into
+    // the board, along its +z).
+    if (!board.target_from_faces.empty()) {
+      const Eigen::Vector3d into_board_in_cam =
+          view.cam_from_target.rotation * (board.target_from_faces[k / corners_per_face].rotation * Eigen::Vector3d::UnitZ());
+      if (!(point_in_cam.dot(into_board_in_cam) > 0)) continue;
+    }
     const std::optional<Eigen::Vector2d> xy = camera.ImgFromCam(point_in_cam);
     if (!xy || xy->x() < 0 || xy->y() < 0 || xy->x() >= camera.width || xy->y() >= camera.height) continue;
     view.corners.push_back({static_cast<int>(k), *xy});
@@ -101,6 +109,12 @@ bool WriteCornerTruth(const std::string& path, const CornerTruth& truth, const s
     out << "# CHARUCO MARKER DICT: a ChArUco board of COLS + 1 by ROWS + 1 squares, marker side in metres,\n"
            "#   OpenCV dictionary; CORNER_ID is then its ChArUco corner id.\n";
     out << "CHARUCO " << FormatDouble(truth.board.marker) << " " << truth.board.dictionary << "\n";
+  }
+  if (!truth.board.target_from_faces.empty()) {
+    out << "# FACE QW QX QY QZ TX TY TZ, one a board of several (the ChArUco cube): target_from_face of\n"
+           "#   board f = 0, 1, ...; its corner (i, j) is target_from_face * (i * SQUARE, j * SQUARE, 0),\n"
+           "#   CORNER_ID = f * COLS * ROWS + j * COLS + i, its marker ids start at f * (COLS + 1) * (ROWS + 1) / 2.\n";
+    for (const Rigid3d& target_from_face : truth.board.target_from_faces) out << "FACE" << PoseText(target_from_face) << "\n";
   }
   out << "TARGET_FROM_WORLD" << PoseText(truth.board.target_from_world) << "\n";
   for (const CornerView& view : truth.views) {
@@ -144,9 +158,14 @@ bool ReadCornerTruth(const std::string& path, CornerTruth* truth, std::string* e
       }
       reader.ExpectTokens(&tokens, "TARGET_FROM_WORLD line");
     }
+    while (!tokens.empty() && tokens[0] == "FACE") {
+      if (tokens.size() != 8) reader.Fail("expected 'FACE QW QX QY QZ TX TY TZ'");
+      truth->board.target_from_faces.push_back(read_pose(tokens, 1));
+      reader.ExpectTokens(&tokens, "TARGET_FROM_WORLD line");
+    }
     if (tokens.size() != 8 || tokens[0] != "TARGET_FROM_WORLD") reader.Fail("expected 'TARGET_FROM_WORLD QW QX QY QZ TX TY TZ'");
     truth->board.target_from_world = read_pose(tokens, 1);
-    const int num_corners = truth->board.cols * truth->board.rows;
+    const int num_corners = truth->board.cols * truth->board.rows * truth->board.NumFaces();
     while (reader.NextTokens(&tokens)) {
       if (tokens.size() != 11 || tokens[0] != "VIEW") reader.Fail("expected 'VIEW IMAGE_ID NAME QW QX QY QZ TX TY TZ NUM_CORNERS'");
       CornerView view;

@@ -1,5 +1,7 @@
 #include "synth/procedural.h"
 
+#include "lib/calib/target.h"  // CharucoCubeTargetFromFace (inline; synth does not link lib/calib).
+
 #include <algorithm>
 #include <cmath>
 #include <opencv2/aruco/charuco.hpp>
@@ -308,21 +310,25 @@ Scene MakeChessboardScene(int cols, int rows, double square) {
   return scene;
 }
 
-Scene MakeCharucoScene(int squares_x, int squares_y, double square, double marker, int dictionary,
-                       const std::string& dictionary_name, int px_per_square) {
-  Scene scene;
-  scene.name = "builtin:charuco";
-  scene.background = Eigen::Vector3f(0.5f, 0.5f, 0.5f);
-  scene.up_in_world = -Eigen::Vector3d::UnitZ();
+namespace {
+
+// Adds one ChArUco board (texture, grid quad, one-square white margin) in
+// the board's frame mapped by world_from_face: inner corner (i, j) at
+// world_from_face * (i * square, j * square, 0), marker ids from
+// first_marker_id.
+void AddCharucoBoard(Scene* scene, int squares_x, int squares_y, double square, double marker, int dictionary,
+                     int px_per_square, int first_marker_id, const Rigid3d& world_from_face, const std::string& name) {
   const cv::Ptr<cv::aruco::CharucoBoard> board = cv::aruco::CharucoBoard::create(
       squares_x, squares_y, static_cast<float>(square), static_cast<float>(marker),
       cv::aruco::getPredefinedDictionary(dictionary));
+  // draw() takes each marker's image from board->ids.
+  for (int& id : board->ids) id += first_marker_id;
   cv::Mat image;
   board->draw(cv::Size(squares_x * px_per_square, squares_y * px_per_square), image, 0, 1);
   Texture texture;
   texture.width = image.cols;
   texture.height = image.rows;
-  texture.name = "charuco";
+  texture.name = name;
   texture.rgba.resize(static_cast<size_t>(image.cols) * image.rows * 4);
   for (int y = 0; y < image.rows; ++y) {
     for (int x = 0; x < image.cols; ++x) {
@@ -336,8 +342,7 @@ Scene MakeCharucoScene(int squares_x, int squares_y, double square, double marke
   Mesh board_mesh;
   AddGridQuad(&board_mesh, Eigen::Vector3d(-square, -square, 0), Eigen::Vector3d(squares_x * square, 0, 0),
               Eigen::Vector3d(0, squares_y * square, 0), squares_x, squares_y);
-  board_mesh.material = AddTexturedMaterial(&scene, std::move(texture));
-  scene.meshes.push_back(std::move(board_mesh));
+  board_mesh.material = AddTexturedMaterial(scene, std::move(texture));
   // White margin, one square wide, as four strips.
   Mesh margin;
   const Eigen::Vector4f white(1, 1, 1, 1);
@@ -349,15 +354,35 @@ Scene MakeCharucoScene(int squares_x, int squares_y, double square, double marke
   add_quad(x0, (squares_y - 1) * square, x1, y1);
   add_quad(x0, -square, -square, (squares_y - 1) * square);
   add_quad((squares_x - 1) * square, -square, x1, (squares_y - 1) * square);
-  scene.meshes.push_back(std::move(margin));
+  for (Mesh* mesh : {&board_mesh, &margin}) {
+    for (Eigen::Vector3f& position : mesh->positions_in_world) {
+      position = (world_from_face * position.cast<double>()).cast<float>();
+    }
+    scene->meshes.push_back(std::move(*mesh));
+  }
+}
 
+ChessboardTarget CharucoTarget(int squares_x, int squares_y, double square, double marker,
+                               const std::string& dictionary_name) {
   ChessboardTarget target;
   target.cols = squares_x - 1;
   target.rows = squares_y - 1;
   target.square = square;
   target.marker = marker;
   target.dictionary = dictionary_name;
-  scene.chessboard = target;
+  return target;
+}
+
+}  // namespace
+
+Scene MakeCharucoScene(int squares_x, int squares_y, double square, double marker, int dictionary,
+                       const std::string& dictionary_name, int px_per_square) {
+  Scene scene;
+  scene.name = "builtin:charuco";
+  scene.background = Eigen::Vector3f(0.5f, 0.5f, 0.5f);
+  scene.up_in_world = -Eigen::Vector3d::UnitZ();
+  AddCharucoBoard(&scene, squares_x, squares_y, square, marker, dictionary, px_per_square, 0, Rigid3d(), "charuco");
+  scene.chessboard = CharucoTarget(squares_x, squares_y, square, marker, dictionary_name);
 
   ViewHint hint;
   hint.center = Eigen::Vector3d(0.5 * (squares_x - 2) * square, 0.5 * (squares_y - 2) * square, 0);
@@ -367,6 +392,33 @@ Scene MakeCharucoScene(int squares_x, int squares_y, double square, double marke
   hint.walk_end = hint.center + Eigen::Vector3d(0, 0, -1.2 * extent);
   hint.shell_min = 1.0 * extent;
   hint.shell_max = 2.0 * extent;
+  scene.view_hint = hint;
+  return scene;
+}
+
+Scene MakeCharucoCubeScene(int squares_x, int squares_y, double square, double marker, int dictionary,
+                           const std::string& dictionary_name, int px_per_square) {
+  Scene scene;
+  scene.name = "builtin:charuco-cube";
+  scene.background = Eigen::Vector3f(0.5f, 0.5f, 0.5f);
+  scene.up_in_world = Eigen::Vector3d::UnitZ();  // Face 0 is the floor.
+  ChessboardTarget target = CharucoTarget(squares_x, squares_y, square, marker, dictionary_name);
+  const int num_markers = squares_x * squares_y / 2;
+  for (int f = 0; f < 3; ++f) {
+    target.target_from_faces.push_back(CharucoCubeTargetFromFace(f, square));
+    AddCharucoBoard(&scene, squares_x, squares_y, square, marker, dictionary, px_per_square, f * num_markers,
+                    target.target_from_faces.back(), "charuco_face" + std::to_string(f));
+  }
+  scene.chessboard = target;
+
+  ViewHint hint;
+  const double extent = (std::max(squares_x, squares_y) + 2) * square;
+  hint.center = Eigen::Vector3d::Constant(0.4 * extent);
+  hint.orbit_radius = 2.0 * extent;
+  hint.walk_start = hint.center + Eigen::Vector3d::Constant(3 * extent / std::sqrt(3.0));
+  hint.walk_end = hint.center + Eigen::Vector3d::Constant(1.5 * extent / std::sqrt(3.0));
+  hint.shell_min = 1.5 * extent;
+  hint.shell_max = 2.5 * extent;
   scene.view_hint = hint;
   return scene;
 }

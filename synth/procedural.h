@@ -45,6 +45,19 @@ Scene MakeChessboardScene(int cols, int rows, double square);
 Scene MakeCharucoScene(int squares_x, int squares_y, double square, double marker, int dictionary,
                        const std::string& dictionary_name, int px_per_square = 64);
 
+// "charuco-cube": a non-planar target, three such ChArUco boards (each with
+// its white margin) on the inside of a cube's corner: face f in the plane
+// n_f = 0 of the world (= target) frame, (u_f, v_f, n_f) = (x, y, z),
+// (y, z, x), (z, x, y) for f = 0, 1, 2, viewed from the positive octant;
+// lib/calib's CharucoCubeTargetFromFace(f, square) maps the board frame of
+// MakeCharucoScene into it (X = 2 square (u + v) + X_b.x v + X_b.y u -
+// X_b.z n), so each margin ends at the shared edges. Face f's markers have
+// ids f * (squares_x * squares_y / 2) + (0, 1, ...); the target's
+// target_from_faces hold the three maps, and its corner ids run face after
+// face. up_in_world is +z.
+Scene MakeCharucoCubeScene(int squares_x, int squares_y, double square, double marker, int dictionary,
+                           const std::string& dictionary_name, int px_per_square = 64);
+
 // A deterministic generator for the procedural content: uniform in [0, 1)
 // from the top 53 bits of a splitmix64 stream.
 class SceneRng {

@@ -63,7 +63,14 @@ struct ChessboardTarget {
   double marker = 0;  // ChArUco only: marker side in metres (0: a plain chessboard).
   std::string dictionary;  // ChArUco only: OpenCV dictionary name, e.g. DICT_5X5_250.
   bool IsCharuco() const { return marker > 0; }
+  // A target of several such boards (the ChArUco cube): board f's corner k
+  // is target_from_faces[f] * CornersOfOneFace()[k], id f * cols * rows + k,
+  // and its marker ids start at f * NumMarkers. Empty: one board in the target
+  // frame itself.
+  std::vector<Rigid3d> target_from_faces;
+  int NumFaces() const { return target_from_faces.empty() ? 1 : static_cast<int>(target_from_faces.size()); }
   Rigid3d target_from_world;
+  std::vector<Eigen::Vector3d> CornersOfOneFace() const;
   std::vector<Eigen::Vector3d> CornersInTarget() const;
   std::vector<Eigen::Vector3d> CornersInWorld() const;
 };

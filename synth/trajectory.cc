@@ -108,8 +108,30 @@ std::optional<std::vector<Rigid3d>> ChessboardTrajectory(const Scene& scene, con
   const ChessboardTarget& board = *scene.chessboard;
   SceneRng rng(seed ^ 0x626f617264ull);
   const std::vector<Eigen::Vector3d> corners = board.CornersInTarget();
-  const Eigen::Vector3d board_center(0.5 * (board.cols - 1) * board.square, 0.5 * (board.rows - 1) * board.square, 0);
-  const double extent = (board.cols + 1) * board.square;
+  Eigen::Vector3d board_center(0.5 * (board.cols - 1) * board.square, 0.5 * (board.rows - 1) * board.square, 0);
+  double extent = (board.cols + 1) * board.square;
+  // The direction the views come from (the boards' common front), the most
+  // they tilt away from it, and how much of the image width the target fills.
+  Eigen::Vector3d front = -Eigen::Vector3d::UnitZ(), up = -Eigen::Vector3d::UnitY();
+  double max_tilt_deg = 50, min_fill = 0.25;
+  if (board.NumFaces() > 1) {
+    // Several boards facing one region (the cube's corner): from around the
+    // mean of their fronts, tilted at most 20 degrees, so that every face is
+    // seen at an angle, and large in the image, so that the oblique faces'
+    // markers are still found.
+    board_center = Eigen::Vector3d::Zero();
+    front = Eigen::Vector3d::Zero();
+    for (const Eigen::Vector3d& corner : corners) board_center += corner / corners.size();
+    for (const Rigid3d& target_from_face : board.target_from_faces) front -= target_from_face.rotation * Eigen::Vector3d::UnitZ();
+    front.normalize();
+    up = std::abs(front.z()) < 0.9 ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d::UnitX();
+    up = (up - up.dot(front) * front).normalized();
+    extent = 0;
+    for (const Eigen::Vector3d& corner : corners) extent = std::max(extent, 2 * (corner - board_center).norm());
+    max_tilt_deg = 20;
+    min_fill = 0.5;
+  }
+  const Eigen::Vector3d side_a = up.cross(front).normalized(), side_b = front.cross(side_a);
   const double width = static_cast<double>(camera.width), height = static_cast<double>(camera.height);
   std::vector<Rigid3d> poses;
   int attempts = 0;
@@ -120,19 +142,30 @@ std::optional<std::vector<Rigid3d>> ChessboardTrajectory(const Scene& scene, con
                std::to_string(camera.height) + " " + camera.ModelName() + " image";
       return std::nullopt;
     }
-    const double fill = rng.Uniform(0.25, 0.8);
+    const double fill = rng.Uniform(min_fill, 0.8);
     const double distance = camera.FocalLengthX() * extent / (fill * width);
-    const double tilt = rng.Uniform(0, 50) * M_PI / 180;
+    const double tilt = rng.Uniform(0, max_tilt_deg) * M_PI / 180;
     const double azimuth = rng.Uniform(0, 2 * M_PI);
-    const Eigen::Vector3d center_in_target =
-        board_center + distance * Eigen::Vector3d(std::sin(tilt) * std::cos(azimuth),
-                                                  std::sin(tilt) * std::sin(azimuth), -std::cos(tilt));
-    const Eigen::Vector3d target = board_center + Eigen::Vector3d(rng.Uniform(-0.35, 0.35) * extent,
-                                                                  rng.Uniform(-0.35, 0.35) * extent, 0);
-    const Rigid3d cam_from_target = RollAboutOpticalAxis(
-        LookAt(center_in_target, target, -Eigen::Vector3d::UnitY()), rng.Uniform(-30, 30) * M_PI / 180);
-    // Every corner inside, with a margin of one projected square.
+    Eigen::Vector3d center_in_target, target;
+    if (board.NumFaces() == 1) {
+      center_in_target = board_center + distance * Eigen::Vector3d(std::sin(tilt) * std::cos(azimuth),
+                                                                   std::sin(tilt) * std::sin(azimuth), -std::cos(tilt));
+      target = board_center + Eigen::Vector3d(rng.Uniform(-0.35, 0.35) * extent, rng.Uniform(-0.35, 0.35) * extent, 0);
+    } else {
+      center_in_target = board_center + distance * (std::sin(tilt) * (std::cos(azimuth) * side_a +
+                                                                      std::sin(azimuth) * side_b) +
+                                                    std::cos(tilt) * front);
+      const double offset_a = rng.Uniform(-0.35, 0.35) * extent;
+      target = board_center + offset_a * side_a + rng.Uniform(-0.35, 0.35) * extent * side_b;
+    }
+    const Rigid3d cam_from_target = RollAboutOpticalAxis(LookAt(center_in_target, target, up),
+                                                         rng.Uniform(-30, 30) * M_PI / 180);
+    // Every corner inside, with a margin of one projected square (and, for
+    // several boards, every board seen from its front).
     bool ok = true;
+    for (const Rigid3d& target_from_face : board.target_from_faces) {
+      ok = ok && (center_in_target - target_from_face.translation).dot(target_from_face.rotation * Eigen::Vector3d::UnitZ()) < 0;
+    }
     const Eigen::Vector3d square_center = cam_from_target * board_center;
     const double margin = camera.FocalLengthX() * board.square / std::max(square_center.z(), 1e-9);
     for (const Eigen::Vector3d& corner : corners) {

@@ -39,7 +39,10 @@ std::vector<Rigid3d> RandomTrajectory(const Scene& scene, int n, uint64_t seed);
 // inner corner inside the image with a margin of one projected square, from
 // the board's front (z < 0 in the target frame), tilted up to 50 degrees
 // and rolled up to 30 degrees, at distances where the board fills about 25 to
-// 80% of the image width. nullopt (and `error`) when no such view is found.
+// 80% of the image width. For a target of several boards (the ChArUco cube)
+// the views come from the mean of the boards' fronts, tilted up to 20
+// degrees, in front of every board, filling 50 to 80% of the image width.
+// nullopt (and `error`) when no such view is found.
 std::optional<std::vector<Rigid3d>> ChessboardTrajectory(const Scene& scene, const Camera& camera,
                                                          int n, uint64_t seed, std::string* error);
 

@@ -35,6 +35,8 @@ constexpr const char* kFooter = R"(Scenes:
   builtin:chessboard          planar chessboard (--board), random views that keep it in view
   builtin:charuco             OpenCV 4.6 ChArUco board (--board), random views that keep it in view;
                               corners.txt carries the ChArUco corner ids
+  builtin:charuco-cube        three such boards (--board, each face) on the inside of a cube's
+                              corner, marker ids disjoint; a non-planar target (DLT calibration)
   FILE.gltf, FILE.glb         glTF 2.0 (meshes, node transforms, base-colour textures)
 
 Examples:
@@ -45,6 +47,8 @@ Examples:
       --camera OPENCV:900,900,640,480,-0.2,0.05,0.001,-0.001 --out data/calib
   mvg-render --scene builtin:charuco --board 12x9:0.03:0.021:DICT_5X5_250 --size 1280x960 \
       --camera OPENCV_FISHEYE:600,600,640,480,0.03,-0.01,0.002,-0.0003 --out data/charuco
+  mvg-render --scene builtin:charuco-cube --board 8x6:0.04:0.028 --size 1280x960 \
+      --camera OPENCV:1000,1000,640,480,-0.1,0.02,0,0 --out data/cube
   mvg-render --scene Duck.glb --trajectory random --views 20 --camera PINHOLE --out data/duck
   mvg-render --scene builtin --poses sparse/0 --out data/replay
 
@@ -146,9 +150,17 @@ synth::Scene LoadScene(const Args& args) {
     const CharucoSpec& spec = board->charuco;
     scene = synth::MakeCharucoScene(spec.squares_x, spec.squares_y, spec.square, spec.marker, spec.dictionary,
                                     spec.dictionary_name);
+  } else if (args.scene == "builtin:charuco-cube") {
+    std::string error;
+    const auto board = ParseTargetSpec(
+        "charuco-cube:" + (args.board.empty() ? std::string("8x6:0.04:0.028") : args.board), &error);
+    if (!board) throw ToolError("--board for builtin:charuco-cube: " + error, "e.g. --board 8x6:0.04:0.028:DICT_5X5_250");
+    const CharucoSpec& spec = board->charuco;
+    scene = synth::MakeCharucoCubeScene(spec.squares_x, spec.squares_y, spec.square, spec.marker, spec.dictionary,
+                                        spec.dictionary_name);
   } else if (args.scene.rfind("builtin:", 0) == 0) {
     throw ToolError("unknown builtin scene '" + args.scene + "'",
-                    "use builtin, builtin:courtyard, builtin:chessboard or builtin:charuco");
+                    "use builtin, builtin:courtyard, builtin:chessboard, builtin:charuco or builtin:charuco-cube");
   } else {
     RequireFile(args.scene, "scene file");
     std::string error;
@@ -209,6 +221,7 @@ int Run(const Args& args) {
       poses = synth::ForwardTrajectory(scene, args.views);
     } else if (trajectory == "cover") {
       if (!scene.chessboard) throw ToolError("--trajectory cover needs a board scene (builtin:charuco)");
+      if (scene.chessboard->NumFaces() > 1) throw ToolError("--trajectory cover needs a single board (builtin:charuco), not " + scene.name);
       std::string error;
       const auto board_poses = synth::CoveringBoardTrajectory(scene, camera, args.views, args.seed,
                                                               std::min(100, scene.chessboard->cols * scene.chessboard->rows / 3),
@@ -280,6 +293,11 @@ int Run(const Args& args) {
       manifest["scene"]["board"]["marker"] = scene.chessboard->marker;
       manifest["scene"]["board"]["dictionary"] = scene.chessboard->dictionary;
     }
+    if (!scene.chessboard->target_from_faces.empty()) {
+      nlohmann::json faces = nlohmann::json::array();
+      for (const Rigid3d& target_from_face : scene.chessboard->target_from_faces) faces.push_back(PoseJson(target_from_face));
+      manifest["scene"]["board"]["target_from_faces"] = faces;
+    }
   }
   manifest["trajectory"] = {{"type", trajectory}, {"views", views.size()}};
   if (trajectory == "orbit") {
@@ -336,7 +354,8 @@ int Main(int argc, char** argv) {
   app.add_flag("-q,--quiet", quiet, "Print nothing but errors on stderr");
   app.add_flag("-v,--verbose", verbose, "Print more on stderr");
   app.add_option("--scene", args.scene,
-                 "builtin, builtin:courtyard, builtin:chessboard, builtin:charuco, FILE.gltf or FILE.glb (default: builtin)");
+                 "builtin, builtin:courtyard, builtin:chessboard, builtin:charuco, builtin:charuco-cube, FILE.gltf or "
+                 "FILE.glb (default: builtin)");
   app.add_option("--trajectory", args.trajectory,
                  "orbit (around the scene centre), forward (a walk through), random (look-at views in a shell; "
                  "for the chessboard: random views that keep the board in view), cover (board scenes: partly visible "
@@ -354,7 +373,8 @@ int Main(int argc, char** argv) {
   app.add_option("--board", args.board,
                  "builtin:chessboard: COLSxROWS:SQUARE, inner corners and square side in metres (default: 9x6:0.04); "
                  "builtin:charuco: COLSxROWS:SQUARE:MARKER[:DICT], SQUARES (as cv::aruco::CharucoBoard::create), "
-                 "sides in metres, DICT an OpenCV dictionary (default: 10x7:0.04:0.028:DICT_5X5_250)");
+                 "sides in metres, DICT an OpenCV dictionary (default: 10x7:0.04:0.028:DICT_5X5_250); "
+                 "builtin:charuco-cube: the same for each face (default: 8x6:0.04:0.028:DICT_5X5_250)");
   app.add_option("--elevation", args.elevation_deg, "Orbit elevation above the horizontal in degrees (default: 20)");
   app.add_option("--radius", args.radius, "Orbit radius in metres (default: the scene's)");
   app.add_option("--supersample", args.supersample, "Anti-aliasing: samples per pixel along each axis, 1-8 (default: 2)")

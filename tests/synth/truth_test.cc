@@ -255,5 +255,59 @@ TEST(ProjectCorners, KeepsOnlyCornersInsideTheImage) {
   EXPECT_EQ(ProjectCorners(*scene.chessboard, camera, shifted).corners.size(), 3u * 4u);  // x = 75 + 10 i < 100.
 }
 
+// The ChArUco cube's corners.txt: the FACE lines round-trip, ids run face
+// after face, and a view lists only the faces it sees from the front.
+TEST(CornerTruthFile, CharucoCubeFacesRoundTripAndOnlyFrontFacesAreListed) {
+  const Scene scene = MakeCharucoCubeScene(8, 6, 0.04, 0.028, 6, "DICT_5X5_250", 16);
+  ASSERT_TRUE(scene.chessboard);
+  const ChessboardTarget& cube = *scene.chessboard;
+  ASSERT_EQ(cube.NumFaces(), 3);
+  EXPECT_EQ(scene.Validate(), "");
+  const std::vector<Eigen::Vector3d> corners = cube.CornersInTarget();
+  ASSERT_EQ(corners.size(), 105u);
+  // Face f in the plane n_f = 0 (z, x, y), its board frame's z into the wall.
+  for (int f = 0; f < 3; ++f) {
+    for (int k = 0; k < 35; ++k) EXPECT_NEAR(corners[f * 35 + k][(f + 2) % 3], 0, 1e-15) << f << " " << k;
+  }
+  const Camera camera = Camera::Create(1, CameraModelId::kPinhole, 1280, 960, {1000, 1000, 640, 480});
+  std::string error;
+  const auto poses = ChessboardTrajectory(scene, camera, 3, 1, &error);
+  ASSERT_TRUE(poses) << error;
+  CornerTruth truth;
+  truth.board = cube;
+  for (size_t v = 0; v < poses->size(); ++v) {
+    CornerView view = ProjectCorners(cube, camera, (*poses)[v]);
+    EXPECT_EQ(view.corners.size(), 105u) << v;  // Every corner of every face in view.
+    view.image_id = v + 1;
+    view.name = std::to_string(v) + ".png";
+    truth.views.push_back(view);
+  }
+  // From behind face 0 (below the floor, looking up at it): none of face 0,
+  // whose back is seen.
+  const Eigen::Vector3d below(0.15, 0.15, -0.8);
+  const Rigid3d cam_from_below = LookAt(below, Eigen::Vector3d(0.15, 0.15, 0), Eigen::Vector3d::UnitX());
+  for (int k = 0; k < 35; ++k) {  // In front of the camera and inside the image, but seen from behind.
+    const Eigen::Vector3d point_in_cam = cam_from_below * corners[k];
+    ASSERT_GT(point_in_cam.z(), 0);
+    const Eigen::Vector2d xy = *camera.ImgFromCam(point_in_cam);
+    ASSERT_TRUE(xy.x() > 0 && xy.y() > 0 && xy.x() < 1280 && xy.y() < 960) << k;
+  }
+  for (const CornerObservation& corner : ProjectCorners(cube, camera, cam_from_below).corners) {
+    EXPECT_GE(corner.corner_id, 35) << corner.corner_id;
+  }
+  const std::string path = MakeTempDir() + "/corners.txt";
+  ASSERT_TRUE(WriteCornerTruth(path, truth, "test", &error)) << error;
+  CornerTruth read;
+  ASSERT_TRUE(ReadCornerTruth(path, &read, &error)) << error;
+  ASSERT_EQ(read.board.target_from_faces.size(), 3u);
+  for (int f = 0; f < 3; ++f) {
+    EXPECT_EQ(read.board.target_from_faces[f].translation, cube.target_from_faces[f].translation);
+    EXPECT_NEAR(read.board.target_from_faces[f].rotation.angularDistance(cube.target_from_faces[f].rotation), 0, 1e-15);
+  }
+  EXPECT_TRUE(read.board.IsCharuco());
+  ASSERT_EQ(read.views.size(), 3u);
+  EXPECT_EQ(read.views[2].corners.back().corner_id, 104);
+}
+
 }  // namespace
 }  // namespace mvg::synth
