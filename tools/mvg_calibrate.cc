@@ -31,9 +31,10 @@ constexpr const char* kDescription =
     "Calibrate a camera from views of a known target. From images: detects a chessboard or a "
     "ChArUco board in every image of --images (views without a complete chessboard, or with "
     "fewer than 4 ChArUco corners not on one line, are reported and skipped; a ChArUco board "
-    "may be partly out of view). From "
-    "a correspondence file: planar targets (all Z = 0) are initialized by Zhang's method, 3D "
-    "targets by DLT resectioning. Then Levenberg-Marquardt over all intrinsics of the chosen "
+    "may be partly out of view), or a ChArUco cube, three perpendicular boards (views with "
+    "fewer than 6 corners not on one plane are skipped). Planar targets (all Z = 0) are "
+    "initialized by Zhang's method, 3D targets (the cube, or a correspondence file's) by DLT "
+    "resectioning. Then Levenberg-Marquardt over all intrinsics of the chosen "
     "COLMAP camera model and all target poses, rejecting single outlying corners. Writes the "
     "camera as COLMAP cameras.txt, a JSON report, and optionally residual and distortion plots.";
 
@@ -42,6 +43,7 @@ constexpr const char* kFooter = R"(Examples:
       --out cameras.txt --report report.json --plots plots/
   mvg-calibrate --images fisheye/ --board charuco:12x9:0.03:0.021:DICT_5X5_250 --model OPENCV_FISHEYE \
       --out cameras.txt
+  mvg-calibrate --images cube/ --board charuco-cube:8x6:0.04:0.028 --model OPENCV --out cameras.txt
   mvg-calibrate --correspondences corners.txt --image-size 1280x960 --model PINHOLE --out cameras.txt
   mvg-render --scene builtin:chessboard --board 12x9:0.025 --size 1280x960 \
       --camera OPENCV:1000,1000,640,480,-0.2,0.05,0,0 --out synth/ &&
@@ -51,7 +53,10 @@ constexpr const char* kFooter = R"(Examples:
 Boards: chessboard:COLSxROWS:SQUARE counts INNER corners (OpenCV's patternSize);
 charuco:COLSxROWS:SQUARE:MARKER[:DICT] counts SQUARES (cv::aruco::CharucoBoard::create's
 squaresX, squaresY; (COLS-1)x(ROWS-1) inner corners), MARKER the marker side, DICT an OpenCV
-predefined dictionary (default DICT_5X5_250). Sides in metres. See docs/calibrate.md.
+predefined dictionary (default DICT_5X5_250). charuco-cube:COLSxROWS:SQUARE:MARKER[:DICT] is
+three such boards on the faces z=0, x=0, y=0 of the inside of a cube's corner, with marker ids
+offset by COLS*ROWS/2 per face (mvg-render --scene builtin:charuco-cube draws it). Sides in
+metres. See docs/calibrate.md.
 
 Correspondence file: one "VIEW X Y Z x y" a line (target point in metres, pixel in COLMAP's
 convention: top-left corner (0,0), first pixel centre (0.5,0.5)); '#' starts a comment.
@@ -99,12 +104,13 @@ Input DetectInImages(const std::string& dir, const BoardSpec& board, int num_thr
     std::vector<int> ids;
     std::string reason;  // Why not found.
   };
-  const bool charuco = board.kind == BoardSpec::Kind::kCharuco;
-  const std::vector<Eigen::Vector3d> target =
-      charuco ? board.charuco.CornerPoints() : board.chessboard.CornerPoints();
+  const bool cube = board.kind == BoardSpec::Kind::kCharucoCube;
+  const bool charuco = board.kind == BoardSpec::Kind::kCharuco || cube;
+  const std::vector<Eigen::Vector3d> target = board.CornerPoints();
   std::vector<Slot> slots(names.size());
   std::atomic<size_t> next{0}, done{0};
-  Progress progress(charuco ? "detecting ChArUco boards" : "detecting chessboards", names.size());
+  Progress progress(cube ? "detecting ChArUco cubes" : charuco ? "detecting ChArUco boards" : "detecting chessboards",
+                    names.size());
   auto worker = [&] {
     for (size_t i = next++; i < names.size(); i = next++) {
       const cv::Mat image = cv::imread(dir + "/" + names[i], cv::IMREAD_GRAYSCALE);
@@ -115,15 +121,25 @@ Input DetectInImages(const std::string& dir, const BoardSpec& board, int num_thr
         slot.height = image.rows;
         if (charuco) {
           CharucoDetection detection;
-          DetectCharuco(image, board.charuco, &detection);
+          if (cube) {
+            DetectCharucoCube(image, board.charuco_cube, &detection);
+          } else {
+            DetectCharuco(image, board.charuco, &detection);
+          }
           std::vector<Eigen::Vector3d> points;
           for (int id : detection.corner_ids) points.push_back(target[id]);
-          // Zhang's homography needs 4 corners, not all on one line.
-          if (detection.corner_ids.size() < 4) {
+          // Zhang's homography needs 4 corners, not all on one line; DLT
+          // resectioning (the cube) needs 6, not all on one plane.
+          const size_t needed = cube ? 6 : 4;
+          if (detection.corner_ids.size() < needed) {
             slot.reason = std::to_string(detection.num_markers) + " markers, " +
-                          std::to_string(detection.corner_ids.size()) + " ChArUco corners (4 needed)";
+                          std::to_string(detection.corner_ids.size()) + " ChArUco corners (" +
+                          std::to_string(needed) + " needed)";
           } else if (!PointsSpanPlane(points, 0.5 * board.charuco.square)) {
             slot.reason = "its " + std::to_string(detection.corner_ids.size()) + " ChArUco corners lie on one line";
+          } else if (cube && !PointsSpanSpace(points, 0.5 * board.charuco.square)) {
+            slot.reason = "its " + std::to_string(detection.corner_ids.size()) +
+                          " ChArUco corners lie on one plane (a cube view needs two faces)";
           } else {
             slot.found = true;
             slot.corners = std::move(detection.corners_px);
@@ -346,7 +362,8 @@ int Main(int argc, char** argv) {
   app.add_option("--board", board_text,
                  "Target (needed with --images): chessboard:COLSxROWS:SQUARE, COLS and ROWS counting inner "
                  "corners as OpenCV's patternSize; or charuco:COLSxROWS:SQUARE:MARKER[:DICT], COLS and ROWS "
-                 "counting squares as cv::aruco::CharucoBoard::create, DICT default DICT_5X5_250; sides in metres");
+                 "counting squares as cv::aruco::CharucoBoard::create, DICT default DICT_5X5_250; or "
+                 "charuco-cube:COLSxROWS:SQUARE:MARKER[:DICT], three such faces (docs/calibrate.md); sides in metres");
   auto* corr_opt = app.add_option("--correspondences", correspondences,
                                   "Text file of VIEW X Y Z x y lines, instead of --images")
                        ->excludes(images_opt);

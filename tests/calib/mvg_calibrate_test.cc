@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <functional>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -337,6 +338,49 @@ TEST(MvgCalibrateOnMvgRender, RecoversTheRenderedCamera) {
 namespace mvg {
 namespace {
 
+// Runs `detect` on every view of mvg-render's corner truth in dir: each
+// detected id must be one the truth lists for that view, and at least 90% of
+// num_corners must be found. Prints and bounds the error against the truth
+// (RMS 0.1 px, max 0.3 px); returns the truth pixels of the detected corners
+// and, per view, the detected ids.
+struct DetectionsAgainstTruth {
+  std::vector<Eigen::Vector2d> seen_px;
+  std::vector<std::vector<int>> corner_ids;
+};
+DetectionsAgainstTruth CompareDetectionsWithTruth(const synth::CornerTruth& truth, const std::string& dir, int num_corners,
+                                                  const std::function<void(const cv::Mat&, CharucoDetection*)>& detect,
+                                                  const char* label) {
+  DetectionsAgainstTruth result;
+  double sum = 0, max_error = 0;
+  size_t count = 0;
+  for (const synth::CornerView& view : truth.views) {
+    std::map<int, Eigen::Vector2d> true_xy;
+    for (const auto& corner : view.corners) true_xy[corner.corner_id] = corner.xy;
+    CharucoDetection detection;
+    detect(cv::imread(dir + "/images/" + view.name, cv::IMREAD_GRAYSCALE), &detection);
+    EXPECT_GE(detection.corner_ids.size(), 0.9 * num_corners) << view.name;
+    for (size_t k = 0; k < detection.corner_ids.size(); ++k) {
+      const auto it = true_xy.find(detection.corner_ids[k]);
+      if (it == true_xy.end()) {
+        ADD_FAILURE() << view.name << " corner " << detection.corner_ids[k] << " is not in corners.txt";
+        continue;
+      }
+      const double e = (detection.corners_px[k] - it->second).norm();
+      sum += e * e;
+      max_error = std::max(max_error, e);
+      ++count;
+      result.seen_px.push_back(it->second);
+    }
+    result.corner_ids.push_back(detection.corner_ids);
+  }
+  EXPECT_GT(count, 0u);
+  std::printf("mvg-render %s: %zu corners, RMS error against corners.txt %.4f px, max %.4f px\n", label, count,
+              std::sqrt(sum / std::max<size_t>(count, 1)), max_error);
+  EXPECT_LT(std::sqrt(sum / std::max<size_t>(count, 1)), 0.1);
+  EXPECT_LT(max_error, 0.3);
+  return result;
+}
+
 // mvg-render's builtin:charuco: the corners detected in its images carry the
 // ids and positions of its corners.txt, and mvg-calibrate recovers the
 // camera from them.
@@ -355,26 +399,9 @@ TEST(MvgCalibrateOnMvgRender, CharucoCornerTruthIdsMatchDetections) {
   const CharucoSpec board = ParseTargetSpec("charuco:12x9:0.03:0.021:DICT_5X5_250", &error)->charuco;
   ASSERT_EQ(truth.board.cols, board.CornerCols());
   ASSERT_EQ(truth.views.size(), 10u);
-  double sum = 0, max_error = 0;
-  size_t count = 0;
-  for (const synth::CornerView& view : truth.views) {
-    std::map<int, Eigen::Vector2d> true_xy;
-    for (const auto& corner : view.corners) true_xy[corner.corner_id] = corner.xy;
-    CharucoDetection detection;
-    DetectCharuco(cv::imread(dir + "/images/" + view.name, cv::IMREAD_GRAYSCALE), board, &detection);
-    EXPECT_GE(detection.corner_ids.size(), 0.9 * board.NumCorners()) << view.name;
-    for (size_t k = 0; k < detection.corner_ids.size(); ++k) {
-      ASSERT_TRUE(true_xy.count(detection.corner_ids[k])) << view.name << " corner " << detection.corner_ids[k];
-      const double e = (detection.corners_px[k] - true_xy[detection.corner_ids[k]]).norm();
-      sum += e * e;
-      max_error = std::max(max_error, e);
-      ++count;
-    }
-  }
-  std::printf("mvg-render ChArUco: %zu corners, RMS error against corners.txt %.4f px, max %.4f px\n", count,
-              std::sqrt(sum / count), max_error);
-  EXPECT_LT(std::sqrt(sum / count), 0.1);
-  EXPECT_LT(max_error, 0.3);
+  CompareDetectionsWithTruth(truth, dir, board.NumCorners(),
+                             [&](const cv::Mat& image, CharucoDetection* detection) { DetectCharuco(image, board, detection); },
+                             "ChArUco");
   const auto result = RunCommand(Calibrate() + " --images " + dir + "/images --board charuco:12x9:0.03:0.021 --model OPENCV"
                                  " --out " + dir + "/cameras.txt --compare " + dir + "/gt/cameras.txt");
   ASSERT_EQ(result.exit_code, 0) << result.err;
@@ -413,6 +440,61 @@ TEST(MvgCalibrateOnMvgRender, CoverTrajectoryReachesTheImageCorners) {
                 truth.views[v].corners.size(), board.NumCorners(), detection.corner_ids.size(), nearest);
     EXPECT_LT(nearest, 80) << v;
   }
+}
+
+// The acceptance bar on a rendered NON-PLANAR target: mvg-render's
+// builtin:charuco-cube (three 8x6-square faces, 105 corners) seen from 16
+// views around the cube corner's diagonal, tilted up to 20 degrees (every
+// face at an angle), through the OPENCV lens of the other tests. The
+// detected ids and corners match corners.txt, the target geometry of
+// lib/calib matches synth's, mvg-calibrate initializes by DLT and recovers
+// the camera within the tolerances of the planar targets. A view of one face
+// only (a plain ChArUco board with face 0's markers) is skipped by name.
+TEST(MvgCalibrateOnMvgRender, CharucoCubeCalibratesByDlt) {
+  const std::string dir = test::MakeTempDir();
+  const std::string camera_flag = " --size 1280x960 --camera OPENCV:1000,1002,645.3,478.2,-0.22,0.06,0.0008,-0.0005";
+  const auto render = RunCommand(test::ToolPath("render") + " -q --scene builtin:charuco-cube --board 8x6:0.04:0.028"
+                                 " --views 16 --supersample 3 --seed 6" + camera_flag + " --out " + dir);
+  ASSERT_EQ(render.exit_code, 0) << render.err;
+  const auto one_face = RunCommand(test::ToolPath("render") + " -q --scene builtin:charuco --board 8x6:0.04:0.028"
+                                   " --views 1 --supersample 2 --seed 6" + camera_flag + " --out " + dir + "/one_face");
+  ASSERT_EQ(one_face.exit_code, 0) << one_face.err;
+  RunCommand("cp " + dir + "/one_face/images/000001.png " + dir + "/images/zz_one_face.png");
+
+  synth::CornerTruth truth;
+  std::string error;
+  ASSERT_TRUE(synth::ReadCornerTruth(dir + "/corners.txt", &truth, &error)) << error;
+  const auto board = ParseTargetSpec("charuco-cube:8x6:0.04:0.028", &error);
+  ASSERT_TRUE(board) << error;
+  const CharucoCubeSpec& cube = board->charuco_cube;
+  ASSERT_EQ(truth.board.NumFaces(), CharucoCubeSpec::kNumFaces);
+  const std::vector<Eigen::Vector3d> target = cube.CornerPoints(), rendered = truth.board.CornersInTarget();
+  ASSERT_EQ(target.size(), rendered.size());
+  for (size_t k = 0; k < target.size(); ++k) EXPECT_LT((target[k] - rendered[k]).norm(), 1e-12) << k;
+  ASSERT_EQ(truth.views.size(), 16u);
+  const DetectionsAgainstTruth detected = CompareDetectionsWithTruth(
+      truth, dir, cube.NumCorners(),
+      [&](const cv::Mat& image, CharucoDetection* detection) { DetectCharucoCube(image, cube, detection); },
+      "ChArUco cube");
+  // Every view shows all three faces.
+  for (size_t v = 0; v < detected.corner_ids.size(); ++v) {
+    int faces_seen[CharucoCubeSpec::kNumFaces] = {0, 0, 0};
+    for (int id : detected.corner_ids[v]) ++faces_seen[id / cube.face.NumCorners()];
+    for (int f = 0; f < CharucoCubeSpec::kNumFaces; ++f) EXPECT_GT(faces_seen[f], 0) << truth.views[v].name << " face " << f;
+  }
+
+  const auto result = RunCommand(Calibrate() + " --images " + dir + "/images --board charuco-cube:8x6:0.04:0.028"
+                                 " --model OPENCV --out " + dir + "/cameras.txt --report " + dir + "/report.json");
+  ASSERT_EQ(result.exit_code, 0) << result.err;
+  std::printf("%s", result.err.c_str());
+  EXPECT_NE(result.err.find("16 views with a target, 1 skipped"), std::string::npos) << result.err;
+  EXPECT_NE(result.err.find("skipped zz_one_face.png"), std::string::npos);
+  EXPECT_NE(result.err.find("lie on one plane"), std::string::npos);
+  EXPECT_NE(result.err.find("initialized by dlt"), std::string::npos);
+  EXPECT_NE(test::ReadFile(dir + "/report.json").find("\"initialization\": \"dlt\""), std::string::npos);
+  const Camera true_camera = ReadCamera(dir + "/gt/cameras.txt");
+  ASSERT_EQ(true_camera.params, TrueOpenCV().params);
+  ExpectAcceptance(true_camera, ReadCamera(dir + "/cameras.txt"), test::GridInsideHull(detected.seen_px, true_camera), 0.15);
 }
 
 }  // namespace
