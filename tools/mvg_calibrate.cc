@@ -122,7 +122,7 @@ Input DetectInImages(const std::string& dir, const BoardSpec& board, int num_thr
         if (charuco) {
           CharucoDetection detection;
           if (cube) {
-            DetectCharucoCube(image, board.charuco_cube, &detection);
+            DetectCharucoCube(image, board.CharucoCube(), &detection);
           } else {
             DetectCharuco(image, board.charuco, &detection);
           }

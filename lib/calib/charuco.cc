@@ -187,7 +187,7 @@ bool PointsSpanPlane(const std::vector<Eigen::Vector3d>& target_points, double m
 }
 
 bool PointsSpanSpace(const std::vector<Eigen::Vector3d>& target_points, double min_distance) {
-  if (!PointsSpanPlane(target_points, min_distance)) return false;
+  if (target_points.size() < 3) return false;
   size_t a = 0;
   Eigen::Vector3d direction;
   FarthestPair(target_points, &a, &direction);
@@ -196,6 +196,9 @@ bool PointsSpanSpace(const std::vector<Eigen::Vector3d>& target_points, double m
     const Eigen::Vector3d d = (X - target_points[a]).cross(direction);
     if (d.squaredNorm() > off_line.squaredNorm()) off_line = d;
   }
+  // Spanning a plane (PointsSpanPlane) is the farthest point off the line
+  // being farther than min_distance; the pair search is done once for both.
+  if (!(off_line.norm() > min_distance)) return false;
   // off_line is orthogonal to the plane through the line and that point.
   const Eigen::Vector3d normal = off_line.normalized();
   for (const Eigen::Vector3d& X : target_points) {

@@ -100,7 +100,7 @@ std::vector<Eigen::Vector3d> BoardSpec::CornerPoints() const {
   switch (kind) {
     case Kind::kChessboard: return chessboard.CornerPoints();
     case Kind::kCharuco: return charuco.CornerPoints();
-    case Kind::kCharucoCube: return charuco_cube.CornerPoints();
+    case Kind::kCharucoCube: return CharucoCube().CornerPoints();
   }
   return {};
 }
@@ -218,7 +218,6 @@ std::optional<BoardSpec> ParseTargetSpec(const std::string& text, std::string* e
              std::to_string(kDictionaries[*id].size);
     return std::nullopt;
   }
-  board.charuco_cube.face = spec;
   return board;
 }
 

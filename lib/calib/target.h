@@ -93,8 +93,9 @@ struct BoardSpec {
   enum class Kind { kChessboard, kCharuco, kCharucoCube };
   Kind kind = Kind::kChessboard;
   ChessboardSpec chessboard;
-  CharucoSpec charuco;  // kCharuco's board; kCharucoCube's face board (also in charuco_cube.face).
-  CharucoCubeSpec charuco_cube;
+  CharucoSpec charuco;  // kCharuco's board; kCharucoCube's face board.
+  // kCharucoCube's target, derived from its face board.
+  CharucoCubeSpec CharucoCube() const { return CharucoCubeSpec{charuco}; }
   // "chessboard 12x9 inner corners", "ChArUco 13x10 squares" or "ChArUco
   // cube of 3 faces of 8x6 squares".
   std::string Describe() const;

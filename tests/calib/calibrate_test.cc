@@ -477,7 +477,7 @@ TEST(BoardSpec, ParsesCharucoCubeAndRejects) {
   const auto spec = ParseTargetSpec("charuco-cube:8x6:0.04:0.028", &error);
   ASSERT_TRUE(spec) << error;
   ASSERT_EQ(spec->kind, BoardSpec::Kind::kCharucoCube);
-  const CharucoCubeSpec& cube = spec->charuco_cube;
+  const CharucoCubeSpec cube = spec->CharucoCube();
   EXPECT_EQ(cube.face.squares_x, 8);
   EXPECT_EQ(cube.face.squares_y, 6);
   EXPECT_EQ(cube.face.dictionary_name, "DICT_5X5_250");

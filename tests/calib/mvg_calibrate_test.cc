@@ -466,7 +466,7 @@ TEST(MvgCalibrateOnMvgRender, CharucoCubeCalibratesByDlt) {
   ASSERT_TRUE(synth::ReadCornerTruth(dir + "/corners.txt", &truth, &error)) << error;
   const auto board = ParseTargetSpec("charuco-cube:8x6:0.04:0.028", &error);
   ASSERT_TRUE(board) << error;
-  const CharucoCubeSpec& cube = board->charuco_cube;
+  const CharucoCubeSpec cube = board->CharucoCube();
   ASSERT_EQ(truth.board.NumFaces(), CharucoCubeSpec::kNumFaces);
   const std::vector<Eigen::Vector3d> target = cube.CornerPoints(), rendered = truth.board.CornersInTarget();
   ASSERT_EQ(target.size(), rendered.size());
