@@ -56,12 +56,9 @@ using Lin = std::array<double, 4>;
 using Quad = std::array<double, 10>;
 using Cubic = std::array<double, 20>;
 
-// Fully unrolled, the table lookups fold to constant offsets.
 inline void AddLinLin(const Lin& a, const Lin& b, double scale, Quad* out) {
-#pragma GCC unroll 4
   for (int i = 0; i < 4; ++i) {
     const double ai = scale * a[i];
-#pragma GCC unroll 4
     for (int j = 0; j < 4; ++j) (*out)[kTables.lin_lin[i][j]] += ai * b[j];
   }
 }
