@@ -11,8 +11,8 @@
 #include <opencv2/core/eigen.hpp>
 
 #include "lib/geometry/rotation.h"
-#include "lib/twoview/absolute_pose.h"
-#include "lib/twoview/two_view_geometry.h"
+#include "lib/estimators/absolute_pose.h"
+#include "lib/estimators/two_view_geometry.h"
 #include "tests/robust/synthetic.h"
 
 namespace mvg {

@@ -1,4 +1,2 @@
 # lib/solvers beside OpenCV's counterparts on the same instances.
-if(OpenCV_FOUND)
-  mvg_add_bench(solvers_bench SOURCES solvers_bench.cc LIBS mvg_solvers ${OpenCV_LIBS})
-endif()
+mvg_add_bench(solvers_bench SOURCES solvers_bench.cc LIBS mvg_solvers ${OpenCV_LIBS})

@@ -1,4 +1,14 @@
-# One static library per layer; dependencies point down (see STYLE.md).
+# One static library per layer; dependencies point down (docs/architecture.md,
+# checked by tests/check_layers.cmake). Every layer is added unconditionally:
+# a dependency that is missing stops the configure instead of silently
+# dropping a layer and its tests.
+add_library(mvg_util
+  util/atomic_file.cc
+  util/text.cc
+  util/progress.cc
+  util/thread_pool.cc)
+target_link_libraries(mvg_util PUBLIC Threads::Threads)
+
 add_library(mvg_geometry
   geometry/rigid3d.cc
   geometry/rotation.cc)
@@ -8,32 +18,16 @@ add_library(mvg_camera
   camera/camera.cc)
 target_link_libraries(mvg_camera PUBLIC mvg_geometry)
 
-add_library(mvg_util
-  util/atomic_file.cc
-  util/text.cc
-  util/progress.cc)
-target_link_libraries(mvg_util PUBLIC Threads::Threads)
-
 add_library(mvg_scene
-  scene/reconstruction.cc)
+  scene/reconstruction.cc
+  scene/features.cc
+  scene/correspondence_graph.cc)
 target_link_libraries(mvg_scene PUBLIC mvg_camera mvg_geometry)
 
-add_library(mvg_io
-  io/colmap_model.cc
-  io/bal.cc
-  io/ply.cc)
-target_link_libraries(mvg_io PUBLIC mvg_scene mvg_util)
-
-# More formats register themselves in io/*.cmake (target_sources(mvg_io ...)),
-# one fragment per area so that parallel work does not collide here.
-file(GLOB MVG_IO_FRAGMENTS ${CMAKE_CURRENT_SOURCE_DIR}/io/*.cmake)
-foreach(fragment ${MVG_IO_FRAGMENTS})
-  include(${fragment})
-endforeach()
-
-# Later layers add themselves here when their folder has a CMakeLists.txt.
-foreach(layer solvers robust optim twoview features sfm calib)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${layer}/CMakeLists.txt)
-    add_subdirectory(${layer})
-  endif()
-endforeach()
+add_subdirectory(solvers)
+add_subdirectory(robust)
+add_subdirectory(optim)
+add_subdirectory(io)
+add_subdirectory(estimators)
+add_subdirectory(calib)
+add_subdirectory(sfm)

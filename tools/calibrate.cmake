@@ -1,3 +1,1 @@
-if(TARGET mvg_calib_cv)
-  mvg_add_tool(calibrate mvg_calibrate.cc mvg_calib_cv mvg_io nlohmann_json::nlohmann_json)
-endif()
+mvg_add_tool(calibrate mvg_calibrate.cc mvg_calib_cv mvg_io nlohmann_json::nlohmann_json)

@@ -16,11 +16,13 @@
 #include "lib/calib/charuco.h"
 #include "lib/calib/chessboard.h"
 #include "lib/calib/plots.h"
+#include "lib/calib/board_view.h"
 #include "lib/calib/target.h"
 #include "lib/io/colmap_model.h"
 #include "lib/util/atomic_file.h"
 #include "lib/util/progress.h"
 #include "lib/util/text.h"
+#include "lib/util/thread_pool.h"
 #include "tools/cli.h"
 #include "tools/tool_common.h"
 
@@ -98,74 +100,30 @@ std::vector<std::string> ListImages(const std::string& dir) {
 Input DetectInImages(const std::string& dir, const BoardSpec& board, int num_threads) {
   const std::vector<std::string> names = ListImages(dir);
   struct Slot {
-    bool read = false, found = false;
+    bool read = false;
     int width = 0, height = 0;
-    std::vector<Eigen::Vector2d> corners;
-    std::vector<int> ids;
-    std::string reason;  // Why not found.
+    BoardView view;
   };
-  const bool cube = board.kind == BoardSpec::Kind::kCharucoCube;
-  const bool charuco = board.kind == BoardSpec::Kind::kCharuco || cube;
   const std::vector<Eigen::Vector3d> target = board.CornerPoints();
   std::vector<Slot> slots(names.size());
-  std::atomic<size_t> next{0}, done{0};
+  const bool cube = board.kind == BoardSpec::Kind::kCharucoCube;
+  const bool charuco = board.kind == BoardSpec::Kind::kCharuco || cube;
   Progress progress(cube ? "detecting ChArUco cubes" : charuco ? "detecting ChArUco boards" : "detecting chessboards",
                     names.size());
-  auto worker = [&] {
-    for (size_t i = next++; i < names.size(); i = next++) {
-      const cv::Mat image = cv::imread(dir + "/" + names[i], cv::IMREAD_GRAYSCALE);
-      Slot& slot = slots[i];
-      if (!image.empty()) {
+  // Each image is its own job and lands in its own slot: the result does not
+  // depend on the number of threads.
+  ParallelFor(
+      names.size(), num_threads,
+      [&](size_t i) {
+        const cv::Mat image = cv::imread(dir + "/" + names[i], cv::IMREAD_GRAYSCALE);
+        Slot& slot = slots[i];
+        if (image.empty()) return;
         slot.read = true;
         slot.width = image.cols;
         slot.height = image.rows;
-        if (charuco) {
-          CharucoDetection detection;
-          if (cube) {
-            DetectCharucoCube(image, board.CharucoCube(), &detection);
-          } else {
-            DetectCharuco(image, board.charuco, &detection);
-          }
-          std::vector<Eigen::Vector3d> points;
-          for (int id : detection.corner_ids) points.push_back(target[id]);
-          // Zhang's homography needs 4 corners, not all on one line; DLT
-          // resectioning (the cube) needs 6, not all on one plane.
-          const size_t needed = cube ? 6 : 4;
-          if (detection.corner_ids.size() < needed) {
-            slot.reason = std::to_string(detection.num_markers) + " markers, " +
-                          std::to_string(detection.corner_ids.size()) + " ChArUco corners (" +
-                          std::to_string(needed) + " needed)";
-          } else if (!PointsSpanPlane(points, 0.5 * board.charuco.square)) {
-            slot.reason = "its " + std::to_string(detection.corner_ids.size()) + " ChArUco corners lie on one line";
-          } else if (cube && !PointsSpanSpace(points, 0.5 * board.charuco.square)) {
-            slot.reason = "its " + std::to_string(detection.corner_ids.size()) +
-                          " ChArUco corners lie on one plane (a cube view needs two faces)";
-          } else {
-            slot.found = true;
-            slot.corners = std::move(detection.corners_px);
-            slot.ids = std::move(detection.corner_ids);
-          }
-        } else {
-          slot.found = DetectChessboard(image, board.chessboard, &slot.corners);
-          if (slot.found) {
-            slot.ids.resize(slot.corners.size());
-            for (size_t k = 0; k < slot.ids.size(); ++k) slot.ids[k] = static_cast<int>(k);
-          } else {
-            slot.reason = "no complete " + std::to_string(board.chessboard.cols) + "x" +
-                          std::to_string(board.chessboard.rows) + " chessboard found";
-          }
-        }
-      }
-      ++done;
-    }
-  };
-  // Each image is its own job and lands in its own slot: the result does not
-  // depend on the number of threads.
-  std::vector<std::thread> threads;
-  for (int t = 1; t < num_threads; ++t) threads.emplace_back(worker);
-  worker();
-  for (std::thread& thread : threads) thread.join();
-  progress.Update(done);
+        slot.view = DetectBoardView(image, board);
+      },
+      [&](size_t done) { progress.Update(done); });
   Input input;
   for (size_t i = 0; i < names.size(); ++i) {
     const Slot& slot = slots[i];
@@ -178,14 +136,14 @@ Input DetectInImages(const std::string& dir, const BoardSpec& board, int num_thr
                       std::to_string(slot.height) + ", the others " + std::to_string(input.width) + "x" +
                       std::to_string(input.height));
     }
-    if (!slot.found) {
-      input.skipped.push_back({names[i], slot.reason});
+    if (!slot.view.found) {
+      input.skipped.push_back({names[i], slot.view.reason});
       continue;
     }
-    CalibrationView view{names[i], slot.corners, {}};
-    for (int id : slot.ids) view.target_points.push_back(target[id]);
+    CalibrationView view{names[i], slot.view.corners_px, {}};
+    for (int id : slot.view.corner_ids) view.target_points.push_back(target[id]);
     input.views.push_back(std::move(view));
-    input.corner_ids.push_back(slot.ids);
+    input.corner_ids.push_back(slot.view.corner_ids);
   }
   return input;
 }

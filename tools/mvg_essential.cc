@@ -5,7 +5,7 @@
 
 #include "lib/io/colmap_model.h"
 #include "lib/io/features.h"
-#include "lib/twoview/jobs.h"
+#include "lib/sfm/jobs.h"
 #include "lib/util/progress.h"
 #include "lib/util/text.h"
 #include "tools/cli.h"

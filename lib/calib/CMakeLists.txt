@@ -3,7 +3,7 @@
 add_library(mvg_calib target.cc calibrate.cc)
 target_link_libraries(mvg_calib PUBLIC mvg_camera mvg_solvers Ceres::ceres)
 
-add_library(mvg_calib_cv chessboard.cc charuco.cc plots.cc)
+add_library(mvg_calib_cv chessboard.cc charuco.cc board_view.cc plots.cc)
 # opencv_aruco (OpenCV 4.6's contrib module, in libopencv-dev) is not among
 # the top-level find_package components; its imported target is defined by
 # OpenCVConfig all the same.

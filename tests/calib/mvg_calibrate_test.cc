@@ -332,7 +332,6 @@ TEST(MvgCalibrateOnMvgRender, RecoversTheRenderedCamera) {
 }  // namespace
 }  // namespace mvg
 
-#ifdef MVG_HAVE_SYNTH
 #include "synth/ground_truth.h"
 
 namespace mvg {
@@ -499,4 +498,3 @@ TEST(MvgCalibrateOnMvgRender, CharucoCubeCalibratesByDlt) {
 
 }  // namespace
 }  // namespace mvg
-#endif

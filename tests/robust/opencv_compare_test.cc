@@ -17,8 +17,8 @@
 #include "lib/geometry/rotation.h"
 #include "lib/optim/refine.h"
 #include "lib/solvers/triangulation.h"
-#include "lib/twoview/absolute_pose.h"
-#include "lib/twoview/two_view_geometry.h"
+#include "lib/estimators/absolute_pose.h"
+#include "lib/estimators/two_view_geometry.h"
 #include "tests/robust/synthetic.h"
 #include "tests/test_util.h"
 

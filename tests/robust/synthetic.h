@@ -11,7 +11,7 @@
 #include "lib/camera/camera.h"
 #include "lib/geometry/rigid3d.h"
 #include "lib/geometry/rotation.h"
-#include "lib/twoview/types.h"
+#include "lib/scene/two_view_geometry.h"
 
 namespace mvg::synthetic {
 

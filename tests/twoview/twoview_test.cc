@@ -6,10 +6,10 @@
 
 #include "lib/geometry/rotation.h"
 #include "lib/optim/refine.h"
-#include "lib/twoview/absolute_pose.h"
-#include "lib/twoview/track_triangulation.h"
-#include "lib/twoview/tracks.h"
-#include "lib/twoview/two_view_geometry.h"
+#include "lib/estimators/absolute_pose.h"
+#include "lib/sfm/track_triangulation.h"
+#include "lib/sfm/tracks.h"
+#include "lib/estimators/two_view_geometry.h"
 #include "tests/robust/synthetic.h"
 #include "tests/test_util.h"
 

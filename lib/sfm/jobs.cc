@@ -1,4 +1,6 @@
-#include "lib/twoview/jobs.h"
+#include "lib/sfm/jobs.h"
+
+#include "lib/util/thread_pool.h"
 
 #include <algorithm>
 #include <atomic>
@@ -21,24 +23,6 @@ std::vector<Eigen::Vector2d> Positions(const ImageKeypoints& image) {
 uint64_t PairKey(uint32_t a, uint32_t b) { return (static_cast<uint64_t>(a) << 32) | b; }
 
 }  // namespace
-
-void ParallelFor(size_t n, int num_threads, const std::function<void(size_t)>& fn,
-                 const ProgressCallback& progress) {
-  std::atomic<size_t> next{0}, done{0};
-  auto work = [&](bool report) {
-    for (size_t i = next++; i < n; i = next++) {
-      fn(i);
-      const size_t d = ++done;
-      if (report && progress) progress(d);
-    }
-  };
-  std::vector<std::thread> threads;
-  const int extra = std::max(0, std::min<int>(num_threads, static_cast<int>(n)) - 1);
-  for (int t = 0; t < extra; ++t) threads.emplace_back(work, false);
-  work(true);
-  for (std::thread& thread : threads) thread.join();
-  if (progress) progress(n);
-}
 
 std::vector<TwoViewGeometry> VerifyPairs(const TwoViewGeometryOptions& options, int num_threads,
                                          const FeatureMatches& features,

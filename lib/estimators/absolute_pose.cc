@@ -1,4 +1,4 @@
-#include "lib/twoview/absolute_pose.h"
+#include "lib/estimators/absolute_pose.h"
 
 #include <stdexcept>
 

@@ -1,4 +1,4 @@
-#include "lib/twoview/two_view_geometry.h"
+#include "lib/estimators/two_view_geometry.h"
 
 #include <algorithm>
 #include <cmath>

@@ -14,20 +14,13 @@
 
 #include "lib/io/features.h"
 #include "lib/scene/reconstruction.h"
-#include "lib/twoview/absolute_pose.h"
-#include "lib/twoview/track_triangulation.h"
-#include "lib/twoview/tracks.h"
-#include "lib/twoview/two_view_geometry.h"
+#include "lib/estimators/absolute_pose.h"
+#include "lib/sfm/track_triangulation.h"
+#include "lib/sfm/tracks.h"
+#include "lib/util/thread_pool.h"
+#include "lib/estimators/two_view_geometry.h"
 
 namespace mvg {
-
-// Called with the number of items done so far (from the calling thread).
-using ProgressCallback = std::function<void(size_t done)>;
-
-// Runs fn(i) for i in [0, n) on num_threads threads; progress from the
-// calling thread, in order.
-void ParallelFor(size_t n, int num_threads, const std::function<void(size_t)>& fn,
-                 const ProgressCallback& progress = nullptr);
 
 // Verifies every pair of `features`. Images whose camera_id is in `cameras`
 // are calibrated; a pair with an uncalibrated image is verified with F and H

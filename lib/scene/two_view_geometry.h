@@ -1,5 +1,6 @@
-// Plain data of two-view geometry shared by lib/twoview, lib/io/features and
-// the tools: feature matches and the verified geometry of an image pair.
+// The verified geometry of an image pair (COLMAP's TwoViewGeometry): its
+// configuration, E, F, H, the relative pose and the inlier matches. Written by
+// lib/estimators, read and written by lib/io, used by lib/sfm.
 #pragma once
 
 #include <Eigen/Core>
@@ -9,24 +10,9 @@
 #include <vector>
 
 #include "lib/geometry/rigid3d.h"
+#include "lib/scene/features.h"
 
 namespace mvg {
-
-// Indices into the keypoint lists of image 1 and image 2 of a pair.
-struct FeatureMatch {
-  uint32_t point2D_idx1 = 0;
-  uint32_t point2D_idx2 = 0;
-  bool operator==(const FeatureMatch& o) const {
-    return point2D_idx1 == o.point2D_idx1 && point2D_idx2 == o.point2D_idx2;
-  }
-};
-
-// The (putative) matches of one image pair.
-struct ImagePairMatches {
-  uint32_t image_id1 = 0xffffffffu;
-  uint32_t image_id2 = 0xffffffffu;
-  std::vector<FeatureMatch> matches;
-};
 
 // COLMAP's TwoViewGeometry::ConfigurationType, same ids and meaning:
 // calibrated (E with enough points in front), uncalibrated (F only),

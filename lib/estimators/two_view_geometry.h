@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "lib/camera/camera.h"
-#include "lib/twoview/types.h"
+#include "lib/scene/two_view_geometry.h"
 
 namespace mvg {
 

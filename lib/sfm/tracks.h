@@ -6,7 +6,7 @@
 #include <vector>
 
 #include "lib/scene/reconstruction.h"
-#include "lib/twoview/types.h"
+#include "lib/scene/two_view_geometry.h"
 
 namespace mvg {
 

@@ -1,4 +1,4 @@
-#include "lib/twoview/tracks.h"
+#include "lib/sfm/tracks.h"
 
 #include <algorithm>
 #include <numeric>

@@ -1,4 +1,6 @@
-#include "lib/twoview/track_triangulation.h"
+#include "lib/sfm/track_triangulation.h"
+
+#include "lib/util/thread_pool.h"
 
 #include <algorithm>
 #include <atomic>
@@ -205,21 +207,13 @@ TrackTriangulationStats TriangulateTracks(const TrackTriangulationOptions& optio
     }
   }
   std::vector<TrackResult> results(tracks.size());
-  std::atomic<size_t> next{0};
-  auto work = [&] {
-    for (size_t t = next++; t < tracks.size(); t = next++) {
-      if (all_views[t].size() < 2) {
-        results[t].outcome = Outcome::kReprojection;
-        continue;
-      }
-      results[t] = TriangulateOne(options, all_views[t]);
+  ParallelFor(tracks.size(), options.num_threads, [&](size_t t) {
+    if (all_views[t].size() < 2) {
+      results[t].outcome = Outcome::kReprojection;
+      return;
     }
-  };
-  const int num_threads = std::min<int>(options.num_threads, std::max<size_t>(tracks.size(), 1));
-  std::vector<std::thread> threads;
-  for (int i = 1; i < num_threads; ++i) threads.emplace_back(work);
-  work();
-  for (std::thread& thread : threads) thread.join();
+    results[t] = TriangulateOne(options, all_views[t]);
+  });
 
   double sum_error = 0;
   for (const TrackResult& r : results) {

@@ -1,0 +1,14 @@
+# File formats: COLMAP models, BAL, PLY, the keypoints-and-matches,
+# geometries, correspondences and poses files (docs/formats.md). Depends on
+# scene and util only.
+add_library(mvg_io
+  colmap_model.cc
+  bal.cc
+  ply.cc
+  features.cc)
+target_link_libraries(mvg_io PUBLIC mvg_scene mvg_util)
+
+# PNG writing through OpenCV (png.h): its own target so that mvg_io itself
+# stays free of OpenCV.
+add_library(mvg_png png.cc)
+target_link_libraries(mvg_png PUBLIC mvg_util opencv_core PRIVATE opencv_imgcodecs)
