@@ -62,8 +62,8 @@ void BM_Essential_Mvg(benchmark::State& state) {
     TwoViewGeometryOptions options;
     options.method = TwoViewMethod::kFivePoint;
     options.max_error_px = kThresholdPx;
-    options.confidence = 0.999;
-    options.random_seed = i;
+    options.ransac.confidence = 0.999;
+    options.ransac.random_seed = i;
     const TwoViewGeometry g = EstimateTwoViewGeometry(options, &problem.camera1, problem.keypoints1, &problem.camera2,
                                                       problem.keypoints2, problem.matches);
     errors[i % problems.size()] = RotationErrorDeg(g.cam2_from_cam1.rotation, problem.cam2_from_cam1.rotation);
@@ -113,8 +113,8 @@ void BM_PnP_Mvg(benchmark::State& state) {
     const auto& problem = problems[i % problems.size()];
     AbsolutePoseOptions options;
     options.max_error_px = 2 * kThresholdPx;
-    options.confidence = 0.999;
-    options.random_seed = i;
+    options.ransac.confidence = 0.999;
+    options.ransac.random_seed = i;
     const auto r = EstimateAbsolutePose(options, problem.camera, problem.points2D, problem.points3D);
     errors[i % problems.size()] = r.success ? RotationErrorDeg(r.cam_from_world.rotation, problem.cam_from_world.rotation) : 180;
     ++i;

@@ -106,9 +106,9 @@ int Run(const std::string& matches_path, const std::string& cameras_path, const 
   }
   options.max_error_px = max_error_px;
   options.min_num_inliers = min_inliers;
-  options.confidence = confidence;
-  options.max_num_trials = max_trials;
-  options.random_seed = seed;
+  options.ransac.confidence = confidence;
+  options.ransac.max_num_trials = max_trials;
+  options.ransac.random_seed = seed;
   options.refine = !no_refine;
   options.detect_watermark = !no_watermark;
   options.multiple_models = multiple_models;

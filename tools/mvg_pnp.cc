@@ -109,9 +109,9 @@ int Main(int argc, char** argv) {
     options.method = method == "epnp" ? PnPMethod::kEPnP : method == "dlt" ? PnPMethod::kDlt : PnPMethod::kP3P;
     options.max_error_px = max_error_px;
     options.min_num_inliers = min_inliers;
-    options.confidence = confidence;
-    options.max_num_trials = max_trials;
-    options.random_seed = seed;
+    options.ransac.confidence = confidence;
+    options.ransac.max_num_trials = max_trials;
+    options.ransac.random_seed = seed;
     options.refine = !no_refine;
     options.refine_focal_length = refine_focal;
     options.refine_extra_params = refine_extra;

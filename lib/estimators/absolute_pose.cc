@@ -14,13 +14,9 @@ void AbsolutePoseOptions::Check() const {
   };
   if (!(max_error_px > 0) || !std::isfinite(max_error_px)) fail("max_error_px must be > 0", max_error_px);
   if (min_num_inliers < 3) fail("min_num_inliers must be >= 3", min_num_inliers);
-  RansacOptions ransac;
-  ransac.max_error = max_error_px;
-  ransac.confidence = confidence;
-  ransac.max_num_trials = max_num_trials;
-  ransac.min_num_trials = min_num_trials;
-  ransac.min_inlier_ratio = min_inlier_ratio;
-  ransac.Check();
+  RansacOptions checked = ransac;
+  checked.max_error = max_error_px;
+  checked.Check();
 }
 
 AbsolutePoseResult EstimateAbsolutePose(const AbsolutePoseOptions& options, const Camera& camera,
@@ -40,16 +36,8 @@ AbsolutePoseResult EstimateAbsolutePose(const AbsolutePoseOptions& options, cons
 
   std::vector<Eigen::Vector3d> rays(n);
   for (size_t i = 0; i < n; ++i) rays[i] = camera.CamFromImg(points2D_px[i]);
-  RansacOptions ransac;
+  RansacOptions ransac = options.ransac;
   ransac.max_error = camera.ImgToNormalizedThreshold(options.max_error_px);
-  ransac.confidence = options.confidence;
-  ransac.max_num_trials = options.max_num_trials;
-  ransac.min_num_trials = options.min_num_trials;
-  ransac.min_inlier_ratio = options.min_inlier_ratio;
-  ransac.random_seed = options.random_seed;
-  // The Ceres refinement below polishes the pose, so local optimization only
-  // has to find the inlier set: one EPnP re-estimate per new best suffices.
-  ransac.local_optimization_iterations = 1;
   RansacReport<Rigid3d> report;
   switch (options.method) {
     case PnPMethod::kP3P:
@@ -109,7 +97,7 @@ AbsolutePoseResult EstimateAbsolutePose(const AbsolutePoseOptions& options, cons
   result.camera = refined_camera;
   result.mean_inlier_error_px = result.num_inliers > 0 ? sum_error / result.num_inliers : 0;
   result.success = result.num_inliers >= static_cast<size_t>(options.min_num_inliers) &&
-                   static_cast<double>(result.num_inliers) >= options.min_inlier_ratio * static_cast<double>(n);
+                   static_cast<double>(result.num_inliers) >= options.ransac.min_inlier_ratio * static_cast<double>(n);
   return result;
 }
 

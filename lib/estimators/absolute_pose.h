@@ -10,6 +10,7 @@
 
 #include "lib/camera/camera.h"
 #include "lib/geometry/rigid3d.h"
+#include "lib/robust/ransac.h"
 
 namespace mvg {
 
@@ -21,12 +22,12 @@ struct AbsolutePoseOptions {
   // normalized plane through the camera's focal length for RANSAC).
   double max_error_px = 4.0;
   int min_num_inliers = 10;
-  double min_inlier_ratio = 0.1;
-  double confidence = 0.9999;
-  int max_num_trials = 10000;
-  int min_num_trials = 0;
-  uint64_t random_seed = 0;
-  // Refinement (Huber loss, scale = max_error_px / 2).
+  // RANSAC (confidence, trials, minimum inlier ratio, seed); its max_error is
+  // set from max_error_px. The Ceres refinement polishes the pose, so local
+  // optimization only has to find the inlier set: one EPnP re-estimate per
+  // new best suffices.
+  RansacOptions ransac = RansacOptions::WithLocalOptimization(1);
+  // Refinement (Huber loss, scale = max_error_px).
   bool refine = true;
   bool refine_focal_length = false;
   bool refine_extra_params = false;

@@ -130,18 +130,14 @@ void TwoViewGeometryOptions::Check() const {
   };
   if (!(max_error_px > 0) || !std::isfinite(max_error_px)) fail("max_error_px must be > 0", max_error_px);
   if (min_num_inliers < 8) fail("min_num_inliers must be >= 8", min_num_inliers);
-  if (!(min_inlier_ratio >= 0 && min_inlier_ratio <= 1)) fail("min_inlier_ratio must be in [0, 1]", min_inlier_ratio);
   if (!(min_E_F_inlier_ratio >= 0)) fail("min_E_F_inlier_ratio must be >= 0", min_E_F_inlier_ratio);
   if (!(max_H_inlier_ratio >= 0)) fail("max_H_inlier_ratio must be >= 0", max_H_inlier_ratio);
   if (!(max_panoramic_translation >= 0)) fail("max_panoramic_translation must be >= 0", max_panoramic_translation);
   if (!(watermark_border_size >= 0 && watermark_border_size < 0.5))
     fail("watermark_border_size must be in [0, 0.5)", watermark_border_size);
-  RansacOptions ransac;
-  ransac.max_error = max_error_px;
-  ransac.confidence = confidence;
-  ransac.max_num_trials = max_num_trials;
-  ransac.min_num_trials = min_num_trials;
-  ransac.Check();
+  RansacOptions checked = ransac;
+  checked.max_error = max_error_px;
+  checked.Check();
 }
 
 size_t CountPointsInFront(const Rigid3d& cam2_from_cam1, const std::vector<Eigen::Vector3d>& rays1,
@@ -201,11 +197,7 @@ TwoViewGeometry EstimateSingleTwoViewGeometry(const TwoViewGeometryOptions& opti
     }
   }
 
-  RansacOptions ransac;
-  ransac.confidence = options.confidence;
-  ransac.max_num_trials = options.max_num_trials;
-  ransac.min_num_trials = options.min_num_trials;
-  ransac.min_inlier_ratio = options.min_inlier_ratio;
+  RansacOptions ransac = options.ransac;
   ransac.max_error = options.max_error_px;
   const double max_error_normalized =
       calibrated ? 0.5 * (camera1->ImgToNormalizedThreshold(options.max_error_px) +
@@ -219,7 +211,7 @@ TwoViewGeometry EstimateSingleTwoViewGeometry(const TwoViewGeometryOptions& opti
   if (run_E) {
     RansacOptions e_options = ransac;
     e_options.max_error = max_error_normalized;
-    e_options.random_seed = options.random_seed;
+    e_options.random_seed = options.ransac.random_seed;
     if (options.method == TwoViewMethod::kEightPoint) {
       E_report = LoRansac<EssentialMatrix8PointEstimator>(e_options).Estimate(r1, r2);
     } else {
@@ -242,14 +234,14 @@ TwoViewGeometry EstimateSingleTwoViewGeometry(const TwoViewGeometryOptions& opti
   const size_t num_E_ransac = E_report.success ? E_report.support.num_inliers : 0;
   if (run_F) {
     RansacOptions f_options = ransac;
-    f_options.random_seed = MixSeed(options.random_seed, 1);
+    f_options.random_seed = MixSeed(options.ransac.random_seed, 1);
     if (options.method == TwoViewMethod::kAuto) cap_trials(&f_options, num_E_ransac, 7);
     F_report = LoRansac<FundamentalMatrix7PointEstimator, FundamentalMatrix8PointEstimator>(f_options).Estimate(p1, p2);
     st.num_trials += F_report.num_trials;
   }
   {
     RansacOptions h_options = ransac;
-    h_options.random_seed = MixSeed(options.random_seed, 2);
+    h_options.random_seed = MixSeed(options.ransac.random_seed, 2);
     const size_t num_EF = num_E_ransac > 0 ? num_E_ransac : (F_report.success ? F_report.support.num_inliers : 0);
     cap_trials(&h_options, static_cast<size_t>(options.max_H_inlier_ratio * static_cast<double>(num_EF)), 4);
     H_report = LoRansac<HomographyEstimator>(h_options).Estimate(p1, p2);
@@ -310,7 +302,7 @@ TwoViewGeometry EstimateSingleTwoViewGeometry(const TwoViewGeometryOptions& opti
     if (!b1.empty() && static_cast<double>(b1.size()) >= options.watermark_min_inlier_ratio * num_inliers) {
       RansacOptions w_options = ransac;
       w_options.min_inlier_ratio = 0;
-      w_options.random_seed = MixSeed(options.random_seed, 3);
+      w_options.random_seed = MixSeed(options.ransac.random_seed, 3);
       const auto report = LoRansac<Translation2DEstimator>(w_options).Estimate(b1, b2);
       if (report.success &&
           static_cast<double>(report.support.num_inliers) >= options.watermark_min_inlier_ratio * num_inliers) {
@@ -441,7 +433,7 @@ TwoViewGeometry EstimateTwoViewGeometry(const TwoViewGeometryOptions& options,
   std::vector<FeatureMatch> remaining = matches;
   TwoViewGeometryOptions round_options = options;
   for (int round = 0; remaining.size() >= static_cast<size_t>(options.min_num_inliers); ++round) {
-    round_options.random_seed = MixSeed(options.random_seed, 100 + static_cast<uint64_t>(round));
+    round_options.ransac.random_seed = MixSeed(options.ransac.random_seed, 100 + static_cast<uint64_t>(round));
     TwoViewStats st;
     TwoViewGeometry g =
         EstimateSingleTwoViewGeometry(round_options, camera1, keypoints1, camera2, keypoints2, remaining, &st);

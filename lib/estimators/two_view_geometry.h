@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "lib/camera/camera.h"
+#include "lib/robust/ransac.h"
 #include "lib/scene/two_view_geometry.h"
 
 namespace mvg {
@@ -28,8 +29,6 @@ struct TwoViewGeometryOptions {
   // lengths (t / f averaged over the two cameras), F and H in pixels.
   double max_error_px = 4.0;
   int min_num_inliers = 15;
-  // E (or F) inliers below this ratio of the matches: no geometry.
-  double min_inlier_ratio = 0.1;
   // E explains the F inliers when E_inliers / F_inliers >= this (COLMAP 0.95).
   double min_E_F_inlier_ratio = 0.95;
   // H explains the scene (planar or panoramic) when H_inliers / E_inliers
@@ -43,11 +42,10 @@ struct TwoViewGeometryOptions {
   bool detect_watermark = true;
   double watermark_min_inlier_ratio = 0.7;
   double watermark_border_size = 0.1;
-  // RANSAC.
-  double confidence = 0.9999;
-  int max_num_trials = 10000;
-  int min_num_trials = 0;
-  uint64_t random_seed = 0;
+  // RANSAC of E, F and H (seeds derived from ransac.random_seed); its
+  // max_error is set from max_error_px. E (or F) inliers below
+  // ransac.min_inlier_ratio of the matches: no geometry.
+  RansacOptions ransac;
   // COLMAP's multiple_models: after a geometry is found, its inliers are
   // removed and another one is sought among the remaining matches, until
   // none is found; two or more give config MULTIPLE (the first model's

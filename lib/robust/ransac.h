@@ -52,6 +52,12 @@ struct RansacOptions {
   int local_optimization_iterations = 10;
   uint64_t random_seed = 0;
 
+  static RansacOptions WithLocalOptimization(int iterations) {
+    RansacOptions options;
+    options.local_optimization_iterations = iterations;
+    return options;
+  }
+
   // Throws std::invalid_argument naming the first bad field and its value.
   void Check() const {
     auto fail = [](const std::string& what, double value) {

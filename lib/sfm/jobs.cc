@@ -40,7 +40,7 @@ std::vector<TwoViewGeometry> VerifyPairs(const TwoViewGeometryOptions& options, 
         const auto c1 = cameras.find(image1.camera_id), c2 = cameras.find(image2.camera_id);
         const bool calibrated = c1 != cameras.end() && c2 != cameras.end();
         TwoViewGeometryOptions pair_options = options;
-        pair_options.random_seed = MixSeed(options.random_seed, PairKey(pair.image_id1, pair.image_id2));
+        pair_options.ransac.random_seed = MixSeed(options.ransac.random_seed, PairKey(pair.image_id1, pair.image_id2));
         TwoViewGeometry geometry;
         if (!calibrated && (options.method == TwoViewMethod::kFivePoint || options.method == TwoViewMethod::kEightPoint)) {
           geometry.config = TwoViewConfig::kDegenerate;
@@ -83,7 +83,7 @@ bool RegisterCorrespondences(const AbsolutePoseOptions& options, int num_threads
           points3D.push_back(c.xyz);
         }
         AbsolutePoseOptions image_options = options;
-        image_options.random_seed = MixSeed(options.random_seed, image.image_id);
+        image_options.ransac.random_seed = MixSeed(options.ransac.random_seed, image.image_id);
         const AbsolutePoseResult r = EstimateAbsolutePose(image_options, camera, points2D, points3D);
         ImagePose& pose = result[i];
         pose.image_id = image.image_id;

@@ -87,8 +87,8 @@ void CompareEssential(const std::string& cv_name, int cv_method, int num_problem
       TwoViewGeometryOptions options;
       options.method = TwoViewMethod::kFivePoint;
       options.max_error_px = kThresholdPx;
-      options.confidence = 0.999;
-      options.random_seed = p;
+      options.ransac.confidence = 0.999;
+      options.ransac.random_seed = p;
       const TwoViewGeometry g = EstimateTwoViewGeometry(options, &problem.camera1, problem.keypoints1,
                                                         &problem.camera2, problem.keypoints2, problem.matches);
       const bool ok = g.config == TwoViewConfig::kCalibrated || g.config == TwoViewConfig::kPlanar;
@@ -160,8 +160,8 @@ void CompareAbsolutePose(const std::vector<std::pair<std::string, int>>& cv_meth
       const Eigen::Vector3d center = truth.OriginOfBInA();
       AbsolutePoseOptions options;
       options.max_error_px = kThresholdPx * 2;
-      options.confidence = 0.999;
-      options.random_seed = p;
+      options.ransac.confidence = 0.999;
+      options.ransac.random_seed = p;
       const auto result = EstimateAbsolutePose(options, problem.camera, problem.points2D, problem.points3D);
       ours.Add(result.success, RotationErrorDeg(result.cam_from_world.rotation, truth.rotation),
                (result.cam_from_world.OriginOfBInA() - center).norm());

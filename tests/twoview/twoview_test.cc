@@ -115,7 +115,7 @@ TEST(TwoViewGeometry, DeterministicForSeed) {
   auto rng = test::TestRng();
   const auto problem = synthetic::MakeTwoViewProblem(rng, 300, 0.4, 0.5);
   TwoViewGeometryOptions options;
-  options.random_seed = 5;
+  options.ransac.random_seed = 5;
   const auto a = EstimateTwoViewGeometry(options, &problem.camera1, problem.keypoints1, &problem.camera2,
                                          problem.keypoints2, problem.matches);
   const auto b = EstimateTwoViewGeometry(options, &problem.camera1, problem.keypoints1, &problem.camera2,
