@@ -1,5 +1,5 @@
 # One static library per layer; dependencies point down (docs/architecture.md,
-# checked by tests/check_layers.cmake). Every layer is added unconditionally:
+# checked by tests/layers/check_layers.cmake). Every layer is added unconditionally:
 # a dependency that is missing stops the configure instead of silently
 # dropping a layer and its tests.
 add_library(mvg_util

@@ -26,7 +26,8 @@ mvg_add_test(geometry_test SOURCES geometry/rigid3d_test.cc geometry/rotation_te
   LIBS mvg_geometry mvg_test_util)
 mvg_add_test(camera_test SOURCES camera/camera_test.cc
   LIBS mvg_camera mvg_test_util Ceres::ceres ${OpenCV_LIBS})
-mvg_add_test(scene_test SOURCES scene/reconstruction_test.cc LIBS mvg_scene mvg_test_util)
+mvg_add_test(scene_test SOURCES scene/reconstruction_test.cc scene/correspondence_graph_test.cc
+  LIBS mvg_scene mvg_test_util)
 mvg_add_test(io_test SOURCES io/colmap_model_test.cc io/bal_test.cc io/ply_test.cc io/text_test.cc
   LIBS mvg_io mvg_test_util)
 mvg_add_test(tools_test SOURCES tools/mvg_model_test.cc LIBS mvg_io mvg_test_util)
@@ -38,3 +39,6 @@ file(GLOB MVG_TEST_FRAGMENTS ${CMAKE_CURRENT_SOURCE_DIR}/*.cmake)
 foreach(fragment ${MVG_TEST_FRAGMENTS})
   include(${fragment})
 endforeach()
+
+# The layering of lib/ (docs/architecture.md): no folder includes one above it.
+add_test(NAME LayerIncludes COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/layers/check_layers.cmake)

@@ -68,6 +68,11 @@ std::vector<std::string> Reconstruction::Check() const {
       const Point2D& point2D = image.points2D[idx];
       if (!point2D.xy.allFinite()) add(name + " point2D " + std::to_string(idx) + " is not finite");
       if (!point2D.HasPoint3D()) continue;
+      if (!image.registered) {
+        add(name + " is not registered but its point2D " + std::to_string(idx) + " observes point3D " +
+            std::to_string(point2D.point3D_id));
+        continue;
+      }
       auto point3D = points3D.find(point2D.point3D_id);
       if (point3D == points3D.end()) {
         add(name + " point2D " + std::to_string(idx) + " refers to missing point3D " +
@@ -148,7 +153,7 @@ ReconstructionStats Reconstruction::ComputeStats() const {
   ReconstructionStats stats;
   stats.num_cameras = cameras.size();
   stats.num_images = images.size();
-  stats.num_registered_images = images.size();
+  stats.num_registered_images = NumRegisteredImages();
   stats.num_points3D = points3D.size();
   stats.num_observations = NumObservations();
   if (!points3D.empty()) {
@@ -261,6 +266,19 @@ bool ReconstructionsEqual(const Reconstruction& a, const Reconstruction& b, doub
     if (!(pa.track == pb.track)) diff("point3D " + std::to_string(id) + " track differs");
   }
   return differences->size() == before;
+}
+
+size_t Reconstruction::NumRegisteredImages() const {
+  return static_cast<size_t>(
+      std::count_if(images.begin(), images.end(), [](const auto& entry) { return entry.second.registered; }));
+}
+
+Reconstruction Reconstruction::RegisteredOnly() const {
+  Reconstruction registered_only = *this;
+  for (auto it = registered_only.images.begin(); it != registered_only.images.end();) {
+    it = it->second.registered ? std::next(it) : registered_only.images.erase(it);
+  }
+  return registered_only;
 }
 
 }  // namespace mvg

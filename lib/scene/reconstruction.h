@@ -34,6 +34,11 @@ struct Image {
   image_t image_id = kInvalidImageId;
   std::string name;
   camera_t camera_id = kInvalidCameraId;
+  // False for an image the mapper knows but has not posed yet: its
+  // cam_from_world is meaningless, none of its points2D observes a point3D,
+  // and model writers leave it out (COLMAP's sparse format holds registered
+  // images only). Images read from a model file are registered.
+  bool registered = true;
   Rigid3d cam_from_world;
   std::vector<Point2D> points2D;
 
@@ -86,7 +91,7 @@ class Reconstruction {
   void DeletePoint3D(point3D_t point3D_id);
 
   // Every inconsistency, one message each (empty when consistent): images with
-  // unknown cameras, invalid cameras, track entries that refer to missing
+  // unknown cameras, unregistered images that observe points3D, invalid cameras, track entries that refer to missing
   // images or 2D points or to 2D points that point elsewhere, 2D points that
   // refer to missing points3D or are missing from that point's track,
   // duplicate track entries, non-finite values.
@@ -99,9 +104,11 @@ class Reconstruction {
 
   ReconstructionStats ComputeStats() const;
 
-  // Images with 2D points but no registered pose do not exist in COLMAP's
-  // sparse format, so every image here is registered.
   size_t NumObservations() const;
+  size_t NumRegisteredImages() const;
+  // This reconstruction without its unregistered images (what a model file
+  // holds); a copy.
+  Reconstruction RegisteredOnly() const;
 };
 
 // Equality of two reconstructions up to `tolerance` on every real number

@@ -320,5 +320,23 @@ TEST(ColmapCameras, StandaloneFileRoundTripAndErrors) {
   EXPECT_NE(error.find("bad2.txt:1: OPENCV takes 8 params"), std::string::npos) << error;
 }
 
+TEST(ColmapModel, WritersLeaveOutUnregisteredImages) {
+  auto rng = test::TestRng();
+  const Reconstruction original = test::RandomReconstruction(rng, 3, 40);
+  Reconstruction with_pending = original;
+  Image pending;
+  pending.image_id = 50;
+  pending.camera_id = original.images.begin()->second.camera_id;
+  pending.name = "pending.png";
+  pending.registered = false;
+  pending.points2D.resize(3);
+  with_pending.images[50] = pending;
+  for (ModelFormat format : {ModelFormat::kText, ModelFormat::kBinary}) {
+    const std::string dir = MakeTempDir();
+    WriteOrDie(with_pending, dir, format);
+    ExpectEqual(original, ReadOrDie(dir));
+  }
+}
+
 }  // namespace
 }  // namespace mvg

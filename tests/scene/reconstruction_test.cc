@@ -118,5 +118,35 @@ TEST(Reconstruction, EqualityReportsDifferences) {
   EXPECT_TRUE(ReconstructionsEqual(a, b, 1e-6, &differences));
 }
 
+TEST(Reconstruction, UnregisteredImagesAreKeptButLeftOutOfModelFiles) {
+  auto rng = test::TestRng();
+  Reconstruction r = test::RandomReconstruction(rng, 4, 50);
+  // A fifth image the mapper knows but has not posed: keypoints, no points3D.
+  Image pending;
+  pending.image_id = 99;
+  pending.camera_id = r.images.begin()->second.camera_id;
+  pending.name = "pending.png";
+  pending.registered = false;
+  pending.points2D.resize(7);
+  r.images[99] = pending;
+  EXPECT_TRUE(r.Check().empty());
+  const ReconstructionStats stats = r.ComputeStats();
+  EXPECT_EQ(stats.num_images, 5u);
+  EXPECT_EQ(stats.num_registered_images, 4u);
+  EXPECT_EQ(r.NumRegisteredImages(), 4u);
+  const Reconstruction registered = r.RegisteredOnly();
+  EXPECT_EQ(registered.images.size(), 4u);
+  EXPECT_EQ(registered.points3D.size(), r.points3D.size());
+
+  // An unregistered image may not observe a point3D.
+  const auto& [point3D_id, point3D] = *r.points3D.begin();
+  const TrackElement element = point3D.track.front();
+  r.images[element.image_id].registered = false;
+  const std::vector<std::string> problems = r.Check();
+  ASSERT_FALSE(problems.empty());
+  EXPECT_NE(problems.front().find("is not registered"), std::string::npos) << problems.front();
+  (void)point3D_id;
+}
+
 }  // namespace
 }  // namespace mvg
