@@ -17,3 +17,8 @@ mvg_add_test(twoview_tools_test SOURCES twoview/tools_test.cc LIBS mvg_twoview_s
 add_dependencies(twoview_tools_test mvg-essential mvg-pnp mvg-triangulate mvg-render)
 
 mvg_add_test(robust_opencv_test SOURCES robust/opencv_compare_test.cc LIBS mvg_sfm mvg_test_util ${OpenCV_LIBS})
+
+# Two-view accuracy against the gold standard on a rendered courtyard.
+mvg_add_test(estimators_test SOURCES estimators/two_view_accuracy_test.cc
+  LIBS mvg_estimators mvg_twoview_synthetic mvg_test_util)
+add_dependencies(estimators_test mvg-render)

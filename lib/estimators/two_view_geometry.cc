@@ -71,7 +71,21 @@ bool InBorder(const Eigen::Vector2d& xy, const Camera& camera, double border) {
 //     On synthetic 1 px data this takes the median rotation error from 1.45x
 //     to 1.05-1.15x that of least squares on the true inliers (see
 //     tests/robust/opencv_compare_test.cc).
+//  3. least squares on the matches within 4 sigma, reselected under each new
+//     pose until the set stops changing: the maximum-likelihood pose of the
+//     matches that agree with it. On the near-planar pairs of a courtyard the
+//     pose is weakly fixed by the few points off the dominant plane, and a
+//     robust loss leaves it up to 4x farther from least squares on the true
+//     matches than this step does (tests/estimators/two_view_accuracy_test).
 // Finally the inliers are those within t (and in front, when calibrated).
+// PLANAR pairs are refined like CALIBRATED ones, from the better of the
+// homography's and E's pose: the refinement starts in the right basin, and
+// every courtyard pair converged to its least-squares optimum.
+// The final least-squares window in noise sigmas: 3.5-4 came closest to the
+// gold standard on the rendered courtyard (tests/estimators); 3 cuts true
+// matches, 4.5 and more take in matches near an epipolar line by chance.
+constexpr double kLeastSquaresWindowSigmas = 4;
+
 void RefineTwoViewPose(const std::vector<Eigen::Vector3d>& r1, const std::vector<Eigen::Vector3d>& r2,
                        double threshold, bool calibrated, std::vector<char>* inlier_mask, Rigid3d* cam2_from_cam1) {
   const size_t n = r1.size();
@@ -120,6 +134,24 @@ void RefineTwoViewPose(const std::vector<Eigen::Vector3d>& r1, const std::vector
     refine.loss_scale = std::max(2 * sigma, 1e-3 * threshold);
     if (!RefineRelativePose(refine, n1, n2, cam2_from_cam1)) break;
   }
+  // Step 3: least squares (the ML pose under Gaussian noise) on the matches
+  // within K sigma, reselected under each new pose until the set stops
+  // changing, so that the set agrees with the pose that it gave.
+  select(1.5 * threshold, nullptr);
+  if (window.size() >= 5) {
+    std::nth_element(window.begin(), window.begin() + window.size() / 2, window.end());
+    const double sigma = 1.4826 * window[window.size() / 2];
+    const double max_error = std::min(std::max(kLeastSquaresWindowSigmas * sigma, 1e-3 * threshold), threshold);
+    RefineOptions least_squares = refine;
+    least_squares.loss = LossFunctionType::kTrivial;
+    std::vector<char> previous, current(n, 0);
+    for (int round = 0; round < 10; ++round) {
+      select(max_error, &current);
+      if (current == previous || n1.size() < 5) break;
+      if (!RefineRelativePose(least_squares, n1, n2, cam2_from_cam1)) break;
+      previous = current;
+    }
+  }
   select(threshold, inlier_mask);
 }
 }  // namespace
@@ -160,6 +192,273 @@ size_t CountPointsInFront(const Rigid3d& cam2_from_cam1, const std::vector<Eigen
 
 namespace {
 
+// The matches of one pair as pixels for F and H (undistorted through K when
+// the cameras are known, so that lens distortion does not bend epipolar
+// lines) and as rays for E.
+struct PairPoints {
+  std::vector<Eigen::Vector2d> p1, p2;
+  std::vector<Eigen::Vector3d> r1, r2;
+};
+
+PairPoints GatherPoints(const Camera* camera1, const std::vector<Eigen::Vector2d>& keypoints1,
+                        const Camera* camera2, const std::vector<Eigen::Vector2d>& keypoints2,
+                        const std::vector<FeatureMatch>& matches) {
+  const size_t n = matches.size();
+  const bool calibrated = camera1 != nullptr && camera2 != nullptr;
+  PairPoints points;
+  points.p1.resize(n);
+  points.p2.resize(n);
+  points.r1.resize(n);
+  points.r2.resize(n);
+  for (size_t i = 0; i < n; ++i) {
+    const FeatureMatch& m = matches[i];
+    if (m.point2D_idx1 >= keypoints1.size() || m.point2D_idx2 >= keypoints2.size()) {
+      throw std::invalid_argument("EstimateTwoViewGeometry: match (" + std::to_string(m.point2D_idx1) + ", " +
+                                  std::to_string(m.point2D_idx2) + ") out of range");
+    }
+    points.p1[i] = keypoints1[m.point2D_idx1];
+    points.p2[i] = keypoints2[m.point2D_idx2];
+    if (calibrated) {
+      points.r1[i] = camera1->CamFromImg(points.p1[i]);
+      points.r2[i] = camera2->CamFromImg(points.p2[i]);
+      if (points.r1[i].z() > 0) points.p1[i] = (camera1->CalibrationMatrix() * points.r1[i]).hnormalized();
+      if (points.r2[i].z() > 0) points.p2[i] = (camera2->CalibrationMatrix() * points.r2[i]).hnormalized();
+    }
+  }
+  return points;
+}
+
+struct ModelReports {
+  RansacReport<Eigen::Matrix3d> E, F, H;
+  bool ran_F = false;
+};
+
+// COLMAP's three robust estimates: E (calibrated, on rays), F and H (on
+// pixels). The F and H trials are capped at what E's inliers make worth
+// finding.
+ModelReports EstimateModels(const TwoViewGeometryOptions& options, bool calibrated, const PairPoints& points,
+                            double max_error_normalized, const Camera* camera1, const Camera* camera2,
+                            TwoViewStats* stats) {
+  const size_t n = points.p1.size();
+  RansacOptions ransac = options.ransac;
+  ransac.max_error = options.max_error_px;
+  ModelReports reports;
+  const bool run_E = calibrated && options.method != TwoViewMethod::kSevenPoint;
+  reports.ran_F = !calibrated || options.method == TwoViewMethod::kSevenPoint || options.method == TwoViewMethod::kAuto;
+  if (run_E) {
+    RansacOptions e_options = ransac;
+    e_options.max_error = max_error_normalized;
+    e_options.random_seed = options.ransac.random_seed;
+    if (options.method == TwoViewMethod::kEightPoint) {
+      reports.E = LoRansac<EssentialMatrix8PointEstimator>(e_options).Estimate(points.r1, points.r2);
+    } else {
+      reports.E = LoRansac<EssentialMatrix5PointEstimator, EssentialMatrix8PointEstimator>(e_options)
+                      .Estimate(points.r1, points.r2);
+    }
+    stats->num_trials += reports.E.num_trials;
+  }
+  // A model that matters has at least as many inliers as a bound known
+  // from E: F (auto) at least E's, H (for planar/panoramic) more than
+  // max_H_inlier_ratio of E's. The stopping rule at that ratio caps the
+  // trials with the same confidence, instead of running to max_num_trials
+  // when (as usual for H) the model does not exist.
+  const auto cap_trials = [&](RansacOptions* o, size_t min_inliers_that_matter, size_t sample_size) {
+    if (min_inliers_that_matter == 0) return;
+    o->max_num_trials = static_cast<int>(std::max<size_t>(
+        static_cast<size_t>(o->min_num_trials),
+        RansacNumTrials(min_inliers_that_matter, n, sample_size, o->confidence, 1,
+                        static_cast<size_t>(o->max_num_trials))));
+  };
+  const size_t num_E_ransac = reports.E.success ? reports.E.support.num_inliers : 0;
+  if (reports.ran_F) {
+    RansacOptions f_options = ransac;
+    f_options.random_seed = MixSeed(options.ransac.random_seed, 1);
+    if (options.method == TwoViewMethod::kAuto) cap_trials(&f_options, num_E_ransac, 7);
+    reports.F = LoRansac<FundamentalMatrix7PointEstimator, FundamentalMatrix8PointEstimator>(f_options)
+                    .Estimate(points.p1, points.p2);
+    stats->num_trials += reports.F.num_trials;
+  }
+  {
+    RansacOptions h_options = ransac;
+    h_options.random_seed = MixSeed(options.ransac.random_seed, 2);
+    const size_t num_EF = num_E_ransac > 0 ? num_E_ransac : (reports.F.success ? reports.F.support.num_inliers : 0);
+    cap_trials(&h_options, static_cast<size_t>(options.max_H_inlier_ratio * static_cast<double>(num_EF)), 4);
+    reports.H = LoRansac<HomographyEstimator>(h_options).Estimate(points.p1, points.p2);
+    stats->num_trials += reports.H.num_trials;
+  }
+  // 7-point with cameras: E from F, on the F inliers.
+  if (calibrated && options.method == TwoViewMethod::kSevenPoint && reports.F.success) {
+    reports.E = reports.F;
+    reports.E.model = ProjectToEssential(camera2->CalibrationMatrix().transpose() * reports.F.model *
+                                         camera1->CalibrationMatrix());
+  }
+  stats->num_E_inliers = reports.E.success ? reports.E.support.num_inliers : 0;
+  stats->num_F_inliers = reports.ran_F && reports.F.success ? reports.F.support.num_inliers : 0;
+  stats->num_H_inliers = reports.H.success ? reports.H.support.num_inliers : 0;
+  return reports;
+}
+
+// COLMAP's classification by inlier counts: E explains F's inliers
+// (calibrated), else F (uncalibrated), else H alone; planar or panoramic when
+// H explains most of them. Returns the inlier mask of the model chosen, or
+// null (degenerate).
+const std::vector<char>* Classify(const TwoViewGeometryOptions& options, bool calibrated, const ModelReports& reports,
+                                  TwoViewConfig* config) {
+  const size_t num_E = reports.E.success ? reports.E.support.num_inliers : 0;
+  const size_t num_F = reports.F.success ? reports.F.support.num_inliers : (reports.ran_F ? 0 : num_E);
+  const size_t num_H = reports.H.success ? reports.H.support.num_inliers : 0;
+  const size_t min_inliers = static_cast<size_t>(options.min_num_inliers);
+  const auto planar_or = [&](size_t num, TwoViewConfig otherwise) {
+    return static_cast<double>(num_H) / static_cast<double>(num) > options.max_H_inlier_ratio
+               ? TwoViewConfig::kPlanarOrPanoramic
+               : otherwise;
+  };
+  if (calibrated && num_E >= min_inliers &&
+      (num_F == 0 || static_cast<double>(num_E) / static_cast<double>(num_F) >= options.min_E_F_inlier_ratio)) {
+    *config = planar_or(num_E, TwoViewConfig::kCalibrated);
+    return &reports.E.inlier_mask;
+  }
+  if (reports.ran_F && num_F >= min_inliers) {
+    *config = planar_or(num_F, TwoViewConfig::kUncalibrated);
+    return &reports.F.inlier_mask;
+  }
+  if (num_H >= min_inliers) {
+    *config = TwoViewConfig::kPlanarOrPanoramic;
+    return &reports.H.inlier_mask;
+  }
+  return nullptr;
+}
+
+// COLMAP's watermark test: most inliers near the border of both images and
+// explained by one image-space translation.
+bool IsWatermark(const TwoViewGeometryOptions& options, const Camera& camera1,
+                 const std::vector<Eigen::Vector2d>& keypoints1, const Camera& camera2,
+                 const std::vector<Eigen::Vector2d>& keypoints2, const std::vector<FeatureMatch>& matches,
+                 const std::vector<char>& inlier_mask) {
+  std::vector<Eigen::Vector2d> b1, b2;
+  for (size_t i = 0; i < matches.size(); ++i) {
+    if (!inlier_mask[i]) continue;
+    const Eigen::Vector2d& k1 = keypoints1[matches[i].point2D_idx1];
+    const Eigen::Vector2d& k2 = keypoints2[matches[i].point2D_idx2];
+    if (InBorder(k1, camera1, options.watermark_border_size) && InBorder(k2, camera2, options.watermark_border_size)) {
+      b1.push_back(k1);
+      b2.push_back(k2);
+    }
+  }
+  const double min_inliers = options.watermark_min_inlier_ratio * static_cast<double>(Count(inlier_mask));
+  if (b1.empty() || static_cast<double>(b1.size()) < min_inliers) return false;
+  RansacOptions w_options = options.ransac;
+  w_options.max_error = options.max_error_px;
+  w_options.min_inlier_ratio = 0;
+  w_options.random_seed = MixSeed(options.ransac.random_seed, 3);
+  const auto report = LoRansac<Translation2DEstimator>(w_options).Estimate(b1, b2);
+  return report.success && static_cast<double>(report.support.num_inliers) >= min_inliers;
+}
+
+// The pose of a planar-or-panoramic pair from the calibrated homography's
+// decomposition (R, t/d): no translation means rotation only (panoramic);
+// otherwise the candidate with most inliers in front (planar). False if no
+// candidate has any.
+bool PoseFromHomography(const TwoViewGeometryOptions& options, const Eigen::Matrix3d& H, const Camera& camera1,
+                        const Camera& camera2, const std::vector<Eigen::Vector3d>& in1,
+                        const std::vector<Eigen::Vector3d>& in2, TwoViewGeometry* geometry) {
+  const Eigen::Matrix3d Hn = camera2.CalibrationMatrix().inverse() * H * camera1.CalibrationMatrix();
+  std::vector<Rigid3d> poses;
+  std::vector<Eigen::Vector3d> normals;
+  DecomposeHomography(Hn, &poses, &normals);
+  size_t best_in_front = 0;
+  bool have_pose = false;
+  for (const Rigid3d& pose : poses) {
+    if (pose.translation.norm() <= options.max_panoramic_translation) {
+      geometry->cam2_from_cam1 = Rigid3d(pose.rotation, Eigen::Vector3d::Zero());
+      geometry->config = TwoViewConfig::kPanoramic;
+      return true;
+    }
+    const size_t in_front = CountPointsInFront(pose, in1, in2);
+    if (in_front > best_in_front) {
+      best_in_front = in_front;
+      geometry->cam2_from_cam1 = Rigid3d(pose.rotation, pose.translation.normalized());
+      geometry->config = TwoViewConfig::kPlanar;
+      have_pose = true;
+    }
+  }
+  return have_pose;
+}
+
+// MSAC score of a pose over all matches on the Sampson error, those behind a
+// camera counted as outliers (the Sampson error alone cannot tell E's
+// twisted pair apart). Lower is better.
+double PoseScore(const Rigid3d& cam2_from_cam1, const PairPoints& points, double max_error) {
+  std::vector<double> residuals;
+  std::vector<char> in_front;
+  SampsonSquaredErrors(points.r1, points.r2, EssentialFromRelativePose(cam2_from_cam1), &residuals);
+  CountPointsInFront(cam2_from_cam1, points.r1, points.r2, &in_front);
+  const double e2 = max_error * max_error;
+  double sum = 0;
+  for (size_t i = 0; i < residuals.size(); ++i) sum += in_front[i] ? std::min(residuals[i], e2) : e2;
+  return sum;
+}
+
+// cam2_from_cam1 of a calibrated pair (not a watermark): from H for planar or
+// panoramic pairs (or from E when E explains the matches better: a courtyard
+// whose floor dominates but whose walls fix the pose), else from E (or from
+// F through the cameras); then refined on the Sampson error (not for a
+// panoramic pair, which has no epipolar geometry), the inliers re-selected
+// and restricted to those in front. Updates config, E, F, the pose,
+// num_in_front and inlier_mask.
+void EstimateRelativePose(const TwoViewGeometryOptions& options, const Camera& camera1, const Camera& camera2,
+                          const PairPoints& points, const ModelReports& reports, double max_error_normalized,
+                          TwoViewGeometry* geometry, std::vector<char>* inlier_mask) {
+  const size_t n = points.r1.size();
+  const std::vector<Eigen::Vector3d> in1 = Select(points.r1, *inlier_mask), in2 = Select(points.r2, *inlier_mask);
+  bool have_pose = false;
+  if (geometry->config == TwoViewConfig::kPlanarOrPanoramic && reports.H.success) {
+    have_pose = PoseFromHomography(options, reports.H.model, camera1, camera2, in1, in2, geometry);
+  }
+  if (have_pose && geometry->config == TwoViewConfig::kPlanar && reports.E.success) {
+    Rigid3d pose;
+    if (RelativePoseFromEssential(reports.E.model, in1, in2, &pose, nullptr) > 0 &&
+        PoseScore(pose, points, max_error_normalized) <
+            PoseScore(geometry->cam2_from_cam1, points, max_error_normalized)) {
+      geometry->cam2_from_cam1 = pose;
+    }
+  }
+  if (!have_pose && geometry->config != TwoViewConfig::kPanoramic && (reports.E.success || reports.F.success)) {
+    const Eigen::Matrix3d E = reports.E.success ? reports.E.model
+                                                : ProjectToEssential(camera2.CalibrationMatrix().transpose() *
+                                                                     reports.F.model * camera1.CalibrationMatrix());
+    Rigid3d pose;
+    if (RelativePoseFromEssential(E, in1, in2, &pose, nullptr) > 0) {
+      geometry->cam2_from_cam1 = pose;
+      have_pose = true;
+    }
+  }
+  if (have_pose && options.refine && geometry->config != TwoViewConfig::kPanoramic) {
+    // Uncalibrated pairs (E does not explain F's inliers) keep F's inliers.
+    const bool is_calibrated = geometry->config != TwoViewConfig::kUncalibrated;
+    std::vector<char> e_mask = *inlier_mask;
+    RefineTwoViewPose(points.r1, points.r2, max_error_normalized, is_calibrated, &e_mask, &geometry->cam2_from_cam1);
+    if (is_calibrated) *inlier_mask = e_mask;
+    geometry->E = EssentialFromRelativePose(geometry->cam2_from_cam1);
+    geometry->E /= geometry->E.norm() / std::sqrt(2.0);
+    geometry->F = FundamentalFromEssential(geometry->E, camera1.CalibrationMatrix(), camera2.CalibrationMatrix());
+  }
+  if (have_pose && geometry->config != TwoViewConfig::kPanoramic) {
+    std::vector<char> in_front;
+    CountPointsInFront(geometry->cam2_from_cam1, points.r1, points.r2, &in_front);
+    // Calibrated inliers must also be in front of both cameras.
+    if (geometry->config == TwoViewConfig::kCalibrated) {
+      for (size_t i = 0; i < n; ++i) (*inlier_mask)[i] = (*inlier_mask)[i] && in_front[i];
+    }
+    size_t count = 0;
+    for (size_t i = 0; i < n; ++i) count += (*inlier_mask)[i] && in_front[i];
+    geometry->num_in_front = static_cast<uint32_t>(count);
+  }
+  if (geometry->config == TwoViewConfig::kPlanarOrPanoramic && have_pose) geometry->config = TwoViewConfig::kPlanar;
+}
+
+// One geometry from the matches: points, the three robust models, the
+// configuration, the watermark test, the relative pose, the inliers.
 TwoViewGeometry EstimateSingleTwoViewGeometry(const TwoViewGeometryOptions& options,
                                               const Camera* camera1, const std::vector<Eigen::Vector2d>& keypoints1,
                                               const Camera* camera2, const std::vector<Eigen::Vector2d>& keypoints2,
@@ -174,240 +473,35 @@ TwoViewGeometry EstimateSingleTwoViewGeometry(const TwoViewGeometryOptions& opti
   st.num_matches = matches.size();
   TwoViewGeometry geometry;
   geometry.config = TwoViewConfig::kDegenerate;
-  const size_t n = matches.size();
-  if (n < static_cast<size_t>(options.min_num_inliers)) return geometry;
+  if (matches.size() < static_cast<size_t>(options.min_num_inliers)) return geometry;
 
-  // Pixels for F and H (undistorted through K when the cameras are known, so
-  // that lens distortion does not bend epipolar lines), rays for E.
-  std::vector<Eigen::Vector2d> p1(n), p2(n);
-  std::vector<Eigen::Vector3d> r1(n), r2(n);
-  for (size_t i = 0; i < n; ++i) {
-    const FeatureMatch& m = matches[i];
-    if (m.point2D_idx1 >= keypoints1.size() || m.point2D_idx2 >= keypoints2.size()) {
-      throw std::invalid_argument("EstimateTwoViewGeometry: match (" + std::to_string(m.point2D_idx1) + ", " +
-                                  std::to_string(m.point2D_idx2) + ") out of range");
-    }
-    p1[i] = keypoints1[m.point2D_idx1];
-    p2[i] = keypoints2[m.point2D_idx2];
-    if (calibrated) {
-      r1[i] = camera1->CamFromImg(p1[i]);
-      r2[i] = camera2->CamFromImg(p2[i]);
-      if (r1[i].z() > 0) p1[i] = (camera1->CalibrationMatrix() * r1[i]).hnormalized();
-      if (r2[i].z() > 0) p2[i] = (camera2->CalibrationMatrix() * r2[i]).hnormalized();
-    }
-  }
-
-  RansacOptions ransac = options.ransac;
-  ransac.max_error = options.max_error_px;
+  const PairPoints points = GatherPoints(camera1, keypoints1, camera2, keypoints2, matches);
   const double max_error_normalized =
       calibrated ? 0.5 * (camera1->ImgToNormalizedThreshold(options.max_error_px) +
                           camera2->ImgToNormalizedThreshold(options.max_error_px))
                  : 0;
-
-  RansacReport<Eigen::Matrix3d> E_report, F_report, H_report;
-  const bool run_E = calibrated && options.method != TwoViewMethod::kSevenPoint;
-  const bool run_F = !calibrated || options.method == TwoViewMethod::kSevenPoint ||
-                     options.method == TwoViewMethod::kAuto;
-  if (run_E) {
-    RansacOptions e_options = ransac;
-    e_options.max_error = max_error_normalized;
-    e_options.random_seed = options.ransac.random_seed;
-    if (options.method == TwoViewMethod::kEightPoint) {
-      E_report = LoRansac<EssentialMatrix8PointEstimator>(e_options).Estimate(r1, r2);
-    } else {
-      E_report = LoRansac<EssentialMatrix5PointEstimator, EssentialMatrix8PointEstimator>(e_options).Estimate(r1, r2);
-    }
-    st.num_trials += E_report.num_trials;
-  }
-  // A model that matters has at least as many inliers as a bound known
-  // from E: F (auto) at least E's, H (for planar/panoramic) more than
-  // max_H_inlier_ratio of E's. The stopping rule at that ratio caps the
-  // trials with the same confidence, instead of running to max_num_trials
-  // when (as usual for H) the model does not exist.
-  const auto cap_trials = [&](RansacOptions* o, size_t min_inliers_that_matter, size_t sample_size) {
-    if (min_inliers_that_matter == 0) return;
-    o->max_num_trials = static_cast<int>(std::max<size_t>(
-        static_cast<size_t>(o->min_num_trials),
-        RansacNumTrials(min_inliers_that_matter, n, sample_size, o->confidence, 1,
-                        static_cast<size_t>(o->max_num_trials))));
-  };
-  const size_t num_E_ransac = E_report.success ? E_report.support.num_inliers : 0;
-  if (run_F) {
-    RansacOptions f_options = ransac;
-    f_options.random_seed = MixSeed(options.ransac.random_seed, 1);
-    if (options.method == TwoViewMethod::kAuto) cap_trials(&f_options, num_E_ransac, 7);
-    F_report = LoRansac<FundamentalMatrix7PointEstimator, FundamentalMatrix8PointEstimator>(f_options).Estimate(p1, p2);
-    st.num_trials += F_report.num_trials;
-  }
-  {
-    RansacOptions h_options = ransac;
-    h_options.random_seed = MixSeed(options.ransac.random_seed, 2);
-    const size_t num_EF = num_E_ransac > 0 ? num_E_ransac : (F_report.success ? F_report.support.num_inliers : 0);
-    cap_trials(&h_options, static_cast<size_t>(options.max_H_inlier_ratio * static_cast<double>(num_EF)), 4);
-    H_report = LoRansac<HomographyEstimator>(h_options).Estimate(p1, p2);
-    st.num_trials += H_report.num_trials;
-  }
-  // 7-point with cameras: E from F, on the F inliers.
-  if (calibrated && options.method == TwoViewMethod::kSevenPoint && F_report.success) {
-    E_report = F_report;
-    E_report.model = ProjectToEssential(camera2->CalibrationMatrix().transpose() * F_report.model *
-                                        camera1->CalibrationMatrix());
-  }
-  const size_t num_E = E_report.success ? E_report.support.num_inliers : 0;
-  const size_t num_F = F_report.success ? F_report.support.num_inliers : (run_F ? 0 : num_E);
-  const size_t num_H = H_report.success ? H_report.support.num_inliers : 0;
-  st.num_E_inliers = num_E;
-  st.num_F_inliers = run_F ? num_F : 0;
-  st.num_H_inliers = num_H;
-  const size_t min_inliers = static_cast<size_t>(options.min_num_inliers);
-
-  const std::vector<char>* mask = nullptr;
-  if (calibrated && num_E >= min_inliers &&
-      (num_F == 0 || static_cast<double>(num_E) / static_cast<double>(num_F) >= options.min_E_F_inlier_ratio)) {
-    mask = &E_report.inlier_mask;
-    geometry.config = static_cast<double>(num_H) / static_cast<double>(num_E) > options.max_H_inlier_ratio
-                          ? TwoViewConfig::kPlanarOrPanoramic
-                          : TwoViewConfig::kCalibrated;
-  } else if (run_F && num_F >= min_inliers) {
-    mask = &F_report.inlier_mask;
-    geometry.config = static_cast<double>(num_H) / static_cast<double>(num_F) > options.max_H_inlier_ratio
-                          ? TwoViewConfig::kPlanarOrPanoramic
-                          : TwoViewConfig::kUncalibrated;
-  } else if (num_H >= min_inliers) {
-    mask = &H_report.inlier_mask;
-    geometry.config = TwoViewConfig::kPlanarOrPanoramic;
-  } else {
-    return geometry;  // Degenerate.
-  }
-  if (E_report.success) geometry.E = E_report.model;
-  if (F_report.success) geometry.F = F_report.model;
-  if (H_report.success) geometry.H = H_report.model;
-  if (calibrated && !F_report.success && E_report.success) {
+  const ModelReports reports = EstimateModels(options, calibrated, points, max_error_normalized, camera1, camera2, &st);
+  const std::vector<char>* mask = Classify(options, calibrated, reports, &geometry.config);
+  if (mask == nullptr) return geometry;  // Degenerate.
+  if (reports.E.success) geometry.E = reports.E.model;
+  if (reports.F.success) geometry.F = reports.F.model;
+  if (reports.H.success) geometry.H = reports.H.model;
+  if (calibrated && !reports.F.success && reports.E.success) {
     geometry.F = FundamentalFromEssential(geometry.E, camera1->CalibrationMatrix(), camera2->CalibrationMatrix());
   }
 
   std::vector<char> inlier_mask = *mask;
-  if (options.detect_watermark && calibrated) {
-    std::vector<Eigen::Vector2d> b1, b2;
-    for (size_t i = 0; i < n; ++i) {
-      if (!inlier_mask[i]) continue;
-      const Eigen::Vector2d& k1 = keypoints1[matches[i].point2D_idx1];
-      const Eigen::Vector2d& k2 = keypoints2[matches[i].point2D_idx2];
-      if (InBorder(k1, *camera1, options.watermark_border_size) && InBorder(k2, *camera2, options.watermark_border_size)) {
-        b1.push_back(k1);
-        b2.push_back(k2);
-      }
-    }
-    const size_t num_inliers = Count(inlier_mask);
-    if (!b1.empty() && static_cast<double>(b1.size()) >= options.watermark_min_inlier_ratio * num_inliers) {
-      RansacOptions w_options = ransac;
-      w_options.min_inlier_ratio = 0;
-      w_options.random_seed = MixSeed(options.ransac.random_seed, 3);
-      const auto report = LoRansac<Translation2DEstimator>(w_options).Estimate(b1, b2);
-      if (report.success &&
-          static_cast<double>(report.support.num_inliers) >= options.watermark_min_inlier_ratio * num_inliers) {
-        geometry.config = TwoViewConfig::kWatermark;
-      }
-    }
+  if (options.detect_watermark && calibrated &&
+      IsWatermark(options, *camera1, keypoints1, *camera2, keypoints2, matches, inlier_mask)) {
+    geometry.config = TwoViewConfig::kWatermark;
   }
-
-  // Relative pose.
   if (calibrated && geometry.config != TwoViewConfig::kWatermark) {
-    std::vector<Eigen::Vector3d> in1 = Select(r1, inlier_mask), in2 = Select(r2, inlier_mask);
-    bool have_pose = false;
-    if (geometry.config == TwoViewConfig::kPlanarOrPanoramic && H_report.success) {
-      // The calibrated homography decomposes into (R, t/d); no translation
-      // means a rotation-only (panoramic) pair.
-      const Eigen::Matrix3d Hn = camera2->CalibrationMatrix().inverse() * H_report.model *
-                                 camera1->CalibrationMatrix();
-      std::vector<Rigid3d> poses;
-      std::vector<Eigen::Vector3d> normals;
-      DecomposeHomography(Hn, &poses, &normals);
-      size_t best_in_front = 0;
-      for (const Rigid3d& pose : poses) {
-        if (pose.translation.norm() <= options.max_panoramic_translation) {
-          geometry.cam2_from_cam1 = Rigid3d(pose.rotation, Eigen::Vector3d::Zero());
-          geometry.config = TwoViewConfig::kPanoramic;
-          have_pose = true;
-          break;
-        }
-        const size_t in_front = CountPointsInFront(pose, in1, in2);
-        if (in_front > best_in_front) {
-          best_in_front = in_front;
-          geometry.cam2_from_cam1 = Rigid3d(pose.rotation, pose.translation.normalized());
-          geometry.config = TwoViewConfig::kPlanar;
-          have_pose = true;
-        }
-      }
-    }
-    // A scene mostly on one plane (H explains most of E's inliers) can still
-    // have enough points off the plane to fix the pose better than the
-    // homography does (a courtyard's floor and walls): take E's pose instead
-    // when it explains the E inliers better (lower MSAC Sampson score). The
-    // configuration stays PLANAR, as COLMAP's classification says.
-    bool pose_from_E = false;
-    if (have_pose && geometry.config == TwoViewConfig::kPlanar && E_report.success) {
-      Rigid3d pose;
-      if (RelativePoseFromEssential(E_report.model, in1, in2, &pose, nullptr) > 0) {
-        // MSAC over all matches, those behind a camera counted as outliers:
-        // the Sampson error alone cannot tell E's twisted pair apart.
-        const double e2 = max_error_normalized * max_error_normalized;
-        const auto score = [&](const Rigid3d& p) {
-          std::vector<double> residuals;
-          std::vector<char> in_front;
-          SampsonSquaredErrors(r1, r2, EssentialFromRelativePose(p), &residuals);
-          CountPointsInFront(p, r1, r2, &in_front);
-          double sum = 0;
-          for (size_t i = 0; i < n; ++i) sum += in_front[i] ? std::min(residuals[i], e2) : e2;
-          return sum;
-        };
-        if (score(pose) < score(geometry.cam2_from_cam1)) {
-          geometry.cam2_from_cam1 = pose;
-          pose_from_E = true;
-        }
-      }
-    }
-    if (!have_pose && geometry.config != TwoViewConfig::kPanoramic && (E_report.success || F_report.success)) {
-      Eigen::Matrix3d E = E_report.success ? E_report.model
-                                           : ProjectToEssential(camera2->CalibrationMatrix().transpose() *
-                                                                F_report.model * camera1->CalibrationMatrix());
-      Rigid3d pose;
-      if (RelativePoseFromEssential(E, in1, in2, &pose, nullptr) > 0) {
-        geometry.cam2_from_cam1 = pose;
-        have_pose = true;
-      }
-    }
-    // The Sampson refinement needs a non-planar scene (on a plane the
-    // epipolar constraint has a second, spurious minimum).
-    if (have_pose && options.refine &&
-        (geometry.config == TwoViewConfig::kCalibrated || geometry.config == TwoViewConfig::kUncalibrated ||
-         pose_from_E)) {
-      // Uncalibrated pairs (E does not explain F's inliers) keep F's inliers.
-      const bool is_calibrated = geometry.config != TwoViewConfig::kUncalibrated;
-      std::vector<char> e_mask = inlier_mask;
-      RefineTwoViewPose(r1, r2, max_error_normalized, is_calibrated, &e_mask, &geometry.cam2_from_cam1);
-      if (is_calibrated) inlier_mask = e_mask;
-      geometry.E = EssentialFromRelativePose(geometry.cam2_from_cam1);
-      geometry.E /= geometry.E.norm() / std::sqrt(2.0);
-      geometry.F = FundamentalFromEssential(geometry.E, camera1->CalibrationMatrix(), camera2->CalibrationMatrix());
-    }
-    if (have_pose && geometry.config != TwoViewConfig::kPanoramic) {
-      std::vector<char> in_front;
-      CountPointsInFront(geometry.cam2_from_cam1, r1, r2, &in_front);
-      // Calibrated inliers must also be in front of both cameras.
-      if (geometry.config == TwoViewConfig::kCalibrated) {
-        for (size_t i = 0; i < n; ++i) inlier_mask[i] = inlier_mask[i] && in_front[i];
-      }
-      size_t count = 0;
-      for (size_t i = 0; i < n; ++i) count += inlier_mask[i] && in_front[i];
-      geometry.num_in_front = static_cast<uint32_t>(count);
-    }
-    if (geometry.config == TwoViewConfig::kPlanarOrPanoramic && have_pose) geometry.config = TwoViewConfig::kPlanar;
+    EstimateRelativePose(options, *camera1, *camera2, points, reports, max_error_normalized, &geometry, &inlier_mask);
   }
-  for (size_t i = 0; i < n; ++i) {
+  for (size_t i = 0; i < matches.size(); ++i) {
     if (inlier_mask[i]) geometry.inlier_matches.push_back(matches[i]);
   }
-  if (geometry.inlier_matches.size() < min_inliers) {
+  if (geometry.inlier_matches.size() < static_cast<size_t>(options.min_num_inliers)) {
     geometry.config = TwoViewConfig::kDegenerate;
     geometry.inlier_matches.clear();
     geometry.num_in_front = 0;
