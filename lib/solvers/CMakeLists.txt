@@ -5,7 +5,9 @@ add_library(mvg_solvers
   essential.cc
   essential_5pt.cc
   homography.cc
-  pose.cc
+  p3p.cc
+  epnp.cc
+  dlt_pnp.cc
   resection.cc
   calibration.cc
   triangulation.cc)
