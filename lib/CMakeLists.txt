@@ -20,6 +20,7 @@ target_link_libraries(mvg_scene PUBLIC mvg_camera mvg_geometry)
 
 add_library(mvg_io
   io/colmap_model.cc
+  io/depth_map.cc
   io/bal.cc
   io/ply.cc)
 target_link_libraries(mvg_io PUBLIC mvg_scene mvg_util)
@@ -37,3 +38,6 @@ foreach(layer solvers robust optim twoview features sfm calib)
     add_subdirectory(${layer})
   endif()
 endforeach()
+
+# Evaluation against ground truth and reference models (needs twoview's ParallelFor).
+add_subdirectory(eval)

@@ -13,8 +13,7 @@ add_library(mvg_synth
   view_renderer.cc
   trajectory.cc
   ground_truth.cc
-  dataset.cc
-  depth_map.cc)
+  dataset.cc)
 target_include_directories(mvg_synth SYSTEM PRIVATE ${MVG_OSMESA_INCLUDE_DIR})
 target_link_libraries(mvg_synth
   PUBLIC mvg_io mvg_png mvg_scene mvg_camera mvg_geometry mvg_util Threads::Threads

@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "lib/scene/reconstruction.h"
-#include "synth/depth_map.h"
+#include "lib/io/depth_map.h"
 #include "synth/scene.h"
 
 namespace mvg::synth {

@@ -27,7 +27,7 @@
 #include <vector>
 
 #include "lib/camera/camera.h"
-#include "synth/depth_map.h"
+#include "lib/io/depth_map.h"
 #include "synth/gl_renderer.h"
 
 namespace mvg::synth {

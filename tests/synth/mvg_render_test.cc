@@ -4,7 +4,7 @@
 #include <nlohmann/json.hpp>
 
 #include "lib/io/colmap_model.h"
-#include "synth/depth_map.h"
+#include "lib/io/depth_map.h"
 #include "synth/ground_truth.h"
 #include "tests/test_util.h"
 
@@ -27,9 +27,9 @@ TEST(MvgRender, ChessboardDataSetHasEveryOutput) {
   EXPECT_NE(result.err.find("[3/3]"), std::string::npos) << result.err;
   for (const char* name : {"000001.png", "000002.png", "000003.png"}) {
     EXPECT_FALSE(ReadFile(out + "/images/" + name).empty()) << name;
-    synth::DepthMap depth;
+    DepthMap depth;
     std::string error;
-    EXPECT_TRUE(synth::ReadDepthMap(out + "/depth/" + name + std::string(".depth"), &depth, &error)) << error;
+    EXPECT_TRUE(ReadDepthMap(out + "/depth/" + name + std::string(".depth"), &depth, &error)) << error;
     EXPECT_EQ(depth.width, 640);
   }
   Reconstruction gt;

@@ -1,4 +1,4 @@
-#include "synth/depth_map.h"
+#include "lib/io/depth_map.h"
 
 #include <algorithm>
 #include <cmath>
@@ -8,7 +8,7 @@
 
 #include "lib/util/atomic_file.h"
 
-namespace mvg::synth {
+namespace mvg {
 namespace {
 // Relative second difference of inverse depth between neighbouring pixels
 // above which they are taken to lie on different surfaces. Float32 depths
@@ -174,4 +174,4 @@ std::optional<TransferResult> TransferPixel(const ViewTruth& view_i, const ViewT
   return result;
 }
 
-}  // namespace mvg::synth
+}  // namespace mvg

@@ -18,7 +18,7 @@
 #include "lib/camera/camera.h"
 #include "lib/geometry/rigid3d.h"
 
-namespace mvg::synth {
+namespace mvg {
 
 struct DepthMap {
   int width = 0;
@@ -75,4 +75,4 @@ std::optional<TransferResult> TransferPixel(const ViewTruth& view_i, const ViewT
 bool PointVisible(const ViewTruth& view, const Eigen::Vector3d& point_in_world,
                   double visibility_tolerance, Eigen::Vector2d* xy);
 
-}  // namespace mvg::synth
+}  // namespace mvg
