@@ -10,25 +10,93 @@
 namespace mvg {
 namespace {
 
-// Candidate depths of xy in `view`: the planar interpolation where it holds,
-// else the distinct surfaces of the 2x2 pixels around xy.
-void DepthHypotheses(const ViewTruth& view, const Eigen::Vector2d& xy, double tolerance, std::vector<double>* depths) {
+// Inverse depth at pixel (col, row), 0 for none or outside.
+double InverseDepthAt(const DepthMap& depth, int col, int row) {
+  if (col < 0 || row < 0 || col >= depth.width || row >= depth.height) return 0;
+  const double z = depth.At(col, row);
+  return z > 0 ? 1 / z : 0;
+}
+
+// Neighbouring pixels whose depths differ by more than this (relative) are
+// on different surfaces. Loose on purpose: a floor seen at a grazing angle
+// changes depth by several percent from one pixel row to the next; the
+// planarity tests below (second differences) are what reject creases.
+constexpr double kSameSurfaceTolerance = 0.1;
+// Second difference of inverse depth, relative to it, below which three
+// pixels in a row lie on one plane (float32 depths give about 1e-7).
+constexpr double kPlanarTolerance = 1e-4;
+
+// Slope of inverse depth per pixel at `center` (inverse depth) from its
+// neighbours `minus` and `plus`: central where the three lie on one plane,
+// else one-sided toward the closer neighbour on the same surface, else 0.
+double Slope(double minus, double center, double plus) {
+  const auto same = [&](double other) {
+    return other > 0 && std::abs(other - center) <= kSameSurfaceTolerance * center;
+  };
+  if (same(minus) && same(plus) && std::abs(minus - 2 * center + plus) <= kPlanarTolerance * center) {
+    return 0.5 * (plus - minus);
+  }
+  // One-sided toward the closer neighbour: across a step or crease the other
+  // one is the other surface.
+  const bool use_plus = same(plus) && (!same(minus) || std::abs(plus - center) <= std::abs(center - minus));
+  if (use_plus) return plus - center;
+  if (same(minus)) return center - minus;
+  return 0;
+}
+
+// Candidate depths of xy in `view`: the planar interpolation where it holds;
+// else, for each surface pixel of the 2x2 around xy, its inverse depth
+// extended to xy along that surface's slope (inverse depth is affine in the
+// image on a plane) and its own depth, so a keypoint beside a crease or
+// silhouette is tried on either side.
+// Returns true for the planar interpolation (one hypothesis).
+bool DepthHypotheses(const DepthMap& depth, const Eigen::Vector2d& xy, std::vector<double>* depths) {
   depths->clear();
-  if (const std::optional<double> z = InterpolateDepth(view.depth, xy, tolerance)) {
+  if (const std::optional<double> z = InterpolateDepth(depth, xy, kSameSurfaceTolerance)) {
     depths->push_back(*z);
-    return;
+    return true;
   }
   const int col0 = static_cast<int>(std::floor(xy.x() - 0.5)), row0 = static_cast<int>(std::floor(xy.y() - 0.5));
   for (int row = row0; row <= row0 + 1; ++row) {
     for (int col = col0; col <= col0 + 1; ++col) {
-      if (col < 0 || row < 0 || col >= view.depth.width || row >= view.depth.height) continue;
-      const double z = view.depth.At(col, row);
-      if (!(z > 0)) continue;
-      const bool seen = std::any_of(depths->begin(), depths->end(),
-                                    [&](double other) { return std::abs(other - z) <= tolerance * z; });
-      if (!seen) depths->push_back(z);
+      const double inverse = InverseDepthAt(depth, col, row);
+      if (!(inverse > 0)) continue;
+      const double slope_x = Slope(InverseDepthAt(depth, col - 1, row), inverse, InverseDepthAt(depth, col + 1, row));
+      const double slope_y = Slope(InverseDepthAt(depth, col, row - 1), inverse, InverseDepthAt(depth, col, row + 1));
+      const double at_xy = inverse + slope_x * (xy.x() - (col + 0.5)) + slope_y * (xy.y() - (row + 0.5));
+      if (at_xy > 0) depths->push_back(1 / at_xy);
+      // The pixel's own depth too: on a curved surface (a sphere's rim) the
+      // slope can carry it farther off than staying put.
+      depths->push_back(1 / inverse);
     }
   }
+  return false;
+}
+
+// Whether xy_from, lifted with `from`'s depth hypotheses, lands within
+// max_error_px of xy_to in `to` and is visible there. *planar: the depth at
+// xy_from was the planar interpolation; *empty: there was none.
+bool Transfers(const ViewTruth& from, const ViewTruth& to, const Eigen::Vector2d& xy_from,
+               const Eigen::Vector2d& xy_to, const MatchScoringOptions& options, bool* planar, bool* empty) {
+  thread_local std::vector<double> depths, depths_in_to;
+  *planar = DepthHypotheses(from.depth, xy_from, &depths);
+  *empty = depths.empty();
+  const Eigen::Vector3d ray = from.camera.CamFromImg(xy_from);
+  if (!(ray.z() > 0)) return false;
+  const Rigid3d world_from_cam = from.cam_from_world.Inverse();
+  const double max_error_sq = options.max_error_px * options.max_error_px;
+  for (const double z : depths) {
+    const Eigen::Vector3d point_in_to = to.cam_from_world * (world_from_cam * (ray * (z / ray.z())));
+    if (!(point_in_to.z() > 0)) continue;
+    const std::optional<Eigen::Vector2d> xy = to.camera.ImgFromCam(point_in_to);
+    if (!xy || (*xy - xy_to).squaredNorm() > max_error_sq) continue;
+    // Not occluded: a surface seen around xy in `to` is at the point's depth.
+    DepthHypotheses(to.depth, *xy, &depths_in_to);
+    for (const double z_to : depths_in_to) {
+      if (std::abs(z_to - point_in_to.z()) <= options.visibility_tolerance * point_in_to.z()) return true;
+    }
+  }
+  return false;
 }
 
 }  // namespace
@@ -82,20 +150,14 @@ bool ReadRigTruth(const std::string& dir, const std::vector<std::string>& names,
 
 bool IsCorrectMatch(const ViewTruth& view1, const ViewTruth& view2, const Eigen::Vector2d& xy1,
                     const Eigen::Vector2d& xy2, const MatchScoringOptions& options, bool* no_depth) {
-  thread_local std::vector<double> depths;
-  DepthHypotheses(view1, xy1, options.visibility_tolerance, &depths);
-  if (no_depth) *no_depth = depths.empty();
-  const Eigen::Vector3d ray = view1.camera.CamFromImg(xy1);
-  if (!(ray.z() > 0)) return false;
-  const Rigid3d world_from_cam1 = view1.cam_from_world.Inverse();
-  const double max_error_sq = options.max_error_px * options.max_error_px;
-  for (const double z : depths) {
-    const Eigen::Vector3d point_in_world = world_from_cam1 * (ray * (z / ray.z()));
-    Eigen::Vector2d xy_in_2;
-    if (!PointVisible(view2, point_in_world, options.visibility_tolerance, &xy_in_2)) continue;
-    if ((xy_in_2 - xy2).squaredNorm() <= max_error_sq) return true;
-  }
-  return false;
+  bool planar = false, empty = false;
+  const bool forward = Transfers(view1, view2, xy1, xy2, options, &planar, &empty);
+  if (no_depth) *no_depth = empty;
+  if (forward || planar || empty) return forward;
+  // x1 sits where the depth is not planar (a silhouette of a round object):
+  // the hypotheses may all miss the true surface; x2 then decides from its side.
+  bool planar2 = false, empty2 = false;
+  return Transfers(view2, view1, xy2, xy1, options, &planar2, &empty2) && planar2;
 }
 
 bool ScoreMatches(const FeatureMatches& features, const RigTruth& truth, const MatchScoringOptions& options,

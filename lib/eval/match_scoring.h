@@ -4,16 +4,20 @@
 // A match (x1 in image 1, x2 in image 2) is correct when x1, lifted to the
 // world with image 1's true depth and pose and projected into image 2 with
 // its true camera, lands within max_error_px of x2 and is visible there
-// (image 2's depth map agrees with the point's depth within
+// (a surface seen by image 2 at that position has the point's depth within
 // visibility_tolerance, so occluded transfers do not count).
 //
-// Depth at x1: the planar interpolation of lib/io/depth_map.h where the 4x4
-// pixels around x1 lie on one surface; elsewhere (silhouettes, creases) each
-// surface seen by the 2x2 pixels around x1 is tried with its own depth, and
-// the match is correct if any of them transfers it (a keypoint on an edge
-// belongs to one of its sides). A keypoint with no surface around it (the
-// background) cannot be transferred: the match counts as wrong and as
-// `no_depth`.
+// Depth at a position: the planar interpolation of lib/io/depth_map.h
+// (InterpolateDepth) where the 4x4 pixels around it lie on one plane; else
+// (silhouettes, creases, a floor seen at a grazing angle) each surface pixel
+// of the 2x2 around it gives two hypotheses, its inverse depth carried to the
+// position along its surface's slope and its own depth, and any may make the match
+// correct (a keypoint on an edge belongs to one of its sides). When x1's
+// depth is not planar and no hypothesis transfers it, the match is also
+// correct if x2, whose depth is planar, transfers onto x1 the same way (at
+// the silhouette of a round object every hypothesis at x1 can miss). A first
+// keypoint with no surface around it (the background) cannot be transferred:
+// the match counts as wrong and as `no_depth`.
 #pragma once
 
 #include <cstddef>
