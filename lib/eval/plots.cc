@@ -46,10 +46,10 @@ cv::Mat DrawChart(const std::string& title, const std::string& x_label, const st
                 cv::LINE_AA);
   }
   cv::rectangle(image, to_pixel({0, y_max}), to_pixel({x_max, 0}), black, 1);
-  cv::putText(image, title, cv::Point(kLeft, 30), cv::FONT_HERSHEY_SIMPLEX, 0.6, black, 1, cv::LINE_AA);
+  cv::putText(image, title, cv::Point(kLeft, 22), cv::FONT_HERSHEY_SIMPLEX, 0.6, black, 1, cv::LINE_AA);
   cv::putText(image, x_label, cv::Point(kLeft + static_cast<int>(plot_w / 2) - 80, kHeight - 20),
               cv::FONT_HERSHEY_SIMPLEX, 0.5, black, 1, cv::LINE_AA);
-  cv::putText(image, y_label, cv::Point(5, kTop - 10), cv::FONT_HERSHEY_SIMPLEX, 0.5, black, 1, cv::LINE_AA);
+  cv::putText(image, y_label, cv::Point(5, kTop - 6), cv::FONT_HERSHEY_SIMPLEX, 0.45, black, 1, cv::LINE_AA);
   int legend_y = kTop + 20;
   for (const Curve& curve : curves) {
     std::vector<cv::Point> polyline;
