@@ -93,6 +93,7 @@ nlohmann::json ComparisonJson(const ModelComparison& c, const ModelsArgs& args) 
       {"registered_fraction", c.registered_fraction},
       {"alignment_inliers", c.num_alignment_inliers},
       {"extent", c.extent},
+      {"centers_nearly_collinear", c.centers_nearly_collinear},
       {"median_rotation_error_deg", c.median_rotation_error_deg},
       {"mean_rotation_error_deg", c.mean_rotation_error_deg},
       {"max_rotation_error_deg", c.max_rotation_error_deg},
@@ -220,6 +221,10 @@ int Models(const ModelsArgs& args) {
     throw ToolError(error);
   }
   PrintComparison(comparison);
+  if (comparison.centers_nearly_collinear && comparison.alignment != AlignmentMode::kNone) {
+    Log(1, "warning: the reference camera centres lie nearly on a line: the rotation about it is poorly "
+           "determined by the alignment, and the per-image rotation errors include that freedom\n");
+  }
   if (!args.json.empty()) WriteText(args.json, ComparisonJson(comparison, args).dump(2) + "\n");
   if (!args.csv.empty()) WriteText(args.csv, ComparisonCsv(comparison));
   if (!args.plots.empty()) {

@@ -305,6 +305,15 @@ bool CompareModels(const Reconstruction& model, const Reconstruction& reference,
     *error = "the reference camera centres of the common images all coincide: no extent to align on";
     return false;
   }
+  {
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (const Eigen::Vector3d& c : reference_centers) mean += c;
+    mean /= static_cast<double>(reference_centers.size());
+    Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+    for (const Eigen::Vector3d& c : reference_centers) covariance += (c - mean) * (c - mean).transpose();
+    const Eigen::Vector3d spread = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(covariance).eigenvalues();
+    out.centers_nearly_collinear = !(std::sqrt(std::max(0.0, spread(1))) > 0.1 * std::sqrt(spread(2)));
+  }
   if (!Align(model_centers, reference_centers, options, out.extent, &out, error)) return false;
 
   const double inlier_distance = options.max_center_error_relative * out.extent;

@@ -77,6 +77,10 @@ struct ModelComparison {
   size_t num_common_images = 0;
   size_t num_alignment_inliers = 0;
   double extent = 0;
+  // The common reference centres lie nearly on a line (second principal
+  // spread below 10% of the first, e.g. a straight walk): a centre-based
+  // alignment leaves the rotation about that line poorly determined.
+  bool centers_nearly_collinear = false;
   double registered_fraction = 0;  // num_common_images / num_reference_images.
   std::vector<ImageComparison> images;  // Common images in reference id order.
   double median_rotation_error_deg = 0, mean_rotation_error_deg = 0, max_rotation_error_deg = 0;

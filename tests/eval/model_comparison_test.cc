@@ -71,6 +71,7 @@ TEST(ModelComparison, KnownSimilarityGivesZeroError) {
     EXPECT_LT(c.median_relative_rotation_error_deg, kZeroDeg);
     EXPECT_LT(c.median_relative_translation_error_deg, kZeroDeg);
     EXPECT_EQ(c.num_points3D, reference.points3D.size());
+    EXPECT_FALSE(c.centers_nearly_collinear);
   }
   // Without alignment the same model is off by the transform.
   const ModelComparison none = Compare(Transformed(reference, model_from_reference), reference, AlignmentMode::kNone);
@@ -131,6 +132,20 @@ TEST(ModelComparison, RobustAlignmentIgnoresGrossOutliers) {
       EXPECT_LT(image.center_error, 1e-9);
     }
   }
+}
+
+TEST(ModelComparison, FlagsNearlyCollinearCenters) {
+  std::mt19937_64 rng = test::TestRng();
+  Reconstruction walk = test::RandomReconstruction(rng, 10, 20);
+  int k = 0;
+  for (auto& [id, image] : walk.images) {
+    const Eigen::Vector3d center(k++, test::Uniform(rng, -0.05, 0.05), test::Uniform(rng, -0.05, 0.05));
+    image.cam_from_world.translation = -(image.cam_from_world.rotation * center);
+  }
+  const ModelComparison c = Compare(Transformed(walk, Sim3d(2, test::RandomRotation(rng), Eigen::Vector3d(1, 2, 3))),
+                                    walk, AlignmentMode::kSim3);
+  EXPECT_TRUE(c.centers_nearly_collinear);
+  EXPECT_LT(c.max_rotation_error_deg, 1e-6);  // Noise-free, so still exact.
 }
 
 TEST(ModelComparison, PoseAucMatchesTheBenchmarksFormula) {
