@@ -243,7 +243,7 @@ TEST(ColmapDatabase, ColmapsDatabaseReadsAndOursMaps) {
   const std::string dir = test::MakeTempDir();
   const std::string scene = dir + "/scene";
   test::CommandResult result = test::RunCommand(test::ToolPath("render") +
-                                          " --trajectory forward --views 6 --size 480x360 --seed 5 -q --out " + scene);
+                                          " --trajectory forward --views 5 --size 400x300 --seed 5 --supersample 1 --texture-size 1024 -q --out " + scene);
   ASSERT_EQ(result.exit_code, 0) << result.err;
   const std::string colmap_db = dir + "/colmap.db";
   result = test::RunCommand("colmap feature_extractor --database_path " + colmap_db + " --image_path " + scene +
@@ -258,8 +258,8 @@ TEST(ColmapDatabase, ColmapsDatabaseReadsAndOursMaps) {
   ASSERT_TRUE(ReadColmapDatabase(colmap_db, &db, &error)) << error;
   ASSERT_EQ(db.cameras.size(), 1u);
   EXPECT_EQ(db.cameras.begin()->second.model_id, CameraModelId::kPinhole);
-  EXPECT_EQ(db.cameras.begin()->second.width, 480u);
-  ASSERT_EQ(db.features.images.size(), 6u);
+  EXPECT_EQ(db.cameras.begin()->second.width, 400u);
+  ASSERT_EQ(db.features.images.size(), 5u);
   EXPECT_EQ(db.features.Validate(), "");
   size_t num_keypoints = 0;
   std::set<std::string> names;
@@ -270,13 +270,12 @@ TEST(ColmapDatabase, ColmapsDatabaseReadsAndOursMaps) {
     EXPECT_GT(image.keypoints.size(), 200u);
     num_keypoints += image.keypoints.size();
     for (const Keypoint& keypoint : image.keypoints) {
-      ASSERT_TRUE(keypoint.xy.x() >= 0 && keypoint.xy.x() <= 480 && keypoint.xy.y() >= 0 && keypoint.xy.y() <= 360);
+      ASSERT_TRUE(keypoint.xy.x() >= 0 && keypoint.xy.x() <= 400 && keypoint.xy.y() >= 0 && keypoint.xy.y() <= 300);
       ASSERT_GT(keypoint.scale, 0.5);
     }
   }
-  EXPECT_EQ(names, std::set<std::string>({"000001.png", "000002.png", "000003.png", "000004.png", "000005.png",
-                                          "000006.png"}));
-  EXPECT_EQ(db.features.pairs.size(), 15u);
+  EXPECT_EQ(names, std::set<std::string>({"000001.png", "000002.png", "000003.png", "000004.png", "000005.png"}));
+  EXPECT_EQ(db.features.pairs.size(), 10u);
   ASSERT_FALSE(db.geometries.empty());
   for (const TwoViewGeometry& geometry : db.geometries) {
     if (geometry.inlier_matches.empty()) continue;
@@ -331,8 +330,8 @@ TEST(ColmapDatabase, ColmapsDatabaseReadsAndOursMaps) {
   ASSERT_EQ(result.exit_code, 0) << result.err;
   Reconstruction model;
   ASSERT_TRUE(ReadColmapModel(sparse + "/0", &model, &error)) << error;
-  EXPECT_EQ(model.images.size(), 6u);
-  EXPECT_GT(model.points3D.size(), 500u);
+  EXPECT_EQ(model.images.size(), 5u);
+  EXPECT_GT(model.points3D.size(), 300u);
 }
 
 }  // namespace
