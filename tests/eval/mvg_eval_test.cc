@@ -125,13 +125,30 @@ TEST(MvgEval, MatchesScoresTrueTracksAndWrongOnes) {
   }
   const std::string dir = test::MakeTempDir();
   ASSERT_TRUE(WriteFeatureMatches(features, dir + "/matches.bin", &error)) << error;
-  const test::CommandResult result =
-      Eval("matches --matches " + dir + "/matches.bin --gt " + scene + " --json " + dir + "/score.json --threads 2");
+  // Geometries whose inliers leave the wrong match out: all verified ones correct.
+  std::vector<TwoViewGeometry> geometries;
+  size_t num_inliers = 0;
+  for (const ImagePairMatches& pair : features.pairs) {
+    TwoViewGeometry geometry;
+    geometry.image_id1 = pair.image_id1;
+    geometry.image_id2 = pair.image_id2;
+    geometry.config = TwoViewConfig::kCalibrated;
+    geometry.inlier_matches.assign(pair.matches.begin() + 1, pair.matches.end());
+    num_inliers += geometry.inlier_matches.size();
+    geometries.push_back(geometry);
+  }
+  ASSERT_TRUE(WriteTwoViewGeometries(geometries, dir + "/geometries.txt", &error)) << error;
+  const test::CommandResult result = Eval("matches --matches " + dir + "/matches.bin --geometries " + dir +
+                                          "/geometries.txt --gt " + scene + " --json " + dir +
+                                          "/score.json --threads 2");
   ASSERT_EQ(result.exit_code, 0) << result.err;
   const nlohmann::json json = ReadJson(dir + "/score.json");
   EXPECT_EQ(json.at("matches").at("matches").get<size_t>(), total);
   EXPECT_EQ(json.at("matches").at("correct").get<size_t>(), total - features.pairs.size());
   EXPECT_EQ(json.at("matches").at("pairs").size(), features.pairs.size());
+  EXPECT_EQ(json.at("verified").at("matches").get<size_t>(), num_inliers);
+  EXPECT_EQ(json.at("verified").at("correct").get<size_t>(), num_inliers);
+  EXPECT_DOUBLE_EQ(json.at("verified").at("precision").get<double>(), 1.0);
 }
 
 // Per-image rotation and centre errors agree with COLMAP 3.8's model_comparer
