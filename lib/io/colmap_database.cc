@@ -253,18 +253,26 @@ void CheckPair(const Database& db, const ColmapDatabase& out, const std::string&
   }
 }
 
+// The columns pair_id, rows, cols, data shared by matches and
+// two_view_geometries, checked; returns the row's name for messages.
+std::string ReadPairRow(const Database& db, sqlite3_stmt* stmt, const std::string& table, const ColmapDatabase& out,
+                        image_t* image_id1, image_t* image_id2, std::vector<FeatureMatch>* matches) {
+  const uint64_t pair_id = static_cast<uint64_t>(sqlite3_column_int64(stmt, 0));
+  const std::string where = table + " " + PairName(pair_id);
+  const int64_t rows = sqlite3_column_int64(stmt, 1), cols = sqlite3_column_int64(stmt, 2);
+  if (rows > 0 && cols != 2) db.Fail(where + ": " + std::to_string(cols) + " columns, expected 2");
+  std::tie(*image_id1, *image_id2) = ColmapPairIdToImages(pair_id);
+  *matches = MatchesFromBlob(ReadBlob<uint32_t>(db, stmt, 3, rows, rows > 0 ? 2 : cols, where));
+  CheckPair(db, out, where, *image_id1, *image_id2, *matches);
+  return where;
+}
+
 void ReadMatches(const Database& db, ColmapDatabase* out) {
   Statement stmt = db.Prepare("SELECT pair_id, rows, cols, data FROM matches ORDER BY pair_id");
   int rc;
   while ((rc = sqlite3_step(stmt.get())) == SQLITE_ROW) {
-    const uint64_t pair_id = static_cast<uint64_t>(sqlite3_column_int64(stmt.get(), 0));
-    const std::string where = "matches " + PairName(pair_id);
-    const int64_t rows = sqlite3_column_int64(stmt.get(), 1), cols = sqlite3_column_int64(stmt.get(), 2);
-    if (rows > 0 && cols != 2) db.Fail(where + ": " + std::to_string(cols) + " columns, expected 2");
     ImagePairMatches pair;
-    std::tie(pair.image_id1, pair.image_id2) = ColmapPairIdToImages(pair_id);
-    pair.matches = MatchesFromBlob(ReadBlob<uint32_t>(db, stmt.get(), 3, rows, rows > 0 ? 2 : cols, where));
-    CheckPair(db, *out, where, pair.image_id1, pair.image_id2, pair.matches);
+    ReadPairRow(db, stmt.get(), "matches", *out, &pair.image_id1, &pair.image_id2, &pair.matches);
     out->features.pairs.push_back(std::move(pair));
   }
   db.Check(rc, "reading matches");
@@ -275,15 +283,9 @@ void ReadGeometries(const Database& db, ColmapDatabase* out) {
                               "FROM two_view_geometries ORDER BY pair_id");
   int rc;
   while ((rc = sqlite3_step(stmt.get())) == SQLITE_ROW) {
-    const uint64_t pair_id = static_cast<uint64_t>(sqlite3_column_int64(stmt.get(), 0));
-    const std::string where = "two_view_geometries " + PairName(pair_id);
-    const int64_t rows = sqlite3_column_int64(stmt.get(), 1), cols = sqlite3_column_int64(stmt.get(), 2);
-    if (rows > 0 && cols != 2) db.Fail(where + ": " + std::to_string(cols) + " columns, expected 2");
     TwoViewGeometry geometry;
-    std::tie(geometry.image_id1, geometry.image_id2) = ColmapPairIdToImages(pair_id);
-    geometry.inlier_matches =
-        MatchesFromBlob(ReadBlob<uint32_t>(db, stmt.get(), 3, rows, rows > 0 ? 2 : cols, where));
-    CheckPair(db, *out, where, geometry.image_id1, geometry.image_id2, geometry.inlier_matches);
+    const std::string where = ReadPairRow(db, stmt.get(), "two_view_geometries", *out, &geometry.image_id1,
+                                          &geometry.image_id2, &geometry.inlier_matches);
     const int config = sqlite3_column_int(stmt.get(), 4);
     if (config < 0 || config > static_cast<int>(TwoViewConfig::kMultiple)) {
       db.Fail(where + ": unknown config " + std::to_string(config));
