@@ -383,8 +383,6 @@ int Main(int argc, char** argv) {
   matches->add_option("--json", matches_args.json, "Write totals and per-pair scores as JSON");
   matches->add_option("--threads", matches_args.threads, "Threads, 0 = all cores (default: 0)")
       ->check(CLI::NonNegativeNumber);
-  int unused_seed = 0;
-  matches->add_option("--seed", unused_seed, "Accepted for uniformity; scoring is deterministic (default: 0)");
 
   return ParseAndRun(app, argc, argv, quiet, verbose, [&] {
     if (models->parsed()) return Models(models_args);
