@@ -1,7 +1,8 @@
 # Fails when a lib/ folder includes a folder above it (docs/architecture.md):
 # every lib/<layer> may include only the layers listed for it here, and lib/
 # never includes synth/, tools/ or tests/. OpenCV headers are allowed only in
-# the layers that own images: features, calib, and io/png.
+# the layers that own images: features, calib, io/png and eval/plots (the
+# last two are targets of their own).
 # Run as: cmake -DSOURCE_DIR=<repo> -P check_layers.cmake
 set(allowed_util "")
 set(allowed_geometry "")
@@ -14,10 +15,10 @@ set(allowed_io util geometry camera scene)
 set(allowed_estimators util geometry camera scene solvers robust optim)
 set(allowed_features util geometry camera scene io)
 set(allowed_calib util geometry camera solvers optim io)
-set(allowed_eval util geometry camera scene solvers io estimators)
+set(allowed_eval util geometry camera scene solvers robust io estimators)
 set(allowed_sfm util geometry camera scene solvers robust optim io estimators features)
 set(opencv_layers features calib)
-set(opencv_files io/png.h io/png.cc)
+set(opencv_files io/png.h io/png.cc eval/plots.cc)
 
 file(GLOB layer_dirs LIST_DIRECTORIES true RELATIVE ${SOURCE_DIR}/lib ${SOURCE_DIR}/lib/*)
 set(violations "")
@@ -47,7 +48,7 @@ foreach(layer ${layer_dirs})
         list(FIND opencv_layers ${layer} layer_found)
         list(FIND opencv_files ${source} file_found)
         if(layer_found EQUAL -1 AND file_found EQUAL -1)
-          string(APPEND violations "lib/${source}: includes OpenCV (only lib/features, lib/calib and lib/io/png may)\n")
+          string(APPEND violations "lib/${source}: includes OpenCV (only lib/features, lib/calib, lib/io/png and lib/eval/plots may)\n")
         endif()
       endif()
     endforeach()
