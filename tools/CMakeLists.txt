@@ -1,5 +1,5 @@
 add_library(mvg_tool_common STATIC tool_common.cc)
-target_link_libraries(mvg_tool_common PUBLIC mvg_util)
+target_link_libraries(mvg_tool_common PUBLIC mvg_util mvg_camera)
 
 # mvg_add_tool(NAME SOURCE LIBS...) builds build/bin/mvg-NAME and installs it.
 function(mvg_add_tool name source)

@@ -1,16 +1,39 @@
 // The CLI conventions every mvg tool shares, for the one translation unit per
 // tool that includes CLI11: usage errors print "error: ..." and exit 2,
 // --help/--version exit 0, --quiet/--verbose set the verbosity, and the work
-// runs through RunTool (data errors: "error: ..." and exit 1).
+// runs through RunTool (data errors: "error: ..." and exit 1). The flag
+// vocabulary is docs/cli.md (checked by tests/tools/cli_vocabulary_test.cc).
 #pragma once
 
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <string>
 
 #include "lib/util/progress.h"
 #include "tools/tool_common.h"
 
 namespace mvg {
+
+// The footer (examples), --version, and every option's help showing its
+// default as captured from the variable it is bound to: options bind to the
+// fields of the lib/ options structs, so each default lives once, there.
+inline void SetUpApp(CLI::App& app, const std::string& tool, const std::string& footer) {
+  app.footer(footer);
+  app.set_version_flag("--version", tool + " " + MVG_VERSION);
+  app.option_defaults()->always_capture_default();
+}
+
+// -q,--quiet and -v,--verbose.
+inline void AddVerbosityFlags(CLI::App& app, bool* quiet, bool* verbose, const std::string& verbose_help) {
+  app.add_flag("-q,--quiet", *quiet, "Print nothing but errors on stderr");
+  app.add_flag("-v,--verbose", *verbose, verbose_help);
+}
+
+// --threads N, 0 (the default everywhere) = every core (ResolveNumThreads).
+inline CLI::Option* AddThreadsOption(CLI::App& app, int* threads, const std::string& what) {
+  return app.add_option("--threads", *threads, "Threads, 0 = every core; " + what + "; output identical for any value")
+      ->check(CLI::NonNegativeNumber);
+}
 
 template <typename Body>
 int ParseAndRun(CLI::App& app, int argc, char** argv, const bool& quiet, const bool& verbose, Body&& body) {

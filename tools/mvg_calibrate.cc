@@ -4,13 +4,11 @@
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
-#include <thread>
 
 #include "lib/calib/calibrate.h"
 #include "lib/calib/charuco.h"
@@ -41,14 +39,14 @@ constexpr const char* kDescription =
     "camera as COLMAP cameras.txt, a JSON report, and optionally residual and distortion plots.";
 
 constexpr const char* kFooter = R"(Examples:
-  mvg-calibrate --images calib/ --board chessboard:9x6:0.025 --model OPENCV \
+  mvg-calibrate --images calib/ --board chessboard:9x6:0.025 --camera-model OPENCV \
       --out cameras.txt --report report.json --plots plots/
-  mvg-calibrate --images fisheye/ --board charuco:12x9:0.03:0.021:DICT_5X5_250 --model OPENCV_FISHEYE \
+  mvg-calibrate --images fisheye/ --board charuco:12x9:0.03:0.021:DICT_5X5_250 --camera-model OPENCV_FISHEYE \
       --out cameras.txt
-  mvg-calibrate --images cube/ --board charuco-cube:8x6:0.04:0.028 --model OPENCV --out cameras.txt
-  mvg-calibrate --correspondences corners.txt --image-size 1280x960 --model PINHOLE --out cameras.txt
-  mvg-render --scene builtin:chessboard --board 12x9:0.025 --size 1280x960 \
-      --camera OPENCV:1000,1000,640,480,-0.2,0.05,0,0 --out synth/ &&
+  mvg-calibrate --images cube/ --board charuco-cube:8x6:0.04:0.028 --camera-model OPENCV --out cameras.txt
+  mvg-calibrate --correspondences corners.txt --image-size 1280x960 --camera-model PINHOLE --out cameras.txt
+  mvg-render --scene builtin:chessboard --board chessboard:12x9:0.025 --image-size 1280x960 \
+      --camera-model OPENCV --camera-params 1000,1000,640,480,-0.2,0.05,0,0 --out synth/ &&
   mvg-calibrate --images synth/images --board chessboard:12x9:0.025 --out cameras.txt \
       --compare synth/gt/cameras.txt
 
@@ -309,11 +307,10 @@ nlohmann::json Compare(const std::string& path, const Camera& camera) {
 int Main(int argc, char** argv) {
   SetCommandLine(argc, argv);
   CLI::App app(kDescription, "mvg-calibrate");
-  app.footer(kFooter);
-  app.set_version_flag("--version", std::string("mvg-calibrate ") + MVG_VERSION);
-  std::string images_dir, board_text, correspondences, image_size, model_name = "OPENCV", out, report_path, plots_dir,
-      compare_path;
+  SetUpApp(app, "mvg-calibrate", kFooter);
   CalibrationOptions options;
+  std::string images_dir, board_text, correspondences, image_size, camera_model = CameraModelName(options.model_id),
+      out, report_path, plots_dir, compare_path;
   int threads = 0, camera_id = 1;
   bool quiet = false, verbose = false;
   auto* images_opt = app.add_option("--images", images_dir, "Folder of calibration images (sorted by name)");
@@ -326,7 +323,7 @@ int Main(int argc, char** argv) {
                                   "Text file of VIEW X Y Z x y lines, instead of --images")
                        ->excludes(images_opt);
   app.add_option("--image-size", image_size, "WxH of the images (needed with --correspondences)");
-  app.add_option("--model", model_name, "Camera model: " + AllCameraModelNames() + " (default: OPENCV)");
+  app.add_option("--camera-model", camera_model, "Camera model to fit: " + AllCameraModelNames());
   app.add_option("--out", out, "Output cameras.txt (COLMAP text)")->required();
   app.add_option("--report", report_path, "Output JSON report: params and standard deviations, RMS, "
                                           "per-view RMS and target poses, rejected corners, skipped views");
@@ -334,32 +331,28 @@ int Main(int argc, char** argv) {
   app.add_option("--compare", compare_path,
                  "A known camera (COLMAP cameras file, first camera) to compare the result with: parameter "
                  "errors and projection difference over the image, on stderr and in the report");
-  app.add_option("--camera-id", camera_id, "CAMERA_ID written to cameras.txt (default: 1)")->check(CLI::PositiveNumber);
+  app.add_option("--camera-id", camera_id, "CAMERA_ID written to cameras.txt")->check(CLI::PositiveNumber);
   app.add_flag("--fix-aspect-ratio", options.fix_aspect_ratio, "Square pixels: fy = fx (two-focal models)");
   app.add_flag("--zero-tangential", options.zero_tangential, "Fix p1 = p2 = 0 (OPENCV, FULL_OPENCV)");
   app.add_flag("--fix-principal-point", options.fix_principal_point, "Fix cx, cy at the image centre");
-  app.add_option("--outlier-threshold", options.outlier_threshold_px,
-                 "Reject corners with a larger residual, px (default: 0 = max(0.25, 5 sigma))")
+  app.add_option("--max-error-px", options.outlier_threshold_px,
+                 "Reject corners with a larger residual, in pixels; 0 = from the data: max(" +
+                     FormatDouble(options.min_outlier_threshold_px) + ", 5 sigma)")
       ->check(CLI::NonNegativeNumber);
-  app.add_option("--outlier-rounds", options.max_outlier_rounds, "Rounds of outlier rejection (default: 3)")
+  app.add_option("--outlier-rounds", options.max_outlier_rounds, "Rounds of outlier rejection")
       ->check(CLI::NonNegativeNumber);
-  app.add_option("--threads", threads, "Threads for detection (default: 0 = all cores)")->check(CLI::NonNegativeNumber);
-  app.add_flag("-q,--quiet", quiet, "Print nothing but errors on stderr");
-  app.add_flag("-v,--verbose", verbose, "Also print per-view RMS");
+  AddThreadsOption(app, &threads, "images searched for the target in parallel");
+  AddVerbosityFlags(app, &quiet, &verbose, "Also print per-view RMS");
   return ParseAndRun(app, argc, argv, quiet, verbose, [&] {
-    const auto model_id = CameraModelIdFromName(model_name);
-    if (!model_id) throw ToolError("unknown camera model: " + model_name, "known: " + AllCameraModelNames());
+    const auto model_id = CameraModelIdFromName(camera_model);
+    if (!model_id) throw ToolError("--camera-model: unknown model '" + camera_model + "'", "one of " + AllCameraModelNames());
     options.model_id = *model_id;
-    if (threads == 0) threads = std::max(1u, std::thread::hardware_concurrency());
     const auto start = std::chrono::steady_clock::now();
     Input input;
     if (!corr_opt->empty()) {
-      unsigned long long w = 0, h = 0;
-      char x = 0, extra = 0;
-      if (image_size.empty() || std::sscanf(image_size.c_str(), "%llu%c%llu%c", &w, &x, &h, &extra) != 3 || x != 'x' ||
-          w == 0 || h == 0) {
-        throw ToolError("--image-size must be WxH (e.g. 1280x960) with --correspondences, got '" + image_size + "'");
-      }
+      if (image_size.empty()) throw ToolError("--image-size WxH is needed with --correspondences", "e.g. --image-size 1280x960");
+      uint64_t w = 0, h = 0;
+      ParseImageSize(image_size, "--image-size", &w, &h);
       input = ReadCorrespondences(correspondences, w, h);
     } else {
       if (images_dir.empty()) throw ToolError("give --images DIR --board ... or --correspondences FILE");
@@ -372,6 +365,10 @@ int Main(int argc, char** argv) {
     const double detection_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     options.width = input.width;
     options.height = input.height;
+    CheckOptions([&] { options.Check(); }, {{"outlier_threshold_px", "--max-error-px"},
+                                            {"max_outlier_rounds", "--outlier-rounds"},
+                                            {"width", "--image-size"},
+                                            {"height", "--image-size"}});
     Log(1, "%zu views with a target, %zu skipped (%.2f s)\n", input.views.size(), input.skipped.size(), detection_s);
     CalibrationResult result = Calibrate(input.views, options);
     if (!result.success) {

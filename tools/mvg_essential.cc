@@ -25,65 +25,50 @@ constexpr const char* kDescription =
 constexpr const char* kFooter = R"(Examples:
   mvg-essential --matches matches.txt --cameras cameras.txt --out geometries.txt
   mvg-essential --matches matches.bin --camera-model SIMPLE_PINHOLE --camera-params 800,320,240 \
-      --image-size 640,480 --out geometries.bin --method 5pt --max-error-px 2 --threads 2
+      --image-size 640x480 --out geometries.bin --method 5pt --max-error-px 2 --threads 2
   mvg-essential --matches matches.txt --out geometries.txt        # no cameras: F and H only
 
 Exit status: 0 on success (also when some pairs have no solution), 1 on bad input, 2 on bad usage.)";
 
-std::vector<double> ParseList(const std::string& text, const char* what) {
-  std::vector<double> values;
-  std::string item;
-  std::stringstream stream(text);
-  while (std::getline(stream, item, ',')) {
-    char* end = nullptr;
-    const double v = std::strtod(item.c_str(), &end);
-    if (item.empty() || end != item.c_str() + item.size() || !std::isfinite(v)) {
-      throw ToolError(std::string(what) + " is not a comma-separated list of numbers: '" + text + "'");
-    }
-    values.push_back(v);
-  }
-  return values;
+TwoViewMethod MethodFromName(const std::string& method) {
+  return method == "5pt"   ? TwoViewMethod::kFivePoint
+         : method == "8pt" ? TwoViewMethod::kEightPoint
+         : method == "7pt" ? TwoViewMethod::kSevenPoint
+                           : TwoViewMethod::kAuto;
 }
 
 int Run(const std::string& matches_path, const std::string& cameras_path, const std::string& camera_model,
         const std::string& camera_params, const std::string& image_size, const std::string& out_path,
-        const std::string& method, double max_error_px, int min_inliers, double confidence, int max_trials,
-        uint64_t seed, int threads, bool no_refine, bool no_watermark, bool multiple_models) {
-  RequireFile(matches_path, "matches file");
-  if (!cameras_path.empty()) RequireFile(cameras_path, "cameras file");
-  if (!(max_error_px > 0)) throw ToolError("--max-error-px must be > 0: " + FormatDouble(max_error_px));
-  if (min_inliers < 8) throw ToolError("--min-inliers must be >= 8: " + std::to_string(min_inliers));
-  if (!(confidence > 0 && confidence < 1)) throw ToolError("--confidence must be in (0, 1): " + FormatDouble(confidence));
-  if (max_trials < 1) throw ToolError("--max-trials must be >= 1: " + std::to_string(max_trials));
-  if (threads < 1) throw ToolError("--threads must be >= 1: " + std::to_string(threads));
+        const std::string& method, TwoViewGeometryOptions options, int threads, bool no_refine, bool no_watermark) {
+  options.method = MethodFromName(method);
+  options.refine = !no_refine;
+  options.detect_watermark = !no_watermark;
+  CheckOptions([&] { options.Check(); }, {{"max_error_px", "--max-error-px"},
+                                          {"min_num_inliers", "--min-inliers"},
+                                          {"confidence", "--confidence"},
+                                          {"max_num_trials", "--max-trials"}});
   if (camera_model.empty() != camera_params.empty()) {
     throw ToolError("--camera-model and --camera-params go together");
   }
+  uint64_t width = 0, height = 0;
+  if (!image_size.empty()) {
+    if (camera_model.empty()) throw ToolError("--image-size belongs to --camera-model and --camera-params");
+    ParseImageSize(image_size, "--image-size", &width, &height);
+  }
+  RequireFile(matches_path, "matches file");
+  if (!cameras_path.empty()) RequireFile(cameras_path, "cameras file");
+  std::optional<Camera> flag_camera;
+  if (!camera_model.empty()) flag_camera = CameraFromFlags(camera_model, camera_params, width, height);
   std::string error;
   FeatureMatches features;
   if (!ReadFeatureMatches(matches_path, &features, &error)) throw ToolError(error);
   std::map<camera_t, Camera> cameras;
   if (!cameras_path.empty() && !ReadColmapCameras(cameras_path, &cameras, &error)) throw ToolError(error);
-  if (!camera_model.empty()) {
-    const auto model_id = CameraModelIdFromName(camera_model);
-    if (!model_id) throw ToolError("unknown --camera-model: " + camera_model, "one of " + AllCameraModelNames());
-    const std::vector<double> params = ParseList(camera_params, "--camera-params");
-    if (static_cast<int>(params.size()) != NumParamsOfModel(*model_id)) {
-      throw ToolError("--camera-params: " + camera_model + " takes " + std::to_string(NumParamsOfModel(*model_id)) +
-                          " params (" + ParamsInfoOfModel(*model_id) + "), got " + std::to_string(params.size()));
-    }
-    std::vector<double> size = {0, 0};
-    if (!image_size.empty()) size = ParseList(image_size, "--image-size");
-    if (size.size() != 2 || size[0] < 0 || size[1] < 0) throw ToolError("--image-size must be W,H: " + image_size);
-    if (size[0] == 0) {
-      // Without a size, twice the principal point.
-      Camera probe = Camera::Create(0, *model_id, 1, 1, params);
-      size = {std::round(2 * probe.PrincipalPointX()), std::round(2 * probe.PrincipalPointY())};
-    }
+  if (flag_camera) {
     for (const auto& [id, image] : features.images) {
       if (cameras.count(image.camera_id) == 0) {
-        cameras[image.camera_id] = Camera::Create(image.camera_id, *model_id, static_cast<uint64_t>(size[0]),
-                                                  static_cast<uint64_t>(size[1]), params);
+        cameras[image.camera_id] = *flag_camera;
+        cameras[image.camera_id].camera_id = image.camera_id;
       }
     }
   }
@@ -93,27 +78,14 @@ int Run(const std::string& matches_path, const std::string& cameras_path, const 
   }
   size_t num_calibrated_images = 0;
   for (const auto& [id, image] : features.images) num_calibrated_images += cameras.count(image.camera_id);
-  TwoViewGeometryOptions options;
-  options.method = method == "5pt"   ? TwoViewMethod::kFivePoint
-                   : method == "8pt" ? TwoViewMethod::kEightPoint
-                   : method == "7pt" ? TwoViewMethod::kSevenPoint
-                                     : TwoViewMethod::kAuto;
   if (num_calibrated_images < features.images.size() &&
       (options.method == TwoViewMethod::kFivePoint || options.method == TwoViewMethod::kEightPoint)) {
     throw ToolError("--method " + method + " needs a camera for every image (" +
                         std::to_string(features.images.size() - num_calibrated_images) + " without)",
                     "give --cameras or --camera-model/--camera-params, or use --method auto or 7pt");
   }
-  options.max_error_px = max_error_px;
-  options.min_num_inliers = min_inliers;
-  options.ransac.confidence = confidence;
-  options.ransac.max_num_trials = max_trials;
-  options.ransac.random_seed = seed;
-  options.refine = !no_refine;
-  options.detect_watermark = !no_watermark;
-  options.multiple_models = multiple_models;
   Log(1, "mvg-essential: %zu images (%zu calibrated), %zu pairs, method %s, threshold %g px\n",
-      features.images.size(), num_calibrated_images, features.pairs.size(), method.c_str(), max_error_px);
+      features.images.size(), num_calibrated_images, features.pairs.size(), method.c_str(), options.max_error_px);
   Progress progress("pairs verified", features.pairs.size());
   std::vector<TwoViewStats> stats;
   const std::vector<TwoViewGeometry> geometries =
@@ -147,39 +119,38 @@ int Run(const std::string& matches_path, const std::string& cameras_path, const 
 int Main(int argc, char** argv) {
   SetCommandLine(argc, argv);
   CLI::App app(kDescription, "mvg-essential");
-  app.footer(kFooter);
-  app.set_version_flag("--version", std::string("mvg-essential ") + MVG_VERSION);
-  bool quiet = false, verbose = false, no_refine = false, no_watermark = false, multiple_models = false;
+  SetUpApp(app, "mvg-essential", kFooter);
+  bool quiet = false, verbose = false, no_refine = false, no_watermark = false;
   std::string matches, cameras, camera_model, camera_params, image_size, out, method = "auto";
-  double max_error_px = 4.0, confidence = 0.9999;
-  int min_inliers = 15, max_trials = 10000, threads = 1;
-  uint64_t seed = 0;
+  TwoViewGeometryOptions options;
+  int threads = 0;
   app.add_option("--matches", matches, "Keypoints and matches file (text or binary, docs/twoview.md)")->required();
   app.add_option("--cameras", cameras, "COLMAP cameras.txt/cameras.bin; images whose camera id is not in it use "
                                        "--camera-model/--camera-params, else are uncalibrated");
-  app.add_option("--camera-model", camera_model, "COLMAP camera model for images without a camera in --cameras");
+  app.add_option("--camera-model", camera_model, "COLMAP camera model for images without a camera in --cameras: " +
+                                                     AllCameraModelNames());
   app.add_option("--camera-params", camera_params, "That model's params, comma-separated, COLMAP order (e.g. f,cx,cy)");
-  app.add_option("--image-size", image_size, "W,H of those images (default: twice the principal point)");
+  app.add_option("--image-size", image_size, "WxH of those images (default: twice the principal point)");
   app.add_option("--out", out, "Two-view geometries file to write (.bin: binary, else text)")->required();
   app.add_option("--method", method, "5pt, 8pt (E, calibrated), 7pt (F, then E if calibrated) or auto (COLMAP: "
-                                     "5-point E, 7-point F and H together) (default: auto)")
+                                     "5-point E, 7-point F and H together)")
       ->check(CLI::IsMember({"5pt", "8pt", "7pt", "auto"}));
-  app.add_option("--max-error-px", max_error_px, "Inlier threshold in pixels (default: 4)");
-  app.add_option("--min-inliers", min_inliers, "Fewer inliers than this: DEGENERATE (default: 15, >= 8)");
-  app.add_option("--confidence", confidence, "RANSAC confidence (default: 0.9999)");
-  app.add_option("--max-trials", max_trials, "RANSAC trial cap (default: 10000)");
-  app.add_option("--seed", seed, "Random seed; each pair uses a seed mixed from it and the pair's ids (default: 0)");
-  app.add_option("--threads", threads, "Pairs verified in parallel; output identical for any value (default: 1)");
+  app.add_option("--max-error-px", options.max_error_px, "Inlier threshold in pixels, > 0");
+  app.add_option("--min-inliers", options.min_num_inliers, "Fewer inliers than this: DEGENERATE; >= 8");
+  app.add_option("--confidence", options.ransac.confidence, "RANSAC confidence, in (0, 1)");
+  app.add_option("--max-trials", options.ransac.max_num_trials, "RANSAC trial cap, >= 1");
+  app.add_option("--seed", options.ransac.random_seed, "Random seed; each pair uses a seed mixed from it and the "
+                                                       "pair's ids");
+  AddThreadsOption(app, &threads, "pairs verified in parallel");
   app.add_flag("--no-refine", no_refine, "Skip the Ceres refinement of cam2_from_cam1");
   app.add_flag("--no-watermark", no_watermark, "Skip watermark detection");
-  app.add_flag("--multiple-models", multiple_models,
+  app.add_flag("--multiple-models", options.multiple_models,
                "Look for further geometries among each pair's remaining matches (e.g. a moving object); two or "
                "more give MULTIPLE with all their inliers (COLMAP's multiple_models)");
-  app.add_flag("-q,--quiet", quiet, "Print nothing but errors on stderr");
-  app.add_flag("-v,--verbose", verbose, "Print per-pair results on stderr");
+  AddVerbosityFlags(app, &quiet, &verbose, "Print per-pair results on stderr");
   return ParseAndRun(app, argc, argv, quiet, verbose, [&] {
-    return Run(matches, cameras, camera_model, camera_params, image_size, out, method, max_error_px, min_inliers,
-               confidence, max_trials, seed, threads, no_refine, no_watermark, multiple_models);
+    return Run(matches, cameras, camera_model, camera_params, image_size, out, method, options, threads, no_refine,
+               no_watermark);
   });
 }
 

@@ -29,7 +29,7 @@ constexpr const char* kDescription =
 constexpr const char* kFooter = R"(Examples:
   mvg-pnp --correspondences corr.txt --cameras cameras.txt --out poses.txt
   mvg-pnp --correspondences corr.bin --cameras cameras.txt --out poses.txt --method epnp --refine-focal
-  mvg-pnp --model sparse/0 --matches matches.txt --out sparse/registered --poses poses.txt
+  mvg-pnp --model sparse/0 --matches matches.txt --out sparse/registered --out-poses poses.txt
   mvg-pnp --model sparse/0 --images new_images/ --matches matches.txt --cameras cameras.txt --out sparse/1
 
 Exit status: 0 on success (also when some images have no solution), 1 on bad input, 2 on bad usage.)";
@@ -63,14 +63,12 @@ void Summarize(const std::vector<ImagePose>& poses) {
 int Main(int argc, char** argv) {
   SetCommandLine(argc, argv);
   CLI::App app(kDescription, "mvg-pnp");
-  app.footer(kFooter);
-  app.set_version_flag("--version", std::string("mvg-pnp ") + MVG_VERSION);
-  bool quiet = false, verbose = false, no_refine = false, refine_focal = false, refine_extra = false;
+  SetUpApp(app, "mvg-pnp", kFooter);
+  bool quiet = false, verbose = false, no_refine = false;
   std::string correspondences, cameras_path, model, images_dir, matches, out, poses_path, method = "p3p",
       format = "txt";
-  double max_error_px = 4.0, confidence = 0.9999;
-  int min_inliers = 10, max_trials = 10000, threads = 1;
-  uint64_t seed = 0;
+  AbsolutePoseOptions options;
+  int threads = 0;
   app.add_option("--correspondences", correspondences, "2D-3D correspondences file (mode 1)");
   app.add_option("--cameras", cameras_path, "COLMAP cameras.txt/.bin (mode 1: required; mode 2: cameras of new "
                                             "images not in the model)");
@@ -79,42 +77,31 @@ int Main(int argc, char** argv) {
   app.add_option("--images", images_dir, "Mode 2: register only the images whose file names are in this folder "
                                          "(default: every image of --matches not in the model)");
   app.add_option("--out", out, "Mode 1: poses file; mode 2: output model folder (created)")->required();
-  app.add_option("--poses", poses_path, "Mode 2: also write the poses file of the attempted images");
-  app.add_option("--format", format, "Mode 2: output model format, txt or bin (default: txt)")
-      ->check(CLI::IsMember({"txt", "bin"}));
-  app.add_option("--method", method, "p3p (with EPnP local optimization), epnp or dlt (default: p3p)")
+  app.add_option("--out-poses", poses_path, "Mode 2: also write the poses file of the attempted images");
+  app.add_option("--format", format, "Mode 2: output model format, txt or bin")->check(CLI::IsMember({"txt", "bin"}));
+  app.add_option("--method", method, "p3p (with EPnP local optimization), epnp or dlt")
       ->check(CLI::IsMember({"p3p", "epnp", "dlt"}));
-  app.add_option("--max-error-px", max_error_px, "Inlier reprojection threshold in pixels (default: 4)");
-  app.add_option("--min-inliers", min_inliers, "Fewer inliers: no_solution (default: 10, >= 3)");
-  app.add_option("--confidence", confidence, "RANSAC confidence (default: 0.9999)");
-  app.add_option("--max-trials", max_trials, "RANSAC trial cap (default: 10000)");
-  app.add_option("--seed", seed, "Random seed; each image uses a seed mixed from it and its id (default: 0)");
-  app.add_option("--threads", threads, "Images in parallel; output identical for any value (default: 1)");
-  app.add_flag("--refine-focal", refine_focal, "Also refine the focal length(s)");
-  app.add_flag("--refine-extra", refine_extra, "Also refine principal point and distortion");
+  app.add_option("--max-error-px", options.max_error_px, "Inlier reprojection threshold in pixels, > 0");
+  app.add_option("--min-inliers", options.min_num_inliers, "Fewer inliers: no_solution; >= 3");
+  app.add_option("--confidence", options.ransac.confidence, "RANSAC confidence, in (0, 1)");
+  app.add_option("--max-trials", options.ransac.max_num_trials, "RANSAC trial cap, >= 1");
+  app.add_option("--seed", options.ransac.random_seed, "Random seed; each image uses a seed mixed from it and its id");
+  AddThreadsOption(app, &threads, "images registered in parallel");
+  app.add_flag("--refine-focal", options.refine_focal_length, "Also refine the focal length(s)");
+  app.add_flag("--refine-extra", options.refine_extra_params, "Also refine principal point and distortion");
   app.add_flag("--no-refine", no_refine, "Skip the Ceres refinement");
-  app.add_flag("-q,--quiet", quiet, "Print nothing but errors on stderr");
-  app.add_flag("-v,--verbose", verbose, "Print per-image results on stderr");
+  AddVerbosityFlags(app, &quiet, &verbose, "Print per-image results on stderr");
   return ParseAndRun(app, argc, argv, quiet, verbose, [&] {
     const bool mode_model = !model.empty();
     if (mode_model == !correspondences.empty()) {
       throw ToolError("give either --correspondences (with --cameras) or --model (with --matches)");
     }
-    if (!(max_error_px > 0)) throw ToolError("--max-error-px must be > 0: " + FormatDouble(max_error_px));
-    if (min_inliers < 3) throw ToolError("--min-inliers must be >= 3: " + std::to_string(min_inliers));
-    if (!(confidence > 0 && confidence < 1)) throw ToolError("--confidence must be in (0, 1): " + FormatDouble(confidence));
-    if (max_trials < 1) throw ToolError("--max-trials must be >= 1: " + std::to_string(max_trials));
-    if (threads < 1) throw ToolError("--threads must be >= 1: " + std::to_string(threads));
-    AbsolutePoseOptions options;
     options.method = method == "epnp" ? PnPMethod::kEPnP : method == "dlt" ? PnPMethod::kDlt : PnPMethod::kP3P;
-    options.max_error_px = max_error_px;
-    options.min_num_inliers = min_inliers;
-    options.ransac.confidence = confidence;
-    options.ransac.max_num_trials = max_trials;
-    options.ransac.random_seed = seed;
     options.refine = !no_refine;
-    options.refine_focal_length = refine_focal;
-    options.refine_extra_params = refine_extra;
+    CheckOptions([&] { options.Check(); }, {{"max_error_px", "--max-error-px"},
+                                            {"min_num_inliers", "--min-inliers"},
+                                            {"confidence", "--confidence"},
+                                            {"max_num_trials", "--max-trials"}});
     std::string error;
     std::map<camera_t, Camera> cameras;
     if (!cameras_path.empty()) {
@@ -125,10 +112,12 @@ int Main(int argc, char** argv) {
     if (!mode_model) {
       RequireFile(correspondences, "correspondences file");
       if (cameras_path.empty()) throw ToolError("--correspondences needs --cameras");
-      if (!matches.empty() || !images_dir.empty()) throw ToolError("--matches and --images belong to --model");
+      if (!matches.empty() || !images_dir.empty() || !poses_path.empty()) {
+        throw ToolError("--matches, --images and --out-poses belong to --model");
+      }
       std::vector<ImageCorrespondences> images;
       if (!ReadCorrespondences(correspondences, &images, &error)) throw ToolError(error);
-      Log(1, "mvg-pnp: %zu images, method %s, threshold %g px\n", images.size(), method.c_str(), max_error_px);
+      Log(1, "mvg-pnp: %zu images, method %s, threshold %g px\n", images.size(), method.c_str(), options.max_error_px);
       Progress progress("images registered", images.size());
       if (!RegisterCorrespondences(options, threads, images, cameras, &poses, &error,
                                    [&](size_t done) { progress.Update(done); })) {

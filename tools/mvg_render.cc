@@ -2,13 +2,13 @@
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <nlohmann/json.hpp>
-#include <regex>
 
 #include "lib/calib/target.h"
 #include "lib/io/colmap_model.h"
 #include "lib/util/atomic_file.h"
 #include "lib/util/progress.h"
 #include "lib/util/text.h"
+#include "lib/util/thread_pool.h"
 #include "synth/dataset.h"
 #include "synth/gltf_scene.h"
 #include "synth/procedural.h"
@@ -41,121 +41,81 @@ constexpr const char* kFooter = R"(Scenes:
 
 Examples:
   mvg-render --out data/courtyard
-  mvg-render --scene builtin --trajectory orbit --views 36 --elevation 25 --size 1280x960 \
-      --camera SIMPLE_RADIAL:1000,640,480,-0.05 --seed 7 --out data/orbit
-  mvg-render --scene builtin:chessboard --board 9x6:0.04 --views 40 --size 1280x960 \
-      --camera OPENCV:900,900,640,480,-0.2,0.05,0.001,-0.001 --out data/calib
-  mvg-render --scene builtin:charuco --board 12x9:0.03:0.021:DICT_5X5_250 --size 1280x960 \
-      --camera OPENCV_FISHEYE:600,600,640,480,0.03,-0.01,0.002,-0.0003 --out data/charuco
-  mvg-render --scene builtin:charuco-cube --board 8x6:0.04:0.028 --size 1280x960 \
-      --camera OPENCV:1000,1000,640,480,-0.1,0.02,0,0 --out data/cube
-  mvg-render --scene Duck.glb --trajectory random --views 20 --camera PINHOLE --out data/duck
-  mvg-render --scene builtin --poses sparse/0 --out data/replay
+  mvg-render --scene builtin --trajectory orbit --views 36 --elevation-deg 25 --image-size 1280x960 \
+      --camera-model SIMPLE_RADIAL --camera-params 1000,640,480,-0.05 --seed 7 --out data/orbit
+  mvg-render --scene builtin:chessboard --board chessboard:9x6:0.04 --views 40 --image-size 1280x960 \
+      --camera-model OPENCV --camera-params 900,900,640,480,-0.2,0.05,0.001,-0.001 --out data/calib
+  mvg-render --scene builtin:charuco --board charuco:12x9:0.03:0.021:DICT_5X5_250 --image-size 1280x960 \
+      --camera-model OPENCV_FISHEYE --camera-params 600,600,640,480,0.03,-0.01,0.002,-0.0003 --out data/charuco
+  mvg-render --scene builtin:charuco-cube --board charuco-cube:8x6:0.04:0.028 --image-size 1280x960 \
+      --camera-model OPENCV --camera-params 1000,1000,640,480,-0.1,0.02,0,0 --out data/cube
+  mvg-render --scene Duck.glb --trajectory random --views 20 --camera-model PINHOLE --out data/duck
+  mvg-render --scene builtin --model sparse/0 --out data/replay
 
 Exit status: 0 on success, 1 on bad input (missing file, bad scene, a view that sees
 nothing), 2 on bad usage.)";
 
 struct Args {
   std::string scene = "builtin";
-  std::string trajectory;  // Default: orbit, random for the chessboard.
+  std::string trajectory;  // Default: orbit, random for the board scenes.
   int views = 20;
-  std::string size = "640x480";
-  std::string camera = "PINHOLE";
+  std::string image_size = "640x480";
+  std::string camera_model = "PINHOLE";
+  std::string camera_params;  // Default: CameraFromFlags' (focal 0.9 * width, centred, no distortion).
   uint64_t seed = 0;
   std::string out;
-  std::string poses;
-  std::string board;  // Default: 9x6:0.04 (chessboard), 10x7:0.04:0.028 (ChArUco).
+  std::string model;  // Render the images of this COLMAP model instead of a trajectory.
+  std::string board;  // Default: kDefaultBoards' for the scene.
   double elevation_deg = 20;
   double radius = 0;
-  int supersample = 2;
-  double noise = 0;
-  double blur = 0;
-  bool lighting = false;
-  int points_per_view = 500;
-  double visibility_tolerance = 0.005;
-  int threads = 2;
-  int triangles = 100000;
-  int texture_size = 2048;
-  double max_half_fov_deg = 80;
+  int threads = 0;
+  // The renderer's and the courtyard's own options, bound to their flags;
+  // mvg-render anti-aliases by default (ViewRenderOptions: 1 sample).
+  synth::DatasetOptions dataset = [] {
+    synth::DatasetOptions options;
+    options.render.supersample = 2;
+    return options;
+  }();
+  synth::CourtyardOptions courtyard;
 };
 
-void ParseSize(const std::string& text, int* width, int* height) {
-  static const std::regex pattern(R"((\d+)x(\d+))");
-  std::smatch m;
-  if (!std::regex_match(text, m, pattern)) throw ToolError("--size must be WxH, e.g. 640x480: " + text);
-  *width = std::stoi(m[1]);
-  *height = std::stoi(m[2]);
-  if (*width < 8 || *height < 8 || *width > 8192 || *height > 8192) {
-    throw ToolError("--size must be between 8x8 and 8192x8192: " + text);
-  }
-}
+// The board a board scene draws without --board.
+const std::map<std::string, std::string> kDefaultBoards = {
+    {"builtin:chessboard", "chessboard:9x6:0.04"},
+    {"builtin:charuco", "charuco:10x7:0.04:0.028:DICT_5X5_250"},
+    {"builtin:charuco-cube", "charuco-cube:8x6:0.04:0.028:DICT_5X5_250"}};
 
-Camera ParseCamera(const std::string& text, int width, int height) {
-  const size_t colon = text.find(':');
-  const std::string name = text.substr(0, colon);
-  const std::optional<CameraModelId> model = CameraModelIdFromName(name);
-  if (!model) {
-    throw ToolError("unknown camera model '" + name + "'", "use one of " + AllCameraModelNames());
+// --board for a board scene (lib/calib's one parser), whose kind must be the scene's.
+BoardSpec SceneBoard(const std::string& scene, const std::string& board_text) {
+  const std::string text = board_text.empty() ? kDefaultBoards.at(scene) : board_text;
+  std::string error;
+  const std::optional<BoardSpec> board = ParseTargetSpec(text, &error);
+  if (!board) throw ToolError("--board: " + error, "e.g. --board " + kDefaultBoards.at(scene));
+  const std::string kind = text.substr(0, text.find(':'));
+  if ("builtin:" + kind != scene) {
+    throw ToolError("--board " + text + " is a " + kind + ", the scene " + scene + " draws a " + scene.substr(8),
+                    "e.g. --board " + kDefaultBoards.at(scene));
   }
-  // Default: focal length 0.9 * width (58 degrees horizontal field of view),
-  // principal point at the centre, no distortion.
-  Camera camera = Camera::CreateDefault(1, *model, 0.9 * width, width, height);
-  if (colon != std::string::npos) {
-    std::vector<double> params;
-    std::stringstream stream(text.substr(colon + 1));
-    std::string token;
-    while (std::getline(stream, token, ',')) {
-      char* end = nullptr;
-      const double value = std::strtod(token.c_str(), &end);
-      if (token.empty() || *end != '\0' || !std::isfinite(value)) {
-        throw ToolError("--camera: bad parameter '" + token + "' in " + text);
-      }
-      params.push_back(value);
-    }
-    const int expected = NumParamsOfModel(*model);
-    if (static_cast<int>(params.size()) != expected) {
-      throw ToolError("--camera: " + name + " takes " + std::to_string(expected) + " parameters (" +
-                      ParamsInfoOfModel(*model) + "), got " + std::to_string(params.size()));
-    }
-    camera.params = params;
-  }
-  const std::string problem = camera.Validate();
-  if (!problem.empty()) throw ToolError("--camera " + text + ": " + problem);
-  return camera;
+  return *board;
 }
 
 synth::Scene LoadScene(const Args& args) {
   synth::Scene scene;
+  if (!args.board.empty() && kDefaultBoards.count(args.scene) == 0) {
+    throw ToolError("--board belongs to the board scenes (builtin:chessboard, builtin:charuco, builtin:charuco-cube), "
+                    "not " + args.scene);
+  }
   if (args.scene == "builtin" || args.scene == "builtin:courtyard") {
-    synth::CourtyardOptions options;
-    options.target_triangles = args.triangles;
-    options.texture_size = args.texture_size;
-    scene = synth::MakeCourtyardScene(args.seed, options);
+    scene = synth::MakeCourtyardScene(args.seed, args.courtyard);
   } else if (args.scene == "builtin:chessboard") {
-    static const std::regex pattern(R"((\d+)x(\d+):([0-9.eE+-]+))");
-    std::smatch m;
-    const std::string board = args.board.empty() ? "9x6:0.04" : args.board;
-    if (!std::regex_match(board, m, pattern)) {
-      throw ToolError("--board must be COLSxROWS:SQUARE (inner corners, square side in metres): " + args.board);
-    }
-    const int cols = std::stoi(m[1]), rows = std::stoi(m[2]);
-    const double square = std::stod(m[3]);
-    if (cols < 2 || rows < 2 || !(square > 0)) throw ToolError("--board needs at least 2x2 inner corners and a positive square: " + args.board);
-    scene = synth::MakeChessboardScene(cols, rows, square);
+    const ChessboardSpec spec = SceneBoard(args.scene, args.board).chessboard;
+    scene = synth::MakeChessboardScene(spec.cols, spec.rows, spec.square);
   } else if (args.scene == "builtin:charuco") {
-    std::string error;
-    const auto board = ParseTargetSpec("charuco:" + (args.board.empty() ? std::string("10x7:0.04:0.028") : args.board),
-                                       &error);
-    if (!board) throw ToolError("--board for builtin:charuco: " + error, "e.g. --board 12x9:0.03:0.021:DICT_5X5_250");
-    const CharucoSpec& spec = board->charuco;
+    const CharucoSpec spec = SceneBoard(args.scene, args.board).charuco;
     scene = synth::MakeCharucoScene(spec.squares_x, spec.squares_y, spec.square, spec.marker, spec.dictionary,
                                     spec.dictionary_name);
   } else if (args.scene == "builtin:charuco-cube") {
-    std::string error;
-    const auto board = ParseTargetSpec(
-        "charuco-cube:" + (args.board.empty() ? std::string("8x6:0.04:0.028") : args.board), &error);
-    if (!board) throw ToolError("--board for builtin:charuco-cube: " + error, "e.g. --board 8x6:0.04:0.028:DICT_5X5_250");
-    const CharucoSpec& spec = board->charuco;
+    const CharucoSpec spec = SceneBoard(args.scene, args.board).charuco;
     scene = synth::MakeCharucoCubeScene(spec.squares_x, spec.squares_y, spec.square, spec.marker, spec.dictionary,
                                         spec.dictionary_name);
   } else if (args.scene.rfind("builtin:", 0) == 0) {
@@ -178,14 +138,18 @@ nlohmann::json PoseJson(const Rigid3d& b_from_a) {
 }
 
 int Run(const Args& args) {
-  int width = 0, height = 0;
-  ParseSize(args.size, &width, &height);
+  uint64_t width = 0, height = 0;
+  ParseImageSize(args.image_size, "--image-size", &width, &height);
+  if (width < 8 || height < 8 || width > 8192 || height > 8192) {
+    throw ToolError("--image-size must be between 8x8 and 8192x8192: " + args.image_size);
+  }
   if (args.views < 1) throw ToolError("--views must be at least 1");
   if (args.out.empty()) throw ToolError("--out is required");
   if (IsFile(args.out)) throw ToolError("--out must be a folder: " + args.out);
-  if (!args.poses.empty()) RequireDir(args.poses, "--poses model");
+  if (!args.model.empty()) RequireDir(args.model, "--model folder");
 
-  if (args.poses.empty()) ParseCamera(args.camera, width, height);  // Fail fast, before building the scene.
+  // Fail fast, before building the scene.
+  if (args.model.empty()) CameraFromFlags(args.camera_model, args.camera_params, width, height);
   synth::Scene scene = LoadScene(args);
   Log(2, "scene %s: %zu triangles, %zu vertices, %zu textures\n", scene.name.c_str(), scene.NumTriangles(),
       scene.NumVertices(), scene.textures.size());
@@ -193,13 +157,13 @@ int Run(const Args& args) {
   std::map<camera_t, Camera> cameras;
   std::vector<synth::ViewSpec> views;
   std::string trajectory = args.trajectory.empty() ? (scene.chessboard ? "random" : "orbit") : args.trajectory;
-  if (!args.poses.empty()) {
+  if (!args.model.empty()) {
     Reconstruction model;
     std::string error;
-    if (!ReadColmapModel(args.poses, &model, &error)) throw ToolError(error);
-    if (model.images.empty()) throw ToolError("--poses model has no images: " + args.poses);
+    if (!ReadColmapModel(args.model, &model, &error)) throw ToolError(error);
+    if (model.images.empty()) throw ToolError("--model has no images: " + args.model);
     trajectory = "poses";
-    // The model's own cameras unless --camera or --size was given explicitly.
+    // The model's own cameras and poses.
     for (const auto& [image_id, image] : model.images) {
       synth::ViewSpec spec;
       spec.name = image.name;
@@ -212,7 +176,7 @@ int Run(const Args& args) {
     }
     cameras = model.cameras;
   } else {
-    const Camera camera = ParseCamera(args.camera, width, height);
+    const Camera camera = CameraFromFlags(args.camera_model, args.camera_params, width, height);
     cameras[camera.camera_id] = camera;
     std::vector<Rigid3d> poses;
     if (trajectory == "orbit") {
@@ -248,17 +212,10 @@ int Run(const Args& args) {
   }
 
   EnsureDir(args.out);
-  synth::DatasetOptions options;
-  options.render.supersample = args.supersample;
-  options.render.threads = args.threads;
-  options.render.max_half_fov_deg = args.max_half_fov_deg;
-  options.render.settings.lighting = args.lighting;
-  options.raster_threads = args.threads;
-  options.blur_sigma_px = args.blur;
-  options.noise_sigma = args.noise;
+  synth::DatasetOptions options = args.dataset;
+  options.render.threads = ResolveNumThreads(args.threads);
+  options.raster_threads = options.render.threads;
   options.seed = args.seed;
-  options.tracks.points_per_view = args.points_per_view;
-  options.tracks.visibility_tolerance = args.visibility_tolerance;
   // No command line here: the truth must not depend on --threads or paths.
   options.comment = std::string("mvg-render ") + MVG_VERSION + " ground truth (how: see manifest.json)";
   Progress progress("rendered", views.size());
@@ -280,8 +237,8 @@ int Run(const Args& args) {
                        {"bounds_max", {bounds.max().x(), bounds.max().y(), bounds.max().z()}},
                        {"up_in_world", {scene.up_in_world.x(), scene.up_in_world.y(), scene.up_in_world.z()}}};
   if (args.scene == "builtin" || args.scene == "builtin:courtyard") {
-    manifest["scene"]["triangle_budget"] = args.triangles;
-    manifest["scene"]["texture_size"] = args.texture_size;
+    manifest["scene"]["triangle_budget"] = args.courtyard.target_triangles;
+    manifest["scene"]["texture_size"] = args.courtyard.texture_size;
   }
   if (scene.chessboard) {
     manifest["scene"]["board"] = {{"cols", scene.chessboard->cols}, {"rows", scene.chessboard->rows},
@@ -304,7 +261,7 @@ int Run(const Args& args) {
     manifest["trajectory"]["elevation_deg"] = args.elevation_deg;
     manifest["trajectory"]["radius"] = args.radius > 0 ? args.radius : scene.Hint().orbit_radius;
   }
-  if (!args.poses.empty()) manifest["trajectory"]["poses"] = args.poses;
+  if (!args.model.empty()) manifest["trajectory"]["poses"] = args.model;
   nlohmann::json camera_list = nlohmann::json::array();
   for (const auto& [id, camera] : cameras) {
     const synth::PinholeView& v = summary.virtual_views.at(id);
@@ -314,12 +271,12 @@ int Run(const Args& args) {
                                                 {"fy", v.fy}, {"cx", v.cx}, {"cy", v.cy}}}});
   }
   manifest["cameras"] = camera_list;
-  manifest["render"] = {{"supersample", args.supersample}, {"lighting", args.lighting},
-                        {"noise_sigma", args.noise}, {"blur_sigma_px", args.blur},
-                        {"max_half_fov_deg", args.max_half_fov_deg}, {"renderer", summary.renderer},
+  manifest["render"] = {{"supersample", options.render.supersample}, {"lighting", options.render.settings.lighting},
+                        {"noise_sigma", options.noise_sigma}, {"blur_sigma_px", options.blur_sigma_px},
+                        {"max_half_fov_deg", options.render.max_half_fov_deg}, {"renderer", summary.renderer},
                         {"pixel_convention", "COLMAP: top-left image corner (0,0), first pixel centre (0.5,0.5)"}};
-  manifest["ground_truth"] = {{"points_per_view", args.points_per_view},
-                              {"visibility_tolerance", args.visibility_tolerance},
+  manifest["ground_truth"] = {{"points_per_view", options.tracks.points_per_view},
+                              {"visibility_tolerance", options.tracks.visibility_tolerance},
                               {"min_track_length", 2},
                               {"points3D", summary.num_points3D},
                               {"observations", summary.num_observations}};
@@ -346,56 +303,63 @@ int Run(const Args& args) {
 int Main(int argc, char** argv) {
   SetCommandLine(argc, argv);
   CLI::App app(kDescription, "mvg-render");
-  app.footer(kFooter);
-  app.set_version_flag("--version", std::string("mvg-render ") + MVG_VERSION);
+  SetUpApp(app, "mvg-render", kFooter);
   Args args;
   bool quiet = false, verbose = false;
   app.option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);  // The last of a repeated option wins.
-  app.add_flag("-q,--quiet", quiet, "Print nothing but errors on stderr");
-  app.add_flag("-v,--verbose", verbose, "Print more on stderr");
+  AddVerbosityFlags(app, &quiet, &verbose, "Print more on stderr");
   app.add_option("--scene", args.scene,
                  "builtin, builtin:courtyard, builtin:chessboard, builtin:charuco, builtin:charuco-cube, FILE.gltf or "
-                 "FILE.glb (default: builtin)");
+                 "FILE.glb");
   app.add_option("--trajectory", args.trajectory,
                  "orbit (around the scene centre), forward (a walk through), random (look-at views in a shell; "
                  "for the chessboard: random views that keep the board in view), cover (board scenes: partly visible "
                  "boards anchored at the image corners, edge midpoints and anywhere, so that the views cover the "
                  "whole image; for ChArUco) (default: orbit; random for the board scenes)")
       ->check(CLI::IsMember({"orbit", "forward", "random", "cover"}));
-  app.add_option("--views", args.views, "Number of views (default: 20)");
-  app.add_option("--size", args.size, "Image size WxH (default: 640x480)");
-  app.add_option("--camera", args.camera,
-                 "MODEL[:p1,p2,...] with COLMAP's model names and parameter order; without parameters: "
-                 "focal 0.9 * width, centred principal point, no distortion (default: PINHOLE)");
-  app.add_option("--seed", args.seed, "Seed of the procedural textures, random poses, gt sampling and noise (default: 0)");
+  app.add_option("--views", args.views, "Number of views");
+  app.add_option("--image-size,--size", args.image_size, "Image size WxH, 8x8 to 8192x8192 (--size: an alias)");
+  app.add_option("--camera-model", args.camera_model, "COLMAP camera model: " + AllCameraModelNames());
+  app.add_option("--camera-params", args.camera_params,
+                 "That model's params, comma-separated, in COLMAP's order (default: focal length 0.9 * width, "
+                 "principal point at the centre, no distortion)");
+  app.add_option("--seed", args.seed, "Seed of the procedural textures, random poses, gt sampling and noise");
   app.add_option("--out", args.out, "Output folder (created if missing)")->required();
-  app.add_option("--poses", args.poses, "Render the images of this COLMAP model (its poses and cameras) instead of a trajectory");
+  app.add_option("--model", args.model,
+                 "Render the images of this COLMAP model folder (its poses, cameras and names) instead of a "
+                 "trajectory; --camera-model, --camera-params and --image-size are then unused");
   app.add_option("--board", args.board,
-                 "builtin:chessboard: COLSxROWS:SQUARE, inner corners and square side in metres (default: 9x6:0.04); "
-                 "builtin:charuco: COLSxROWS:SQUARE:MARKER[:DICT], SQUARES (as cv::aruco::CharucoBoard::create), "
-                 "sides in metres, DICT an OpenCV dictionary (default: 10x7:0.04:0.028:DICT_5X5_250); "
-                 "builtin:charuco-cube: the same for each face (default: 8x6:0.04:0.028:DICT_5X5_250)");
-  app.add_option("--elevation", args.elevation_deg, "Orbit elevation above the horizontal in degrees (default: 20)");
-  app.add_option("--radius", args.radius, "Orbit radius in metres (default: the scene's)");
-  app.add_option("--supersample", args.supersample, "Anti-aliasing: samples per pixel along each axis, 1-8 (default: 2)")
+                 "The target of a board scene, KIND:COLSxROWS:SQUARE[:MARKER[:DICT]] as mvg-calibrate --board, KIND "
+                 "the scene's: chessboard:COLSxROWS:SQUARE (inner corners; default " +
+                     kDefaultBoards.at("builtin:chessboard") +
+                     "), charuco:COLSxROWS:SQUARE:MARKER[:DICT] (squares, as cv::aruco::CharucoBoard::create; default " +
+                     kDefaultBoards.at("builtin:charuco") + "), charuco-cube:... (each face; default " +
+                     kDefaultBoards.at("builtin:charuco-cube") + "); sides in metres");
+  app.add_option("--elevation-deg", args.elevation_deg, "Orbit elevation above the horizontal in degrees");
+  app.add_option("--radius", args.radius, "Orbit radius in metres, 0 = the scene's");
+  app.add_option("--supersample", args.dataset.render.supersample,
+                 "Anti-aliasing: samples per pixel along each axis")
       ->check(CLI::Range(1, 8));
-  app.add_option("--noise", args.noise, "Gaussian pixel noise sigma in grey levels (default: 0)")->check(CLI::Range(0.0, 100.0));
-  app.add_option("--blur", args.blur, "Gaussian blur sigma in pixels (default: 0)")->check(CLI::Range(0.0, 50.0));
-  app.add_flag("--lighting", args.lighting, "Simple headlight shading instead of unlit base colour");
-  app.add_option("--points-per-view", args.points_per_view, "Surface points drawn per view for gt/ (default: 500)")
+  app.add_option("--noise-grey-levels", args.dataset.noise_sigma,
+                 "Sigma of the Gaussian noise added to the images, in 8-bit grey levels")
+      ->check(CLI::Range(0.0, 100.0));
+  app.add_option("--blur-px", args.dataset.blur_sigma_px, "Sigma of the Gaussian blur in pixels")
+      ->check(CLI::Range(0.0, 50.0));
+  app.add_flag("--lighting", args.dataset.render.settings.lighting, "Simple headlight shading instead of unlit base colour");
+  app.add_option("--points-per-view", args.dataset.tracks.points_per_view, "Surface points drawn per view for gt/")
       ->check(CLI::Range(0, 1000000));
-  app.add_option("--visibility-tolerance", args.visibility_tolerance,
-                 "Relative depth agreement for an observation to count as visible (default: 0.005)")
+  app.add_option("--visibility-tolerance", args.dataset.tracks.visibility_tolerance,
+                 "Relative depth agreement for an observation to count as visible")
       ->check(CLI::Range(1e-6, 0.5));
-  app.add_option("--triangles", args.triangles, "Triangle budget of the builtin courtyard (default: 100000)")
+  app.add_option("--triangles", args.courtyard.target_triangles, "Triangle budget of the builtin courtyard")
       ->check(CLI::Range(1000, 5000000));
-  app.add_option("--texture-size", args.texture_size,
-                 "Side in texels of the builtin courtyard's ground texture; walls and objects scale with it (default: 2048)")
+  app.add_option("--texture-size", args.courtyard.texture_size,
+                 "Side in texels of the builtin courtyard's ground texture; walls and objects scale with it")
       ->check(CLI::Range(64, 8192));
-  app.add_option("--max-half-fov", args.max_half_fov_deg,
-                 "Widest ray rendered for distorted cameras, degrees off-axis per image axis (default: 80)")
+  app.add_option("--max-half-fov-deg", args.dataset.render.max_half_fov_deg,
+                 "Widest ray rendered for distorted cameras, degrees off-axis per image axis")
       ->check(CLI::Range(10.0, 85.0));
-  app.add_option("--threads", args.threads, "Threads for rasterization and resampling (default: 2)")->check(CLI::Range(1, 256));
+  AddThreadsOption(app, &args.threads, "rasterization and resampling");
   return ParseAndRun(app, argc, argv, quiet, verbose, [&] { return Run(args); });
 }
 

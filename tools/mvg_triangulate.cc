@@ -26,51 +26,52 @@ constexpr const char* kDescription =
 constexpr const char* kFooter = R"(Examples:
   mvg-triangulate --model sparse/poses_only --matches matches.txt --out sparse/triangulated
   mvg-triangulate --model sparse/0 --matches matches.bin --geometries geometries.txt --out sparse/1 \
-      --method optimal --min-tri-angle-deg 2 --max-reproj-error-px 2 --threads 2 --format bin
+      --method optimal --min-tri-angle-deg 2 --max-error-px 2 --threads 2 --format bin
 
 Exit status: 0 on success, 1 on bad input, 2 on bad usage.)";
 
 int Main(int argc, char** argv) {
   SetCommandLine(argc, argv);
   CLI::App app(kDescription, "mvg-triangulate");
-  app.footer(kFooter);
-  app.set_version_flag("--version", std::string("mvg-triangulate ") + MVG_VERSION);
-  bool quiet = false, verbose = false, no_refine = false, no_split = false, clear_points = false;
+  SetUpApp(app, "mvg-triangulate", kFooter);
+  bool quiet = false, verbose = false, no_refine = false, no_split = false;
   std::string model, matches, geometries_path, out, method = "dlt", format = "txt";
-  double min_tri_angle_deg = 1.5, max_reproj_error_px = 4.0, max_epipolar_error_px = 4.0;
-  int threads = 1, min_track_length = 2;
+  TriangulateJobOptions options;
   app.add_option("--model", model, "COLMAP model folder with the known poses (its points3D are kept)")->required();
   app.add_option("--matches", matches, "Keypoints and matches file (images matched to the model by name)")->required();
   app.add_option("--geometries", geometries_path, "Use the inlier matches of this two-view geometries file "
                                                   "(mvg-essential output) instead of the epipolar filter");
   app.add_option("--out", out, "Output model folder (created)")->required();
-  app.add_option("--format", format, "Output model format, txt or bin (default: txt)")->check(CLI::IsMember({"txt", "bin"}));
-  app.add_option("--method", method, "dlt, midpoint or optimal (Lindstrom, two views; DLT for longer tracks) "
-                                     "(default: dlt)")
+  app.add_option("--format", format, "Output model format, txt or bin")->check(CLI::IsMember({"txt", "bin"}));
+  app.add_option("--method", method, "dlt, midpoint or optimal (Lindstrom, two views; DLT for longer tracks)")
       ->check(CLI::IsMember({"dlt", "midpoint", "optimal"}));
-  app.add_option("--min-tri-angle-deg", min_tri_angle_deg, "Minimum triangulation angle in degrees (default: 1.5)");
-  app.add_option("--max-reproj-error-px", max_reproj_error_px, "Maximum reprojection error in pixels (default: 4)");
-  app.add_option("--max-epipolar-error-px", max_epipolar_error_px,
-                 "Sampson error threshold for raw matches in pixels (default: 4)");
-  app.add_option("--min-track-length", min_track_length, "Shorter tracks are dropped (default: 2)");
-  app.add_flag("--clear-points", clear_points, "Remove the model's points3D before triangulating");
+  app.add_option("--min-tri-angle-deg", options.triangulation.min_tri_angle_deg,
+                 "Minimum triangulation angle in degrees, in [0, 180)");
+  app.add_option("--max-error-px", options.triangulation.max_reprojection_error_px,
+                 "Maximum reprojection error in pixels, > 0");
+  app.add_option("--max-epipolar-error-px", options.max_epipolar_error_px,
+                 "Sampson error threshold for raw matches in pixels, > 0");
+  app.add_option("--min-track-length", options.tracks.min_track_length, "Shorter tracks are dropped; >= 2");
+  app.add_flag("--clear-points", options.clear_points, "Remove the model's points3D before triangulating");
   app.add_flag("--no-split", no_split, "Drop conflicting tracks instead of splitting them");
   app.add_flag("--no-refine", no_refine, "Skip the Ceres refinement of each point");
-  app.add_option("--threads", threads, "Tracks triangulated in parallel; output identical for any value (default: 1)");
-  app.add_flag("-q,--quiet", quiet, "Print nothing but errors on stderr");
-  app.add_flag("-v,--verbose", verbose, "Print more on stderr");
+  AddThreadsOption(app, &options.triangulation.num_threads, "tracks triangulated in parallel");
+  AddVerbosityFlags(app, &quiet, &verbose, "Print more on stderr");
   return ParseAndRun(app, argc, argv, quiet, verbose, [&] {
+    options.tracks.split_conflicts = !no_split;
+    options.triangulation.method = method == "midpoint" ? TriangulationMethod::kMidpoint
+                                   : method == "optimal" ? TriangulationMethod::kOptimal
+                                                         : TriangulationMethod::kDlt;
+    options.triangulation.refine = !no_refine;
+    CheckOptions([&] { options.Check(); }, {{"min_tri_angle_deg", "--min-tri-angle-deg"},
+                                            {"max_reprojection_error_px", "--max-error-px"},
+                                            {"max_epipolar_error_px", "--max-epipolar-error-px"},
+                                            {"min_track_length", "--min-track-length"},
+                                            {"num_threads", "--threads"}});
     RequireDir(model, "model folder");
     RequireFile(matches, "matches file");
     if (!geometries_path.empty()) RequireFile(geometries_path, "geometries file");
     if (IsFile(out)) throw ToolError("--out must be a folder: " + out);
-    if (!(min_tri_angle_deg >= 0 && min_tri_angle_deg < 180))
-      throw ToolError("--min-tri-angle-deg must be in [0, 180): " + FormatDouble(min_tri_angle_deg));
-    if (!(max_reproj_error_px > 0)) throw ToolError("--max-reproj-error-px must be > 0: " + FormatDouble(max_reproj_error_px));
-    if (!(max_epipolar_error_px > 0))
-      throw ToolError("--max-epipolar-error-px must be > 0: " + FormatDouble(max_epipolar_error_px));
-    if (threads < 1) throw ToolError("--threads must be >= 1: " + std::to_string(threads));
-    if (min_track_length < 2) throw ToolError("--min-track-length must be >= 2: " + std::to_string(min_track_length));
     std::string error;
     Reconstruction reconstruction;
     if (!ReadColmapModel(model, &reconstruction, &error)) throw ToolError(error);
@@ -78,18 +79,6 @@ int Main(int argc, char** argv) {
     if (!ReadFeatureMatches(matches, &features, &error)) throw ToolError(error);
     std::vector<TwoViewGeometry> geometries;
     if (!geometries_path.empty() && !ReadTwoViewGeometries(geometries_path, &geometries, &error)) throw ToolError(error);
-    TriangulateJobOptions options;
-    options.tracks.split_conflicts = !no_split;
-    options.tracks.min_track_length = static_cast<size_t>(min_track_length);
-    options.triangulation.method = method == "midpoint" ? TriangulationMethod::kMidpoint
-                                   : method == "optimal" ? TriangulationMethod::kOptimal
-                                                         : TriangulationMethod::kDlt;
-    options.triangulation.min_tri_angle_deg = min_tri_angle_deg;
-    options.triangulation.max_reprojection_error_px = max_reproj_error_px;
-    options.triangulation.refine = !no_refine;
-    options.triangulation.num_threads = threads;
-    options.max_epipolar_error_px = max_epipolar_error_px;
-    options.clear_points = clear_points;
     Log(1, "mvg-triangulate: model with %zu images; %zu images and %zu pairs in %s\n", reconstruction.images.size(),
         features.images.size(), features.pairs.size(), matches.c_str());
     TriangulateJobStats stats;

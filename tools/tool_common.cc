@@ -3,9 +3,12 @@
 #include <sys/stat.h>
 
 #include <cerrno>
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <exception>
+#include <sstream>
 
 namespace mvg {
 namespace {
@@ -62,6 +65,71 @@ void EnsureDir(const std::string& path) {
   if (slash != std::string::npos && slash > 0) EnsureDir(path.substr(0, slash));
   if (mkdir(path.c_str(), 0755) != 0 && errno != EEXIST) {
     throw ToolError("cannot create folder " + path + ": " + std::strerror(errno));
+  }
+}
+
+void ParseImageSize(const std::string& text, const std::string& flag, uint64_t* width, uint64_t* height) {
+  unsigned long long w = 0, h = 0;
+  char x = 0, extra = 0;
+  if (std::sscanf(text.c_str(), "%llu%c%llu%c", &w, &x, &h, &extra) != 3 || x != 'x' || text[0] == '-' ||
+      text.find('-') != std::string::npos || w == 0 || h == 0 || w > 65536 || h > 65536) {
+    throw ToolError(flag + " must be WxH (e.g. 640x480): '" + text + "'");
+  }
+  *width = w;
+  *height = h;
+}
+
+std::vector<double> ParseNumberList(const std::string& text, const std::string& flag) {
+  std::vector<double> values;
+  std::string item;
+  std::stringstream stream(text);
+  while (std::getline(stream, item, ',')) {
+    char* end = nullptr;
+    const double v = std::strtod(item.c_str(), &end);
+    if (item.empty() || end != item.c_str() + item.size() || !std::isfinite(v)) {
+      throw ToolError(flag + " is not a comma-separated list of numbers: '" + text + "'");
+    }
+    values.push_back(v);
+  }
+  if (values.empty()) throw ToolError(flag + " is not a comma-separated list of numbers: '" + text + "'");
+  return values;
+}
+
+Camera CameraFromFlags(const std::string& model_name, const std::string& params, uint64_t width, uint64_t height) {
+  const std::optional<CameraModelId> model_id = CameraModelIdFromName(model_name);
+  if (!model_id) throw ToolError("--camera-model: unknown model '" + model_name + "'", "one of " + AllCameraModelNames());
+  Camera camera;
+  if (params.empty()) {
+    camera = Camera::CreateDefault(1, *model_id, 0.9 * static_cast<double>(width), width, height);
+  } else {
+    const std::vector<double> values = ParseNumberList(params, "--camera-params");
+    if (static_cast<int>(values.size()) != NumParamsOfModel(*model_id)) {
+      throw ToolError("--camera-params: " + model_name + " takes " + std::to_string(NumParamsOfModel(*model_id)) +
+                      " params (" + ParamsInfoOfModel(*model_id) + "), got " + std::to_string(values.size()) + ": '" +
+                      params + "'");
+    }
+    camera = Camera::Create(1, *model_id, std::max<uint64_t>(width, 1), std::max<uint64_t>(height, 1), values);
+    if (width == 0) {
+      camera.width = static_cast<uint64_t>(std::llround(2 * camera.PrincipalPointX()));
+      camera.height = static_cast<uint64_t>(std::llround(2 * camera.PrincipalPointY()));
+    }
+  }
+  const std::string problem = camera.Validate();
+  if (!problem.empty()) throw ToolError("--camera-params: " + model_name + " '" + params + "': " + problem);
+  return camera;
+}
+
+void CheckOptions(const std::function<void()>& check, const std::map<std::string, std::string>& flag_of_field) {
+  try {
+    check();
+  } catch (const std::invalid_argument& e) {
+    // "SomeOptions: field must ...": the field is the word after the colon.
+    const std::string what = e.what();
+    const size_t colon = what.find(": ");
+    const std::string rest = colon == std::string::npos ? what : what.substr(colon + 2);
+    const auto it = flag_of_field.find(rest.substr(0, rest.find(' ')));
+    if (it == flag_of_field.end()) throw;
+    throw ToolError(it->second + ": " + rest);
   }
 }
 

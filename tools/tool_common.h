@@ -2,9 +2,14 @@
 // their slow headers stay in one translation unit per tool.
 #pragma once
 
+#include <cstdint>
 #include <functional>
+#include <map>
 #include <stdexcept>
 #include <string>
+#include <vector>
+
+#include "lib/camera/camera.h"
 
 namespace mvg {
 
@@ -36,5 +41,25 @@ bool IsDir(const std::string& path);
 bool IsFile(const std::string& path);
 // Creates the folder (and its parents) if missing.
 void EnsureDir(const std::string& path);
+
+// The value parsers of the shared vocabulary (docs/cli.md); each fails with a
+// ToolError that starts with the flag and quotes the value.
+// --image-size: "WxH", both in [1, 65536].
+void ParseImageSize(const std::string& text, const std::string& flag, uint64_t* width, uint64_t* height);
+// A comma-separated list of finite numbers ("800,320,240").
+std::vector<double> ParseNumberList(const std::string& text, const std::string& flag);
+// --camera-model NAME and --camera-params p1,p2,... (COLMAP names and
+// parameter order): the camera, checked by Camera::Validate. Without params:
+// focal length 0.9 * width (58 degrees horizontal field of view), principal
+// point at the centre, no distortion. With params and width == 0: the size is
+// twice the principal point.
+Camera CameraFromFlags(const std::string& model_name, const std::string& params, uint64_t width, uint64_t height);
+
+// Runs `check` (an options struct's Check(), which throws
+// std::invalid_argument "SomeOptions: field must ... (got value)") and turns
+// its exception into a ToolError "--flag: field must ... (got value)", the
+// flag looked up by the field name in `flag_of_field` (the message as it is
+// when the field has no flag: a programmer error).
+void CheckOptions(const std::function<void()>& check, const std::map<std::string, std::string>& flag_of_field);
 
 }  // namespace mvg

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <memory>
+#include <stdexcept>
 
 #include "lib/geometry/rotation.h"
 #include "lib/solvers/calibration.h"
@@ -293,25 +294,24 @@ bool InitializeDlt(const std::vector<CalibrationView>& views, const CalibrationO
 
 }  // namespace
 
-bool CalibrationOptions::Check(std::string* error) const {
-  if (NumParamsOfModel(model_id) < 0) {
-    *error = "unknown camera model";
-    return false;
-  }
-  if (width == 0 || height == 0) {
-    *error = "image size must be positive";
-    return false;
-  }
-  if (outlier_threshold_px < 0 || max_outlier_rounds < 0 || max_iterations <= 0) {
-    *error = "outlier threshold, rounds and iterations must be non-negative";
-    return false;
-  }
-  return true;
+void CalibrationOptions::Check() const {
+  auto fail = [](const std::string& what, double value) {
+    throw std::invalid_argument("CalibrationOptions: " + what + " (got " + std::to_string(value) + ")");
+  };
+  if (NumParamsOfModel(model_id) < 0) fail("model_id is not a known camera model", static_cast<int>(model_id));
+  if (width == 0) fail("width must be > 0", 0);
+  if (height == 0) fail("height must be > 0", 0);
+  if (!(outlier_threshold_px >= 0) || !std::isfinite(outlier_threshold_px))
+    fail("outlier_threshold_px must be >= 0 (0: from the data)", outlier_threshold_px);
+  if (!(min_outlier_threshold_px >= 0)) fail("min_outlier_threshold_px must be >= 0", min_outlier_threshold_px);
+  if (max_outlier_rounds < 0) fail("max_outlier_rounds must be >= 0", max_outlier_rounds);
+  if (max_iterations < 1) fail("max_iterations must be >= 1", max_iterations);
+  if (!(min_plane_spread_deg >= 0)) fail("min_plane_spread_deg must be >= 0", min_plane_spread_deg);
 }
 
 CalibrationResult Calibrate(const std::vector<CalibrationView>& views, const CalibrationOptions& options) {
+  options.Check();
   CalibrationResult result;
-  if (!options.Check(&result.error)) return result;
   const bool planar = IsPlanar(views);
   const size_t min_points = planar ? 4 : 6;
   for (const CalibrationView& view : views) {

@@ -42,7 +42,9 @@ struct CalibrationOptions {
   // Views whose target planes are all within this angle of each other are a
   // degenerate set for planar calibration.
   double min_plane_spread_deg = 5.0;
-  bool Check(std::string* error) const;
+
+  // Throws std::invalid_argument naming the bad field and value.
+  void Check() const;
 };
 
 struct RejectedCorner {
@@ -68,6 +70,7 @@ struct CalibrationResult {
   std::string initialization;  // "zhang" or "dlt".
 };
 
+// Throws std::invalid_argument for invalid options (options.Check()).
 // `views` with fewer than 4 points (planar) or 6 (3D) are an error; the
 // caller skips views it could not detect. Needs 3 planar views (2 with zero
 // skew suffice for Zhang, but 3 are required here so that distortion is

@@ -213,10 +213,20 @@ bool RegisterImagesIntoModel(const AbsolutePoseOptions& options, int num_threads
   return true;
 }
 
+void TriangulateJobOptions::Check() const {
+  auto fail = [](const std::string& what, double value) {
+    throw std::invalid_argument("TriangulateJobOptions: " + what + " (got " + std::to_string(value) + ")");
+  };
+  if (!(max_epipolar_error_px > 0) || !std::isfinite(max_epipolar_error_px))
+    fail("max_epipolar_error_px must be > 0", max_epipolar_error_px);
+  if (tracks.min_track_length < 2) fail("min_track_length must be >= 2", static_cast<double>(tracks.min_track_length));
+  triangulation.Check();
+}
+
 bool TriangulateModel(const TriangulateJobOptions& options, const FeatureMatches& features,
                       const std::vector<TwoViewGeometry>* geometries, Reconstruction* reconstruction,
                       TriangulateJobStats* stats, std::string* error) {
-  options.triangulation.Check();
+  options.Check();
   *stats = TriangulateJobStats();
   std::map<std::string, image_t> model_image_by_name;
   for (const auto& [id, image] : reconstruction->images) model_image_by_name[image.name] = id;

@@ -70,6 +70,9 @@ struct TriangulateJobOptions {
   double max_epipolar_error_px = 4.0;
   // Remove the model's points3D first (else they are kept and continued).
   bool clear_points = false;
+
+  // Throws std::invalid_argument naming the bad field and value.
+  void Check() const;
 };
 
 struct TriangulateJobStats {

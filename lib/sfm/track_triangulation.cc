@@ -167,7 +167,7 @@ void TrackTriangulationOptions::Check() const {
   if (!(min_tri_angle_deg >= 0 && min_tri_angle_deg < 180)) fail("min_tri_angle_deg must be in [0, 180)", min_tri_angle_deg);
   if (!(max_reprojection_error_px > 0) || !std::isfinite(max_reprojection_error_px))
     fail("max_reprojection_error_px must be > 0", max_reprojection_error_px);
-  if (num_threads < 1) fail("num_threads must be >= 1", num_threads);
+  if (num_threads < 0) fail("num_threads must be >= 0 (0 = every core)", num_threads);
 }
 
 TrackTriangulationStats TriangulateTracks(const TrackTriangulationOptions& options,

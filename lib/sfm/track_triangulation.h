@@ -25,7 +25,7 @@ struct TrackTriangulationOptions {
   double max_reprojection_error_px = 4.0;
   // Ceres refinement of each point on the pixel reprojection error.
   bool refine = true;
-  int num_threads = 1;
+  int num_threads = 0;  // 0: every core (ResolveNumThreads); results do not depend on it.
 
   // Throws std::invalid_argument naming the bad field and value.
   void Check() const;
