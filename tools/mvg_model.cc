@@ -143,18 +143,16 @@ int Convert(const std::string& input, const std::string& input_format, const std
 int Main(int argc, char** argv) {
   SetCommandLine(argc, argv);
   CLI::App app(kDescription, "mvg-model");
-  app.footer(kFooter);
+  SetUpApp(app, "mvg-model", kFooter);  // Before the subcommands, which copy its option defaults.
   app.require_subcommand(1);
   app.fallthrough();  // --quiet etc. work after the subcommand too.
-  app.set_version_flag("--version", std::string("mvg-model ") + MVG_VERSION);
   bool quiet = false, verbose = false;
-  app.add_flag("-q,--quiet", quiet, "Print nothing but errors on stderr");
-  app.add_flag("-v,--verbose", verbose, "Print more on stderr");
+  AddVerbosityFlags(app, &quiet, &verbose, "Print more on stderr");
   std::string input, output, format = "txt", input_format = "auto";
   bool json = false, ply_cameras = false;
   const auto add_input = [&](CLI::App* sub) {
     sub->add_option("MODEL", input, "COLMAP model folder or BAL file")->required();
-    sub->add_option("--input-format", input_format, "How to read MODEL (default: auto)")
+    sub->add_option("--input-format", input_format, "How to read MODEL")
         ->check(CLI::IsMember({"auto", "colmap", "bal"}));
   };
   CLI::App* stats = app.add_subcommand(
@@ -172,7 +170,7 @@ int Main(int argc, char** argv) {
   add_input(convert);
   convert->add_option("OUT", output, "Output folder (txt, bin; created if missing) or file (bal, ply)")
       ->required();
-  convert->add_option("--format", format, "Output format: txt, bin, bal or ply (default: txt)")
+  convert->add_option("--format", format, "Output format: txt, bin, bal or ply")
       ->check(CLI::IsMember({"txt", "bin", "bal", "ply"}));
   convert->add_flag("--ply-cameras", ply_cameras, "Add camera centres to the PLY as red vertices");
   return ParseAndRun(app, argc, argv, quiet, verbose, [&] {
