@@ -98,7 +98,7 @@ TEST_F(MvgCalibrate, CalibratesRenderedOpenCVSequence) {
   const std::vector<Eigen::Vector2d> covered = RenderOpenCV();
   const std::string out = dir_ + "/opencv/run1";
   RunCommand("mkdir -p " + out);
-  const auto result = RunCommand(Calibrate() + " --images " + dir_ + "/opencv/images --board chessboard:12x9:0.025 --model OPENCV"
+  const auto result = RunCommand(Calibrate() + " --images " + dir_ + "/opencv/images --board chessboard:12x9:0.025 --camera-model OPENCV"
                                  " --out " + out + "/cameras.txt --report " + out + "/report.json --plots " + out + "/plots");
   ASSERT_EQ(result.exit_code, 0) << result.err;
   std::printf("%s", result.err.c_str());
@@ -122,7 +122,7 @@ TEST_F(MvgCalibrate, OutputsDoNotDependOnThreads) {
     const std::string out = dir_ + "/out" + std::to_string(threads);
     RunCommand("mkdir -p " + out);
     ASSERT_EQ(RunCommand(Calibrate() + " -q --threads " + std::to_string(threads) + " --images " + dir_ +
-                         "/opencv/images --board chessboard:12x9:0.025 --model OPENCV --out " + out + "/cameras.txt --report " +
+                         "/opencv/images --board chessboard:12x9:0.025 --camera-model OPENCV --out " + out + "/cameras.txt --report " +
                          out + "/report.json").exit_code, 0);
     std::string report = test::ReadFile(out + "/report.json");
     const size_t at = report.find("\"command\"");
@@ -137,7 +137,7 @@ TEST_F(MvgCalibrate, CalibratesRenderedFisheyeSequence) {
   const std::string out = dir_ + "/fisheye/run";
   RunCommand("mkdir -p " + out);
   const auto result = RunCommand(Calibrate() + " --images " + dir_ + "/fisheye/images --board chessboard:12x9:0.025"
-                                 " --model OPENCV_FISHEYE --out " + out + "/cameras.txt");
+                                 " --camera-model OPENCV_FISHEYE --out " + out + "/cameras.txt");
   ASSERT_EQ(result.exit_code, 0) << result.err;
   std::printf("%s", result.err.c_str());
   ExpectAcceptance(TrueFisheye(), ReadCamera(out + "/cameras.txt"), covered, 0.3);
@@ -205,7 +205,7 @@ void CalibrateCharucoSequence(const Camera& truth, const std::string& dir, doubl
   const auto covered = RenderCharucoSequence(truth, dir, 20, min_distance, max_distance, seed);
   const std::string out = dir + "/run";
   RunCommand("mkdir -p " + out);
-  const auto result = RunCommand(Calibrate() + " --images " + dir + "/images --board " + kCharucoBoardFlag + " --model " +
+  const auto result = RunCommand(Calibrate() + " --images " + dir + "/images --board " + kCharucoBoardFlag + " --camera-model " +
                                  truth.ModelName() + " --out " + out + "/cameras.txt --report " + out + "/report.json");
   ASSERT_EQ(result.exit_code, 0) << result.err;
   std::printf("%s", result.err.c_str());
@@ -249,7 +249,7 @@ TEST_F(MvgCalibrate, CorrespondenceFileInput) {
     }
   }
   file.close();
-  const auto result = RunCommand(Calibrate() + " --correspondences " + path + " --image-size 1280x960 --model OPENCV --out " +
+  const auto result = RunCommand(Calibrate() + " --correspondences " + path + " --image-size 1280x960 --camera-model OPENCV --out " +
                                  dir_ + "/corr_cameras.txt");
   ASSERT_EQ(result.exit_code, 0) << result.err;
   const Camera camera = ReadCamera(dir_ + "/corr_cameras.txt");
@@ -272,7 +272,7 @@ TEST_F(MvgCalibrate, BadInputIsAClearErrorAndWritesNothing) {
   const std::string images = dir_ + "/opencv/images";
   expect_error("--images " + images + " --board chessboard:9x6", "error: --board: expected chessboard:COLSxROWS:SQUARE");
   expect_error("--images " + images, "error: --board is needed");
-  expect_error("--images " + images + " --board chessboard:9x6:0.04 --model KANNALA", "unknown camera model: KANNALA");
+  expect_error("--images " + images + " --board chessboard:9x6:0.04 --camera-model KANNALA", "--camera-model: unknown model 'KANNALA'");
   expect_error("--images " + out + "/empty --board chessboard:9x6:0.04", "error: no images");
   // Too few views with a board: two good images and a blank one.
   RunCommand("mkdir -p " + out + "/few && cp " + images + "/view_0[01].png " + images + "/zz_blank.png " + out + "/few");
@@ -302,11 +302,11 @@ namespace {
 TEST(MvgCalibrateOnMvgRender, RecoversTheRenderedCamera) {
   const std::string dir = test::MakeTempDir();
   const auto render = RunCommand(test::ToolPath("render") +
-                                 " -q --scene builtin:chessboard --board 12x9:0.025 --views 20 --size 1280x960"
-                                 " --camera OPENCV:1000,1002,645.3,478.2,-0.22,0.06,0.0008,-0.0005 --supersample 3"
+                                 " -q --scene builtin:chessboard --board chessboard:12x9:0.025 --views 20 --image-size 1280x960"
+                                 " --camera-model OPENCV --camera-params 1000,1002,645.3,478.2,-0.22,0.06,0.0008,-0.0005 --supersample 3"
                                  " --seed 3 --out " + dir);
   ASSERT_EQ(render.exit_code, 0) << render.err;
-  const auto result = RunCommand(Calibrate() + " --images " + dir + "/images --board chessboard:12x9:0.025 --model OPENCV"
+  const auto result = RunCommand(Calibrate() + " --images " + dir + "/images --board chessboard:12x9:0.025 --camera-model OPENCV"
                                  " --out " + dir + "/cameras.txt --report " + dir + "/report.json --compare " + dir +
                                  "/gt/cameras.txt");
   ASSERT_EQ(result.exit_code, 0) << result.err;
@@ -323,7 +323,7 @@ TEST(MvgCalibrateOnMvgRender, RecoversTheRenderedCamera) {
   // A model mismatch is caught after calibrating: 3 images suffice (and a
   // third of the detection time).
   RunCommand("mkdir -p " + dir + "/three && cp " + dir + "/images/00000[1-3].png " + dir + "/three");
-  const auto mismatch = RunCommand(Calibrate() + " --images " + dir + "/three --board chessboard:12x9:0.025 --model PINHOLE"
+  const auto mismatch = RunCommand(Calibrate() + " --images " + dir + "/three --board chessboard:12x9:0.025 --camera-model PINHOLE"
                                    " --out " + dir + "/pinhole.txt --compare " + dir + "/gt/cameras.txt");
   EXPECT_EQ(mismatch.exit_code, 1);
   EXPECT_NE(mismatch.err.find("holds a OPENCV 1280x960 camera, the result is PINHOLE"), std::string::npos) << mismatch.err;
@@ -386,8 +386,8 @@ DetectionsAgainstTruth CompareDetectionsWithTruth(const synth::CornerTruth& trut
 TEST(MvgCalibrateOnMvgRender, CharucoCornerTruthIdsMatchDetections) {
   const std::string dir = test::MakeTempDir();
   const auto render = RunCommand(test::ToolPath("render") +
-                                 " -q --scene builtin:charuco --board 12x9:0.03:0.021:DICT_5X5_250 --views 10"
-                                 " --size 1280x960 --camera OPENCV:1000,1002,645.3,478.2,-0.22,0.06,0.0008,-0.0005"
+                                 " -q --scene builtin:charuco --board charuco:12x9:0.03:0.021:DICT_5X5_250 --views 10"
+                                 " --image-size 1280x960 --camera-model OPENCV --camera-params 1000,1002,645.3,478.2,-0.22,0.06,0.0008,-0.0005"
                                  " --supersample 2 --seed 4 --out " + dir);
   ASSERT_EQ(render.exit_code, 0) << render.err;
   synth::CornerTruth truth;
@@ -401,7 +401,7 @@ TEST(MvgCalibrateOnMvgRender, CharucoCornerTruthIdsMatchDetections) {
   CompareDetectionsWithTruth(truth, dir, board.NumCorners(),
                              [&](const cv::Mat& image, CharucoDetection* detection) { DetectCharuco(image, board, detection); },
                              "ChArUco");
-  const auto result = RunCommand(Calibrate() + " --images " + dir + "/images --board charuco:12x9:0.03:0.021 --model OPENCV"
+  const auto result = RunCommand(Calibrate() + " --images " + dir + "/images --board charuco:12x9:0.03:0.021 --camera-model OPENCV"
                                  " --out " + dir + "/cameras.txt --compare " + dir + "/gt/cameras.txt");
   ASSERT_EQ(result.exit_code, 0) << result.err;
   std::printf("%s", result.err.c_str());
@@ -417,8 +417,8 @@ TEST(MvgCalibrateOnMvgRender, CharucoCornerTruthIdsMatchDetections) {
 TEST(MvgCalibrateOnMvgRender, CoverTrajectoryReachesTheImageCorners) {
   const std::string dir = test::MakeTempDir();
   const auto render = RunCommand(test::ToolPath("render") +
-                                 " -q --scene builtin:charuco --board 22x16:0.025:0.0175 --trajectory cover --views 4"
-                                 " --size 640x480 --camera OPENCV_FISHEYE:300,300.5,320.6,240.8,0.03,-0.01,0.002,-0.0003"
+                                 " -q --scene builtin:charuco --board charuco:22x16:0.025:0.0175 --trajectory cover --views 4"
+                                 " --image-size 640x480 --camera-model OPENCV_FISHEYE --camera-params 300,300.5,320.6,240.8,0.03,-0.01,0.002,-0.0003"
                                  " --supersample 2 --seed 1 --out " + dir);
   ASSERT_EQ(render.exit_code, 0) << render.err;
   synth::CornerTruth truth;
@@ -451,11 +451,11 @@ TEST(MvgCalibrateOnMvgRender, CoverTrajectoryReachesTheImageCorners) {
 // only (a plain ChArUco board with face 0's markers) is skipped by name.
 TEST(MvgCalibrateOnMvgRender, CharucoCubeCalibratesByDlt) {
   const std::string dir = test::MakeTempDir();
-  const std::string camera_flag = " --size 1280x960 --camera OPENCV:1000,1002,645.3,478.2,-0.22,0.06,0.0008,-0.0005";
-  const auto render = RunCommand(test::ToolPath("render") + " -q --scene builtin:charuco-cube --board 8x6:0.04:0.028"
+  const std::string camera_flag = " --image-size 1280x960 --camera-model OPENCV --camera-params 1000,1002,645.3,478.2,-0.22,0.06,0.0008,-0.0005";
+  const auto render = RunCommand(test::ToolPath("render") + " -q --scene builtin:charuco-cube --board charuco-cube:8x6:0.04:0.028"
                                  " --views 16 --supersample 3 --seed 6" + camera_flag + " --out " + dir);
   ASSERT_EQ(render.exit_code, 0) << render.err;
-  const auto one_face = RunCommand(test::ToolPath("render") + " -q --scene builtin:charuco --board 8x6:0.04:0.028"
+  const auto one_face = RunCommand(test::ToolPath("render") + " -q --scene builtin:charuco --board charuco:8x6:0.04:0.028"
                                    " --views 1 --supersample 2 --seed 6" + camera_flag + " --out " + dir + "/one_face");
   ASSERT_EQ(one_face.exit_code, 0) << one_face.err;
   RunCommand("cp " + dir + "/one_face/images/000001.png " + dir + "/images/zz_one_face.png");
@@ -483,7 +483,7 @@ TEST(MvgCalibrateOnMvgRender, CharucoCubeCalibratesByDlt) {
   }
 
   const auto result = RunCommand(Calibrate() + " --images " + dir + "/images --board charuco-cube:8x6:0.04:0.028"
-                                 " --model OPENCV --out " + dir + "/cameras.txt --report " + dir + "/report.json");
+                                 " --camera-model OPENCV --out " + dir + "/cameras.txt --report " + dir + "/report.json");
   ASSERT_EQ(result.exit_code, 0) << result.err;
   std::printf("%s", result.err.c_str());
   EXPECT_NE(result.err.find("16 views with a target, 1 skipped"), std::string::npos) << result.err;

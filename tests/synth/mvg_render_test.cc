@@ -21,8 +21,8 @@ std::string Render(const std::string& args) { return ToolPath("render") + " " + 
 
 TEST(MvgRender, ChessboardDataSetHasEveryOutput) {
   const std::string out = MakeTempDir() + "/calib";
-  const auto result = RunCommand(Render("--scene builtin:chessboard --board 7x5:0.03 --views 3 --size 640x480 "
-                                        "--camera OPENCV:500,500,320,240,-0.1,0.01,0,0 --seed 4 --out " + out));
+  const auto result = RunCommand(Render("--scene builtin:chessboard --board chessboard:7x5:0.03 --views 3 --image-size 640x480 "
+                                        "--camera-model OPENCV --camera-params 500,500,320,240,-0.1,0.01,0,0 --seed 4 --out " + out));
   ASSERT_EQ(result.exit_code, 0) << result.err;
   EXPECT_NE(result.err.find("[3/3]"), std::string::npos) << result.err;
   for (const char* name : {"000001.png", "000002.png", "000003.png"}) {
@@ -70,8 +70,8 @@ TEST(MvgRender, ChessboardDataSetHasEveryOutput) {
 // whatever the number of threads (llvmpipe's and the resampling's).
 TEST(MvgRender, SameSeedGivesByteIdenticalOutputsAcrossThreadCounts) {
   const std::string dir = MakeTempDir();
-  const std::string common = "--views 3 --size 320x240 --camera OPENCV:300,300,160,120,-0.15,0.02,0.001,0 "
-                             "--noise 2 --blur 0.5 --seed 9 --triangles 20000 --texture-size 512 -q";
+  const std::string common = "--views 3 --image-size 320x240 --camera-model OPENCV --camera-params 300,300,160,120,-0.15,0.02,0.001,0 "
+                             "--noise-grey-levels 2 --blur-px 0.5 --seed 9 --triangles 20000 --texture-size 512 -q";
   const auto a = RunCommand("env -u LP_NUM_THREADS " + Render(common + " --threads 1 --out " + dir + "/a"));
   const auto b = RunCommand("env -u LP_NUM_THREADS " + Render(common + " --threads 2 --out " + dir + "/b"));
   ASSERT_EQ(a.exit_code, 0) << a.err;
@@ -91,12 +91,12 @@ TEST(MvgRender, SameSeedGivesByteIdenticalOutputsAcrossThreadCounts) {
 TEST(MvgRender, TrajectoriesAndPosesFromAModel) {
   const std::string dir = MakeTempDir();
   for (const std::string trajectory : {"orbit", "forward", "random"}) {
-    const auto result = RunCommand(Render("--trajectory " + trajectory + " --views 2 --size 160x120 --triangles 10000 --texture-size 256 "
+    const auto result = RunCommand(Render("--trajectory " + trajectory + " --views 2 --image-size 160x120 --triangles 10000 --texture-size 256 "
                                           "--points-per-view 50 -q --out " + dir + "/" + trajectory));
     EXPECT_EQ(result.exit_code, 0) << trajectory << ": " << result.err;
   }
   // Re-render the poses of the orbit's gt model: same poses, same images.
-  const auto replay = RunCommand(Render("--poses " + dir + "/orbit/gt --triangles 10000 --texture-size 256 --points-per-view 50 -q --out " +
+  const auto replay = RunCommand(Render("--model " + dir + "/orbit/gt --triangles 10000 --texture-size 256 --points-per-view 50 -q --out " +
                                         dir + "/replay"));
   ASSERT_EQ(replay.exit_code, 0) << replay.err;
   EXPECT_TRUE(ReadFile(dir + "/orbit/images/000002.png") == ReadFile(dir + "/replay/images/000002.png"));
@@ -110,7 +110,7 @@ TEST(MvgRender, TrajectoriesAndPosesFromAModel) {
 TEST(MvgRender, GltfSceneRenders) {
   const std::string out = MakeTempDir() + "/duck";
   const auto result = RunCommand(Render("--scene " + DataPath("gltf/Duck/Duck.glb") +
-                                        " --trajectory random --views 2 --size 200x150 -q --out " + out));
+                                        " --trajectory random --views 2 --image-size 200x150 -q --out " + out));
   ASSERT_EQ(result.exit_code, 0) << result.err;
   Reconstruction gt;
   std::string error;
@@ -143,17 +143,20 @@ TEST(MvgRender, ErrorsNameTheCause) {
       {"--scene " + dir + "/notex/BoxTextured.gltf", 1, "CesiumLogoFlat.png"},
       {"--scene " + dir + "/empty.gltf", 1, "no triangles"},
       {"--scene builtin:nothing", 1, "unknown builtin scene"},
-      {"--scene " + box + "BoxTextured.glb --poses " + dir + "/away", 1, "sees nothing of the scene"},
-      {"--camera OPENCV:1,2,3", 1, "OPENCV takes 8 parameters"},
-      {"--camera FANCY", 1, "unknown camera model 'FANCY'"},
-      {"--size 640", 1, "--size must be WxH"},
-      {"--scene builtin:chessboard --board 9x6", 1, "--board must be COLSxROWS:SQUARE"},
+      {"--scene " + box + "BoxTextured.glb --model " + dir + "/away", 1, "sees nothing of the scene"},
+      {"--camera-model OPENCV --camera-params 1,2,3", 1, "--camera-params: OPENCV takes 8 params"},
+      {"--camera-model FANCY", 1, "--camera-model: unknown model 'FANCY'"},
+      {"--size 640", 1, "--image-size must be WxH"},  // --size: the documented alias.
+      {"--image-size 4x4", 1, "--image-size must be between 8x8 and 8192x8192"},
+      {"--scene builtin:chessboard --board 9x6", 1, "--board: expected chessboard:COLSxROWS:SQUARE"},
+      {"--scene builtin:chessboard --board charuco:5x4:0.04:0.03", 1, "the scene builtin:chessboard draws a chessboard"},
+      {"--board chessboard:9x6:0.04", 1, "--board belongs to the board scenes"},
       {"--trajectory spiral", 2, "spiral"},
       {"--no-such-flag", 2, "no-such-flag"},
   };
   for (const Case& c : cases) {
     // The case's options come last: a repeated option's last value wins.
-    const auto result = RunCommand(Render("--views 2 --size 64x48 --out " + dir + "/out " + c.args));
+    const auto result = RunCommand(Render("--views 2 --image-size 64x48 --out " + dir + "/out " + c.args));
     EXPECT_EQ(result.exit_code, c.code) << c.args << "\n" << result.err;
     EXPECT_NE(result.err.find("error: "), std::string::npos) << c.args << "\n" << result.err;
     EXPECT_NE(result.err.find(c.message), std::string::npos) << c.args << "\n" << result.err;

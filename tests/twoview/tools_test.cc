@@ -101,7 +101,7 @@ void RunChain(const synthetic::Scene& scene, const std::string& d, const char* l
               rotation.median, rotation.max);
 
   r = RunCommand(ToolPath("triangulate") + " --model " + d + "/poses_only --matches " + d + "/matches.bin --out " + d +
-                 "/triangulated --threads 2 --max-epipolar-error-px 2 --max-reproj-error-px 2");
+                 "/triangulated --threads 2 --max-epipolar-error-px 2 --max-error-px 2");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   ASSERT_TRUE(ReadColmapModel(d + "/triangulated", &out->triangulated, &error)) << error;
   EXPECT_TRUE(out->triangulated.Check().empty()) << label;
@@ -163,7 +163,7 @@ TEST(TwoViewTools, EndToEndAccuracyOnSyntheticScene) {
     RunCommand("mkdir -p " + model);
     ASSERT_TRUE(WriteColmapModel(without, model, ModelFormat::kBinary, &error)) << error;
     const auto r = RunCommand(ToolPath("pnp") + " --model " + model + " --matches " + d + "/matches.txt --out " + d +
-                   "/registered_" + view + " --poses " + d + "/poses_" + view + ".txt");
+                   "/registered_" + view + " --out-poses " + d + "/poses_" + view + ".txt");
     ASSERT_EQ(r.exit_code, 0) << r.err;
     ASSERT_TRUE(ReadPoses(d + "/poses_" + view + ".txt", &poses, &error)) << error;
     ASSERT_EQ(poses.size(), 1u);
@@ -185,7 +185,7 @@ TEST(TwoViewTools, EndToEndAccuracyOnSyntheticScene) {
 // triangulation errors below are the noise floor of those points.
 TEST(TwoViewTools, EndToEndOnRenderedCourtyard) {
   const std::string d = test::MakeTempDir();
-  auto r = RunCommand(ToolPath("render") + " -q --views 10 --size 1024x768 --camera SIMPLE_RADIAL:800,512,384,-0.03 "
+  auto r = RunCommand(ToolPath("render") + " -q --views 10 --image-size 1024x768 --camera-model SIMPLE_RADIAL --camera-params 800,512,384,-0.03 "
                       "--points-per-view 300 --supersample 1 --seed 1 --out " + d + "/render");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   Reconstruction rendered;
@@ -300,6 +300,18 @@ TEST(TwoViewTools, HelpBadInputAndNoSolution) {
             std::string::npos) << r.err;
   r = RunCommand(ToolPath("essential") + " --matches " + d + "/missing.txt --out " + d + "/g.txt --method 9pt");
   EXPECT_EQ(r.exit_code, 2);
+  // Options checked by their struct's Check(), reported under the flag.
+  for (const auto& [args, message] : std::vector<std::pair<std::string, std::string>>{
+           {"essential --min-inliers 5", "error: --min-inliers: min_num_inliers must be >= 8"},
+           {"essential --confidence 1", "error: --confidence: confidence must be in (0, 1)"},
+           {"pnp --model " + d + " --max-error-px 0", "error: --max-error-px: max_error_px must be > 0"},
+           {"triangulate --model " + d + " --max-error-px -1", "error: --max-error-px: max_reprojection_error_px must be > 0"},
+           {"triangulate --model " + d + " --min-tri-angle-deg 180", "error: --min-tri-angle-deg: min_tri_angle_deg"},
+           {"essential --image-size 640,480 --camera-model PINHOLE --camera-params 1,1,1,1", "error: --image-size must be WxH"}}) {
+    r = RunCommand(ToolPath("") + args + " --matches " + d + "/missing.txt --out " + d + "/g.txt");
+    EXPECT_EQ(r.exit_code, 1) << args;
+    EXPECT_NE(r.err.find(message), std::string::npos) << args << "\n" << r.err;
+  }
   // A malformed matches file: FILE:LINE.
   test::WriteFile(d + "/bad.txt", "IMAGE 1 1 a.png 1 0 0\n1 x\n");
   r = RunCommand(ToolPath("essential") + " --matches " + d + "/bad.txt --out " + d + "/g.txt");
