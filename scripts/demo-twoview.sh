@@ -23,7 +23,7 @@ step "mvg-essential: relative pose of every pair"
 
 step "mvg-triangulate: points3D on the true poses"
 "$bin/mvg-triangulate" --model "$scene/poses_only" --matches "$scene/matches.bin" \
-  --out "$out/triangulated" --threads 2 --max-epipolar-error-px 2 --max-reproj-error-px 2
+  --out "$out/triangulated" --threads 2 --max-epipolar-error-px 2 --max-error-px 2
 "$bin/twoview-synth" evaluate "$scene" --points "$out/triangulated"
 
 step "mvg-pnp: 2D-3D correspondences (30% outliers) of every view"
@@ -36,13 +36,13 @@ step "mvg-pnp: each view removed from the triangulated model and registered back
 for view in $(awk '$1 == "IMAGE" {print $4}' "$scene/matches.txt"); do
   "$bin/twoview-synth" drop "$out/triangulated" "$view" "$out/without/$view"
   "$bin/mvg-pnp" -q --model "$out/without/$view" --matches "$scene/matches.bin" \
-    --out "$out/registered/$view" --poses "$out/registered/$view.poses.txt"
+    --out "$out/registered/$view" --out-poses "$out/registered/$view.poses.txt"
   grep -v '^#' "$out/registered/$view.poses.txt" >> "$out/registered_poses.txt"
 done
 "$bin/twoview-synth" evaluate "$scene" --poses "$out/registered_poses.txt"
 
 step "rendered courtyard (mvg-render, 10 orbit views, 1024x768): its gt/ tracks, 0.5 px noise, 30% outlier matches"
-"$bin/mvg-render" -q --views 10 --size 1024x768 --camera SIMPLE_RADIAL:800,512,384,-0.03 --points-per-view 300 \
+"$bin/mvg-render" -q --views 10 --image-size 1024x768 --camera-model SIMPLE_RADIAL --camera-params 800,512,384,-0.03 --points-per-view 300 \
   --supersample 1 --seed 1 --out "$out/courtyard/render"
 "$bin/twoview-synth" from-render "$out/courtyard/render/gt" "$out/courtyard" --seed 1
 court=$out/courtyard
@@ -50,7 +50,7 @@ court=$out/courtyard
   --out "$court/geometries.txt" --threads 2 --max-error-px 2
 "$bin/twoview-synth" evaluate "$court" --geometries "$court/geometries.txt"
 "$bin/mvg-triangulate" -q --model "$court/poses_only" --matches "$court/matches.bin" \
-  --out "$court/triangulated" --threads 2 --max-epipolar-error-px 2 --max-reproj-error-px 2
+  --out "$court/triangulated" --threads 2 --max-epipolar-error-px 2 --max-error-px 2
 "$bin/twoview-synth" evaluate "$court" --points "$court/triangulated"
 "$bin/mvg-pnp" -q --correspondences "$court/correspondences.txt" --cameras "$court/cameras.txt" \
   --out "$court/poses.txt" --threads 2
