@@ -327,6 +327,39 @@ TEST(Calibrate, DegenerateSetsAreClearErrors) {
   EXPECT_NE(result.error.find("not finite"), std::string::npos) << result.error;
 }
 
+// Invalid options are a programmer error (tools check user input first):
+// Check(), and Calibrate before any work, throw naming the field.
+TEST(Calibrate, InvalidOptionsThrowNamingTheField) {
+  const Camera truth = TrueOpenCV();
+  const auto expect_throw = [](const CalibrationOptions& options, const std::string& field) {
+    try {
+      options.Check();
+      ADD_FAILURE() << "no exception for " << field;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_EQ(std::string(e.what()).find("CalibrationOptions: " + field + " must"), 0u) << e.what();
+    }
+  };
+  EXPECT_NO_THROW(OptionsFor(truth).Check());
+  CalibrationOptions options = OptionsFor(truth);
+  options.height = 0;
+  expect_throw(options, "height");
+  options = OptionsFor(truth);
+  options.outlier_threshold_px = -1;
+  expect_throw(options, "outlier_threshold_px");
+  options = OptionsFor(truth);
+  options.max_outlier_rounds = -1;
+  expect_throw(options, "max_outlier_rounds");
+  options = OptionsFor(truth);
+  options.max_iterations = 0;
+  expect_throw(options, "max_iterations");
+  auto rng = test::TestRng();
+  std::vector<Rigid3d> poses;
+  const auto views = test::SyntheticViews(rng, truth, kBoard, 5, 0.1, 0.4, 1.2, &poses);
+  options = OptionsFor(truth);
+  options.width = 0;
+  EXPECT_THROW(Calibrate(views, options), std::invalid_argument);
+}
+
 // Non-planar target: two perpendicular boards (an open box corner) seen in
 // a few views; DLT initializes and the refinement recovers K, R, t.
 TEST(Calibrate, DltPathRecoversIntrinsicsAndPoses) {

@@ -7,6 +7,7 @@
 #include "lib/geometry/rotation.h"
 #include "lib/optim/refine.h"
 #include "lib/estimators/absolute_pose.h"
+#include "lib/sfm/jobs.h"
 #include "lib/sfm/track_triangulation.h"
 #include "lib/sfm/tracks.h"
 #include "lib/estimators/two_view_geometry.h"
@@ -346,6 +347,33 @@ TEST(TrackTriangulation, MethodsFiltersAndThreadsAgree) {
   EXPECT_EQ(stats.num_rejected_angle, truth.size());
   // Bad element.
   EXPECT_THROW(TriangulateTracks(TrackTriangulationOptions(), {{{9, 0}, {1, 0}}}, &r), std::invalid_argument);
+}
+
+// The job's options check their own fields and the nested triangulation's;
+// 0 threads is every core.
+TEST(TriangulateJob, OptionsCheckNamesTheField) {
+  const auto expect_throw = [](const TriangulateJobOptions& options, const std::string& prefix) {
+    try {
+      options.Check();
+      ADD_FAILURE() << "no exception for " << prefix;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_EQ(std::string(e.what()).find(prefix), 0u) << e.what();
+    }
+  };
+  TriangulateJobOptions options;
+  EXPECT_EQ(options.triangulation.num_threads, 0);
+  EXPECT_NO_THROW(options.Check());
+  options.max_epipolar_error_px = 0;
+  expect_throw(options, "TriangulateJobOptions: max_epipolar_error_px must be > 0");
+  options = TriangulateJobOptions();
+  options.tracks.min_track_length = 1;
+  expect_throw(options, "TriangulateJobOptions: min_track_length must be >= 2");
+  options = TriangulateJobOptions();
+  options.triangulation.max_reprojection_error_px = -1;
+  expect_throw(options, "TrackTriangulationOptions: max_reprojection_error_px must be > 0");
+  options = TriangulateJobOptions();
+  options.triangulation.num_threads = -1;
+  expect_throw(options, "TrackTriangulationOptions: num_threads must be >= 0");
 }
 
 }  // namespace
