@@ -8,6 +8,8 @@
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "lib/util/progress.h"
 #include "tools/tool_common.h"
@@ -27,6 +29,38 @@ inline void SetUpApp(CLI::App& app, const std::string& tool, const std::string& 
 inline void AddVerbosityFlags(CLI::App& app, bool* quiet, bool* verbose, const std::string& verbose_help) {
   app.add_flag("-q,--quiet", *quiet, "Print nothing but errors on stderr");
   app.add_flag("-v,--verbose", *verbose, verbose_help);
+}
+
+// The names of an enum's values on the command line.
+template <typename Enum>
+using EnumNames = std::vector<std::pair<std::string, Enum>>;
+
+template <typename Enum>
+std::string EnumName(const EnumNames<Enum>& names, Enum value) {
+  for (const auto& [name, named] : names) {
+    if (named == value) return name;
+  }
+  return "?";
+}
+
+// --flag NAME bound to an enum field of an options struct: the allowed names,
+// and the default shown from the field's value.
+template <typename Enum>
+CLI::Option* AddEnumOption(CLI::App& app, const std::string& flag, Enum* field, const EnumNames<Enum>& names,
+                           const std::string& help) {
+  std::vector<std::string> allowed;
+  for (const auto& entry : names) allowed.push_back(entry.first);
+  return app
+      .add_option_function<std::string>(
+          flag,
+          [field, names](const std::string& text) {
+            for (const auto& [name, value] : names) {
+              if (name == text) *field = value;
+            }
+          },
+          help)
+      ->check(CLI::IsMember(allowed))
+      ->default_str(EnumName(names, *field));
 }
 
 // --threads N, 0 (the default everywhere) = every core (ResolveNumThreads).

@@ -30,17 +30,15 @@ constexpr const char* kFooter = R"(Examples:
 
 Exit status: 0 on success (also when some pairs have no solution), 1 on bad input, 2 on bad usage.)";
 
-TwoViewMethod MethodFromName(const std::string& method) {
-  return method == "5pt"   ? TwoViewMethod::kFivePoint
-         : method == "8pt" ? TwoViewMethod::kEightPoint
-         : method == "7pt" ? TwoViewMethod::kSevenPoint
-                           : TwoViewMethod::kAuto;
-}
+const EnumNames<TwoViewMethod> kMethods = {{"5pt", TwoViewMethod::kFivePoint},
+                                           {"8pt", TwoViewMethod::kEightPoint},
+                                           {"7pt", TwoViewMethod::kSevenPoint},
+                                           {"auto", TwoViewMethod::kAuto}};
 
 int Run(const std::string& matches_path, const std::string& cameras_path, const std::string& camera_model,
         const std::string& camera_params, const std::string& image_size, const std::string& out_path,
-        const std::string& method, TwoViewGeometryOptions options, int threads, bool no_refine, bool no_watermark) {
-  options.method = MethodFromName(method);
+        TwoViewGeometryOptions options, int threads, bool no_refine, bool no_watermark) {
+  const std::string method = EnumName(kMethods, options.method);
   options.refine = !no_refine;
   options.detect_watermark = !no_watermark;
   CheckOptions([&] { options.Check(); }, {{"max_error_px", "--max-error-px"},
@@ -121,7 +119,7 @@ int Main(int argc, char** argv) {
   CLI::App app(kDescription, "mvg-essential");
   SetUpApp(app, "mvg-essential", kFooter);
   bool quiet = false, verbose = false, no_refine = false, no_watermark = false;
-  std::string matches, cameras, camera_model, camera_params, image_size, out, method = "auto";
+  std::string matches, cameras, camera_model, camera_params, image_size, out;
   TwoViewGeometryOptions options;
   int threads = 0;
   app.add_option("--matches", matches, "Keypoints and matches file (text or binary, docs/twoview.md)")->required();
@@ -132,9 +130,9 @@ int Main(int argc, char** argv) {
   app.add_option("--camera-params", camera_params, "That model's params, comma-separated, COLMAP order (e.g. f,cx,cy)");
   app.add_option("--image-size", image_size, "WxH of those images (default: twice the principal point)");
   app.add_option("--out", out, "Two-view geometries file to write (.bin: binary, else text)")->required();
-  app.add_option("--method", method, "5pt, 8pt (E, calibrated), 7pt (F, then E if calibrated) or auto (COLMAP: "
-                                     "5-point E, 7-point F and H together)")
-      ->check(CLI::IsMember({"5pt", "8pt", "7pt", "auto"}));
+  AddEnumOption(app, "--method", &options.method, kMethods,
+                "5pt, 8pt (E, calibrated), 7pt (F, then E if calibrated) or auto (COLMAP: 5-point E, 7-point F and H "
+                "together)");
   app.add_option("--max-error-px", options.max_error_px, "Inlier threshold in pixels, > 0");
   app.add_option("--min-inliers", options.min_num_inliers, "Fewer inliers than this: DEGENERATE; >= 8");
   app.add_option("--confidence", options.ransac.confidence, "RANSAC confidence, in (0, 1)");
@@ -149,7 +147,7 @@ int Main(int argc, char** argv) {
                "more give MULTIPLE with all their inliers (COLMAP's multiple_models)");
   AddVerbosityFlags(app, &quiet, &verbose, "Print per-pair results on stderr");
   return ParseAndRun(app, argc, argv, quiet, verbose, [&] {
-    return Run(matches, cameras, camera_model, camera_params, image_size, out, method, options, threads, no_refine,
+    return Run(matches, cameras, camera_model, camera_params, image_size, out, options, threads, no_refine,
                no_watermark);
   });
 }

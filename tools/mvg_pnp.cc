@@ -60,13 +60,14 @@ void Summarize(const std::vector<ImagePose>& poses) {
       total);
 }
 
+const EnumNames<PnPMethod> kMethods = {{"p3p", PnPMethod::kP3P}, {"epnp", PnPMethod::kEPnP}, {"dlt", PnPMethod::kDlt}};
+
 int Main(int argc, char** argv) {
   SetCommandLine(argc, argv);
   CLI::App app(kDescription, "mvg-pnp");
   SetUpApp(app, "mvg-pnp", kFooter);
   bool quiet = false, verbose = false, no_refine = false;
-  std::string correspondences, cameras_path, model, images_dir, matches, out, poses_path, method = "p3p",
-      format = "txt";
+  std::string correspondences, cameras_path, model, images_dir, matches, out, poses_path, format = "txt";
   AbsolutePoseOptions options;
   int threads = 0;
   app.add_option("--correspondences", correspondences, "2D-3D correspondences file (mode 1)");
@@ -79,8 +80,7 @@ int Main(int argc, char** argv) {
   app.add_option("--out", out, "Mode 1: poses file; mode 2: output model folder (created)")->required();
   app.add_option("--out-poses", poses_path, "Mode 2: also write the poses file of the attempted images");
   app.add_option("--format", format, "Mode 2: output model format, txt or bin")->check(CLI::IsMember({"txt", "bin"}));
-  app.add_option("--method", method, "p3p (with EPnP local optimization), epnp or dlt")
-      ->check(CLI::IsMember({"p3p", "epnp", "dlt"}));
+  AddEnumOption(app, "--method", &options.method, kMethods, "p3p (with EPnP local optimization), epnp or dlt");
   app.add_option("--max-error-px", options.max_error_px, "Inlier reprojection threshold in pixels, > 0");
   app.add_option("--min-inliers", options.min_num_inliers, "Fewer inliers: no_solution; >= 3");
   app.add_option("--confidence", options.ransac.confidence, "RANSAC confidence, in (0, 1)");
@@ -96,7 +96,6 @@ int Main(int argc, char** argv) {
     if (mode_model == !correspondences.empty()) {
       throw ToolError("give either --correspondences (with --cameras) or --model (with --matches)");
     }
-    options.method = method == "epnp" ? PnPMethod::kEPnP : method == "dlt" ? PnPMethod::kDlt : PnPMethod::kP3P;
     options.refine = !no_refine;
     CheckOptions([&] { options.Check(); }, {{"max_error_px", "--max-error-px"},
                                             {"min_num_inliers", "--min-inliers"},
@@ -117,7 +116,8 @@ int Main(int argc, char** argv) {
       }
       std::vector<ImageCorrespondences> images;
       if (!ReadCorrespondences(correspondences, &images, &error)) throw ToolError(error);
-      Log(1, "mvg-pnp: %zu images, method %s, threshold %g px\n", images.size(), method.c_str(), options.max_error_px);
+      Log(1, "mvg-pnp: %zu images, method %s, threshold %g px\n", images.size(),
+          EnumName(kMethods, options.method).c_str(), options.max_error_px);
       Progress progress("images registered", images.size());
       if (!RegisterCorrespondences(options, threads, images, cameras, &poses, &error,
                                    [&](size_t done) { progress.Update(done); })) {

@@ -30,12 +30,16 @@ constexpr const char* kFooter = R"(Examples:
 
 Exit status: 0 on success, 1 on bad input, 2 on bad usage.)";
 
+const EnumNames<TriangulationMethod> kMethods = {{"dlt", TriangulationMethod::kDlt},
+                                                 {"midpoint", TriangulationMethod::kMidpoint},
+                                                 {"optimal", TriangulationMethod::kOptimal}};
+
 int Main(int argc, char** argv) {
   SetCommandLine(argc, argv);
   CLI::App app(kDescription, "mvg-triangulate");
   SetUpApp(app, "mvg-triangulate", kFooter);
   bool quiet = false, verbose = false, no_refine = false, no_split = false;
-  std::string model, matches, geometries_path, out, method = "dlt", format = "txt";
+  std::string model, matches, geometries_path, out, format = "txt";
   TriangulateJobOptions options;
   app.add_option("--model", model, "COLMAP model folder with the known poses (its points3D are kept)")->required();
   app.add_option("--matches", matches, "Keypoints and matches file (images matched to the model by name)")->required();
@@ -43,8 +47,8 @@ int Main(int argc, char** argv) {
                                                   "(mvg-essential output) instead of the epipolar filter");
   app.add_option("--out", out, "Output model folder (created)")->required();
   app.add_option("--format", format, "Output model format, txt or bin")->check(CLI::IsMember({"txt", "bin"}));
-  app.add_option("--method", method, "dlt, midpoint or optimal (Lindstrom, two views; DLT for longer tracks)")
-      ->check(CLI::IsMember({"dlt", "midpoint", "optimal"}));
+  AddEnumOption(app, "--method", &options.triangulation.method, kMethods,
+                "dlt, midpoint or optimal (Lindstrom, two views; DLT for longer tracks)");
   app.add_option("--min-tri-angle-deg", options.triangulation.min_tri_angle_deg,
                  "Minimum triangulation angle in degrees, in [0, 180)");
   app.add_option("--max-error-px", options.triangulation.max_reprojection_error_px,
@@ -59,9 +63,6 @@ int Main(int argc, char** argv) {
   AddVerbosityFlags(app, &quiet, &verbose, "Print more on stderr");
   return ParseAndRun(app, argc, argv, quiet, verbose, [&] {
     options.tracks.split_conflicts = !no_split;
-    options.triangulation.method = method == "midpoint" ? TriangulationMethod::kMidpoint
-                                   : method == "optimal" ? TriangulationMethod::kOptimal
-                                                         : TriangulationMethod::kDlt;
     options.triangulation.refine = !no_refine;
     CheckOptions([&] { options.Check(); }, {{"min_tri_angle_deg", "--min-tri-angle-deg"},
                                             {"max_reprojection_error_px", "--max-error-px"},
