@@ -14,6 +14,7 @@
 #include "lib/io/colmap_model.h"
 #include "lib/util/atomic_file.h"
 #include "lib/util/progress.h"
+#include "lib/util/thread_pool.h"
 #include "tools/cli.h"
 #include "tools/tool_common.h"
 
@@ -37,10 +38,6 @@ constexpr const char* kFooter = R"(Examples:
 Exit status: 0 on success, 1 on bad input (missing or empty model, no common image names, fewer than 3
 common images for sim3/se3, images without ground truth), 2 on bad usage.)";
 
-int ResolveThreads(int threads) {
-  if (threads > 0) return threads;
-  return std::max(1u, std::thread::hardware_concurrency());
-}
 
 Reconstruction LoadModel(const std::string& dir, const std::string& what) {
   if (!IsDir(dir)) throw ToolError(what + " is not a folder: " + dir, "give a COLMAP sparse model folder");
@@ -313,7 +310,7 @@ int Matches(const MatchesArgs& args) {
   MatchScoringOptions options;
   options.max_error_px = args.max_error_px;
   options.visibility_tolerance = args.visibility_tolerance;
-  const int threads = ResolveThreads(args.threads);
+  const int threads = ResolveNumThreads(args.threads);
   MatchScore score;
   if (!ScoreMatches(matches, truth, options, threads, &score, &error)) throw ToolError(error);
   PrintScore("matches", score);
@@ -381,8 +378,7 @@ int Main(int argc, char** argv) {
                       "Relative depth agreement for 'not occluded' in the second view (default: 0.01)")
       ->check(CLI::Range(1e-9, 0.999999));
   matches->add_option("--json", matches_args.json, "Write totals and per-pair scores as JSON");
-  matches->add_option("--threads", matches_args.threads, "Threads, 0 = all cores (default: 0)")
-      ->check(CLI::NonNegativeNumber);
+  AddThreadsOption(*matches, &matches_args.threads, "pairs scored in parallel")->capture_default_str();
 
   return ParseAndRun(app, argc, argv, quiet, verbose, [&] {
     if (models->parsed()) return Models(models_args);

@@ -56,7 +56,7 @@ Rigid3d GoldStandardPose(const Camera& camera1, const Camera& camera2, const std
 TEST(TwoViewAccuracy, EveryPairWithinNoiseFloorOfGoldStandardOnRenderedCourtyard) {
   const std::string d = test::MakeTempDir();
   const auto r = test::RunCommand(test::ToolPath("render") +
-                                  " -q --views 10 --size 1024x768 --camera SIMPLE_RADIAL:800,512,384,-0.03 "
+                                  " -q --views 10 --image-size 1024x768 --camera-model SIMPLE_RADIAL --camera-params 800,512,384,-0.03 "
                                   "--points-per-view 300 --supersample 1 --seed 1 --out " + d + "/render");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   Reconstruction rendered;

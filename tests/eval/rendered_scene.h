@@ -30,7 +30,7 @@ inline std::string RenderedScene(const std::string& trajectory = "forward", int 
   RunCommand("rm -rf '" + dir + "' && mkdir -p '" + dir + "'");
   const CommandResult result =
       RunCommand(ToolPath("render") + " --trajectory " + trajectory + " --views " + std::to_string(views) +
-                 " --size " + size + " --seed 5 --texture-size 512 --supersample 1 --quiet --out " + dir);
+                 " --image-size " + size + " --seed 5 --texture-size 512 --supersample 1 --quiet --out " + dir);
   EXPECT_EQ(result.exit_code, 0) << result.err;
   rendered[key] = dir;
   return dir;

@@ -243,7 +243,7 @@ TEST(ColmapDatabase, ColmapsDatabaseReadsAndOursMaps) {
   const std::string dir = test::MakeTempDir();
   const std::string scene = dir + "/scene";
   test::CommandResult result = test::RunCommand(test::ToolPath("render") +
-                                          " --trajectory forward --views 5 --size 400x300 --seed 5 --supersample 1 --texture-size 1024 -q --out " + scene);
+                                          " --trajectory forward --views 5 --image-size 400x300 --seed 5 --supersample 1 --texture-size 1024 -q --out " + scene);
   ASSERT_EQ(result.exit_code, 0) << result.err;
   const std::string colmap_db = dir + "/colmap.db";
   result = test::RunCommand("colmap feature_extractor --database_path " + colmap_db + " --image_path " + scene +
