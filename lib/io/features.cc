@@ -74,6 +74,14 @@ uint32_t ToIndex(const TextReader& reader, const std::string& token, const char*
 
 bool Finish(AtomicFile* file, std::string* error) { return file->Commit(error); }
 
+// A file of 0 bytes is never valid (every writer writes a header): it is a
+// failed or interrupted write, not "no records". A missing file is left to
+// the readers' own message.
+void RefuseEmptyFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary | std::ios::ate);
+  if (in && in.tellg() == 0) throw ParseError(path + ": empty file (0 bytes)");
+}
+
 }  // namespace
 
 // ---------------------------------------------------------------- matches
@@ -81,6 +89,7 @@ bool Finish(AtomicFile* file, std::string* error) { return file->Commit(error); 
 bool ReadFeatureMatches(const std::string& path, FeatureMatches* features, std::string* error) {
   FeatureMatches result;
   try {
+    RefuseEmptyFile(path);
     if (HasMagic(path, kMatchesMagic)) {
       BinaryReader in(path);
       in.ExpectMagic(kMatchesMagic);
@@ -93,7 +102,8 @@ bool ReadFeatureMatches(const std::string& path, FeatureMatches* features, std::
         const uint64_t num_keypoints = in.ReadCount("number of keypoints", 0);
         image.has_shape = in.Read<uint8_t>("has_shape") != 0;
         image.descriptor_dim = in.Read<uint32_t>("descriptor dimension");
-        if (num_keypoints > (1ull << 40)) in.Fail("number of keypoints too large");
+        // Each keypoint holds x, y (and scale, orientation) and its descriptor.
+        in.CheckCount(num_keypoints, (image.has_shape ? 32 : 16) + size_t(image.descriptor_dim), "number of keypoints");
         image.keypoints.resize(num_keypoints);
         for (Keypoint& kp : image.keypoints) {
           kp.xy.x() = in.ReadFinite("keypoint x");
@@ -257,6 +267,7 @@ bool ReadTwoViewGeometries(const std::string& path, std::vector<TwoViewGeometry>
                            std::string* error) {
   std::vector<TwoViewGeometry> result;
   try {
+    RefuseEmptyFile(path);
     if (HasMagic(path, kGeometriesMagic)) {
       BinaryReader in(path);
       in.ExpectMagic(kGeometriesMagic);
@@ -280,7 +291,7 @@ bool ReadTwoViewGeometries(const std::string& path, std::vector<TwoViewGeometry>
         for (double& v : t) v = in.ReadFinite("translation");
         geometry.cam2_from_cam1 = Rigid3d(Eigen::Quaterniond(q[0], q[1], q[2], q[3]).normalized(),
                                           Eigen::Vector3d(t[0], t[1], t[2]));
-        if (num_inliers > (1ull << 36)) in.Fail("number of inliers too large");
+        in.CheckCount(num_inliers, 8, "number of inliers");
         geometry.inlier_matches.resize(num_inliers);
         for (FeatureMatch& m : geometry.inlier_matches) {
           m.point2D_idx1 = in.Read<uint32_t>("inlier index 1");
@@ -387,6 +398,7 @@ bool ReadCorrespondences(const std::string& path, std::vector<ImageCorrespondenc
                          std::string* error) {
   std::vector<ImageCorrespondences> result;
   try {
+    RefuseEmptyFile(path);
     if (HasMagic(path, kCorrespondencesMagic)) {
       BinaryReader in(path);
       in.ExpectMagic(kCorrespondencesMagic);
@@ -486,6 +498,7 @@ bool WriteCorrespondences(const std::vector<ImageCorrespondences>& images, const
 bool ReadPoses(const std::string& path, std::vector<ImagePose>* poses, std::string* error) {
   std::vector<ImagePose> result;
   try {
+    RefuseEmptyFile(path);
     TextReader in(path);
     std::vector<std::string> tokens;
     while (in.NextTokens(&tokens)) {

@@ -55,6 +55,14 @@ class BinaryReader {
     }
     return n;
   }
+  // Fails unless n records of at least min_bytes_each bytes fit in what is
+  // left of the file: for counts whose record size is known only after more
+  // header fields were read.
+  void CheckCount(uint64_t n, size_t min_bytes_each, const char* what) const {
+    if (min_bytes_each > 0 && n > (data_.size() - offset_) / min_bytes_each) {
+      Fail(std::string(what) + " " + std::to_string(n) + " exceeds what the file holds");
+    }
+  }
   std::string ReadBytes(size_t n, const char* what) {
     if (n > data_.size() - offset_) Fail(std::string("truncated file, expected ") + what);
     std::string bytes = data_.substr(offset_, n);

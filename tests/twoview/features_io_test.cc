@@ -106,6 +106,62 @@ TEST(FeatureMatchesIo, BadInputNamesFileAndLine) {
   EXPECT_NE(error.find("byte"), std::string::npos) << error;
 }
 
+// A count in a binary header is checked against the bytes left before
+// anything is allocated: a small file claiming 10^8 keypoints or inliers is
+// refused at once (it used to allocate gigabytes before saying "truncated").
+TEST(BinaryIo, HugeCountsInSmallFilesFailBeforeAllocating) {
+  const std::string dir = test::MakeTempDir();
+  std::string error;
+  FeatureMatches features;
+  ImageKeypoints& image = features.images[1];
+  image.image_id = 1;
+  image.camera_id = 1;
+  image.name = "a.png";
+  image.keypoints.resize(3);
+  ASSERT_TRUE(WriteFeatureMatches(features, dir + "/m.bin", &error)) << error;
+  std::string bytes = test::ReadFile(dir + "/m.bin");
+  // magic 8, images 8, image id 4, camera id 4, name length 8, "a.png".
+  const size_t keypoints_at = 8 + 8 + 4 + 4 + 8 + 5;
+  const uint64_t claimed = 100000000;
+  bytes.replace(keypoints_at, 8, reinterpret_cast<const char*>(&claimed), 8);
+  test::WriteFile(dir + "/huge.bin", bytes);
+  FeatureMatches read;
+  EXPECT_FALSE(ReadFeatureMatches(dir + "/huge.bin", &read, &error));
+  EXPECT_NE(error.find("number of keypoints 100000000 exceeds what the file holds"), std::string::npos) << error;
+
+  std::vector<TwoViewGeometry> geometries(1);
+  geometries[0].image_id1 = 1;
+  geometries[0].image_id2 = 2;
+  geometries[0].config = TwoViewConfig::kCalibrated;
+  geometries[0].inlier_matches = {{0, 1}};
+  ASSERT_TRUE(WriteTwoViewGeometries(geometries, dir + "/g.bin", &error)) << error;
+  bytes = test::ReadFile(dir + "/g.bin");
+  // magic 8, geometries 8, image ids 4 + 4, config 4.
+  bytes.replace(28, 8, reinterpret_cast<const char*>(&claimed), 8);
+  test::WriteFile(dir + "/huge_g.bin", bytes);
+  std::vector<TwoViewGeometry> read_geometries;
+  EXPECT_FALSE(ReadTwoViewGeometries(dir + "/huge_g.bin", &read_geometries, &error));
+  EXPECT_NE(error.find("number of inliers 100000000 exceeds what the file holds"), std::string::npos) << error;
+}
+
+TEST(BinaryIo, EmptyFilesAreRefusedByEveryReader) {
+  const std::string path = test::MakeTempDir() + "/empty";
+  test::WriteFile(path, "");
+  std::string error;
+  FeatureMatches features;
+  EXPECT_FALSE(ReadFeatureMatches(path, &features, &error));
+  EXPECT_EQ(error, path + ": empty file (0 bytes)");
+  std::vector<TwoViewGeometry> geometries;
+  EXPECT_FALSE(ReadTwoViewGeometries(path, &geometries, &error));
+  EXPECT_EQ(error, path + ": empty file (0 bytes)");
+  std::vector<ImageCorrespondences> correspondences;
+  EXPECT_FALSE(ReadCorrespondences(path, &correspondences, &error));
+  EXPECT_EQ(error, path + ": empty file (0 bytes)");
+  std::vector<ImagePose> poses;
+  EXPECT_FALSE(ReadPoses(path, &poses, &error));
+  EXPECT_EQ(error, path + ": empty file (0 bytes)");
+}
+
 TEST(TwoViewGeometriesIo, RoundTripTextAndBinary) {
   auto rng = test::TestRng();
   std::vector<TwoViewGeometry> geometries(3);
