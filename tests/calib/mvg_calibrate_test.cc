@@ -286,6 +286,30 @@ TEST_F(MvgCalibrate, BadInputIsAClearErrorAndWritesNothing) {
   RunCommand("mkdir -p " + out + "/mixed && cp " + images + "/view_0[0-1].png " + out + "/mixed");
   cv::imwrite(out + "/mixed/view_99.png", cv::Mat(100, 100, CV_8UC1, cv::Scalar(0)));
   expect_error("--images " + out + "/mixed --board chessboard:12x9:0.025", "view_99.png is 100x100, the others 1280x960");
+  // A 1x1 image (OpenCV's detectors assert on it) and a PNG whose header
+  // claims 100000x100000: a clear error naming the image, never an abort,
+  // with any thread count (it used to be an uncaught cv::Exception on a
+  // worker thread).
+  RunCommand("mkdir -p " + out + "/tiny");
+  cv::imwrite(out + "/tiny/one_pixel.png", cv::Mat(1, 1, CV_8UC1, cv::Scalar(128)));
+  for (const char* threads : {"1", "2"}) {
+    expect_error("--images " + out + "/tiny --board chessboard:12x9:0.025 --threads " + threads, "error:");
+    const auto result = run("--images " + out + "/tiny --board chessboard:12x9:0.025 --threads " + threads);
+    EXPECT_EQ(result.err.find("terminate"), std::string::npos) << result.err;
+  }
+  RunCommand("mkdir -p " + out + "/huge");
+  {
+    // A valid 1x1 PNG with its IHDR width and height patched to 100000
+    // (the IHDR CRC then mismatches: libpng refuses it).
+    std::vector<uchar> png;
+    cv::imencode(".png", cv::Mat(1, 1, CV_8UC1, cv::Scalar(0)), png);
+    const uint32_t side = 100000;
+    const unsigned char be[4] = {uchar(side >> 24), uchar(side >> 16), uchar(side >> 8), uchar(side)};
+    for (int k = 0; k < 4; ++k) png[16 + k] = png[20 + k] = be[k];
+    std::ofstream(out + "/huge/claims_huge.png", std::ios::binary).write(reinterpret_cast<const char*>(png.data()), png.size());
+  }
+  expect_error("--images " + out + "/huge --board chessboard:12x9:0.025", "claims_huge.png");
+  EXPECT_EQ(test::ReadFile(out + "/cameras.txt"), "keep\n");
   const auto help = RunCommand(Calibrate() + " --help");
   EXPECT_EQ(help.exit_code, 0);
   EXPECT_NE(help.out.find("Examples:"), std::string::npos);
