@@ -263,6 +263,13 @@ bool TriangulateModel(const TriangulateJobOptions& options, const FeatureMatches
   std::vector<std::vector<double>> costs;
   if (geometries != nullptr) {
     for (const TwoViewGeometry& g : *geometries) {
+      for (image_t id : {g.image_id1, g.image_id2}) {
+        if (!features.images.count(id)) {
+          *error = "geometry of pair (" + std::to_string(g.image_id1) + ", " + std::to_string(g.image_id2) +
+                   ") names image " + std::to_string(id) + ", which the matches file does not have";
+          return false;
+        }
+      }
       const auto a = model_id_of.find(g.image_id1), b = model_id_of.find(g.image_id2);
       if (a == model_id_of.end() || b == model_id_of.end()) continue;
       const ImageKeypoints& k1 = features.images.at(g.image_id1);

@@ -9,6 +9,7 @@
 #include "lib/estimators/absolute_pose.h"
 #include "lib/sfm/jobs.h"
 #include "lib/sfm/track_triangulation.h"
+#include "lib/sfm/jobs.h"
 #include "lib/sfm/tracks.h"
 #include "lib/estimators/two_view_geometry.h"
 #include "tests/robust/synthetic.h"
@@ -374,6 +375,37 @@ TEST(TriangulateJob, OptionsCheckNamesTheField) {
   options = TriangulateJobOptions();
   options.triangulation.num_threads = -1;
   expect_throw(options, "TrackTriangulationOptions: num_threads must be >= 0");
+}
+
+// A geometries file naming an image that the matches file does not have is
+// an error, not silently dropped (#16).
+TEST(TriangulateModel, GeometryNamingAnUnknownImageIsAnError) {
+  Reconstruction model;
+  model.cameras[1] = Camera::Create(1, CameraModelId::kSimplePinhole, 640, 480, {500, 320, 240});
+  FeatureMatches features;
+  for (image_t id : {1u, 2u}) {
+    Image image;
+    image.image_id = id;
+    image.camera_id = 1;
+    image.name = "n" + std::to_string(id);
+    image.cam_from_world.translation = Eigen::Vector3d(id, 0, 0);
+    model.images[id] = image;
+    ImageKeypoints& keypoints = features.images[id];
+    keypoints.image_id = id;
+    keypoints.camera_id = 1;
+    keypoints.name = image.name;
+    keypoints.keypoints.resize(3);
+  }
+  TwoViewGeometry geometry;
+  geometry.image_id1 = 1;
+  geometry.image_id2 = 7;
+  geometry.config = TwoViewConfig::kCalibrated;
+  geometry.inlier_matches = {{0, 0}};
+  TriangulateJobStats stats;
+  std::string error;
+  const std::vector<TwoViewGeometry> geometries = {geometry};
+  EXPECT_FALSE(TriangulateModel(TriangulateJobOptions(), features, &geometries, &model, &stats, &error));
+  EXPECT_EQ(error, "geometry of pair (1, 7) names image 7, which the matches file does not have");
 }
 
 }  // namespace
