@@ -9,7 +9,6 @@
 #include "lib/estimators/absolute_pose.h"
 #include "lib/sfm/jobs.h"
 #include "lib/sfm/track_triangulation.h"
-#include "lib/sfm/jobs.h"
 #include "lib/sfm/tracks.h"
 #include "lib/estimators/two_view_geometry.h"
 #include "tests/robust/synthetic.h"
