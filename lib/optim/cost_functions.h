@@ -10,6 +10,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <type_traits>
 
 #include "lib/camera/camera.h"
 #include "lib/camera/models.h"
@@ -17,14 +18,25 @@
 
 namespace mvg {
 
+// Whether a camera model divides by the depth (every model but the fisheye):
+// for those, projecting (u, v, w) with w < 0 as (-u, -v, -w) gives the same
+// u/w, v/w, the mirrored projection BAL's and COLMAP's bundle adjusters use.
+template <typename CameraModel>
+constexpr bool IsPerspectiveModel() {
+  return !std::is_same<CameraModel, OpenCVFisheyeModel>::value;
+}
+
 // Pixel reprojection error of a world point through cam_from_world and a
 // camera model: r = ImgFromCam(params, R X + t) - xy_observed (2 residuals).
 // Parameter blocks: [0] cam_from_world rotation (4, x y z w), [1]
 // cam_from_world translation (3), [2] point3D_in_world (3), [3] camera
 // params (CameraModel::kNumParams, COLMAP order). Points that cannot be
 // projected (behind the camera) make the evaluation fail, so Ceres rejects
-// the step.
-template <typename CameraModel>
+// the step. With kMirrorBehind a perspective model instead divides by the
+// depth whatever its sign (bundle adjustment: a point behind its camera has
+// a smooth residual, as in BAL); only w == 0 (and the fisheye's rear pole)
+// fails.
+template <typename CameraModel, bool kMirrorBehind = false>
 struct ReprojectionErrorCost {
   explicit ReprojectionErrorCost(const Eigen::Vector2d& xy) : xy_(xy) {}
 
@@ -34,7 +46,8 @@ struct ReprojectionErrorCost {
     const Eigen::Map<const Eigen::Quaternion<T>> q(rotation);
     const Eigen::Map<const Eigen::Matrix<T, 3, 1>> t(translation);
     const Eigen::Map<const Eigen::Matrix<T, 3, 1>> X(point3D);
-    const Eigen::Matrix<T, 3, 1> p = q * X + t;
+    Eigen::Matrix<T, 3, 1> p = q * X + t;
+    if (kMirrorBehind && IsPerspectiveModel<CameraModel>() && p[2] < T(0)) p = -p;
     T x, y;
     if (!CameraModel::ImgFromCam(params, p[0], p[1], p[2], &x, &y)) return false;
     residuals[0] = x - T(xy_.x());
@@ -287,6 +300,78 @@ class PoseReprojectionAnalyticCost : public ceres::SizedCostFunction<2, 4, 3> {
   Eigen::Vector2d xy_;
   Eigen::Vector3d point3D_;
   double params_[CameraModel::kNumParams];
+};
+
+// ReprojectionErrorCost<CameraModel, kMirrorBehind = true> (bundle
+// adjustment) with the rigid part in closed form: p = R(q) X + t, dp/dt = I,
+// dp/dX = R, dp/dq_k = dR_k X, negated where p is mirrored (p -> -p behind a
+// perspective camera); only the projection runs on Jets, of 3 +
+// kNumParams dimensions instead of 10 + kNumParams. Same residuals and
+// parameter blocks: [0] rotation (4, x y z w), [1] translation (3), [2]
+// point3D_in_world (3), [3] camera params. The tests compare it with
+// autodiff; bench/bundle_bench.cc measures the difference.
+template <typename CameraModel>
+class BundleReprojectionAnalyticCost
+    : public ceres::SizedCostFunction<2, 4, 3, 3, CameraModel::kNumParams> {
+ public:
+  explicit BundleReprojectionAnalyticCost(const Eigen::Vector2d& xy) : xy_(xy) {}
+
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
+    constexpr int kN = CameraModel::kNumParams;
+    const double* q = parameters[0];
+    const Eigen::Matrix3d R = Eigen::Map<const Eigen::Quaterniond>(q).toRotationMatrix();
+    const Eigen::Map<const Eigen::Vector3d> t(parameters[1]);
+    const Eigen::Map<const Eigen::Vector3d> X(parameters[2]);
+    const double* params = parameters[3];
+    Eigen::Vector3d p = R * X + t;
+    double sign = 1;
+    if (IsPerspectiveModel<CameraModel>() && p.z() < 0) {
+      p = -p;
+      sign = -1;
+    }
+    if (jacobians == nullptr) {
+      double x, y;
+      if (!CameraModel::ImgFromCam(params, p[0], p[1], p[2], &x, &y)) return false;
+      residuals[0] = x - xy_.x();
+      residuals[1] = y - xy_.y();
+      return true;
+    }
+    using Jet = ceres::Jet<double, 3 + kN>;
+    Jet jet_params[kN];
+    for (int k = 0; k < kN; ++k) jet_params[k] = Jet(params[k], 3 + k);
+    Jet x, y;
+    if (!CameraModel::ImgFromCam(jet_params, Jet(p[0], 0), Jet(p[1], 1), Jet(p[2], 2), &x, &y)) return false;
+    residuals[0] = x.a - xy_.x();
+    residuals[1] = y.a - xy_.y();
+    // d(residual)/dp, with the mirror's sign folded in.
+    Eigen::Matrix<double, 2, 3> J;
+    J.row(0) = sign * x.v.template head<3>().transpose();
+    J.row(1) = sign * y.v.template head<3>().transpose();
+    if (jacobians[0] != nullptr) {
+      Eigen::Matrix3d dR[4];
+      QuaternionRotationDerivatives(q[0], q[1], q[2], q[3], dR);
+      Eigen::Map<Eigen::Matrix<double, 2, 4, Eigen::RowMajor>> dq(jacobians[0]);
+      for (int k = 0; k < 4; ++k) dq.col(k) = J * (dR[k] * X);
+    }
+    using Matrix23 = Eigen::Matrix<double, 2, 3, Eigen::RowMajor>;
+    if (jacobians[1] != nullptr) {
+      Eigen::Map<Matrix23> dt(jacobians[1]);
+      dt = J;
+    }
+    if (jacobians[2] != nullptr) {
+      Eigen::Map<Matrix23> dX(jacobians[2]);
+      dX = J * R;
+    }
+    if (jacobians[3] != nullptr) {
+      Eigen::Map<Eigen::Matrix<double, 2, kN, Eigen::RowMajor>> dc(jacobians[3]);
+      dc.row(0) = x.v.template tail<kN>().transpose();
+      dc.row(1) = y.v.template tail<kN>().transpose();
+    }
+    return true;
+  }
+
+ private:
+  Eigen::Vector2d xy_;
 };
 
 // Runtime-model factories; throw std::invalid_argument for an unknown model.

@@ -1,0 +1,553 @@
+#include "lib/optim/bundle_adjustment.h"
+
+#include <ceres/ceres.h>
+
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <stdexcept>
+
+#include "lib/optim/cost_functions.h"
+
+namespace mvg {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double SecondsSince(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+// The parameter blocks of one problem, copies of the reconstruction's values
+// so that a failed solve leaves it untouched. Quaternions in Eigen's x y z w.
+struct PoseBlock {
+  double rotation[4];
+  double translation[3];
+  bool constant = false;
+};
+
+struct BundleProblem {
+  std::map<image_t, PoseBlock> poses;
+  std::map<point3D_t, Eigen::Vector3d> points;
+  std::map<camera_t, std::vector<double>> cameras;
+  std::set<camera_t> free_cameras;  // Used by at least one free image.
+  size_t num_observations = 0;
+};
+
+ceres::CostFunction* CreateBundleCost(CameraModelId model_id, const Eigen::Vector2d& xy, bool analytic) {
+  ceres::CostFunction* cost = nullptr;
+  VisitCameraModel(model_id, [&](auto model) {
+    using Model = decltype(model);
+    if (analytic) {
+      cost = new BundleReprojectionAnalyticCost<Model>(xy);
+    } else {
+      cost = ReprojectionErrorCost<Model, /*kMirrorBehind=*/true>::Create(xy);
+    }
+  });
+  return cost;
+}
+
+// The bundle-adjustment residual in doubles (mirrored behind the camera);
+// false where the cost function fails.
+bool BundleResidual(CameraModelId model_id, const double* params, const double* rotation,
+                    const double* translation, const double* point3D, const Eigen::Vector2d& xy,
+                    double* residuals) {
+  bool ok = false;
+  VisitCameraModel(model_id, [&](auto model) {
+    ok = ReprojectionErrorCost<decltype(model), true>(xy)(rotation, translation, point3D, params, residuals);
+  });
+  return ok;
+}
+
+ceres::LossFunction* CreateLoss(BundleLoss loss, double scale) {
+  switch (loss) {
+    case BundleLoss::kTrivial: return nullptr;
+    case BundleLoss::kHuber: return new ceres::HuberLoss(scale);
+    case BundleLoss::kCauchy: return new ceres::CauchyLoss(scale);
+    case BundleLoss::kSoftL1: return new ceres::SoftLOneLoss(scale);
+  }
+  return nullptr;
+}
+
+// Which images and points enter the problem, and which images are constant.
+void SelectBlocks(const BundleAdjustmentOptions& options, const Reconstruction& reconstruction,
+                  BundleProblem* problem) {
+  auto add_image = [&](image_t image_id, bool constant) {
+    const Image& image = reconstruction.images.at(image_id);
+    PoseBlock& block = problem->poses[image_id];
+    const Eigen::Quaterniond q = image.cam_from_world.rotation.normalized();
+    std::copy(q.coeffs().data(), q.coeffs().data() + 4, block.rotation);
+    std::copy(image.cam_from_world.translation.data(), image.cam_from_world.translation.data() + 3,
+              block.translation);
+    block.constant = constant || !options.refine_poses || options.fixed_image_ids.count(image_id) > 0;
+    problem->cameras.emplace(image.camera_id, reconstruction.cameras.at(image.camera_id).params);
+    if (!constant) problem->free_cameras.insert(image.camera_id);
+  };
+  if (options.local_image_ids.empty()) {
+    for (const auto& [image_id, image] : reconstruction.images) add_image(image_id, false);
+    for (const auto& [point3D_id, point3D] : reconstruction.points3D) {
+      problem->points.emplace(point3D_id, point3D.xyz);
+    }
+    return;
+  }
+  for (const image_t image_id : options.local_image_ids) {
+    if (reconstruction.images.count(image_id) > 0) add_image(image_id, false);
+  }
+  std::set<image_t> neighbours;
+  for (const image_t image_id : options.local_image_ids) {
+    const auto it = reconstruction.images.find(image_id);
+    if (it == reconstruction.images.end()) continue;
+    for (const Point2D& point2D : it->second.points2D) {
+      if (!point2D.HasPoint3D()) continue;
+      const Point3D& point3D = reconstruction.points3D.at(point2D.point3D_id);
+      problem->points.emplace(point2D.point3D_id, point3D.xyz);
+      for (const TrackElement& element : point3D.track) {
+        if (options.local_image_ids.count(element.image_id) == 0) neighbours.insert(element.image_id);
+      }
+    }
+  }
+  for (const image_t image_id : neighbours) add_image(image_id, true);
+}
+
+// Number of points images a and b both observe.
+size_t NumSharedPoints(const Reconstruction& reconstruction, image_t a, image_t b) {
+  size_t count = 0;
+  for (const Point2D& point2D : reconstruction.images.at(a).points2D) {
+    if (!point2D.HasPoint3D()) continue;
+    for (const TrackElement& element : reconstruction.points3D.at(point2D.point3D_id).track) {
+      if (element.image_id == b) {
+        ++count;
+        break;
+      }
+    }
+  }
+  return count;
+}
+
+// r = kWeight (|c_2 - c_1| / d_0 - 1), c_2 = -R(q)^T t the centre of the
+// second image, c_1 and d_0 = |c_2 - c_1| at the start fixed: the scale
+// gauge. Blocks: [0] rotation (4, x y z w), [1] translation (3) of the second
+// image. As the reprojection cost is invariant under scaling the world about
+// c_1 (the first pose being constant), this residual is zero at every
+// minimum and so pins the scale without moving the optimum; kWeight only
+// conditions the normal equations (0.1% of the baseline costs as much as a
+// 1.4 px reprojection error). A residual rather than a SubsetManifold on one
+// translation coordinate keeps every camera block's tangent size equal,
+// which lets Ceres use its fixed-size Schur eliminator (measured: half the
+// linear solver time on ladybug-49-1800).
+struct ScaleGaugeCost {
+  static constexpr double kWeight = 1e3;
+  ScaleGaugeCost(const Eigen::Vector3d& center1, double distance) : center1_(center1), distance_(distance) {}
+
+  template <typename T>
+  bool operator()(const T* rotation, const T* translation, T* residual) const {
+    const Eigen::Map<const Eigen::Quaternion<T>> q(rotation);
+    const Eigen::Map<const Eigen::Matrix<T, 3, 1>> t(translation);
+    const Eigen::Matrix<T, 3, 1> center2 = -(q.conjugate() * t);
+    residual[0] = T(kWeight) * ((center2 - center1_.cast<T>()).norm() / T(distance_) - T(1));
+    return true;
+  }
+
+ private:
+  Eigen::Vector3d center1_;
+  double distance_;
+};
+
+// Fixes the similarity gauge (see the header): marks the first pose constant
+// and adds a ScaleGaugeCost on a second image; returns that residual block
+// (nullptr when the gauge is fixed otherwise).
+ceres::ResidualBlockId FixGauge(const BundleAdjustmentOptions& options, const Reconstruction& reconstruction,
+                                BundleProblem* bundle, ceres::Problem* problem) {
+  if (!options.refine_poses || !options.refine_points || !options.local_image_ids.empty()) return nullptr;
+  if (bundle->poses.size() < 2) return nullptr;
+  std::vector<image_t> fixed;
+  for (const auto& [image_id, block] : bundle->poses) {
+    if (block.constant) fixed.push_back(image_id);
+  }
+  if (fixed.size() >= 2) return nullptr;
+  const image_t first = fixed.empty() ? bundle->poses.begin()->first : fixed.front();
+  bundle->poses.at(first).constant = true;
+  // The second image: the one sharing most points with the first (lowest id
+  // on ties) at a nonzero distance from it.
+  const Eigen::Vector3d center1 = reconstruction.images.at(first).CenterInWorld();
+  image_t second = kInvalidImageId;
+  size_t best_shared = 0;
+  for (const auto& [image_id, block] : bundle->poses) {
+    if (image_id == first) continue;
+    if (!((reconstruction.images.at(image_id).CenterInWorld() - center1).norm() > 0)) continue;
+    const size_t shared = NumSharedPoints(reconstruction, first, image_id);
+    if (second == kInvalidImageId || shared > best_shared) {
+      second = image_id;
+      best_shared = shared;
+    }
+  }
+  if (second == kInvalidImageId) return nullptr;
+  PoseBlock& block = bundle->poses.at(second);
+  const double distance = (reconstruction.images.at(second).CenterInWorld() - center1).norm();
+  return problem->AddResidualBlock(
+      new ceres::AutoDiffCostFunction<ScaleGaugeCost, 1, 4, 3>(new ScaleGaugeCost(center1, distance)), nullptr,
+      block.rotation, block.translation);
+}
+
+// The constant parameter indices of a camera under `refinement`.
+std::vector<int> ConstantCameraParams(const Camera& camera, const CameraRefinement& refinement) {
+  std::vector<int> constant;
+  const int num_focal = camera.NumFocalParams();
+  const int num_params = static_cast<int>(camera.params.size());
+  for (int k = 0; k < num_params; ++k) {
+    const bool free = k < num_focal       ? refinement.focal_length
+                      : k < num_focal + 2 ? refinement.principal_point
+                                          : refinement.extra_params;
+    if (!free) constant.push_back(k);
+  }
+  return constant;
+}
+
+// Sum of squared residuals (trivial loss) over the problem's observations.
+double SumSquaredResiduals(const Reconstruction& reconstruction, const BundleProblem& bundle) {
+  double sum = 0;
+  for (const auto& [point3D_id, xyz] : bundle.points) {
+    for (const TrackElement& element : reconstruction.points3D.at(point3D_id).track) {
+      const auto pose = bundle.poses.find(element.image_id);
+      if (pose == bundle.poses.end()) continue;
+      const Image& image = reconstruction.images.at(element.image_id);
+      const Camera& camera = reconstruction.cameras.at(image.camera_id);
+      double r[2];
+      if (BundleResidual(camera.model_id, bundle.cameras.at(image.camera_id).data(), pose->second.rotation,
+                         pose->second.translation, xyz.data(), image.points2D[element.point2D_idx].xy, r)) {
+        sum += r[0] * r[0] + r[1] * r[1];
+      } else {
+        sum += std::numeric_limits<double>::infinity();
+      }
+    }
+  }
+  return sum;
+}
+
+class IterationRecorder : public ceres::IterationCallback {
+ public:
+  IterationRecorder(Clock::time_point start, std::vector<BundleIteration>* iterations,
+                    const std::function<void(const BundleIteration&)>& callback)
+      : start_(start), iterations_(iterations), callback_(callback) {}
+
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& summary) override {
+    BundleIteration it;
+    it.iteration = summary.iteration;
+    it.cost = summary.cost;
+    it.cost_change = summary.cost_change;
+    it.gradient_max_norm = summary.gradient_max_norm;
+    it.step_norm = summary.step_norm;
+    it.trust_region_radius = summary.trust_region_radius;
+    it.step_accepted = summary.step_is_successful;
+    it.time_s = SecondsSince(start_);
+    iterations_->push_back(it);
+    if (callback_) callback_(it);
+    return ceres::SOLVER_CONTINUE;
+  }
+
+ private:
+  Clock::time_point start_;
+  std::vector<BundleIteration>* iterations_;
+  const std::function<void(const BundleIteration&)>& callback_;
+};
+
+BundleLinearSolver ChooseLinearSolver(const BundleAdjustmentOptions& options, size_t num_images) {
+  if (options.linear_solver != BundleLinearSolver::kAuto) return options.linear_solver;
+  if (num_images <= BundleAdjustmentOptions::kMaxDenseImages) return BundleLinearSolver::kDenseSchur;
+  if (num_images <= BundleAdjustmentOptions::kMaxSparseImages &&
+      ceres::IsSparseLinearAlgebraLibraryTypeAvailable(ceres::SUITE_SPARSE)) {
+    return BundleLinearSolver::kSparseSchur;
+  }
+  return BundleLinearSolver::kIterativeSchur;
+}
+
+ceres::Solver::Options SolverOptions(const BundleAdjustmentOptions& options, BundleLinearSolver solver) {
+  ceres::Solver::Options solver_options;
+  solver_options.minimizer_type = ceres::TRUST_REGION;
+  solver_options.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+  solver_options.max_num_iterations = options.max_num_iterations;
+  solver_options.function_tolerance = options.function_tolerance;
+  solver_options.gradient_tolerance = options.gradient_tolerance;
+  solver_options.parameter_tolerance = options.parameter_tolerance;
+  solver_options.logging_type = ceres::SILENT;
+  solver_options.minimizer_progress_to_stdout = false;
+  switch (solver) {
+    case BundleLinearSolver::kDenseSchur: solver_options.linear_solver_type = ceres::DENSE_SCHUR; break;
+    case BundleLinearSolver::kSparseSchur:
+      solver_options.linear_solver_type = ceres::SPARSE_SCHUR;
+      solver_options.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
+      break;
+    default:
+      solver_options.linear_solver_type = ceres::ITERATIVE_SCHUR;
+      solver_options.preconditioner_type = options.preconditioner == BundlePreconditioner::kClusterJacobi
+                                               ? ceres::CLUSTER_JACOBI
+                                               : ceres::SCHUR_JACOBI;
+      solver_options.max_linear_solver_iterations = options.max_linear_solver_iterations;
+      break;
+  }
+  // Ceres 2.1 hands work chunks to threads dynamically and reduces per-thread
+  // partial sums (cost, gradient) and Schur-complement blocks (under locks)
+  // in scheduling order: with 2 threads, ladybug-49-1800's output differs in
+  // the 16th digit from run to run. Byte-identical results need one thread.
+  solver_options.num_threads = options.deterministic ? 1 : std::max(1, options.num_threads);
+  return solver_options;
+}
+
+}  // namespace
+
+std::string BundleLossName(BundleLoss loss) {
+  switch (loss) {
+    case BundleLoss::kTrivial: return "trivial";
+    case BundleLoss::kHuber: return "huber";
+    case BundleLoss::kCauchy: return "cauchy";
+    case BundleLoss::kSoftL1: return "soft_l1";
+  }
+  return "?";
+}
+
+bool BundleLossFromName(const std::string& name, BundleLoss* loss) {
+  for (const BundleLoss l : {BundleLoss::kTrivial, BundleLoss::kHuber, BundleLoss::kCauchy, BundleLoss::kSoftL1}) {
+    if (BundleLossName(l) == name) {
+      *loss = l;
+      return true;
+    }
+  }
+  return false;
+}
+
+std::string BundleLinearSolverName(BundleLinearSolver solver) {
+  switch (solver) {
+    case BundleLinearSolver::kAuto: return "auto";
+    case BundleLinearSolver::kDenseSchur: return "dense_schur";
+    case BundleLinearSolver::kSparseSchur: return "sparse_schur";
+    case BundleLinearSolver::kIterativeSchur: return "iterative_schur";
+  }
+  return "?";
+}
+
+bool BundleLinearSolverFromName(const std::string& name, BundleLinearSolver* solver) {
+  for (const BundleLinearSolver s : {BundleLinearSolver::kAuto, BundleLinearSolver::kDenseSchur,
+                                     BundleLinearSolver::kSparseSchur, BundleLinearSolver::kIterativeSchur}) {
+    if (BundleLinearSolverName(s) == name) {
+      *solver = s;
+      return true;
+    }
+  }
+  return false;
+}
+
+void BundleAdjustmentOptions::Check() const {
+  auto fail = [](const std::string& what, double value) {
+    throw std::invalid_argument("BundleAdjustmentOptions: " + what + " (got " + std::to_string(value) + ")");
+  };
+  if (!(loss_scale_px > 0) || !std::isfinite(loss_scale_px)) fail("loss_scale_px must be > 0", loss_scale_px);
+  if (num_threads < 0) fail("num_threads must be >= 0", num_threads);
+  if (max_num_iterations < 0) fail("max_num_iterations must be >= 0", max_num_iterations);
+  if (!(function_tolerance >= 0)) fail("function_tolerance must be >= 0", function_tolerance);
+  if (!(gradient_tolerance >= 0)) fail("gradient_tolerance must be >= 0", gradient_tolerance);
+  if (!(parameter_tolerance >= 0)) fail("parameter_tolerance must be >= 0", parameter_tolerance);
+  if (max_linear_solver_iterations < 1) fail("max_linear_solver_iterations must be >= 1", max_linear_solver_iterations);
+  if (linear_solver == BundleLinearSolver::kSparseSchur &&
+      !ceres::IsSparseLinearAlgebraLibraryTypeAvailable(ceres::SUITE_SPARSE)) {
+    throw std::invalid_argument("BundleAdjustmentOptions: sparse_schur needs Ceres built with SuiteSparse");
+  }
+}
+
+CameraRefinement BundleAdjustmentOptions::RefinementOf(camera_t camera_id) const {
+  const auto it = per_camera.find(camera_id);
+  return it == per_camera.end() ? refine_cameras : it->second;
+}
+
+std::string ValidateForBundleAdjustment(const Reconstruction& reconstruction) {
+  const std::vector<std::string> problems = reconstruction.Check();
+  if (!problems.empty()) return problems.front();
+  for (const auto& [camera_id, camera] : reconstruction.cameras) {
+    if (!VisitCameraModel(camera.model_id, [](auto) {})) {
+      return "camera " + std::to_string(camera_id) + ": no cost function for model " + camera.ModelName();
+    }
+  }
+  for (const auto& [point3D_id, point3D] : reconstruction.points3D) {
+    if (point3D.track.size() < 2) {
+      return "point3D " + std::to_string(point3D_id) + " is seen by " + std::to_string(point3D.track.size()) +
+             " image(s); bundle adjustment needs at least 2";
+    }
+  }
+  return "";
+}
+
+BundleAdjustmentReport BundleAdjust(const BundleAdjustmentOptions& options, Reconstruction* reconstruction,
+                                    const std::function<void(const BundleIteration&)>& callback) {
+  const Clock::time_point start = Clock::now();
+  options.Check();
+  BundleAdjustmentReport report;
+  report.message = ValidateForBundleAdjustment(*reconstruction);
+  if (!report.message.empty()) {
+    report.termination = "invalid_input";
+    report.time_s = SecondsSince(start);
+    return report;
+  }
+
+  BundleProblem bundle;
+  SelectBlocks(options, *reconstruction, &bundle);
+  std::unique_ptr<ceres::LossFunction> loss(CreateLoss(options.loss, options.loss_scale_px));
+  ceres::Problem::Options problem_options;
+  problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  ceres::Problem problem(problem_options);
+
+  std::vector<ceres::ResidualBlockId> reprojection_blocks;
+  // Residuals in point id order, each point's track in order: the problem's
+  // layout (and so every floating-point sum Ceres does serially) depends on
+  // the input only.
+  for (auto& [point3D_id, xyz] : bundle.points) {
+    for (const TrackElement& element : reconstruction->points3D.at(point3D_id).track) {
+      const auto pose = bundle.poses.find(element.image_id);
+      if (pose == bundle.poses.end()) continue;
+      const Image& image = reconstruction->images.at(element.image_id);
+      const Eigen::Vector2d& xy = image.points2D[element.point2D_idx].xy;
+      const Eigen::Map<const Eigen::Quaterniond> q(pose->second.rotation);
+      const Eigen::Map<const Eigen::Vector3d> t(pose->second.translation);
+      if ((q * xyz + t).z() <= 0) ++report.num_observations_behind_camera;
+      reprojection_blocks.push_back(problem.AddResidualBlock(
+          CreateBundleCost(reconstruction->cameras.at(image.camera_id).model_id, xy, options.analytic_jacobians),
+          loss.get(), pose->second.rotation, pose->second.translation, xyz.data(),
+          bundle.cameras.at(image.camera_id).data()));
+      ++report.num_observations;
+    }
+  }
+  report.num_images = bundle.poses.size();
+  report.num_points3D = bundle.points.size();
+
+  const bool gauge_residual = FixGauge(options, *reconstruction, &bundle, &problem) != nullptr;
+  for (auto& [image_id, block] : bundle.poses) {
+    if (block.constant) {
+      problem.SetParameterBlockConstant(block.rotation);
+      problem.SetParameterBlockConstant(block.translation);
+    } else {
+      problem.SetManifold(block.rotation, new ceres::EigenQuaternionManifold);
+    }
+  }
+  for (auto& [point3D_id, xyz] : bundle.points) {
+    if (!options.refine_points || options.fixed_point3D_ids.count(point3D_id) > 0) {
+      problem.SetParameterBlockConstant(xyz.data());
+    }
+  }
+  for (auto& [camera_id, params] : bundle.cameras) {
+    const Camera& camera = reconstruction->cameras.at(camera_id);
+    const std::vector<int> constant = ConstantCameraParams(camera, options.RefinementOf(camera_id));
+    if (bundle.free_cameras.count(camera_id) == 0 || constant.size() == params.size()) {
+      problem.SetParameterBlockConstant(params.data());
+    } else if (!constant.empty()) {
+      problem.SetManifold(params.data(), new ceres::SubsetManifold(static_cast<int>(params.size()), constant));
+    }
+  }
+
+  // Points first in the elimination order (the Schur complement's e-blocks).
+  auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
+  for (auto& [point3D_id, xyz] : bundle.points) ordering->AddElementToGroup(xyz.data(), 0);
+  for (auto& [image_id, block] : bundle.poses) {
+    ordering->AddElementToGroup(block.rotation, 1);
+    ordering->AddElementToGroup(block.translation, 1);
+  }
+  for (auto& [camera_id, params] : bundle.cameras) ordering->AddElementToGroup(params.data(), 1);
+
+  const BundleLinearSolver solver = ChooseLinearSolver(options, bundle.poses.size());
+  report.linear_solver = BundleLinearSolverName(solver);
+  ceres::Solver::Options solver_options = SolverOptions(options, solver);
+  solver_options.linear_solver_ordering = ordering;
+  IterationRecorder recorder(start, &report.iterations, callback);
+  solver_options.callbacks.push_back(&recorder);
+
+  const double initial_sum = SumSquaredResiduals(*reconstruction, bundle);
+  report.initial_rms_px = report.num_observations > 0 ? std::sqrt(initial_sum / report.num_observations) : 0;
+  ceres::Solver::Summary summary;
+  ceres::Solve(solver_options, &problem, &summary);
+  report.num_parameters = static_cast<size_t>(summary.num_effective_parameters_reduced);
+  report.initial_cost = summary.initial_cost;
+  report.final_cost = summary.final_cost;
+  if (gauge_residual && summary.IsSolutionUsable()) {
+    // The final cost without the gauge residual (zero at the start).
+    ceres::Problem::EvaluateOptions evaluate_options;
+    evaluate_options.residual_blocks = reprojection_blocks;
+    problem.Evaluate(evaluate_options, &report.final_cost, nullptr, nullptr, nullptr);
+  }
+  // Ceres's iterations include the initial evaluation (iteration 0).
+  report.num_iterations = std::max(0, static_cast<int>(summary.iterations.size()) - 1);
+  report.message = summary.message;
+  report.preprocessor_time_s = summary.preprocessor_time_in_seconds;
+  report.residual_time_s = summary.residual_evaluation_time_in_seconds;
+  report.jacobian_time_s = summary.jacobian_evaluation_time_in_seconds;
+  report.linear_solver_time_s = summary.linear_solver_time_in_seconds;
+  report.success = summary.IsSolutionUsable() && summary.final_cost <= summary.initial_cost;
+  report.converged = summary.termination_type == ceres::CONVERGENCE;
+  report.termination = !report.success          ? "failure"
+                       : report.converged       ? "convergence"
+                                                : "no_convergence";
+  if (!report.success) {
+    report.time_s = SecondsSince(start);
+    return report;
+  }
+
+  for (const auto& [image_id, block] : bundle.poses) {
+    Image& image = reconstruction->images.at(image_id);
+    image.cam_from_world.rotation = Eigen::Map<const Eigen::Quaterniond>(block.rotation).normalized();
+    image.cam_from_world.translation = Eigen::Map<const Eigen::Vector3d>(block.translation);
+  }
+  for (const auto& [camera_id, params] : bundle.cameras) reconstruction->cameras.at(camera_id).params = params;
+  for (const auto& [point3D_id, xyz] : bundle.points) {
+    Point3D& point3D = reconstruction->points3D.at(point3D_id);
+    point3D.xyz = xyz;
+    // The mean of the residual norms the solve minimized (mirrored behind the
+    // camera, so finite where Reconstruction::ReprojectionErrorPx is not).
+    double sum = 0;
+    for (const TrackElement& element : point3D.track) {
+      const Image& image = reconstruction->images.at(element.image_id);
+      const Camera& camera = reconstruction->cameras.at(image.camera_id);
+      double r[2];
+      const bool ok = BundleResidual(camera.model_id, camera.params.data(), image.cam_from_world.rotation.coeffs().data(),
+                                     image.cam_from_world.translation.data(), xyz.data(),
+                                     image.points2D[element.point2D_idx].xy, r);
+      sum += ok ? std::hypot(r[0], r[1]) : std::numeric_limits<double>::infinity();
+    }
+    point3D.error = sum / point3D.track.size();
+  }
+  // With the written-back (renormalized) quaternions, so it matches the files.
+  BundleProblem written = bundle;
+  for (auto& [image_id, block] : written.poses) {
+    const Image& image = reconstruction->images.at(image_id);
+    std::copy(image.cam_from_world.rotation.coeffs().data(), image.cam_from_world.rotation.coeffs().data() + 4,
+              block.rotation);
+  }
+  report.final_rms_px = report.num_observations > 0
+                            ? std::sqrt(SumSquaredResiduals(*reconstruction, written) / report.num_observations)
+                            : 0;
+  report.time_s = SecondsSince(start);
+  return report;
+}
+
+size_t FilterObservations(double max_error_px, Reconstruction* reconstruction, size_t* num_points_removed) {
+  size_t removed = 0, points_removed = 0;
+  std::vector<point3D_t> to_delete;
+  for (auto& [point3D_id, point3D] : reconstruction->points3D) {
+    std::vector<TrackElement> kept;
+    for (const TrackElement& element : point3D.track) {
+      const double error = reconstruction->ReprojectionErrorPx(point3D, element);
+      if (std::isfinite(error) && error <= max_error_px) {
+        kept.push_back(element);
+      } else {
+        reconstruction->images.at(element.image_id).points2D[element.point2D_idx].point3D_id = kInvalidPoint3DId;
+        ++removed;
+      }
+    }
+    point3D.track = std::move(kept);
+    if (point3D.track.size() < 2) to_delete.push_back(point3D_id);
+  }
+  for (const point3D_t point3D_id : to_delete) {
+    removed += reconstruction->points3D.at(point3D_id).track.size();
+    reconstruction->DeletePoint3D(point3D_id);
+    ++points_removed;
+  }
+  if (num_points_removed != nullptr) *num_points_removed = points_removed;
+  return removed;
+}
+
+}  // namespace mvg

@@ -1,0 +1,161 @@
+// Bundle adjustment: Levenberg-Marquardt (Ceres) over the poses, points and
+// camera parameters of a Reconstruction,
+//
+//   min  sum_obs rho(|ImgFromCam(camera_i, cam_from_world_i * X_j) - x_ij|^2)
+//
+// over every observation x_ij of a point3D X_j in image i (pixels, COLMAP's
+// convention), rho the robust loss. Ceres's cost is 1/2 of the sum, which
+// with the trivial loss is BAL's cost. As in COLMAP and the BAL reference
+// solver, a perspective camera divides by the depth whatever its sign, so an
+// observation of a point behind its camera keeps a finite, smooth residual
+// (the point is mirrored through the centre) instead of failing the solve;
+// FilterObservations removes such observations when asked.
+//
+// The gauge: with poses and points refined and fewer than two images fixed,
+// the problem is invariant under a similarity of the world (Triggs et al.,
+// "Bundle Adjustment -- A Modern Synthesis", 2000, section 9). The first
+// image (lowest id, or the one fixed image) is then held fixed, and the
+// distance from its centre to a second image's (the one sharing most points
+// with it) is held at its initial value by a residual that is zero at every
+// minimum (see ScaleGaugeCost in the .cc). COLMAP fixes the same freedoms
+// with a constant translation coordinate instead.
+#pragma once
+
+#include <functional>
+#include <map>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "lib/scene/reconstruction.h"
+
+namespace mvg {
+
+enum class BundleLoss { kTrivial, kHuber, kCauchy, kSoftL1 };
+enum class BundleLinearSolver { kAuto, kDenseSchur, kSparseSchur, kIterativeSchur };
+enum class BundlePreconditioner { kSchurJacobi, kClusterJacobi };
+
+// "trivial", "huber", ... and back; nullopt-like false for an unknown name.
+std::string BundleLossName(BundleLoss loss);
+bool BundleLossFromName(const std::string& name, BundleLoss* loss);
+std::string BundleLinearSolverName(BundleLinearSolver solver);
+bool BundleLinearSolverFromName(const std::string& name, BundleLinearSolver* solver);
+
+// Which parameters of one camera move.
+struct CameraRefinement {
+  bool focal_length = true;
+  bool principal_point = false;
+  bool extra_params = true;  // Distortion.
+  bool Any() const { return focal_length || principal_point || extra_params; }
+};
+
+struct BundleAdjustmentOptions {
+  BundleLoss loss = BundleLoss::kTrivial;
+  double loss_scale_px = 1.0;  // Residual norm where the robust loss bends.
+
+  bool refine_poses = true;
+  bool refine_points = true;
+  CameraRefinement refine_cameras;                   // For every camera...
+  std::map<camera_t, CameraRefinement> per_camera;   // ...unless overridden here.
+  std::set<image_t> fixed_image_ids;                 // Poses held constant.
+  std::set<point3D_t> fixed_point3D_ids;             // Points held constant.
+
+  // Local adjustment (for the mapper): when non-empty, only these images'
+  // poses and the points they observe are free; every other image that sees
+  // one of those points enters with its pose held constant (its camera too
+  // unless one of the local images shares it); points not seen by a local
+  // image are left out. The gauge is then fixed by the constant neighbours.
+  std::set<image_t> local_image_ids;
+
+  // kAuto: DENSE_SCHUR up to kMaxDenseImages images, SPARSE_SCHUR (SuiteSparse)
+  // up to kMaxSparseImages, ITERATIVE_SCHUR beyond.
+  BundleLinearSolver linear_solver = BundleLinearSolver::kAuto;
+  BundlePreconditioner preconditioner = BundlePreconditioner::kSchurJacobi;
+  static constexpr size_t kMaxDenseImages = 50;
+  static constexpr size_t kMaxSparseImages = 1000;
+
+  // Threads for Ceres, used only when `deterministic` is false: Ceres's
+  // parallel reductions are not order-stable (see BundleAdjust).
+  int num_threads = 1;
+  bool deterministic = true;
+  int max_num_iterations = 100;
+  double function_tolerance = 1e-8;
+  double gradient_tolerance = 1e-10;
+  double parameter_tolerance = 1e-10;
+  int max_linear_solver_iterations = 200;  // ITERATIVE_SCHUR only.
+  // BundleReprojectionAnalyticCost, or autodiff of ReprojectionErrorCost
+  // (same values; for the benchmark and the tests).
+  bool analytic_jacobians = true;
+
+  // Throws std::invalid_argument naming the bad field and value.
+  void Check() const;
+  // The refinement of camera `camera_id` (per_camera entry or the default).
+  CameraRefinement RefinementOf(camera_t camera_id) const;
+};
+
+struct BundleIteration {
+  int iteration = 0;
+  double cost = 0;            // Ceres cost, 1/2 sum rho, after the step.
+  double cost_change = 0;
+  double gradient_max_norm = 0;
+  double step_norm = 0;
+  double trust_region_radius = 0;
+  bool step_accepted = false;
+  double time_s = 0;          // Since the start of the solve.
+};
+
+struct BundleAdjustmentReport {
+  bool success = false;       // A usable solution was written back.
+  bool converged = false;     // A tolerance was met (not the iteration limit).
+  std::string termination;    // "convergence", "no_convergence", "failure", "invalid_input".
+  std::string message;        // Ceres's or ours.
+  std::string linear_solver;  // "dense_schur", "sparse_schur", "iterative_schur".
+  double initial_cost = 0;    // Ceres cost, 1/2 sum rho(r^2).
+  double final_cost = 0;
+  double initial_rms_px = 0;  // sqrt(mean |r|^2) over the observations in the problem.
+  double final_rms_px = 0;
+  int num_iterations = 0;     // Ceres's iterations, the initial evaluation excluded.
+  double time_s = 0;          // Wall time of the whole call.
+  // Ceres's split of its time: preprocessing, residual and Jacobian
+  // evaluation, linear solver.
+  double preprocessor_time_s = 0;
+  double residual_time_s = 0;
+  double jacobian_time_s = 0;
+  double linear_solver_time_s = 0;
+  size_t num_images = 0;      // In the problem (free or constant).
+  size_t num_points3D = 0;
+  size_t num_observations = 0;
+  size_t num_observations_behind_camera = 0;  // At the start.
+  size_t num_parameters = 0;  // Free (tangent-space) parameters.
+  std::vector<BundleIteration> iterations;
+};
+
+// Empty when `reconstruction` can be adjusted, else the first problem: any
+// Reconstruction::Check() message, a point3D seen by fewer than two images,
+// a camera of a model without a cost function.
+std::string ValidateForBundleAdjustment(const Reconstruction& reconstruction);
+
+// Refines `reconstruction` in place. On invalid input or a Ceres failure it
+// returns success = false and leaves the reconstruction untouched; otherwise
+// the best parameters found are written back (for NO_CONVERGENCE too: the
+// LM iterate never costs more than the start) and Point3D::error updated.
+// `callback`, if given, is called after every iteration from the solving
+// thread. Programmer errors (options.Check()) throw.
+//
+// Determinism: with options.deterministic (the default) the same input gives
+// byte-identical output whatever num_threads, because Ceres then runs on one
+// thread: its multithreaded evaluation and Schur elimination sum per-thread
+// partial results in a scheduling-dependent order, so two runs with 2 threads
+// already differ in the last digits. With deterministic = false Ceres gets
+// num_threads and results vary in the last bits.
+BundleAdjustmentReport BundleAdjust(const BundleAdjustmentOptions& options, Reconstruction* reconstruction,
+                                    const std::function<void(const BundleIteration&)>& callback = nullptr);
+
+// Removes every observation whose reprojection error exceeds max_error_px
+// or whose point is behind the camera, then every point3D left with fewer
+// than two observations. Returns the number of observations removed (the
+// observations of deleted points included); `num_points_removed` if given.
+size_t FilterObservations(double max_error_px, Reconstruction* reconstruction,
+                          size_t* num_points_removed = nullptr);
+
+}  // namespace mvg
