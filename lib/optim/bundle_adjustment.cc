@@ -18,20 +18,24 @@ double SecondsSince(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
 }
 
-// The parameter blocks of one problem, copies of the reconstruction's values
-// so that a failed solve leaves it untouched. Quaternions in Eigen's x y z w.
+// The parameter blocks of one problem: copies of the reconstruction's values
+// (so that a failed solve leaves it untouched) in one buffer, points (id
+// order), then poses (rotation x y z w, translation), then cameras. Ceres
+// orders the blocks of an elimination group by address, so their addresses
+// must increase in id order, whatever the allocator does, for its sums (and
+// so the result) to depend on the input only.
 struct PoseBlock {
-  double rotation[4];
-  double translation[3];
+  double* rotation = nullptr;
+  double* translation = nullptr;
   bool constant = false;
 };
 
 struct BundleProblem {
+  std::vector<double> storage;
   std::map<image_t, PoseBlock> poses;
-  std::map<point3D_t, Eigen::Vector3d> points;
-  std::map<camera_t, std::vector<double>> cameras;
+  std::map<point3D_t, double*> points;
+  std::map<camera_t, double*> cameras;
   std::set<camera_t> free_cameras;  // Used by at least one free image.
-  size_t num_observations = 0;
 };
 
 ceres::CostFunction* CreateBundleCost(CameraModelId model_id, const Eigen::Vector2d& xy, bool analytic) {
@@ -75,18 +79,14 @@ void SelectBlocks(const BundleAdjustmentOptions& options, const Reconstruction& 
   auto add_image = [&](image_t image_id, bool constant) {
     const Image& image = reconstruction.images.at(image_id);
     PoseBlock& block = problem->poses[image_id];
-    const Eigen::Quaterniond q = image.cam_from_world.rotation.normalized();
-    std::copy(q.coeffs().data(), q.coeffs().data() + 4, block.rotation);
-    std::copy(image.cam_from_world.translation.data(), image.cam_from_world.translation.data() + 3,
-              block.translation);
     block.constant = constant || !options.refine_poses || options.fixed_image_ids.count(image_id) > 0;
-    problem->cameras.emplace(image.camera_id, reconstruction.cameras.at(image.camera_id).params);
+    problem->cameras.emplace(image.camera_id, nullptr);
     if (!constant) problem->free_cameras.insert(image.camera_id);
   };
   if (options.local_image_ids.empty()) {
     for (const auto& [image_id, image] : reconstruction.images) add_image(image_id, false);
     for (const auto& [point3D_id, point3D] : reconstruction.points3D) {
-      problem->points.emplace(point3D_id, point3D.xyz);
+      problem->points.emplace(point3D_id, nullptr);
     }
     return;
   }
@@ -100,13 +100,40 @@ void SelectBlocks(const BundleAdjustmentOptions& options, const Reconstruction& 
     for (const Point2D& point2D : it->second.points2D) {
       if (!point2D.HasPoint3D()) continue;
       const Point3D& point3D = reconstruction.points3D.at(point2D.point3D_id);
-      problem->points.emplace(point2D.point3D_id, point3D.xyz);
+      problem->points.emplace(point2D.point3D_id, nullptr);
       for (const TrackElement& element : point3D.track) {
         if (options.local_image_ids.count(element.image_id) == 0) neighbours.insert(element.image_id);
       }
     }
   }
   for (const image_t image_id : neighbours) add_image(image_id, true);
+}
+
+// Allocates the buffer of the blocks SelectBlocks chose and copies the values in.
+void PackBlocks(const Reconstruction& reconstruction, BundleProblem* problem) {
+  size_t size = 3 * problem->points.size() + 7 * problem->poses.size();
+  for (const auto& [camera_id, params] : problem->cameras) size += reconstruction.cameras.at(camera_id).params.size();
+  problem->storage.assign(size, 0.0);
+  double* next = problem->storage.data();
+  for (auto& [point3D_id, xyz] : problem->points) {
+    xyz = next;
+    std::copy_n(reconstruction.points3D.at(point3D_id).xyz.data(), 3, xyz);
+    next += 3;
+  }
+  for (auto& [image_id, block] : problem->poses) {
+    const Rigid3d& cam_from_world = reconstruction.images.at(image_id).cam_from_world;
+    block.rotation = next;
+    block.translation = next + 4;
+    std::copy_n(cam_from_world.rotation.normalized().coeffs().data(), 4, block.rotation);
+    std::copy_n(cam_from_world.translation.data(), 3, block.translation);
+    next += 7;
+  }
+  for (auto& [camera_id, params] : problem->cameras) {
+    const std::vector<double>& values = reconstruction.cameras.at(camera_id).params;
+    params = next;
+    std::copy(values.begin(), values.end(), params);
+    next += values.size();
+  }
 }
 
 // Number of points images a and b both observe.
@@ -213,8 +240,8 @@ double SumSquaredResiduals(const Reconstruction& reconstruction, const BundlePro
       const Image& image = reconstruction.images.at(element.image_id);
       const Camera& camera = reconstruction.cameras.at(image.camera_id);
       double r[2];
-      if (BundleResidual(camera.model_id, bundle.cameras.at(image.camera_id).data(), pose->second.rotation,
-                         pose->second.translation, xyz.data(), image.points2D[element.point2D_idx].xy, r)) {
+      if (BundleResidual(camera.model_id, bundle.cameras.at(image.camera_id), pose->second.rotation,
+                         pose->second.translation, xyz, image.points2D[element.point2D_idx].xy, r)) {
         sum += r[0] * r[0] + r[1] * r[1];
       } else {
         sum += std::numeric_limits<double>::infinity();
@@ -389,6 +416,7 @@ BundleAdjustmentReport BundleAdjust(const BundleAdjustmentOptions& options, Reco
 
   BundleProblem bundle;
   SelectBlocks(options, *reconstruction, &bundle);
+  PackBlocks(*reconstruction, &bundle);
   std::unique_ptr<ceres::LossFunction> loss(CreateLoss(options.loss, options.loss_scale_px));
   ceres::Problem::Options problem_options;
   problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
@@ -406,11 +434,10 @@ BundleAdjustmentReport BundleAdjust(const BundleAdjustmentOptions& options, Reco
       const Eigen::Vector2d& xy = image.points2D[element.point2D_idx].xy;
       const Eigen::Map<const Eigen::Quaterniond> q(pose->second.rotation);
       const Eigen::Map<const Eigen::Vector3d> t(pose->second.translation);
-      if ((q * xyz + t).z() <= 0) ++report.num_observations_behind_camera;
+      if ((q * Eigen::Map<const Eigen::Vector3d>(xyz) + t).z() <= 0) ++report.num_observations_behind_camera;
       reprojection_blocks.push_back(problem.AddResidualBlock(
           CreateBundleCost(reconstruction->cameras.at(image.camera_id).model_id, xy, options.analytic_jacobians),
-          loss.get(), pose->second.rotation, pose->second.translation, xyz.data(),
-          bundle.cameras.at(image.camera_id).data()));
+          loss.get(), pose->second.rotation, pose->second.translation, xyz, bundle.cameras.at(image.camera_id)));
       ++report.num_observations;
     }
   }
@@ -428,27 +455,28 @@ BundleAdjustmentReport BundleAdjust(const BundleAdjustmentOptions& options, Reco
   }
   for (auto& [point3D_id, xyz] : bundle.points) {
     if (!options.refine_points || options.fixed_point3D_ids.count(point3D_id) > 0) {
-      problem.SetParameterBlockConstant(xyz.data());
+      problem.SetParameterBlockConstant(xyz);
     }
   }
   for (auto& [camera_id, params] : bundle.cameras) {
     const Camera& camera = reconstruction->cameras.at(camera_id);
     const std::vector<int> constant = ConstantCameraParams(camera, options.RefinementOf(camera_id));
-    if (bundle.free_cameras.count(camera_id) == 0 || constant.size() == params.size()) {
-      problem.SetParameterBlockConstant(params.data());
+    const int num_params = static_cast<int>(camera.params.size());
+    if (bundle.free_cameras.count(camera_id) == 0 || static_cast<int>(constant.size()) == num_params) {
+      problem.SetParameterBlockConstant(params);
     } else if (!constant.empty()) {
-      problem.SetManifold(params.data(), new ceres::SubsetManifold(static_cast<int>(params.size()), constant));
+      problem.SetManifold(params, new ceres::SubsetManifold(num_params, constant));
     }
   }
 
   // Points first in the elimination order (the Schur complement's e-blocks).
   auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
-  for (auto& [point3D_id, xyz] : bundle.points) ordering->AddElementToGroup(xyz.data(), 0);
+  for (auto& [point3D_id, xyz] : bundle.points) ordering->AddElementToGroup(xyz, 0);
   for (auto& [image_id, block] : bundle.poses) {
     ordering->AddElementToGroup(block.rotation, 1);
     ordering->AddElementToGroup(block.translation, 1);
   }
-  for (auto& [camera_id, params] : bundle.cameras) ordering->AddElementToGroup(params.data(), 1);
+  for (auto& [camera_id, params] : bundle.cameras) ordering->AddElementToGroup(params, 1);
 
   const BundleLinearSolver solver = ChooseLinearSolver(options, bundle.poses.size());
   report.linear_solver = BundleLinearSolverName(solver);
@@ -492,10 +520,13 @@ BundleAdjustmentReport BundleAdjust(const BundleAdjustmentOptions& options, Reco
     image.cam_from_world.rotation = Eigen::Map<const Eigen::Quaterniond>(block.rotation).normalized();
     image.cam_from_world.translation = Eigen::Map<const Eigen::Vector3d>(block.translation);
   }
-  for (const auto& [camera_id, params] : bundle.cameras) reconstruction->cameras.at(camera_id).params = params;
+  for (const auto& [camera_id, params] : bundle.cameras) {
+    std::vector<double>& values = reconstruction->cameras.at(camera_id).params;
+    std::copy(params, params + values.size(), values.begin());
+  }
   for (const auto& [point3D_id, xyz] : bundle.points) {
     Point3D& point3D = reconstruction->points3D.at(point3D_id);
-    point3D.xyz = xyz;
+    point3D.xyz = Eigen::Map<const Eigen::Vector3d>(xyz);
     // The mean of the residual norms the solve minimized (mirrored behind the
     // camera, so finite where Reconstruction::ReprojectionErrorPx is not).
     double sum = 0;
@@ -504,21 +535,18 @@ BundleAdjustmentReport BundleAdjust(const BundleAdjustmentOptions& options, Reco
       const Camera& camera = reconstruction->cameras.at(image.camera_id);
       double r[2];
       const bool ok = BundleResidual(camera.model_id, camera.params.data(), image.cam_from_world.rotation.coeffs().data(),
-                                     image.cam_from_world.translation.data(), xyz.data(),
+                                     image.cam_from_world.translation.data(), xyz,
                                      image.points2D[element.point2D_idx].xy, r);
       sum += ok ? std::hypot(r[0], r[1]) : std::numeric_limits<double>::infinity();
     }
     point3D.error = sum / point3D.track.size();
   }
   // With the written-back (renormalized) quaternions, so it matches the files.
-  BundleProblem written = bundle;
-  for (auto& [image_id, block] : written.poses) {
-    const Image& image = reconstruction->images.at(image_id);
-    std::copy(image.cam_from_world.rotation.coeffs().data(), image.cam_from_world.rotation.coeffs().data() + 4,
-              block.rotation);
+  for (auto& [image_id, block] : bundle.poses) {
+    std::copy_n(reconstruction->images.at(image_id).cam_from_world.rotation.coeffs().data(), 4, block.rotation);
   }
   report.final_rms_px = report.num_observations > 0
-                            ? std::sqrt(SumSquaredResiduals(*reconstruction, written) / report.num_observations)
+                            ? std::sqrt(SumSquaredResiduals(*reconstruction, bundle) / report.num_observations)
                             : 0;
   report.time_s = SecondsSince(start);
   return report;

@@ -341,8 +341,12 @@ class BundleReprojectionAnalyticCost
     for (int k = 0; k < kN; ++k) jet_params[k] = Jet(params[k], 3 + k);
     Jet x, y;
     if (!CameraModel::ImgFromCam(jet_params, Jet(p[0], 0), Jet(p[1], 1), Jet(p[2], 2), &x, &y)) return false;
-    residuals[0] = x.a - xy_.x();
-    residuals[1] = y.a - xy_.y();
+    // The residual in doubles, as without Jacobians: Jet arithmetic rounds
+    // differently (a / b is a * (1 / b)), and Ceres compares costs of both kinds.
+    double xd, yd;
+    CameraModel::ImgFromCam(params, p[0], p[1], p[2], &xd, &yd);
+    residuals[0] = xd - xy_.x();
+    residuals[1] = yd - xy_.y();
     // d(residual)/dp, with the mirror's sign folded in.
     Eigen::Matrix<double, 2, 3> J;
     J.row(0) = sign * x.v.template head<3>().transpose();

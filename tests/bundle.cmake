@@ -1,0 +1,5 @@
+# Bundle adjustment (lib/optim/bundle_adjustment.h) and mvg-bundle; the
+# generated problems come from bench/bundle_problem.cc, compiled in here so
+# that the tests do not depend on the benchmarks being built.
+mvg_add_test(bundle_test SOURCES optim/bundle_adjustment_test.cc ${CMAKE_SOURCE_DIR}/bench/bundle_problem.cc
+  LIBS mvg_optim mvg_io mvg_test_util)
