@@ -3,3 +3,6 @@
 # that the tests do not depend on the benchmarks being built.
 mvg_add_test(bundle_test SOURCES optim/bundle_adjustment_test.cc ${CMAKE_SOURCE_DIR}/bench/bundle_problem.cc
   LIBS mvg_optim mvg_io mvg_test_util)
+mvg_add_test(bundle_tool_test SOURCES optim/mvg_bundle_test.cc ${CMAKE_SOURCE_DIR}/bench/bundle_problem.cc
+  LIBS mvg_io mvg_test_util nlohmann_json::nlohmann_json)
+add_dependencies(bundle_tool_test mvg-bundle)
