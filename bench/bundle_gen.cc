@@ -36,6 +36,11 @@ int Main(int argc, char** argv) {
   app.add_option("--rotation-deg", rotation_deg, "Pose rotation perturbation (default: 1)");
   app.add_option("--center-fraction", center_fraction, "Camera centre perturbation / extent (default: 0.02)");
   app.add_option("--point-fraction", point_fraction, "Point perturbation / extent (default: 0.01)");
+  double center_shift = 0, point_shift = 0;
+  app.add_option("--center-shift", center_shift,
+                 "Camera centre perturbation in scene units, overriding --center-fraction (default: 0 = unused)");
+  app.add_option("--point-shift", point_shift,
+                 "Point perturbation in scene units, overriding --point-fraction (default: 0 = unused)");
   app.add_option("--focal-fraction", focal_fraction, "Relative focal length error (default: 0.01)");
   app.add_option("--tilt-deg", options.tilt_deg, "Random camera rotation off nadir (default: 3)");
   app.add_option("--max-point-height", options.max_point_height, "Point heights in [0, this], cameras at 2 (default: 0.3)");
@@ -50,6 +55,8 @@ int Main(int argc, char** argv) {
     options.camera_model = *model_id;
     bench::BundleProblem problem = bench::MakeBundleProblem(options);
     Reconstruction input = problem.truth;
+    if (center_shift > 0) center_fraction = center_shift / problem.extent;
+    if (point_shift > 0) point_fraction = point_shift / problem.extent;
     bench::PerturbBundleProblem(options.seed + 1, problem.extent, rotation_deg, center_fraction, point_fraction,
                                 focal_fraction, &input);
     const ModelFormat model_format = format == "txt" ? ModelFormat::kText : ModelFormat::kBinary;

@@ -22,8 +22,8 @@ constexpr const char* kDescription =
     "sparse model, minimizing the robust sum of squared reprojection errors in pixels. IN is a COLMAP "
     "model folder (txt or bin, detected) or a BAL problem file; OUT is written in the same kind (a "
     "folder in IN's format, or a BAL file in BAL's conventions) unless --format says otherwise. The "
-    "gauge is fixed when nothing is (the first image, and one coordinate of a second camera's "
-    "translation). A line per iteration and a summary go to stderr, the report to --report as JSON. "
+    "gauge is fixed when nothing is (the first image, and its distance to a second one). "
+    "A line per iteration and a summary go to stderr, the report to --report as JSON. "
     "A solve that stops at --max-iterations still writes its best model and says so.";
 
 constexpr const char* kFooter = R"(Examples:
@@ -144,18 +144,30 @@ nlohmann::json ReportToJson(const BundleAdjustmentReport& report, const BundleAd
           {"per_iteration", iterations}};
 }
 
+// The library's defaults, the one place they live.
+const BundleAdjustmentOptions kDefaults;
+
+std::string WithDefault(const std::string& text, double value) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof(buffer), "%g", value);
+  return text + " (default: " + buffer + ")";
+}
+
 struct Args {
   std::string in, out, format = "auto", report_path;
-  std::string loss = "trivial";
-  double loss_scale_px = 1.0;
+  std::string loss = BundleLossName(kDefaults.loss);
+  double loss_scale_px = kDefaults.loss_scale_px;
   std::vector<std::string> refine = {"poses", "points", "focal", "extra"};
   std::string fix_images, fix_points, fix_cameras, local_images;
   double filter_px = 0;
-  int max_iterations = 100;
-  double function_tolerance = 1e-8, gradient_tolerance = 1e-10, parameter_tolerance = 1e-10;
-  std::string linear_solver = "auto", preconditioner = "schur_jacobi";
+  int max_iterations = kDefaults.max_num_iterations;
+  double function_tolerance = kDefaults.function_tolerance;
+  double gradient_tolerance = kDefaults.gradient_tolerance;
+  double parameter_tolerance = kDefaults.parameter_tolerance;
+  std::string linear_solver = BundleLinearSolverName(kDefaults.linear_solver), preconditioner = "schur_jacobi";
   int threads = 0;
   bool nondeterministic = false;
+  bool drop_behind_camera = false;
 };
 
 BundleAdjustmentOptions MakeOptions(const Args& args) {
@@ -229,6 +241,15 @@ int Run(const Args& args) {
       input.reconstruction.cameras.size(), input.reconstruction.images.size(), input.reconstruction.points3D.size(),
       input.reconstruction.NumObservations());
 
+  if (args.drop_behind_camera) {
+    // An infinite threshold removes exactly what cannot be projected.
+    size_t points_removed = 0;
+    const size_t removed =
+        FilterObservations(std::numeric_limits<double>::infinity(), &input.reconstruction, &points_removed);
+    Log(1, "dropped %zu observations behind their camera and %zu points3D left with fewer than 2\n", removed,
+        points_removed);
+    CheckIds(input.reconstruction, options, args.in);
+  }
   const BundleAdjustmentReport report = BundleAdjust(options, &input.reconstruction, [](const BundleIteration& it) {
     Log(1, "iter %3d  cost %.9e  change %+.3e  |grad| %.3e  |step| %.3e  radius %.3e  %s  %.3f s\n", it.iteration,
         it.cost, -it.cost_change, it.gradient_max_norm, it.step_norm, it.trust_region_radius,
@@ -294,7 +315,7 @@ int Main(int argc, char** argv) {
   app.add_option("--loss", args.loss, "Robust loss: trivial, huber, cauchy or soft_l1 (default: trivial)")
       ->check(CLI::IsMember({"trivial", "huber", "cauchy", "soft_l1"}));
   app.add_option("--loss-scale-px", args.loss_scale_px,
-                 "Reprojection error in pixels where the robust loss bends (default: 1)");
+                 WithDefault("Reprojection error in pixels where the robust loss bends", kDefaults.loss_scale_px));
   app.add_option("--refine", args.refine,
                  "What moves, comma-separated: poses, points, focal, principal-point, extra (distortion) "
                  "(default: poses,points,focal,extra)")
@@ -309,14 +330,19 @@ int Main(int argc, char** argv) {
   app.add_option("--filter-px", args.filter_px,
                  "After the solve, remove observations with a reprojection error above this (and points left "
                  "with fewer than 2); 0 keeps all (default: 0)");
+  app.add_flag("--drop-behind-camera", args.drop_behind_camera,
+               "Before the solve, remove observations of points behind their camera (and points left with "
+               "fewer than 2), as COLMAP's bundle_adjuster does; by default they stay, with the mirrored "
+               "projection BAL's solvers use");
   app.add_option("--max-iterations", args.max_iterations,
-                 "Levenberg-Marquardt iteration limit; 0 only evaluates (default: 100)");
+                 WithDefault("Levenberg-Marquardt iteration limit; 0 only evaluates", kDefaults.max_num_iterations));
   app.add_option("--function-tolerance", args.function_tolerance,
-                 "Stop when |cost change| / cost falls below this (default: 1e-8)");
+                 WithDefault("Stop when |cost change| / cost falls below this", kDefaults.function_tolerance));
   app.add_option("--gradient-tolerance", args.gradient_tolerance,
-                 "Stop when the max-norm of the projected gradient falls below this (default: 1e-10)");
+                 WithDefault("Stop when the max-norm of the projected gradient falls below this",
+                             kDefaults.gradient_tolerance));
   app.add_option("--parameter-tolerance", args.parameter_tolerance,
-                 "Stop when |step| / |x| falls below this (default: 1e-10)");
+                 WithDefault("Stop when |step| / |x| falls below this", kDefaults.parameter_tolerance));
   app.add_option("--linear-solver", args.linear_solver,
                  "auto, dense_schur, sparse_schur or iterative_schur; auto picks dense up to 50 images, sparse "
                  "(SuiteSparse) up to 1000, iterative beyond (default: auto)")

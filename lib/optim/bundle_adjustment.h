@@ -79,7 +79,7 @@ struct BundleAdjustmentOptions {
   int num_threads = 1;
   bool deterministic = true;
   int max_num_iterations = 100;
-  double function_tolerance = 1e-8;
+  double function_tolerance = 1e-10;
   double gradient_tolerance = 1e-10;
   double parameter_tolerance = 1e-10;
   int max_linear_solver_iterations = 200;  // ITERATIVE_SCHUR only.
