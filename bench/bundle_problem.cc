@@ -44,6 +44,20 @@ Camera MakeCamera(camera_t camera_id, const BundleProblemOptions& options, doubl
   return camera;
 }
 
+// An image named PREFIX_NNNNN.png (zero-based) with the given orientation and centre.
+void AddImage(image_t image_id, camera_t camera_id, const char* prefix, const Eigen::Matrix3d& world_from_cam,
+              const Eigen::Vector3d& center_in_world, Reconstruction* truth) {
+  Image image;
+  image.image_id = image_id;
+  image.camera_id = camera_id;
+  char name[64];
+  std::snprintf(name, sizeof(name), "%s_%05u.png", prefix, image_id - 1);
+  image.name = name;
+  image.cam_from_world =
+      Rigid3d(Eigen::Matrix3d(world_from_cam.transpose()), -world_from_cam.transpose() * center_in_world);
+  truth->images[image_id] = image;
+}
+
 // Adds the observations of `xyz` in every image it projects into (noisy),
 // as a new point3D when it is seen at least twice.
 void AddPoint(const BundleProblemOptions& options, const Eigen::Vector3d& xyz,
@@ -92,14 +106,7 @@ void MakeOrbit(const BundleProblemOptions& options, std::mt19937_64* rng, Bundle
     Eigen::Matrix3d world_from_cam;
     world_from_cam << x, z.cross(x), z;
     world_from_cam = SmallRotation(*rng, options.tilt_deg).toRotationMatrix() * world_from_cam;
-    Image image;
-    image.image_id = image_id;
-    image.camera_id = camera_id;
-    char name[32];
-    std::snprintf(name, sizeof(name), "orbit_%05d.png", i);
-    image.name = name;
-    image.cam_from_world = Rigid3d(Eigen::Matrix3d(world_from_cam.transpose()), -world_from_cam.transpose() * center);
-    truth.images[image_id] = image;
+    AddImage(image_id, camera_id, "orbit", world_from_cam, center, &truth);
     ids.push_back(image_id);
   }
   std::uniform_real_distribution<double> uniform(-kBall, kBall);
@@ -143,14 +150,7 @@ BundleProblem MakeBundleProblem(const BundleProblemOptions& options) {
     if (truth.cameras.count(camera_id) == 0) truth.cameras[camera_id] = MakeCamera(camera_id, options, focal);
     const Eigen::Vector3d center(i % nx, i / nx, kHeight);
     const Eigen::Matrix3d world_from_cam = SmallRotation(rng, options.tilt_deg).toRotationMatrix() * world_from_cam_nadir;
-    Image image;
-    image.image_id = image_id;
-    image.camera_id = camera_id;
-    char name[32];
-    std::snprintf(name, sizeof(name), "gen_%05d.png", i);
-    image.name = name;
-    image.cam_from_world = Rigid3d(Eigen::Matrix3d(world_from_cam.transpose()), -world_from_cam.transpose() * center);
-    truth.images[image_id] = image;
+    AddImage(image_id, camera_id, "gen", world_from_cam, center, &truth);
   }
 
   const double margin = 0.5 * footprint;

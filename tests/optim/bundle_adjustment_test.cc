@@ -27,6 +27,15 @@ bench::BundleProblem PerturbedProblem(const bench::BundleProblemOptions& options
   return problem;
 }
 
+// The orbit of bench/bundle_problem.h: an object-centred capture.
+bench::BundleProblemOptions OrbitOptions(int num_images, int num_points) {
+  bench::BundleProblemOptions options;
+  options.orbit = true;
+  options.num_images = num_images;
+  options.points_per_image = num_points;
+  return options;
+}
+
 // The aerial survey of bench/bundle_problem.h, perturbed.
 bench::BundleProblem PerturbedProblem(CameraModelId model_id, int num_images, Reconstruction* start) {
   bench::BundleProblemOptions options;
@@ -146,10 +155,7 @@ TEST_P(BundleConvergence, ConvergesToRotationErrorsBelowBar) {
   // (each seen by most images). The rotations' precision is noise-limited
   // (zero noise converges to 1e-10 degree): 0.5 px on 1000 x 1000 px images
   // leaves a 0.015 degree maximum, 0.022 with 1000 points.
-  bench::BundleProblemOptions problem_options;
-  problem_options.orbit = true;
-  problem_options.num_images = 16;
-  problem_options.points_per_image = 3000;
+  bench::BundleProblemOptions problem_options = OrbitOptions(16, 3000);
   problem_options.image_size = 2000;
   problem_options.camera_model = GetParam();
   const bench::BundleProblem problem = PerturbedProblem(problem_options, &start);
@@ -294,11 +300,7 @@ TEST(BundleAdjust, EveryLinearSolverReachesTheSameOptimum) {
 
 TEST(BundleAdjust, RobustLossResistsOutliers) {
   Reconstruction start;
-  bench::BundleProblemOptions problem_options;
-  problem_options.orbit = true;
-  problem_options.num_images = 12;
-  problem_options.points_per_image = 1000;
-  const bench::BundleProblem problem = PerturbedProblem(problem_options, &start);
+  const bench::BundleProblem problem = PerturbedProblem(OrbitOptions(12, 1000), &start);
   // 5% of the observations 20-40 px off.
   auto rng = test::TestRng();
   size_t n = 0;
