@@ -402,6 +402,131 @@ std::string ValidateForBundleAdjustment(const Reconstruction& reconstruction) {
   return "";
 }
 
+namespace {
+
+// One residual block per observation of the problem's points, in point id
+// order and each track in order: the problem's layout (and so every
+// floating-point sum Ceres does serially) depends on the input only.
+std::vector<ceres::ResidualBlockId> AddReprojectionResiduals(const BundleAdjustmentOptions& options,
+                                                             const Reconstruction& reconstruction,
+                                                             const BundleProblem& bundle, ceres::LossFunction* loss,
+                                                             ceres::Problem* problem, BundleAdjustmentReport* report) {
+  std::vector<ceres::ResidualBlockId> blocks;
+  for (const auto& [point3D_id, xyz] : bundle.points) {
+    for (const TrackElement& element : reconstruction.points3D.at(point3D_id).track) {
+      const auto pose = bundle.poses.find(element.image_id);
+      if (pose == bundle.poses.end()) continue;
+      const Image& image = reconstruction.images.at(element.image_id);
+      const Eigen::Vector2d& xy = image.points2D[element.point2D_idx].xy;
+      const Eigen::Map<const Eigen::Quaterniond> q(pose->second.rotation);
+      const Eigen::Map<const Eigen::Vector3d> t(pose->second.translation);
+      if ((q * Eigen::Map<const Eigen::Vector3d>(xyz) + t).z() <= 0) ++report->num_observations_behind_camera;
+      blocks.push_back(problem->AddResidualBlock(
+          CreateBundleCost(reconstruction.cameras.at(image.camera_id).model_id, xy, options.analytic_jacobians), loss,
+          pose->second.rotation, pose->second.translation, xyz, bundle.cameras.at(image.camera_id)));
+    }
+  }
+  report->num_observations = blocks.size();
+  report->num_images = bundle.poses.size();
+  report->num_points3D = bundle.points.size();
+  return blocks;
+}
+
+// Constant blocks, the quaternion manifold, and SubsetManifolds on the camera
+// parameters that are not refined.
+void SetConstantsAndManifolds(const BundleAdjustmentOptions& options, const Reconstruction& reconstruction,
+                              const BundleProblem& bundle, ceres::Problem* problem) {
+  for (const auto& [image_id, block] : bundle.poses) {
+    if (block.constant) {
+      problem->SetParameterBlockConstant(block.rotation);
+      problem->SetParameterBlockConstant(block.translation);
+    } else {
+      problem->SetManifold(block.rotation, new ceres::EigenQuaternionManifold);
+    }
+  }
+  for (const auto& [point3D_id, xyz] : bundle.points) {
+    if (!options.refine_points || options.fixed_point3D_ids.count(point3D_id) > 0) {
+      problem->SetParameterBlockConstant(xyz);
+    }
+  }
+  for (const auto& [camera_id, params] : bundle.cameras) {
+    const Camera& camera = reconstruction.cameras.at(camera_id);
+    const std::vector<int> constant = ConstantCameraParams(camera, options.RefinementOf(camera_id));
+    const int num_params = static_cast<int>(camera.params.size());
+    if (bundle.free_cameras.count(camera_id) == 0 || static_cast<int>(constant.size()) == num_params) {
+      problem->SetParameterBlockConstant(params);
+    } else if (!constant.empty()) {
+      problem->SetManifold(params, new ceres::SubsetManifold(num_params, constant));
+    }
+  }
+}
+
+// Points first in the elimination order (the Schur complement's e-blocks).
+std::shared_ptr<ceres::ParameterBlockOrdering> SchurOrdering(const BundleProblem& bundle) {
+  auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
+  for (const auto& [point3D_id, xyz] : bundle.points) ordering->AddElementToGroup(xyz, 0);
+  for (const auto& [image_id, block] : bundle.poses) {
+    ordering->AddElementToGroup(block.rotation, 1);
+    ordering->AddElementToGroup(block.translation, 1);
+  }
+  for (const auto& [camera_id, params] : bundle.cameras) ordering->AddElementToGroup(params, 1);
+  return ordering;
+}
+
+void CopySummary(const ceres::Solver::Summary& summary, BundleAdjustmentReport* report) {
+  report->num_parameters = static_cast<size_t>(summary.num_effective_parameters_reduced);
+  report->initial_cost = summary.initial_cost;
+  report->final_cost = summary.final_cost;
+  // Ceres's iterations include the initial evaluation (iteration 0).
+  report->num_iterations = std::max(0, static_cast<int>(summary.iterations.size()) - 1);
+  report->message = summary.message;
+  report->preprocessor_time_s = summary.preprocessor_time_in_seconds;
+  report->residual_time_s = summary.residual_evaluation_time_in_seconds;
+  report->jacobian_time_s = summary.jacobian_evaluation_time_in_seconds;
+  report->linear_solver_time_s = summary.linear_solver_time_in_seconds;
+  report->success = summary.IsSolutionUsable() && summary.final_cost <= summary.initial_cost;
+  report->converged = summary.termination_type == ceres::CONVERGENCE;
+  report->termination = !report->success ? "failure" : report->converged ? "convergence" : "no_convergence";
+}
+
+// Poses (quaternions renormalized, and copied back into the buffer so that
+// the final RMS is that of the written values), cameras, points, and each
+// point's error: the mean of the residual norms the solve minimized
+// (mirrored behind the camera, so finite where ReprojectionErrorPx is not).
+void WriteBack(BundleProblem* bundle, Reconstruction* reconstruction) {
+  for (auto& [image_id, block] : bundle->poses) {
+    Image& image = reconstruction->images.at(image_id);
+    image.cam_from_world.rotation = Eigen::Map<const Eigen::Quaterniond>(block.rotation).normalized();
+    image.cam_from_world.translation = Eigen::Map<const Eigen::Vector3d>(block.translation);
+    std::copy_n(image.cam_from_world.rotation.coeffs().data(), 4, block.rotation);
+  }
+  for (const auto& [camera_id, params] : bundle->cameras) {
+    std::vector<double>& values = reconstruction->cameras.at(camera_id).params;
+    std::copy(params, params + values.size(), values.begin());
+  }
+  for (const auto& [point3D_id, xyz] : bundle->points) {
+    Point3D& point3D = reconstruction->points3D.at(point3D_id);
+    point3D.xyz = Eigen::Map<const Eigen::Vector3d>(xyz);
+    double sum = 0;
+    for (const TrackElement& element : point3D.track) {
+      const Image& image = reconstruction->images.at(element.image_id);
+      const Camera& camera = reconstruction->cameras.at(image.camera_id);
+      double r[2];
+      const bool ok = BundleResidual(camera.model_id, camera.params.data(), image.cam_from_world.rotation.coeffs().data(),
+                                     image.cam_from_world.translation.data(), xyz,
+                                     image.points2D[element.point2D_idx].xy, r);
+      sum += ok ? std::hypot(r[0], r[1]) : std::numeric_limits<double>::infinity();
+    }
+    point3D.error = sum / point3D.track.size();
+  }
+}
+
+double RmsPx(double sum_squared, size_t num_observations) {
+  return num_observations > 0 ? std::sqrt(sum_squared / num_observations) : 0;
+}
+
+}  // namespace
+
 BundleAdjustmentReport BundleAdjust(const BundleAdjustmentOptions& options, Reconstruction* reconstruction,
                                     const std::function<void(const BundleIteration&)>& callback) {
   const Clock::time_point start = Clock::now();
@@ -421,133 +546,32 @@ BundleAdjustmentReport BundleAdjust(const BundleAdjustmentOptions& options, Reco
   ceres::Problem::Options problem_options;
   problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   ceres::Problem problem(problem_options);
-
-  std::vector<ceres::ResidualBlockId> reprojection_blocks;
-  // Residuals in point id order, each point's track in order: the problem's
-  // layout (and so every floating-point sum Ceres does serially) depends on
-  // the input only.
-  for (auto& [point3D_id, xyz] : bundle.points) {
-    for (const TrackElement& element : reconstruction->points3D.at(point3D_id).track) {
-      const auto pose = bundle.poses.find(element.image_id);
-      if (pose == bundle.poses.end()) continue;
-      const Image& image = reconstruction->images.at(element.image_id);
-      const Eigen::Vector2d& xy = image.points2D[element.point2D_idx].xy;
-      const Eigen::Map<const Eigen::Quaterniond> q(pose->second.rotation);
-      const Eigen::Map<const Eigen::Vector3d> t(pose->second.translation);
-      if ((q * Eigen::Map<const Eigen::Vector3d>(xyz) + t).z() <= 0) ++report.num_observations_behind_camera;
-      reprojection_blocks.push_back(problem.AddResidualBlock(
-          CreateBundleCost(reconstruction->cameras.at(image.camera_id).model_id, xy, options.analytic_jacobians),
-          loss.get(), pose->second.rotation, pose->second.translation, xyz, bundle.cameras.at(image.camera_id)));
-      ++report.num_observations;
-    }
-  }
-  report.num_images = bundle.poses.size();
-  report.num_points3D = bundle.points.size();
-
+  const std::vector<ceres::ResidualBlockId> reprojection_blocks =
+      AddReprojectionResiduals(options, *reconstruction, bundle, loss.get(), &problem, &report);
   const bool gauge_residual = FixGauge(options, *reconstruction, &bundle, &problem) != nullptr;
-  for (auto& [image_id, block] : bundle.poses) {
-    if (block.constant) {
-      problem.SetParameterBlockConstant(block.rotation);
-      problem.SetParameterBlockConstant(block.translation);
-    } else {
-      problem.SetManifold(block.rotation, new ceres::EigenQuaternionManifold);
-    }
-  }
-  for (auto& [point3D_id, xyz] : bundle.points) {
-    if (!options.refine_points || options.fixed_point3D_ids.count(point3D_id) > 0) {
-      problem.SetParameterBlockConstant(xyz);
-    }
-  }
-  for (auto& [camera_id, params] : bundle.cameras) {
-    const Camera& camera = reconstruction->cameras.at(camera_id);
-    const std::vector<int> constant = ConstantCameraParams(camera, options.RefinementOf(camera_id));
-    const int num_params = static_cast<int>(camera.params.size());
-    if (bundle.free_cameras.count(camera_id) == 0 || static_cast<int>(constant.size()) == num_params) {
-      problem.SetParameterBlockConstant(params);
-    } else if (!constant.empty()) {
-      problem.SetManifold(params, new ceres::SubsetManifold(num_params, constant));
-    }
-  }
-
-  // Points first in the elimination order (the Schur complement's e-blocks).
-  auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
-  for (auto& [point3D_id, xyz] : bundle.points) ordering->AddElementToGroup(xyz, 0);
-  for (auto& [image_id, block] : bundle.poses) {
-    ordering->AddElementToGroup(block.rotation, 1);
-    ordering->AddElementToGroup(block.translation, 1);
-  }
-  for (auto& [camera_id, params] : bundle.cameras) ordering->AddElementToGroup(params, 1);
+  SetConstantsAndManifolds(options, *reconstruction, bundle, &problem);
 
   const BundleLinearSolver solver = ChooseLinearSolver(options, bundle.poses.size());
   report.linear_solver = BundleLinearSolverName(solver);
   ceres::Solver::Options solver_options = SolverOptions(options, solver);
-  solver_options.linear_solver_ordering = ordering;
+  solver_options.linear_solver_ordering = SchurOrdering(bundle);
   IterationRecorder recorder(start, &report.iterations, callback);
   solver_options.callbacks.push_back(&recorder);
 
-  const double initial_sum = SumSquaredResiduals(*reconstruction, bundle);
-  report.initial_rms_px = report.num_observations > 0 ? std::sqrt(initial_sum / report.num_observations) : 0;
+  report.initial_rms_px = RmsPx(SumSquaredResiduals(*reconstruction, bundle), report.num_observations);
   ceres::Solver::Summary summary;
   ceres::Solve(solver_options, &problem, &summary);
-  report.num_parameters = static_cast<size_t>(summary.num_effective_parameters_reduced);
-  report.initial_cost = summary.initial_cost;
-  report.final_cost = summary.final_cost;
-  if (gauge_residual && summary.IsSolutionUsable()) {
-    // The final cost without the gauge residual (zero at the start).
-    ceres::Problem::EvaluateOptions evaluate_options;
-    evaluate_options.residual_blocks = reprojection_blocks;
-    problem.Evaluate(evaluate_options, &report.final_cost, nullptr, nullptr, nullptr);
-  }
-  // Ceres's iterations include the initial evaluation (iteration 0).
-  report.num_iterations = std::max(0, static_cast<int>(summary.iterations.size()) - 1);
-  report.message = summary.message;
-  report.preprocessor_time_s = summary.preprocessor_time_in_seconds;
-  report.residual_time_s = summary.residual_evaluation_time_in_seconds;
-  report.jacobian_time_s = summary.jacobian_evaluation_time_in_seconds;
-  report.linear_solver_time_s = summary.linear_solver_time_in_seconds;
-  report.success = summary.IsSolutionUsable() && summary.final_cost <= summary.initial_cost;
-  report.converged = summary.termination_type == ceres::CONVERGENCE;
-  report.termination = !report.success          ? "failure"
-                       : report.converged       ? "convergence"
-                                                : "no_convergence";
-  if (!report.success) {
-    report.time_s = SecondsSince(start);
-    return report;
-  }
-
-  for (const auto& [image_id, block] : bundle.poses) {
-    Image& image = reconstruction->images.at(image_id);
-    image.cam_from_world.rotation = Eigen::Map<const Eigen::Quaterniond>(block.rotation).normalized();
-    image.cam_from_world.translation = Eigen::Map<const Eigen::Vector3d>(block.translation);
-  }
-  for (const auto& [camera_id, params] : bundle.cameras) {
-    std::vector<double>& values = reconstruction->cameras.at(camera_id).params;
-    std::copy(params, params + values.size(), values.begin());
-  }
-  for (const auto& [point3D_id, xyz] : bundle.points) {
-    Point3D& point3D = reconstruction->points3D.at(point3D_id);
-    point3D.xyz = Eigen::Map<const Eigen::Vector3d>(xyz);
-    // The mean of the residual norms the solve minimized (mirrored behind the
-    // camera, so finite where Reconstruction::ReprojectionErrorPx is not).
-    double sum = 0;
-    for (const TrackElement& element : point3D.track) {
-      const Image& image = reconstruction->images.at(element.image_id);
-      const Camera& camera = reconstruction->cameras.at(image.camera_id);
-      double r[2];
-      const bool ok = BundleResidual(camera.model_id, camera.params.data(), image.cam_from_world.rotation.coeffs().data(),
-                                     image.cam_from_world.translation.data(), xyz,
-                                     image.points2D[element.point2D_idx].xy, r);
-      sum += ok ? std::hypot(r[0], r[1]) : std::numeric_limits<double>::infinity();
+  CopySummary(summary, &report);
+  if (report.success) {
+    if (gauge_residual) {
+      // The final cost without the gauge residual (which is zero at the start).
+      ceres::Problem::EvaluateOptions evaluate_options;
+      evaluate_options.residual_blocks = reprojection_blocks;
+      problem.Evaluate(evaluate_options, &report.final_cost, nullptr, nullptr, nullptr);
     }
-    point3D.error = sum / point3D.track.size();
+    WriteBack(&bundle, reconstruction);
+    report.final_rms_px = RmsPx(SumSquaredResiduals(*reconstruction, bundle), report.num_observations);
   }
-  // With the written-back (renormalized) quaternions, so it matches the files.
-  for (auto& [image_id, block] : bundle.poses) {
-    std::copy_n(reconstruction->images.at(image_id).cam_from_world.rotation.coeffs().data(), 4, block.rotation);
-  }
-  report.final_rms_px = report.num_observations > 0
-                            ? std::sqrt(SumSquaredResiduals(*reconstruction, bundle) / report.num_observations)
-                            : 0;
   report.time_s = SecondsSince(start);
   return report;
 }

@@ -343,7 +343,7 @@ class BundleReprojectionAnalyticCost
     if (!CameraModel::ImgFromCam(jet_params, Jet(p[0], 0), Jet(p[1], 1), Jet(p[2], 2), &x, &y)) return false;
     // The residual in doubles, as without Jacobians: Jet arithmetic rounds
     // differently (a / b is a * (1 / b)), and Ceres compares costs of both kinds.
-    double xd, yd;
+    double xd = 0, yd = 0;  // ImgFromCam succeeds: the Jet call did.
     CameraModel::ImgFromCam(params, p[0], p[1], p[2], &xd, &yd);
     residuals[0] = xd - xy_.x();
     residuals[1] = yd - xy_.y();
