@@ -12,6 +12,7 @@ add_library(mvg_synth
   gl_renderer.cc
   view_renderer.cc
   trajectory.cc
+  ray_caster.cc
   ground_truth.cc
   dataset.cc
   depth_map.cc)

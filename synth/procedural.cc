@@ -28,6 +28,9 @@ int SceneRng::UniformInt(int lo, int hi) {
 
 namespace {
 
+// Courtyard views keep 90% of the image farther than this (metres).
+constexpr double kCourtyardMinDepth = 2.5;
+
 cv::Scalar RandomColor(SceneRng& rng) {
   // Mostly saturated, far-apart colours: high contrast in every channel.
   cv::Scalar color;
@@ -139,17 +142,31 @@ int AddTexturedMaterial(Scene* scene, Texture texture) {
   return static_cast<int>(scene->materials.size()) - 1;
 }
 
-// Axis-aligned box on the ground, each face its own grid quad.
-Mesh MakeBox(const Eigen::Vector3d& min, const Eigen::Vector3d& max, int cells) {
+// A textured grid quad as its own mesh and material, with its own texture of
+// about texels_per_metre along both axes (at least 16 texels a side): no
+// other surface shows this content.
+void AddUniqueQuad(Scene* scene, SceneRng& rng, const Eigen::Vector3d& origin, const Eigen::Vector3d& axis_u,
+                   const Eigen::Vector3d& axis_v, int nu, int nv, double texels_per_metre, const std::string& name) {
   Mesh mesh;
+  AddGridQuad(&mesh, origin, axis_u, axis_v, nu, nv);
+  const int width = std::clamp(static_cast<int>(std::lround(axis_u.norm() * texels_per_metre)), 16, 4096);
+  const int height = std::clamp(static_cast<int>(std::lround(axis_v.norm() * texels_per_metre)), 16, 4096);
+  mesh.material = AddTexturedMaterial(scene, MakeRichTexture(rng, width, height, name));
+  scene->meshes.push_back(std::move(mesh));
+}
+
+// Axis-aligned box standing on the ground: its four sides and its top, each
+// its own grid quad with its own texture (AddUniqueQuad), so that no two faces
+// of a box, nor of two boxes, look alike.
+void AddBox(Scene* scene, SceneRng& rng, const Eigen::Vector3d& min, const Eigen::Vector3d& max, int cells,
+            double texels_per_metre, const std::string& name) {
   const Eigen::Vector3d d = max - min;
   const Eigen::Vector3d ex(d.x(), 0, 0), ey(0, d.y(), 0), ez(0, 0, d.z());
-  AddGridQuad(&mesh, min, ex, ey, cells, cells);
-  AddGridQuad(&mesh, min + ez, ex, ey, cells, cells);
-  AddGridQuad(&mesh, min, ez, ey, cells, cells);
-  AddGridQuad(&mesh, min + ex, ez, ey, cells, cells);
-  AddGridQuad(&mesh, min + ey, ex, ez, cells, cells);
-  return mesh;
+  AddUniqueQuad(scene, rng, min, ex, ey, cells, cells, texels_per_metre, name + "_front");
+  AddUniqueQuad(scene, rng, min + ez, ex, ey, cells, cells, texels_per_metre, name + "_back");
+  AddUniqueQuad(scene, rng, min, ez, ey, cells, cells, texels_per_metre, name + "_left");
+  AddUniqueQuad(scene, rng, min + ex, ez, ey, cells, cells, texels_per_metre, name + "_right");
+  AddUniqueQuad(scene, rng, min + ey, ex, ez, cells, cells, texels_per_metre, name + "_top");
 }
 
 // UV sphere with nlat x nlon cells.
@@ -185,23 +202,16 @@ void AddPlaneQuad(Mesh* mesh, double x0, double y0, double x1, double y1, const 
   mesh->indices.insert(mesh->indices.end(), {base, base + 1, base + 2, base, base + 2, base + 3});
 }
 
-}  // namespace
-
-Scene MakeCourtyardScene(uint64_t seed, const CourtyardOptions& options) {
-  SceneRng rng(seed);
-  Scene scene;
-  scene.name = "builtin:courtyard";
-  scene.background = Eigen::Vector3f(0.55f, 0.7f, 0.9f);
+// The courtyard's ground (y = 0) and four walls facing inward, each its own texture.
+void AddGroundAndWalls(Scene* scene, SceneRng& rng, const CourtyardOptions& options) {
   const double size = options.size, half = size / 2, h = options.wall_height;
   const int tex = options.texture_size;
-
-  // Ground (y = 0) and four walls facing inward.
   {
     Mesh ground;
     AddGridQuad(&ground, Eigen::Vector3d(-half, 0, -half), Eigen::Vector3d(size, 0, 0),
                 Eigen::Vector3d(0, 0, size), 100, 100);
-    ground.material = AddTexturedMaterial(&scene, MakeRichTexture(rng, tex, tex, "ground"));
-    scene.meshes.push_back(std::move(ground));
+    ground.material = AddTexturedMaterial(scene, MakeRichTexture(rng, tex, tex, "ground"));
+    scene->meshes.push_back(std::move(ground));
   }
   // Walls are seen from closer than the ground: 1.5 times its texel density.
   const int wall_tex_w = tex * 3 / 2;
@@ -210,18 +220,47 @@ Scene MakeCourtyardScene(uint64_t seed, const CourtyardOptions& options) {
   for (int w = 0; w < 4; ++w) {
     Mesh wall;
     AddGridQuad(&wall, corners[w], corners[(w + 1) % 4] - corners[w], Eigen::Vector3d(0, h, 0), 96, 24);
-    wall.material = AddTexturedMaterial(&scene, MakeRichTexture(rng, wall_tex_w, wall_tex_h, "wall" + std::to_string(w)));
-    scene.meshes.push_back(std::move(wall));
+    wall.material = AddTexturedMaterial(scene, MakeRichTexture(rng, wall_tex_w, wall_tex_h, "wall" + std::to_string(w)));
+    scene->meshes.push_back(std::move(wall));
   }
+}
+
+// Orbit ring at 0.3 size around (0, 1.2, 0), the walk along z = -0.15 size at
+// eye height, the random shell [0.2, 0.4] size.
+ViewHint CourtyardHint(const CourtyardOptions& options) {
+  const double size = options.size, half = size / 2;
+  ViewHint hint;
+  hint.center = Eigen::Vector3d(0, 1.2, 0);
+  hint.orbit_radius = 0.3 * size;
+  hint.walk_start = Eigen::Vector3d(-half + 1.5, 1.6, -0.15 * size);
+  hint.walk_end = Eigen::Vector3d(half - 7.0, 1.6, -0.15 * size);
+  hint.shell_min = 0.2 * size;
+  hint.shell_max = 0.4 * size;
+  hint.min_depth = kCourtyardMinDepth;
+  return hint;
+}
+
+}  // namespace
+
+Scene MakeCourtyardScene(uint64_t seed, const CourtyardOptions& options) {
+  SceneRng rng(seed);
+  Scene scene;
+  scene.name = "builtin:courtyard";
+  scene.background = Eigen::Vector3f(0.55f, 0.7f, 0.9f);
+  const double size = options.size, half = size / 2;
+  const int tex = options.texture_size;
+
+  AddGroundAndWalls(&scene, rng, options);
 
   // The orbit ring (radius 0.3 size) and the walk corridor (z = -0.15 size)
-  // stay free of objects.
+  // stay free of objects, and so does a band inside the ring where an object
+  // would fill the views looking inward (PlaceTrajectory checks the rest).
   const double orbit_radius = 0.3 * size;
   const double walk_z = -0.15 * size;
   const int object_tex = std::max(64, tex / 4);
   const auto free_spot = [&](double x, double z, double r) {
     const double d = std::hypot(x, z);
-    return std::abs(d - orbit_radius) > r + 1.2 && std::abs(z - walk_z) > r + 1.0 &&
+    return (d < orbit_radius - r - kCourtyardMinDepth - 0.5 || d > orbit_radius + r + 1.2) && std::abs(z - walk_z) > r + 1.0 &&
            std::abs(x) < half - r - 0.3 && std::abs(z) < half - r - 0.3;
   };
   const auto place = [&](double r, double* x, double* z) {
@@ -237,9 +276,8 @@ Scene MakeCourtyardScene(uint64_t seed, const CourtyardOptions& options) {
     const double sy = b < 4 ? rng.Uniform(3, 5) : rng.Uniform(0.5, 2.2);  // A few pillars.
     double x, z;
     if (!place(0.5 * std::hypot(sx, sz), &x, &z)) continue;
-    Mesh box = MakeBox(Eigen::Vector3d(x - sx / 2, 0, z - sz / 2), Eigen::Vector3d(x + sx / 2, sy, z + sz / 2), 8);
-    box.material = AddTexturedMaterial(&scene, MakeRichTexture(rng, object_tex, object_tex, "box" + std::to_string(b)));
-    scene.meshes.push_back(std::move(box));
+    AddBox(&scene, rng, Eigen::Vector3d(x - sx / 2, 0, z - sz / 2), Eigen::Vector3d(x + sx / 2, sy, z + sz / 2), 8,
+           object_tex / 2.5, "box" + std::to_string(b));
   }
   // Spheres take the rest of the triangle budget.
   const int num_spheres = 8;
@@ -255,14 +293,54 @@ Scene MakeCourtyardScene(uint64_t seed, const CourtyardOptions& options) {
     scene.meshes.push_back(std::move(sphere));
   }
 
-  ViewHint hint;
-  hint.center = Eigen::Vector3d(0, 1.2, 0);
-  hint.orbit_radius = orbit_radius;
-  hint.walk_start = Eigen::Vector3d(-half + 1.5, 1.6, walk_z);
-  hint.walk_end = Eigen::Vector3d(half - 7.0, 1.6, walk_z);
-  hint.shell_min = 0.2 * size;
-  hint.shell_max = 0.4 * size;
-  scene.view_hint = hint;
+  scene.view_hint = CourtyardHint(options);
+  return scene;
+}
+
+Scene MakeFacadeScene(uint64_t seed, const CourtyardOptions& options) {
+  SceneRng rng(seed ^ 0x666163616465ull);
+  Scene scene;
+  scene.name = "builtin:facade";
+  scene.background = Eigen::Vector3f(0.55f, 0.7f, 0.9f);
+  AddGroundAndWalls(&scene, rng, options);
+  // One window texture: rich panes behind a frame and a cross of bars.
+  const int tex_w = std::max(32, options.texture_size / 8), tex_h = tex_w * 7 / 6;
+  Texture window = MakeRichTexture(rng, tex_w, tex_h, "window");
+  const uint8_t frame[3] = {245, 245, 240};
+  const int bar = std::max(2, tex_w / 12);
+  for (int y = 0; y < tex_h; ++y) {
+    for (int x = 0; x < tex_w; ++x) {
+      const bool on_frame = x < bar || y < bar || x >= tex_w - bar || y >= tex_h - bar ||
+                            std::abs(2 * x - tex_w) < bar || std::abs(2 * y - tex_h) < bar;
+      if (!on_frame) continue;
+      uint8_t* p = &window.rgba[(static_cast<size_t>(y) * tex_w + x) * 4];
+      std::copy(frame, frame + 3, p);
+    }
+  }
+  const int window_material = AddTexturedMaterial(&scene, std::move(window));
+  const double half = options.size / 2, width = 1.2, height = 1.4, spacing = 2.0;
+  const Eigen::Vector3d corners[4] = {{-half, 0, -half}, {half, 0, -half}, {half, 0, half}, {-half, 0, half}};
+  Mesh windows;
+  windows.material = window_material;
+  int count = 0;
+  for (int w = 0; w < 4; ++w) {
+    const Eigen::Vector3d along = (corners[(w + 1) % 4] - corners[w]).normalized();
+    const Eigen::Vector3d inward = Eigen::Vector3d::UnitY().cross(along);  // Toward the centre.
+    // Columns centred on the wall, at least 1.5 m from its ends.
+    const int columns = static_cast<int>((options.size - 3 - width) / spacing) + 1;
+    const double first = 0.5 * (options.size - (columns - 1) * spacing - width);
+    for (int column = 0; column < columns; ++column) {
+      const double s = first + column * spacing;
+      for (double bottom = 1.2; bottom + height <= options.wall_height - 0.4; bottom += 2.4) {
+        const Eigen::Vector3d origin = corners[w] + s * along + Eigen::Vector3d(0, bottom, 0) + 0.02 * inward;
+        AddGridQuad(&windows, origin, width * along, Eigen::Vector3d(0, height, 0), 1, 1);
+        ++count;
+      }
+    }
+  }
+  scene.meshes.push_back(std::move(windows));
+  scene.repetition = std::to_string(count) + " identical windows (one texture)";
+  scene.view_hint = CourtyardHint(options);
   return scene;
 }
 
@@ -306,6 +384,7 @@ Scene MakeChessboardScene(int cols, int rows, double square) {
   hint.walk_end = hint.center + Eigen::Vector3d(0, 0, -1.2 * extent);
   hint.shell_min = 1.0 * extent;
   hint.shell_max = 2.0 * extent;
+  hint.min_depth = 2 * square;
   scene.view_hint = hint;
   return scene;
 }
@@ -392,6 +471,7 @@ Scene MakeCharucoScene(int squares_x, int squares_y, double square, double marke
   hint.walk_end = hint.center + Eigen::Vector3d(0, 0, -1.2 * extent);
   hint.shell_min = 1.0 * extent;
   hint.shell_max = 2.0 * extent;
+  hint.min_depth = 2 * square;
   scene.view_hint = hint;
   return scene;
 }
@@ -419,6 +499,7 @@ Scene MakeCharucoCubeScene(int squares_x, int squares_y, double square, double m
   hint.walk_end = hint.center + Eigen::Vector3d::Constant(1.5 * extent / std::sqrt(3.0));
   hint.shell_min = 1.5 * extent;
   hint.shell_max = 2.5 * extent;
+  hint.min_depth = 2 * square;
   scene.view_hint = hint;
   return scene;
 }

@@ -25,6 +25,15 @@ struct CourtyardOptions {
 // colours), so that SIFT finds thousands of distinctive features in a view.
 Scene MakeCourtyardScene(uint64_t seed, const CourtyardOptions& options = {});
 
+// "facade": a test of repetition on purpose, for matchers and mappers: the
+// courtyard's ground and four walls (each its own texture, as there) without
+// objects, and on every wall two rows of identical windows, 1.2 x 1.4 m every
+// 2 m (80 with the default size), all showing one window texture (frame, bars and rich panes) 2 cm in
+// front of the wall. Views of different windows match by appearance, so a
+// correct pipeline must reject those matches by geometry. The same view hint
+// as the courtyard; scene.repetition says what repeats.
+Scene MakeFacadeScene(uint64_t seed, const CourtyardOptions& options = {});
+
 // "chessboard": a planar target with `cols` x `rows` inner corners, squares
 // of side `square` metres, and a white margin one square wide. The target
 // frame is the world frame (target_from_world = identity): the board lies in

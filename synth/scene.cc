@@ -73,6 +73,7 @@ ViewHint Scene::DefaultViewHint() const {
   hint.walk_end = hint.center + 1.8 * r * d;
   hint.shell_min = 2 * r;
   hint.shell_max = 3.5 * r;
+  hint.min_depth = 0.3 * r;
   return hint;
 }
 

@@ -86,6 +86,9 @@ struct ViewHint {
   Eigen::Vector3d walk_start = Eigen::Vector3d::Zero();
   Eigen::Vector3d walk_end = Eigen::Vector3d::Zero();
   double shell_min = 1, shell_max = 2;
+  // Views keep most of their image farther than this from the camera (z in
+  // metres; see PlacementOptions in trajectory.h).
+  double min_depth = 0.1;
 };
 
 struct Scene {
@@ -97,12 +100,15 @@ struct Scene {
   Eigen::Vector3d up_in_world = Eigen::Vector3d::UnitY();  // glTF is y-up; so are the builtins.
   std::optional<ChessboardTarget> chessboard;
   std::optional<ViewHint> view_hint;
+  // What the scene shows more than once on purpose (builtin:facade), empty
+  // when no two surfaces share texture content.
+  std::string repetition;
 
   // view_hint if set, else DefaultViewHint().
   ViewHint Hint() const;
   // From the bounds' centre c and radius r (half the diagonal): orbit at 2.5 r,
   // walk from c + 4 r d to c + 1.8 r d (d the horizontal direction of +z
-  // rotated toward up by 15 degrees), shell [2 r, 3.5 r].
+  // rotated toward up by 15 degrees), shell [2 r, 3.5 r], min_depth 0.3 r.
   ViewHint DefaultViewHint() const;
 
   size_t NumTriangles() const;

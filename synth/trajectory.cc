@@ -1,6 +1,7 @@
 #include "synth/trajectory.h"
 
 #include <algorithm>
+#include <functional>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -40,24 +41,22 @@ Rigid3d LookAt(const Eigen::Vector3d& center_in_world, const Eigen::Vector3d& ta
   return Rigid3d(Eigen::Quaterniond(cam_from_world).normalized(), -(cam_from_world * center_in_world));
 }
 
-std::vector<Rigid3d> OrbitTrajectory(const Scene& scene, int n, double elevation_deg, double radius) {
+namespace {
+
+// Orbit view at azimuth az (radians) and elevation el (radians).
+Rigid3d OrbitPose(const Scene& scene, double radius, double az, double el) {
   const ViewHint hint = scene.Hint();
-  if (radius <= 0) radius = hint.orbit_radius;
   Eigen::Vector3d e1, e2;
   PlaneAxes(scene.up_in_world, &e1, &e2);
   const Eigen::Vector3d up = scene.up_in_world.normalized();
-  const double el = elevation_deg * M_PI / 180;
-  std::vector<Rigid3d> poses;
-  for (int k = 0; k < n; ++k) {
-    const double a = 2 * M_PI * k / n;
-    const Eigen::Vector3d center =
-        hint.center + radius * (std::cos(el) * (std::cos(a) * e1 + std::sin(a) * e2) + std::sin(el) * up);
-    poses.push_back(LookAt(center, hint.center, up));
-  }
-  return poses;
+  const Eigen::Vector3d center =
+      hint.center + radius * (std::cos(el) * (std::cos(az) * e1 + std::sin(az) * e2) + std::sin(el) * up);
+  return LookAt(center, hint.center, up);
 }
 
-std::vector<Rigid3d> ForwardTrajectory(const Scene& scene, int n) {
+// Walk view at t in [0, 1], moved by side_offset (metres, along the walk's
+// side) and up_offset (metres, along up).
+Rigid3d ForwardPose(const Scene& scene, double t, double side_offset, double up_offset) {
   const ViewHint hint = scene.Hint();
   const Eigen::Vector3d up = scene.up_in_world.normalized();
   const Eigen::Vector3d path = hint.walk_end - hint.walk_start;
@@ -66,37 +65,234 @@ std::vector<Rigid3d> ForwardTrajectory(const Scene& scene, int n) {
   Eigen::Vector3d side = dir.cross(up);
   if (side.norm() < 1e-6) side = Eigen::Vector3d::UnitX();
   side.normalize();
+  const Eigen::Vector3d center = hint.walk_start + t * path +
+                                 (0.02 * length * std::sin(2 * M_PI * t) + side_offset) * side + up_offset * up;
+  const double yaw = 6 * M_PI / 180 * std::sin(3 * M_PI * t);
+  const Eigen::Vector3d look = std::cos(yaw) * dir + std::sin(yaw) * side;
+  return LookAt(center, center + look, up);
+}
+
+Rigid3d RandomPose(const Scene& scene, SceneRng& rng) {
+  const ViewHint hint = scene.Hint();
+  Eigen::Vector3d e1, e2;
+  PlaneAxes(scene.up_in_world, &e1, &e2);
+  const Eigen::Vector3d up = scene.up_in_world.normalized();
+  // Uniform in volume: r^3 uniform.
+  const double r3 = rng.Uniform(std::pow(hint.shell_min, 3), std::pow(hint.shell_max, 3));
+  const double r = std::cbrt(r3);
+  const double az = rng.Uniform(0, 2 * M_PI);
+  const double el = std::asin(rng.Uniform(std::sin(5 * M_PI / 180), std::sin(60 * M_PI / 180)));
+  const Eigen::Vector3d center =
+      hint.center + r * (std::cos(el) * (std::cos(az) * e1 + std::sin(az) * e2) + std::sin(el) * up);
+  const Eigen::Vector3d jitter(rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1));
+  const Eigen::Vector3d target = hint.center + 0.1 * hint.shell_min * jitter / std::sqrt(3.0);
+  return RollAboutOpticalAxis(LookAt(center, target, up), rng.Uniform(-1, 1) * 10 * M_PI / 180);
+}
+
+constexpr uint64_t kRandomSeedSalt = 0x72616e646f6dull;
+
+}  // namespace
+
+std::vector<Rigid3d> OrbitTrajectory(const Scene& scene, int n, double elevation_deg, double radius) {
+  if (radius <= 0) radius = scene.Hint().orbit_radius;
   std::vector<Rigid3d> poses;
-  for (int k = 0; k < n; ++k) {
-    const double t = n == 1 ? 0.0 : static_cast<double>(k) / (n - 1);
-    const Eigen::Vector3d center = hint.walk_start + t * path + 0.02 * length * std::sin(2 * M_PI * t) * side;
-    const double yaw = 6 * M_PI / 180 * std::sin(3 * M_PI * t);
-    const Eigen::Vector3d look = std::cos(yaw) * dir + std::sin(yaw) * side;
-    poses.push_back(LookAt(center, center + look, up));
-  }
+  for (int k = 0; k < n; ++k) poses.push_back(OrbitPose(scene, radius, 2 * M_PI * k / n, elevation_deg * M_PI / 180));
+  return poses;
+}
+
+std::vector<Rigid3d> ForwardTrajectory(const Scene& scene, int n) {
+  std::vector<Rigid3d> poses;
+  for (int k = 0; k < n; ++k) poses.push_back(ForwardPose(scene, n == 1 ? 0.0 : static_cast<double>(k) / (n - 1), 0, 0));
   return poses;
 }
 
 std::vector<Rigid3d> RandomTrajectory(const Scene& scene, int n, uint64_t seed) {
-  const ViewHint hint = scene.Hint();
-  SceneRng rng(seed ^ 0x72616e646f6dull);
-  Eigen::Vector3d e1, e2;
-  PlaneAxes(scene.up_in_world, &e1, &e2);
-  const Eigen::Vector3d up = scene.up_in_world.normalized();
+  SceneRng rng(seed ^ kRandomSeedSalt);
   std::vector<Rigid3d> poses;
-  for (int k = 0; k < n; ++k) {
-    // Uniform in volume: r^3 uniform.
-    const double r3 = rng.Uniform(std::pow(hint.shell_min, 3), std::pow(hint.shell_max, 3));
-    const double r = std::cbrt(r3);
-    const double az = rng.Uniform(0, 2 * M_PI);
-    const double el = std::asin(rng.Uniform(std::sin(5 * M_PI / 180), std::sin(60 * M_PI / 180)));
-    const Eigen::Vector3d center =
-        hint.center + r * (std::cos(el) * (std::cos(az) * e1 + std::sin(az) * e2) + std::sin(el) * up);
-    const Eigen::Vector3d jitter(rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1));
-    const Eigen::Vector3d target = hint.center + 0.1 * hint.shell_min * jitter / std::sqrt(3.0);
-    poses.push_back(RollAboutOpticalAxis(LookAt(center, target, up), rng.Uniform(-1, 1) * 10 * M_PI / 180));
+  for (int k = 0; k < n; ++k) poses.push_back(RandomPose(scene, rng));
+  return poses;
+}
+
+ViewChecker::ViewChecker(const Scene& scene, const Camera& camera, const PlacementOptions& options)
+    : caster_(scene), camera_(camera), options_(options) {
+  if (options_.min_depth < 0) options_.min_depth = scene.Hint().min_depth;
+  for (int j = 0; j < options_.grid_rows; ++j) {
+    for (int i = 0; i < options_.grid_cols; ++i) {
+      const Eigen::Vector2d xy((i + 0.5) * camera.width / options_.grid_cols, (j + 0.5) * camera.height / options_.grid_rows);
+      const Eigen::Vector3d ray = camera.CamFromImg(xy);
+      // Rays the renderer does not draw (behind, or folded back) count as misses.
+      if (ray.allFinite() && ray.z() > 0) rays_in_cam_.push_back(ray / ray.z());
+    }
+  }
+}
+
+ViewFootprint ViewChecker::Footprint(const Rigid3d& cam_from_world) const {
+  ViewFootprint footprint;
+  const Eigen::Matrix3d world_from_cam = cam_from_world.rotation.toRotationMatrix().transpose();
+  const Eigen::Vector3d center_in_world = cam_from_world.OriginOfBInA();
+  int hits = 0, near = 0;
+  for (const Eigen::Vector3d& ray_in_cam : rays_in_cam_) {
+    const Eigen::Vector3d direction = world_from_cam * ray_in_cam;
+    double z = 0;  // The ray's z is 1 in the camera, so its parameter is the depth.
+    if (!caster_.Intersect(center_in_world, direction, &z)) continue;
+    ++hits;
+    if (z < options_.min_depth) ++near;
+    footprint.points_in_world.push_back(center_in_world + z * direction);
+  }
+  const double total = std::max(1, options_.grid_cols * options_.grid_rows);
+  footprint.hit_fraction = hits / total;
+  footprint.near_fraction = near / total;
+  return footprint;
+}
+
+double ViewChecker::SeenFraction(const ViewFootprint& footprint, const Rigid3d& cam_from_world) const {
+  if (footprint.points_in_world.empty()) return 0;
+  const Eigen::Matrix3d world_from_cam = cam_from_world.rotation.toRotationMatrix().transpose();
+  const Eigen::Vector3d center_in_world = cam_from_world.OriginOfBInA();
+  const double w = static_cast<double>(camera_.width), h = static_cast<double>(camera_.height);
+  int seen = 0;
+  for (const Eigen::Vector3d& point_in_world : footprint.points_in_world) {
+    const Eigen::Vector3d point_in_cam = cam_from_world * point_in_world;
+    if (!(point_in_cam.z() > 0)) continue;
+    const std::optional<Eigen::Vector2d> xy = camera_.ImgFromCam(point_in_cam);
+    if (!xy || xy->x() < 0 || xy->y() < 0 || xy->x() > w || xy->y() > h) continue;
+    double z = 0;
+    const Eigen::Vector3d direction = world_from_cam * (point_in_cam / point_in_cam.z());
+    if (caster_.Intersect(center_in_world, direction, &z) && z >= point_in_cam.z() * (1 - 2e-3)) ++seen;
+  }
+  return static_cast<double>(seen) / footprint.points_in_world.size();
+}
+
+namespace {
+
+std::string Percent(double fraction) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof(buffer), "%.0f%%", 100 * fraction);
+  return buffer;
+}
+
+std::string Metres(double value) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof(buffer), "%.3g m", value);
+  return buffer;
+}
+
+}  // namespace
+
+std::optional<std::vector<Rigid3d>> PlaceTrajectory(const Scene& scene, const Camera& camera,
+                                                    const TrajectoryRequest& request, std::string* error) {
+  const ViewChecker checker(scene, camera, request.placement);
+  const PlacementOptions& options = checker.options();
+  const ViewHint hint = scene.Hint();
+  const int n = request.views;
+  std::vector<Rigid3d> poses;
+  std::vector<ViewFootprint> footprints;
+  const std::string what = "--trajectory " + request.type + ": ";
+  const std::string clear_rule = "more than " + Percent(options.max_near_fraction) + " of the image nearer than " +
+                                 Metres(options.min_depth);
+  // Tries the candidates of view k in order; the first that is clear and
+  // overlaps the views it must overlap is kept.
+  const auto place = [&](int k, int num_candidates, const std::function<Rigid3d(int)>& candidate,
+                         const std::function<bool(const ViewFootprint&, const Rigid3d&, double*)>& overlaps,
+                         const std::string& hint_text) {
+    double best_near = 1, best_overlap = 0;
+    bool any_clear = false, any_hit = false;
+    for (int c = 0; c < num_candidates; ++c) {
+      const Rigid3d pose = candidate(c);
+      ViewFootprint footprint = checker.Footprint(pose);
+      if (!checker.Clear(footprint)) {
+        if (footprint.hit_fraction > 0) {
+          any_hit = true;
+          best_near = std::min(best_near, footprint.near_fraction);
+        }
+        continue;
+      }
+      any_clear = true;
+      double overlap = 1;
+      if (!overlaps(footprint, pose, &overlap)) {
+        best_overlap = std::max(best_overlap, overlap);
+        continue;
+      }
+      poses.push_back(pose);
+      footprints.push_back(std::move(footprint));
+      return true;
+    }
+    const std::string view = "view " + std::to_string(k + 1) + " of " + std::to_string(n);
+    if (!any_clear) {
+      *error = what + view + " cannot be placed: every placement tried " +
+               (any_hit ? "has " + clear_rule + " (best " + Percent(best_near) + ")" : "sees nothing of the scene or has " + clear_rule);
+    } else {
+      *error = what + view + " cannot be placed: the clear placements overlap the " +
+               (request.type == "random" ? "earlier views" : "previous view") + " by at most " + Percent(best_overlap) +
+               " (< --min-overlap " + Percent(options.min_overlap) + ")";
+    }
+    *error += "; " + hint_text;
+    return false;
+  };
+  const auto overlaps_previous = [&](const ViewFootprint& footprint, const Rigid3d& pose, double* overlap) {
+    if (poses.empty() || options.min_overlap <= 0) return true;
+    *overlap = checker.Overlap(footprints.back(), poses.back(), footprint, pose);
+    return *overlap >= options.min_overlap;
+  };
+  if (request.type == "orbit") {
+    const double radius = request.radius > 0 ? request.radius : hint.orbit_radius;
+    const double spacing = 2 * M_PI / n;
+    const double max_shift = std::min(0.4 * spacing, 12 * M_PI / 180);
+    const double elevation = request.elevation_deg * M_PI / 180;
+    constexpr int kElevations = 5, kShifts = 5;
+    const double shifts[kShifts] = {0, 0.5, -0.5, 1, -1};
+    for (int k = 0; k < n; ++k) {
+      const auto candidate = [&](int c) {
+        const double el = std::min(elevation + (c / kShifts) * 5 * M_PI / 180, 85 * M_PI / 180);
+        return OrbitPose(scene, radius, spacing * k + shifts[c % kShifts] * max_shift, el);
+      };
+      if (!place(k, kElevations * kShifts, candidate, overlaps_previous,
+                 "try another --radius or --elevation, more --views, or a smaller --min-depth")) {
+        return std::nullopt;
+      }
+    }
+  } else if (request.type == "forward") {
+    const double length = (hint.walk_end - hint.walk_start).norm();
+    const double sides[5] = {0, 0.03, -0.03, 0.06, -0.06};
+    for (int k = 0; k < n; ++k) {
+      const double t = n == 1 ? 0.0 : static_cast<double>(k) / (n - 1);
+      const auto candidate = [&](int c) { return ForwardPose(scene, t, sides[c % 5] * length, (c / 5) * 0.05 * length); };
+      if (!place(k, 10, candidate, overlaps_previous, "use more --views or a smaller --min-depth")) return std::nullopt;
+    }
+  } else if (request.type == "random") {
+    SceneRng rng(request.seed ^ kRandomSeedSalt);
+    const auto overlaps_some = [&](const ViewFootprint& footprint, const Rigid3d& pose, double* overlap) {
+      if (poses.empty() || options.min_overlap <= 0) return true;
+      *overlap = 0;
+      for (size_t j = 0; j < poses.size(); ++j) {
+        *overlap = std::max(*overlap, checker.Overlap(footprints[j], poses[j], footprint, pose));
+        if (*overlap >= options.min_overlap) return true;
+      }
+      return false;
+    };
+    for (int k = 0; k < n; ++k) {
+      if (!place(k, 200, [&](int) { return RandomPose(scene, rng); }, overlaps_some, "try a smaller --min-depth")) {
+        return std::nullopt;
+      }
+    }
+  } else {
+    throw std::invalid_argument("PlaceTrajectory: unknown trajectory type '" + request.type + "'");
   }
   return poses;
+}
+
+bool CheckViewsClear(const ViewChecker& checker, const std::vector<Rigid3d>& cams_from_world, std::string* error) {
+  for (size_t k = 0; k < cams_from_world.size(); ++k) {
+    const ViewFootprint footprint = checker.Footprint(cams_from_world[k]);
+    if (checker.Clear(footprint)) continue;
+    *error = "view " + std::to_string(k + 1) + " of " + std::to_string(cams_from_world.size()) + " has " +
+             (footprint.hit_fraction > 0 ? Percent(footprint.near_fraction) + " of the image nearer than " +
+                                                Metres(checker.options().min_depth)
+                                          : std::string("nothing of the scene in sight")) +
+             " (at most " + Percent(checker.options().max_near_fraction) + " allowed)";
+    return false;
+  }
+  return true;
 }
 
 std::optional<std::vector<Rigid3d>> ChessboardTrajectory(const Scene& scene, const Camera& camera,

@@ -7,6 +7,7 @@
 
 #include "lib/camera/camera.h"
 #include "lib/geometry/rigid3d.h"
+#include "synth/ray_caster.h"
 #include "synth/scene.h"
 
 namespace mvg::synth {
@@ -61,5 +62,74 @@ std::optional<std::vector<Rigid3d>> ChessboardTrajectory(const Scene& scene, con
 // `error`) when no such view is found.
 std::optional<std::vector<Rigid3d>> CoveringBoardTrajectory(const Scene& scene, const Camera& camera, int n,
                                                             uint64_t seed, int min_corners, std::string* error);
+
+// What makes a view of a trajectory usable, checked by casting the rays of a
+// grid_cols x grid_rows grid of pixel centres into the scene (RayCaster):
+// - clear: at most max_near_fraction of the grid's rays meet a surface nearer
+//   than min_depth (camera-frame z, metres), and at least one meets one;
+// - overlapping: the overlap of two views is min(a's hits seen by b, b's hits
+//   seen by a), "seen" = in front, inside the image and not occluded (the ray
+//   from b's centre first meets the scene within 0.2% of the point's z).
+struct PlacementOptions {
+  double min_depth = -1;           // < 0: the scene hint's min_depth.
+  double max_near_fraction = 0.1;
+  double min_overlap = 0.3;        // Neighbouring views; 0: not checked.
+  int grid_cols = 32;
+  int grid_rows = 24;
+};
+
+// The rays of one view that meet the scene, and how near they are.
+struct ViewFootprint {
+  double near_fraction = 0;  // Grid rays meeting a surface nearer than min_depth / all grid rays.
+  double hit_fraction = 0;   // Grid rays meeting a surface / all grid rays.
+  std::vector<Eigen::Vector3d> points_in_world;  // Where the hitting rays meet the scene.
+};
+
+class ViewChecker {
+ public:
+  ViewChecker(const Scene& scene, const Camera& camera, const PlacementOptions& options);
+  ViewFootprint Footprint(const Rigid3d& cam_from_world) const;
+  bool Clear(const ViewFootprint& footprint) const {
+    return footprint.hit_fraction > 0 && footprint.near_fraction <= options_.max_near_fraction;
+  }
+  // Fraction of `footprint`'s points that the view cam_from_world sees (0 if none).
+  double SeenFraction(const ViewFootprint& footprint, const Rigid3d& cam_from_world) const;
+  double Overlap(const ViewFootprint& a, const Rigid3d& a_from_world, const ViewFootprint& b,
+                 const Rigid3d& b_from_world) const {
+    return std::min(SeenFraction(a, b_from_world), SeenFraction(b, a_from_world));
+  }
+  const PlacementOptions& options() const { return options_; }  // min_depth resolved.
+  const Camera& camera() const { return camera_; }
+
+ private:
+  RayCaster caster_;
+  Camera camera_;
+  PlacementOptions options_;
+  std::vector<Eigen::Vector3d> rays_in_cam_;  // z = 1.
+};
+
+struct TrajectoryRequest {
+  std::string type = "orbit";  // orbit, forward or random.
+  int views = 20;
+  double elevation_deg = 20;   // Orbit.
+  double radius = 0;           // Orbit; <= 0: the scene's.
+  uint64_t seed = 0;           // Random.
+  PlacementOptions placement;
+};
+
+// The trajectory of OrbitTrajectory, ForwardTrajectory or RandomTrajectory
+// with every view clear and each view overlapping its predecessor (orbit,
+// forward) or some earlier view (random) by placement.min_overlap. A view that
+// is not is moved: an orbit view up by 5-20 degrees of elevation and along the
+// circle by up to 0.4 of the spacing (at most 12 degrees), a walk view sideways
+// by up to 6% of the walk and up by 5%; random views are drawn again. nullopt
+// and `error` (which view, what failed, the best value found) when no
+// candidate works. Deterministic.
+std::optional<std::vector<Rigid3d>> PlaceTrajectory(const Scene& scene, const Camera& camera,
+                                                    const TrajectoryRequest& request, std::string* error);
+
+// For poses made elsewhere (board trajectories, --poses): false and `error`
+// naming the first view that is not clear.
+bool CheckViewsClear(const ViewChecker& checker, const std::vector<Rigid3d>& cams_from_world, std::string* error);
 
 }  // namespace mvg::synth

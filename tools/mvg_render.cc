@@ -32,6 +32,9 @@ constexpr const char* kDescription =
 constexpr const char* kFooter = R"(Scenes:
   builtin, builtin:courtyard  walled courtyard with boxes and spheres, ~100k triangles,
                               high-contrast procedural textures from --seed (default)
+  builtin:facade              repetition on purpose: the courtyard's ground and walls, no objects,
+                              80 identical windows (one texture) on the walls; for matcher and
+                              mapper robustness
   builtin:chessboard          planar chessboard (--board), random views that keep it in view
   builtin:charuco             OpenCV 4.6 ChArUco board (--board), random views that keep it in view;
                               corners.txt carries the ChArUco corner ids
@@ -77,6 +80,8 @@ struct Args {
   int triangles = 100000;
   int texture_size = 2048;
   double max_half_fov_deg = 80;
+  double min_depth = -1;  // < 0: the scene's.
+  double min_overlap = synth::PlacementOptions().min_overlap;
 };
 
 void ParseSize(const std::string& text, int* width, int* height) {
@@ -131,6 +136,10 @@ synth::Scene LoadScene(const Args& args) {
     options.target_triangles = args.triangles;
     options.texture_size = args.texture_size;
     scene = synth::MakeCourtyardScene(args.seed, options);
+  } else if (args.scene == "builtin:facade") {
+    synth::CourtyardOptions options;
+    options.texture_size = args.texture_size;
+    scene = synth::MakeFacadeScene(args.seed, options);
   } else if (args.scene == "builtin:chessboard") {
     static const std::regex pattern(R"((\d+)x(\d+):([0-9.eE+-]+))");
     std::smatch m;
@@ -160,7 +169,7 @@ synth::Scene LoadScene(const Args& args) {
                                         spec.dictionary_name);
   } else if (args.scene.rfind("builtin:", 0) == 0) {
     throw ToolError("unknown builtin scene '" + args.scene + "'",
-                    "use builtin, builtin:courtyard, builtin:chessboard, builtin:charuco or builtin:charuco-cube");
+                    "use builtin, builtin:courtyard, builtin:facade, builtin:chessboard, builtin:charuco or builtin:charuco-cube");
   } else {
     RequireFile(args.scene, "scene file");
     std::string error;
@@ -215,10 +224,22 @@ int Run(const Args& args) {
     const Camera camera = ParseCamera(args.camera, width, height);
     cameras[camera.camera_id] = camera;
     std::vector<Rigid3d> poses;
-    if (trajectory == "orbit") {
-      poses = synth::OrbitTrajectory(scene, args.views, args.elevation_deg, args.radius);
-    } else if (trajectory == "forward") {
-      poses = synth::ForwardTrajectory(scene, args.views);
+    synth::PlacementOptions placement;
+    placement.min_depth = args.min_depth;
+    placement.min_overlap = args.min_overlap;
+    const bool board_views = trajectory == "cover" || (trajectory == "random" && scene.chessboard);
+    if (!board_views) {
+      synth::TrajectoryRequest request;
+      request.type = trajectory;
+      request.views = args.views;
+      request.elevation_deg = args.elevation_deg;
+      request.radius = args.radius;
+      request.seed = args.seed;
+      request.placement = placement;
+      std::string error;
+      const auto placed = synth::PlaceTrajectory(scene, camera, request, &error);
+      if (!placed) throw ToolError(error);
+      poses = *placed;
     } else if (trajectory == "cover") {
       if (!scene.chessboard) throw ToolError("--trajectory cover needs a board scene (builtin:charuco)");
       if (scene.chessboard->NumFaces() > 1) throw ToolError("--trajectory cover needs a single board (builtin:charuco), not " + scene.name);
@@ -228,13 +249,18 @@ int Run(const Args& args) {
                                                               &error);
       if (!board_poses) throw ToolError(error, "use a larger board");
       poses = *board_poses;
-    } else if (scene.chessboard) {
+    } else {
       std::string error;
       const auto board_poses = synth::ChessboardTrajectory(scene, camera, args.views, args.seed, &error);
       if (!board_poses) throw ToolError(error, "use a smaller board, a shorter focal length or less distortion");
       poses = *board_poses;
-    } else {
-      poses = synth::RandomTrajectory(scene, args.views, args.seed);
+    }
+    if (board_views) {
+      // Board views are placed by their corners; they must be clear all the same.
+      std::string error;
+      if (!synth::CheckViewsClear(synth::ViewChecker(scene, camera, placement), poses, &error)) {
+        throw ToolError("--trajectory " + trajectory + ": " + error, "use a smaller --min-depth");
+      }
     }
     for (size_t k = 0; k < poses.size(); ++k) {
       synth::ViewSpec spec;
@@ -281,8 +307,11 @@ int Run(const Args& args) {
                        {"up_in_world", {scene.up_in_world.x(), scene.up_in_world.y(), scene.up_in_world.z()}}};
   if (args.scene == "builtin" || args.scene == "builtin:courtyard") {
     manifest["scene"]["triangle_budget"] = args.triangles;
+  }
+  if (args.scene == "builtin" || args.scene == "builtin:courtyard" || args.scene == "builtin:facade") {
     manifest["scene"]["texture_size"] = args.texture_size;
   }
+  if (!scene.repetition.empty()) manifest["scene"]["repetition"] = scene.repetition;
   if (scene.chessboard) {
     manifest["scene"]["board"] = {{"cols", scene.chessboard->cols}, {"rows", scene.chessboard->rows},
                                   {"square", scene.chessboard->square},
@@ -354,7 +383,7 @@ int Main(int argc, char** argv) {
   app.add_flag("-q,--quiet", quiet, "Print nothing but errors on stderr");
   app.add_flag("-v,--verbose", verbose, "Print more on stderr");
   app.add_option("--scene", args.scene,
-                 "builtin, builtin:courtyard, builtin:chessboard, builtin:charuco, builtin:charuco-cube, FILE.gltf or "
+                 "builtin, builtin:courtyard, builtin:facade, builtin:chessboard, builtin:charuco, builtin:charuco-cube, FILE.gltf or "
                  "FILE.glb (default: builtin)");
   app.add_option("--trajectory", args.trajectory,
                  "orbit (around the scene centre), forward (a walk through), random (look-at views in a shell; "
@@ -395,6 +424,14 @@ int Main(int argc, char** argv) {
   app.add_option("--max-half-fov", args.max_half_fov_deg,
                  "Widest ray rendered for distorted cameras, degrees off-axis per image axis (default: 80)")
       ->check(CLI::Range(10.0, 85.0));
+  app.add_option("--min-depth", args.min_depth,
+                 "Generated views keep at least 90% of the image farther than this (camera z, metres); views that "
+                 "do not are moved or drawn again, else an error (default: the scene's: courtyard and facade 2.5, "
+                 "boards 2 squares, files 0.3 x half the bounds' diagonal)");
+  app.add_option("--min-overlap", args.min_overlap,
+                 "Orbit and forward views overlap their predecessor, random views some earlier view, by at least "
+                 "this fraction of the image's surface (both ways; 0: not checked) (default: 0.3)")
+      ->check(CLI::Range(0.0, 1.0));
   app.add_option("--threads", args.threads, "Threads for rasterization and resampling (default: 2)")->check(CLI::Range(1, 256));
   return ParseAndRun(app, argc, argv, quiet, verbose, [&] { return Run(args); });
 }

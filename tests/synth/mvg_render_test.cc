@@ -71,7 +71,7 @@ TEST(MvgRender, ChessboardDataSetHasEveryOutput) {
 TEST(MvgRender, SameSeedGivesByteIdenticalOutputsAcrossThreadCounts) {
   const std::string dir = MakeTempDir();
   const std::string common = "--views 3 --size 320x240 --camera OPENCV:300,300,160,120,-0.15,0.02,0.001,0 "
-                             "--noise 2 --blur 0.5 --seed 9 --triangles 20000 --texture-size 512 -q";
+                             "--noise 2 --blur 0.5 --seed 9 --triangles 20000 --texture-size 512 --min-overlap 0 -q";
   const auto a = RunCommand("env -u LP_NUM_THREADS " + Render(common + " --threads 1 --out " + dir + "/a"));
   const auto b = RunCommand("env -u LP_NUM_THREADS " + Render(common + " --threads 2 --out " + dir + "/b"));
   ASSERT_EQ(a.exit_code, 0) << a.err;
@@ -90,9 +90,11 @@ TEST(MvgRender, SameSeedGivesByteIdenticalOutputsAcrossThreadCounts) {
 
 TEST(MvgRender, TrajectoriesAndPosesFromAModel) {
   const std::string dir = MakeTempDir();
+  // Two views of a trajectory overlap little (opposite orbit views, the two
+  // ends of the walk): --min-overlap 0 lets them through for this plumbing test.
   for (const std::string trajectory : {"orbit", "forward", "random"}) {
     const auto result = RunCommand(Render("--trajectory " + trajectory + " --views 2 --size 160x120 --triangles 10000 --texture-size 256 "
-                                          "--points-per-view 50 -q --out " + dir + "/" + trajectory));
+                                          "--points-per-view 50 --min-overlap 0 -q --out " + dir + "/" + trajectory));
     EXPECT_EQ(result.exit_code, 0) << trajectory << ": " << result.err;
   }
   // Re-render the poses of the orbit's gt model: same poses, same images.
@@ -105,6 +107,16 @@ TEST(MvgRender, TrajectoriesAndPosesFromAModel) {
   ASSERT_TRUE(ReadColmapModel(dir + "/orbit/gt", &a, &error)) << error;
   ASSERT_TRUE(ReadColmapModel(dir + "/replay/gt", &b, &error)) << error;
   EXPECT_EQ(a.images.at(2).cam_from_world.translation, b.images.at(2).cam_from_world.translation);
+}
+
+TEST(MvgRender, FacadeSaysWhatRepeats) {
+  const std::string out = MakeTempDir() + "/facade";
+  const auto result = RunCommand(Render("--scene builtin:facade --views 6 --size 160x120 --texture-size 256 "
+                                        "--points-per-view 50 -q --out " + out));
+  ASSERT_EQ(result.exit_code, 0) << result.err;
+  const nlohmann::json manifest = nlohmann::json::parse(ReadFile(out + "/manifest.json"));
+  EXPECT_EQ(manifest["scene"]["name"], "builtin:facade");
+  EXPECT_EQ(manifest["scene"]["repetition"], "80 identical windows (one texture)");
 }
 
 TEST(MvgRender, GltfSceneRenders) {
@@ -149,6 +161,9 @@ TEST(MvgRender, ErrorsNameTheCause) {
       {"--size 640", 1, "--size must be WxH"},
       {"--scene builtin:chessboard --board 9x6", 1, "--board must be COLSxROWS:SQUARE"},
       {"--trajectory spiral", 2, "spiral"},
+      {"--min-depth 50", 1, "view 1 of 2 cannot be placed: every placement tried has more than 10% of the image nearer than 50 m"},
+      {"--trajectory forward --views 2", 1, "view 2 of 2 cannot be placed: the clear placements overlap the previous view by at most"},
+      {"--min-overlap 1.5", 2, "min-overlap"},
       {"--no-such-flag", 2, "no-such-flag"},
   };
   for (const Case& c : cases) {
