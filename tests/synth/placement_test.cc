@@ -8,7 +8,7 @@
 #include <cstdio>
 
 #include "synth/dataset.h"
-#include "synth/depth_map.h"
+#include "lib/io/depth_map.h"
 #include "synth/procedural.h"
 #include "synth/ray_caster.h"
 #include "synth/trajectory.h"
