@@ -454,22 +454,25 @@ bool GlRenderer::Render(const PinholeView& view, const RenderSettings& settings,
   impl.rgba.resize(num_pixels * 4);
   glReadBuffer(GL_COLOR_ATTACHMENT0);
   glReadPixels(0, 0, view.width, view.height, GL_RGBA, GL_UNSIGNED_BYTE, impl.rgba.data());
-  for (size_t p = 0; p < num_pixels; ++p) {
-    out->rgb[p * 3] = impl.rgba[p * 4];
-    out->rgb[p * 3 + 1] = impl.rgba[p * 4 + 1];
-    out->rgb[p * 3 + 2] = impl.rgba[p * 4 + 2];
+  // GL rows are bottom-up, ours top-down: flip while dropping alpha.
+  for (int r = 0; r < view.height; ++r) {
+    const uint8_t* src = &impl.rgba[static_cast<size_t>(view.height - 1 - r) * view.width * 4];
+    uint8_t* dst = &out->rgb[static_cast<size_t>(r) * view.width * 3];
+    for (int c = 0; c < view.width; ++c) {
+      dst[3 * c] = src[4 * c];
+      dst[3 * c + 1] = src[4 * c + 1];
+      dst[3 * c + 2] = src[4 * c + 2];
+    }
   }
   if (settings.triangle_ids) {
     glReadBuffer(GL_COLOR_ATTACHMENT1);
     glReadPixels(0, 0, view.width, view.height, GL_RED_INTEGER, GL_UNSIGNED_INT, out->triangle.data());
   }
   if (!CheckGl("render", error)) return false;
-  // GL rows are bottom-up; ours are top-down.
-  const size_t rgb_row = static_cast<size_t>(view.width) * 3, id_row = view.width;
-  for (int r = 0; r < view.height / 2; ++r) {
-    const int s = view.height - 1 - r;
-    std::swap_ranges(&out->rgb[r * rgb_row], &out->rgb[r * rgb_row] + rgb_row, &out->rgb[s * rgb_row]);
-    if (settings.triangle_ids) {
+  if (settings.triangle_ids) {
+    const size_t id_row = view.width;
+    for (int r = 0; r < view.height / 2; ++r) {
+      const int s = view.height - 1 - r;
       std::swap_ranges(&out->triangle[r * id_row], &out->triangle[r * id_row] + id_row, &out->triangle[s * id_row]);
     }
   }

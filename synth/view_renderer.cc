@@ -40,22 +40,47 @@ bool CameraHasDistortion(const Camera& camera) {
 
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 
-// Bilinear lookup at the COLMAP position (x, y) of a top-down RGB buffer.
-inline void SampleBilinear(const RenderBuffers& buffers, float x, float y, float out[3]) {
-  const float ax = std::clamp(x - 0.5f, 0.f, static_cast<float>(buffers.width - 1));
-  const float ay = std::clamp(y - 0.5f, 0.f, static_cast<float>(buffers.height - 1));
-  const int x0 = std::min(static_cast<int>(ax), buffers.width - 1);
-  const int y0 = std::min(static_cast<int>(ay), buffers.height - 1);
-  const int x1 = std::min(x0 + 1, buffers.width - 1), y1 = std::min(y0 + 1, buffers.height - 1);
-  const float fx = ax - x0, fy = ay - y0;
-  const uint8_t* p00 = &buffers.rgb[(static_cast<size_t>(y0) * buffers.width + x0) * 3];
-  const uint8_t* p10 = &buffers.rgb[(static_cast<size_t>(y0) * buffers.width + x1) * 3];
-  const uint8_t* p01 = &buffers.rgb[(static_cast<size_t>(y1) * buffers.width + x0) * 3];
-  const uint8_t* p11 = &buffers.rgb[(static_cast<size_t>(y1) * buffers.width + x1) * 3];
-  for (int c = 0; c < 3; ++c) {
-    out[c] = (1 - fx) * (1 - fy) * p00[c] + fx * (1 - fy) * p10[c] + (1 - fx) * fy * p01[c] +
-             fx * fy * p11[c];
+constexpr uint32_t kNone = std::numeric_limits<uint32_t>::max();
+
+// Where ExactDepth looks for the virtual position (vx, vy) (COLMAP
+// convention, >= 0 inside the view): the containing pixel and the 2x2 pixels
+// whose centres surround it.
+template <typename Cell>
+Cell DepthCellAt(int w, int h, float vx, float vy) {
+  Cell cell;
+  if (std::isnan(vx)) {
+    cell.cell = kNone;
+    return cell;
   }
+  // vx, vy >= 0 here, so truncation is floor; the +1 shift keeps it so at -0.5.
+  const int col = std::min(static_cast<int>(vx), w - 1), row = std::min(static_cast<int>(vy), h - 1);
+  const int c0 = std::clamp(static_cast<int>(vx + 0.5f) - 1, 0, w - 1);
+  const int r0 = std::clamp(static_cast<int>(vy + 0.5f) - 1, 0, h - 1);
+  cell.cell = static_cast<uint32_t>(row * w + col);
+  cell.quad = static_cast<uint32_t>(r0 * w + c0);
+  cell.dx = c0 + 1 <= w - 1;
+  cell.dy = r0 + 1 <= h - 1;
+  return cell;
+}
+
+// The bilinear taps of SampleBilinear at (x, y).
+template <typename Tap>
+Tap TapAt(int w, int h, float x, float y) {
+  Tap tap;
+  if (std::isnan(x)) {
+    tap.index = kNone;
+    return tap;
+  }
+  const float ax = std::clamp(x - 0.5f, 0.f, static_cast<float>(w - 1));
+  const float ay = std::clamp(y - 0.5f, 0.f, static_cast<float>(h - 1));
+  const int x0 = std::min(static_cast<int>(ax), w - 1);
+  const int y0 = std::min(static_cast<int>(ay), h - 1);
+  tap.index = static_cast<uint32_t>(y0 * w + x0);
+  tap.fx = ax - x0;
+  tap.fy = ay - y0;
+  tap.dx = x0 + 1 <= w - 1;
+  tap.dy = y0 + 1 <= h - 1;
+  return tap;
 }
 
 // The camera-frame z at which the ray through an output pixel centre meets
@@ -64,22 +89,13 @@ inline void SampleBilinear(const RenderBuffers& buffers, float x, float y, float
 // pixel when its 2x2 neighbourhood is one triangle, else the first triangle
 // of the neighbourhood that the ray actually passes through. So the depth is
 // exact (a point on the mesh) for every camera model; 0 where nothing is hit.
-// planes_in_cam[k] = (n, d) with n . X_cam = d for triangle k (this frame).
-inline float ExactDepth(const RenderBuffers& buffers, const std::vector<WorldTriangle>& triangles,
-                        const std::vector<Eigen::Vector4d>& planes_in_cam, float vx, float vy,
+// planes_in_cam[k] = (n, d) with n . X_cam = d for triangle k (this frame);
+// candidates: the ids of the containing pixel, then of the 2x2 pixels around
+// (vx, vy) (DepthCellAt).
+inline float ExactDepth(const std::vector<WorldTriangle>& triangles,
+                        const std::vector<Eigen::Vector4d>& planes_in_cam, const uint32_t candidates[5],
                         const Eigen::Vector3d& ray_in_cam, const Eigen::Matrix3d& world_from_cam,
                         const Eigen::Vector3d& center_in_world) {
-  if (std::isnan(vx)) return 0.f;
-  const int w = buffers.width, h = buffers.height;
-  // vx, vy >= 0 here, so truncation is floor; the +1 shift keeps it so at -0.5.
-  const int col = std::min(static_cast<int>(vx), w - 1), row = std::min(static_cast<int>(vy), h - 1);
-  const int c0 = std::clamp(static_cast<int>(vx + 0.5f) - 1, 0, w - 1), c1 = std::min(c0 + 1, w - 1);
-  const int r0 = std::clamp(static_cast<int>(vy + 0.5f) - 1, 0, h - 1), r1 = std::min(r0 + 1, h - 1);
-  const uint32_t candidates[5] = {buffers.triangle[static_cast<size_t>(row) * w + col],
-                                  buffers.triangle[static_cast<size_t>(r0) * w + c0],
-                                  buffers.triangle[static_cast<size_t>(r0) * w + c1],
-                                  buffers.triangle[static_cast<size_t>(r1) * w + c0],
-                                  buffers.triangle[static_cast<size_t>(r1) * w + c1]};
   const bool uniform = candidates[0] == candidates[1] && candidates[0] == candidates[2] &&
                        candidates[0] == candidates[3] && candidates[0] == candidates[4];
   if (uniform) {
@@ -91,6 +107,26 @@ inline float ExactDepth(const RenderBuffers& buffers, const std::vector<WorldTri
     if (denominator == 0) return 0.f;
     const double s = plane.w() / denominator;
     return s > 0 ? static_cast<float>(s * ray_in_cam.z()) : 0.f;
+  }
+  // Around grid edges the neighbours are often coplanar triangles (a quad's
+  // two halves, the cells of the ground): the ray meets their common plane.
+  // Planes are unit-normal, so equal planes have equal coefficients.
+  if (candidates[0] != 0 && candidates[0] <= planes_in_cam.size()) {
+    const Eigen::Vector4d& plane = planes_in_cam[candidates[0] - 1];
+    bool coplanar = true;
+    for (int k = 1; k < 5 && coplanar; ++k) {
+      const uint32_t id = candidates[k];
+      coplanar = id != 0 && id <= planes_in_cam.size() &&
+                 (id == candidates[0] || (planes_in_cam[id - 1] - plane).cwiseAbs().maxCoeff() <=
+                                             1e-9 * std::max(1.0, std::abs(plane.w())));
+    }
+    if (coplanar) {
+      const double denominator = plane.head<3>().dot(ray_in_cam);
+      if (denominator != 0) {
+        const double s = plane.w() / denominator;
+        if (s > 0) return static_cast<float>(s * ray_in_cam.z());
+      }
+    }
   }
   const Eigen::Vector3d ray_in_world = world_from_cam * ray_in_cam;
   const auto intersect = [&](uint32_t id, bool need_inside, double* z) {
@@ -113,7 +149,9 @@ inline float ExactDepth(const RenderBuffers& buffers, const std::vector<WorldTri
   };
   double z = 0;
   for (int k = 0; k < 5; ++k) {
-    if (intersect(candidates[k], true, &z)) return static_cast<float>(z);
+    bool tried = false;  // The same triangle around several corners: test it once.
+    for (int j = 0; j < k && !tried; ++j) tried = candidates[j] == candidates[k];
+    if (!tried && intersect(candidates[k], true, &z)) return static_cast<float>(z);
   }
   return intersect(candidates[0], false, &z) ? static_cast<float>(z) : 0.f;
 }
@@ -141,6 +179,7 @@ ViewRenderer::ViewRenderer(GlRenderer* gl, const Camera& camera, const ViewRende
         center_y_[static_cast<size_t>(row) * width + col] = static_cast<float>((row + 0.5) * s);
       }
     }
+    BuildLookups();
     return;
   }
   // Normalized coordinates (u / w, v / w) of every sample and pixel centre.
@@ -225,6 +264,17 @@ ViewRenderer::ViewRenderer(GlRenderer* gl, const Camera& camera, const ViewRende
   center_v_ = center_y_;
   to_virtual(sample_x_, sample_y_);
   to_virtual(center_x_, center_y_);
+  BuildLookups();
+}
+
+void ViewRenderer::BuildLookups() {
+  const int w = virtual_.width, h = virtual_.height;
+  taps_.resize(sample_x_.size());
+  for (size_t k = 0; k < sample_x_.size(); ++k) taps_[k] = TapAt<BilinearTap>(w, h, sample_x_[k], sample_y_[k]);
+  depth_cells_.resize(center_x_.size());
+  for (size_t k = 0; k < center_x_.size(); ++k) depth_cells_[k] = DepthCellAt<DepthCell>(w, h, center_x_[k], center_y_[k]);
+  // The positions themselves are not needed any more.
+  for (std::vector<float>* v : {&sample_x_, &sample_y_, &center_x_, &center_y_}) std::vector<float>().swap(*v);
 }
 
 bool ViewRenderer::Render(const Rigid3d& cam_from_world, double near_z, double far_z,
@@ -258,24 +308,49 @@ bool ViewRenderer::Render(const Rigid3d& cam_from_world, double near_z, double f
   planes_in_cam_.resize(depth ? triangles.size() : 0);
   ParallelRows(static_cast<int>(planes_in_cam_.size()), options_.threads, [&](int begin, int end) {
     for (int k = begin; k < end; ++k) {
-      const Eigen::Vector3d n = cam_from_world_rotation * triangles[k].normal;
-      planes_in_cam_[k] << n, triangles[k].d + n.dot(cam_from_world.translation);
+      // Unit normal (ExactDepth compares planes); degenerate triangles keep 0.
+      const double norm = triangles[k].normal.norm();
+      const double scale = norm > 0 ? 1 / norm : 0;
+      const Eigen::Vector3d n = cam_from_world_rotation * (scale * triangles[k].normal);
+      planes_in_cam_[k] << n, scale * triangles[k].d + n.dot(cam_from_world.translation);
     }
   });
   const auto pixel_depth = [&](int col, int row, size_t p) {
     const Eigen::Vector3d ray = distorted_ ? Eigen::Vector3d(center_u_[p], center_v_[p], 1.0)
                                            : Eigen::Vector3d((col + 0.5 - cx) * inv_fx, (row + 0.5 - cy) * inv_fy, 1.0);
-    return ExactDepth(buffers_, triangles, planes_in_cam_, center_x_[p], center_y_[p], ray, world_from_cam,
-                      center_in_world);
+    const DepthCell& cell = depth_cells_[p];
+    if (cell.cell == kNone) return 0.f;
+    const uint32_t* ids = buffers_.triangle.data();
+    const uint32_t below = cell.dy * static_cast<uint32_t>(buffers_.width);
+    const uint32_t candidates[5] = {ids[cell.cell], ids[cell.quad], ids[cell.quad + cell.dx], ids[cell.quad + below],
+                                    ids[cell.quad + cell.dx + below]};
+    return ExactDepth(triangles, planes_in_cam_, candidates, ray, world_from_cam, center_in_world);
   };
   if (!distorted_ && s == 1) {
-    image->rgb = buffers_.rgb;
+    // The rasterized view is the image; hand its buffer over (the next frame
+    // resizes the other one).
+    image->rgb.swap(buffers_.rgb);
     if (!depth) return true;
+    // Each pixel centre is a rasterizer sample, so the triangle GL drew there
+    // is the one its ray meets: its plane alone gives the depth (the 2x2 search
+    // of ExactDepth is for rays between virtual pixel centres).
     ParallelRows(height, options_.threads, [&](int begin, int end) {
       for (int row = begin; row < end; ++row) {
+        const double v = (row + 0.5 - cy) * inv_fy;
+        const uint32_t* ids = &buffers_.triangle[static_cast<size_t>(row) * width];
+        float* out = &depth->z[static_cast<size_t>(row) * width];
         for (int col = 0; col < width; ++col) {
-          const size_t p = static_cast<size_t>(row) * width + col;
-          depth->z[p] = pixel_depth(col, row, p);
+          const uint32_t id = ids[col];
+          float z = 0.f;
+          if (id != 0 && id <= planes_in_cam_.size()) {
+            const Eigen::Vector4d& plane = planes_in_cam_[id - 1];
+            const double denominator = plane.x() * ((col + 0.5 - cx) * inv_fx) + plane.y() * v + plane.z();
+            if (denominator != 0) {
+              const double s_ray = plane.w() / denominator;
+              if (s_ray > 0) z = static_cast<float>(s_ray);
+            }
+          }
+          out[col] = z;
         }
       }
     });
@@ -296,15 +371,21 @@ bool ViewRenderer::Render(const Rigid3d& cam_from_world, double near_z, double f
             }
           }
         } else {
+          const size_t row_bytes = static_cast<size_t>(buffers_.width) * 3;
           for (int k = 0; k < s * s; ++k) {
-            const float x = sample_x_[p * s * s + k], y = sample_y_[p * s * s + k];
-            if (std::isnan(x)) {
+            const BilinearTap& tap = taps_[p * s * s + k];
+            if (tap.index == kNone) {
               for (int c = 0; c < 3; ++c) sum[c] += background[c];
               continue;
             }
-            float value[3];
-            SampleBilinear(buffers_, x, y, value);
-            for (int c = 0; c < 3; ++c) sum[c] += value[c];
+            const uint8_t* p00 = &buffers_.rgb[static_cast<size_t>(tap.index) * 3];
+            const uint8_t* p10 = p00 + 3 * tap.dx;
+            const uint8_t* p01 = p00 + row_bytes * tap.dy;
+            const uint8_t* p11 = p01 + 3 * tap.dx;
+            const float fx = tap.fx, fy = tap.fy;
+            for (int c = 0; c < 3; ++c) {
+              sum[c] += (1 - fx) * (1 - fy) * p00[c] + fx * (1 - fy) * p10[c] + (1 - fx) * fy * p01[c] + fx * fy * p11[c];
+            }
           }
         }
         for (int c = 0; c < 3; ++c) {

@@ -63,6 +63,8 @@ class ViewRenderer {
   bool distorted() const { return distorted_; }
 
  private:
+  void BuildLookups();  // taps_ and depth_cells_ from the positions, which it then frees.
+
   GlRenderer* gl_;
   Camera camera_;
   ViewRenderOptions options_;
@@ -74,6 +76,21 @@ class ViewRenderer {
   std::vector<float> sample_x_, sample_y_, center_x_, center_y_;
   // Distorted cameras: the normalized ray (u, v, 1) of every pixel centre.
   std::vector<float> center_u_, center_v_;
+  // The same positions as lookups into the virtual buffers, computed once:
+  // each sample's bilinear taps, each pixel centre's triangle-id neighbourhood
+  // (see ExactDepth). index kNone: outside the virtual view.
+  struct BilinearTap {
+    uint32_t index = 0;      // Top-left tap, y0 * width + x0.
+    float fx = 0, fy = 0;    // Weights of the right and lower taps.
+    uint16_t dx = 0, dy = 0; // 1 when the right / lower tap exists (else the border repeats).
+  };
+  struct DepthCell {
+    uint32_t cell = 0;  // The virtual pixel containing the centre.
+    uint32_t quad = 0;  // Top-left of the 2x2 pixels around it.
+    uint16_t dx = 0, dy = 0;
+  };
+  std::vector<BilinearTap> taps_;
+  std::vector<DepthCell> depth_cells_;
   RenderBuffers buffers_;
   std::vector<Eigen::Vector4d> planes_in_cam_;  // Per triangle, this frame's (n, d).
 };
