@@ -48,10 +48,6 @@ constexpr uint32_t kNone = std::numeric_limits<uint32_t>::max();
 template <typename Cell>
 Cell DepthCellAt(int w, int h, float vx, float vy) {
   Cell cell;
-  if (std::isnan(vx)) {
-    cell.cell = kNone;
-    return cell;
-  }
   // vx, vy >= 0 here, so truncation is floor; the +1 shift keeps it so at -0.5.
   const int col = std::min(static_cast<int>(vx), w - 1), row = std::min(static_cast<int>(vy), h - 1);
   const int c0 = std::clamp(static_cast<int>(vx + 0.5f) - 1, 0, w - 1);
@@ -67,10 +63,6 @@ Cell DepthCellAt(int w, int h, float vx, float vy) {
 template <typename Tap>
 Tap TapAt(int w, int h, float x, float y) {
   Tap tap;
-  if (std::isnan(x)) {
-    tap.index = kNone;
-    return tap;
-  }
   const float ax = std::clamp(x - 0.5f, 0.f, static_cast<float>(w - 1));
   const float ay = std::clamp(y - 0.5f, 0.f, static_cast<float>(h - 1));
   const int x0 = std::min(static_cast<int>(ax), w - 1);
@@ -269,10 +261,23 @@ ViewRenderer::ViewRenderer(GlRenderer* gl, const Camera& camera, const ViewRende
 
 void ViewRenderer::BuildLookups() {
   const int w = virtual_.width, h = virtual_.height;
+  // NaN: the ray falls outside the virtual view.
   taps_.resize(sample_x_.size());
-  for (size_t k = 0; k < sample_x_.size(); ++k) taps_[k] = TapAt<BilinearTap>(w, h, sample_x_[k], sample_y_[k]);
+  for (size_t k = 0; k < sample_x_.size(); ++k) {
+    if (std::isnan(sample_x_[k])) {
+      taps_[k].index = kNone;
+    } else {
+      taps_[k] = TapAt<BilinearTap>(w, h, sample_x_[k], sample_y_[k]);
+    }
+  }
   depth_cells_.resize(center_x_.size());
-  for (size_t k = 0; k < center_x_.size(); ++k) depth_cells_[k] = DepthCellAt<DepthCell>(w, h, center_x_[k], center_y_[k]);
+  for (size_t k = 0; k < center_x_.size(); ++k) {
+    if (std::isnan(center_x_[k])) {
+      depth_cells_[k].cell = kNone;
+    } else {
+      depth_cells_[k] = DepthCellAt<DepthCell>(w, h, center_x_[k], center_y_[k]);
+    }
+  }
   // The positions themselves are not needed any more.
   for (std::vector<float>* v : {&sample_x_, &sample_y_, &center_x_, &center_y_}) std::vector<float>().swap(*v);
 }
