@@ -95,6 +95,23 @@ Texture MakeRichTexture(SceneRng& rng, int width, int height, const std::string&
                  std::max(1, static_cast<int>(size / 5)), cv::LINE_AA);
     }
   }
+  // Fine grain over everything, shapes included (period ~3 texels): no two
+  // small neighbourhoods look alike, so that a tiny blob's descriptor is not
+  // that of every other tiny blob of the same kind.
+  {
+    const int gw = std::max(2, width / 3), gh = std::max(2, height / 3);
+    cv::Mat grid(gh, gw, CV_32FC3);
+    for (int y = 0; y < gh; ++y) {
+      for (int x = 0; x < gw; ++x) {
+        grid.at<cv::Vec3f>(y, x) = cv::Vec3f(rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1));
+      }
+    }
+    cv::Mat up, grain;
+    cv::resize(grid, up, cv::Size(width, height), 0, 0, cv::INTER_CUBIC);
+    image.convertTo(grain, CV_32FC3);
+    grain += up * 24;
+    grain.convertTo(image, CV_8UC3);
+  }
   Texture texture;
   texture.width = width;
   texture.height = height;
