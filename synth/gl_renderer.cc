@@ -11,7 +11,9 @@
 namespace mvg::synth {
 namespace {
 
-constexpr const char* kVertexShader = R"(#version 450 core
+// Both shaders are compiled twice, after "#define LIGHTING 0" (unlit, the
+// default: no camera-frame position to interpolate) and "... 1" (headlight).
+constexpr const char* kVertexShader = R"(
 layout(location = 0) in vec3 a_position_in_world;
 layout(location = 1) in vec2 a_uv;
 layout(location = 2) in vec4 a_color;
@@ -19,10 +21,14 @@ uniform mat4 u_cam_from_world;
 uniform mat4 u_clip_from_cam;
 out vec2 v_uv;
 out vec4 v_color;
+#if LIGHTING
 out vec3 v_position_in_cam;
+#endif
 void main() {
   vec4 position_in_cam = u_cam_from_world * vec4(a_position_in_world, 1.0);
+#if LIGHTING
   v_position_in_cam = position_in_cam.xyz;
+#endif
   v_uv = a_uv;
   v_color = a_color;
   gl_Position = u_clip_from_cam * position_in_cam;
@@ -31,13 +37,14 @@ void main() {
 
 // Attachment 0: colour; attachment 1: 1 + the index of the triangle drawn
 // (0 = none), from which depth is computed exactly on the CPU.
-constexpr const char* kFragmentShader = R"(#version 450 core
+constexpr const char* kFragmentShader = R"(
 in vec2 v_uv;
 in vec4 v_color;
+#if LIGHTING
 in vec3 v_position_in_cam;
+#endif
 uniform vec4 u_base_color_factor;
 uniform int u_has_texture;
-uniform int u_lighting;
 uniform sampler2D u_texture;
 uniform uint u_triangle_base;
 layout(location = 0) out vec4 o_color;
@@ -45,11 +52,11 @@ layout(location = 1) out uint o_triangle;
 void main() {
   vec4 color = u_base_color_factor * v_color;
   if (u_has_texture != 0) color *= texture(u_texture, v_uv);
-  if (u_lighting != 0) {
-    vec3 normal = normalize(cross(dFdx(v_position_in_cam), dFdy(v_position_in_cam)));
-    float lambert = abs(dot(normal, normalize(v_position_in_cam)));
-    color.rgb *= 0.25 + 0.75 * lambert;
-  }
+#if LIGHTING
+  vec3 normal = normalize(cross(dFdx(v_position_in_cam), dFdy(v_position_in_cam)));
+  float lambert = abs(dot(normal, normalize(v_position_in_cam)));
+  color.rgb *= 0.25 + 0.75 * lambert;
+#endif
   o_color = vec4(color.rgb, 1.0);
   o_triangle = u_triangle_base + uint(gl_PrimitiveID) + 1u;
 }
@@ -110,9 +117,12 @@ struct GlRenderer::Impl {
   // OSMesaGetProcAddress.
   PFNGLCLIPCONTROLPROC clip_control = nullptr;
   std::vector<uint8_t> dummy_buffer = std::vector<uint8_t>(4 * 4 * 4);
-  GLuint program = 0;
-  GLint loc_cam_from_world = -1, loc_clip_from_cam = -1, loc_factor = -1, loc_has_texture = -1,
-        loc_lighting = -1, loc_texture = -1, loc_triangle_base = -1;
+  struct Program {
+    GLuint id = 0;
+    GLint loc_cam_from_world = -1, loc_clip_from_cam = -1, loc_factor = -1, loc_has_texture = -1,
+          loc_texture = -1, loc_triangle_base = -1;
+  };
+  Program programs[2];  // Unlit, lit.
   GLuint fbo = 0, color_rb = 0, triangle_rb = 0, depth_rb = 0;
   std::vector<WorldTriangle> triangles;
   std::vector<uint8_t> rgba;  // Readback buffer.
@@ -206,31 +216,34 @@ std::unique_ptr<GlRenderer> GlRenderer::Create(int raster_threads, std::string* 
     *error = "OSMesa has no glClipControl (OpenGL 4.5 needed)";
     return nullptr;
   }
-  const GLuint vs = CompileShader(GL_VERTEX_SHADER, kVertexShader, error);
-  if (vs == 0) return nullptr;
-  const GLuint fs = CompileShader(GL_FRAGMENT_SHADER, kFragmentShader, error);
-  if (fs == 0) return nullptr;
-  impl.program = glCreateProgram();
-  glAttachShader(impl.program, vs);
-  glAttachShader(impl.program, fs);
-  glLinkProgram(impl.program);
-  glDeleteShader(vs);
-  glDeleteShader(fs);
-  GLint ok = 0;
-  glGetProgramiv(impl.program, GL_LINK_STATUS, &ok);
-  if (!ok) {
-    char log[2048] = {0};
-    glGetProgramInfoLog(impl.program, sizeof(log) - 1, nullptr, log);
-    *error = std::string("shader link failed: ") + log;
-    return nullptr;
+  for (int lighting = 0; lighting < 2; ++lighting) {
+    const std::string prefix = std::string("#version 450 core\n#define LIGHTING ") + (lighting ? "1" : "0") + "\n";
+    const GLuint vs = CompileShader(GL_VERTEX_SHADER, (prefix + kVertexShader).c_str(), error);
+    if (vs == 0) return nullptr;
+    const GLuint fs = CompileShader(GL_FRAGMENT_SHADER, (prefix + kFragmentShader).c_str(), error);
+    if (fs == 0) return nullptr;
+    Impl::Program& program = impl.programs[lighting];
+    program.id = glCreateProgram();
+    glAttachShader(program.id, vs);
+    glAttachShader(program.id, fs);
+    glLinkProgram(program.id);
+    glDeleteShader(vs);
+    glDeleteShader(fs);
+    GLint ok = 0;
+    glGetProgramiv(program.id, GL_LINK_STATUS, &ok);
+    if (!ok) {
+      char log[2048] = {0};
+      glGetProgramInfoLog(program.id, sizeof(log) - 1, nullptr, log);
+      *error = std::string("shader link failed: ") + log;
+      return nullptr;
+    }
+    program.loc_cam_from_world = glGetUniformLocation(program.id, "u_cam_from_world");
+    program.loc_clip_from_cam = glGetUniformLocation(program.id, "u_clip_from_cam");
+    program.loc_factor = glGetUniformLocation(program.id, "u_base_color_factor");
+    program.loc_has_texture = glGetUniformLocation(program.id, "u_has_texture");
+    program.loc_texture = glGetUniformLocation(program.id, "u_texture");
+    program.loc_triangle_base = glGetUniformLocation(program.id, "u_triangle_base");
   }
-  impl.loc_cam_from_world = glGetUniformLocation(impl.program, "u_cam_from_world");
-  impl.loc_clip_from_cam = glGetUniformLocation(impl.program, "u_clip_from_cam");
-  impl.loc_factor = glGetUniformLocation(impl.program, "u_base_color_factor");
-  impl.loc_has_texture = glGetUniformLocation(impl.program, "u_has_texture");
-  impl.loc_lighting = glGetUniformLocation(impl.program, "u_lighting");
-  impl.loc_texture = glGetUniformLocation(impl.program, "u_texture");
-  impl.loc_triangle_base = glGetUniformLocation(impl.program, "u_triangle_base");
   GLint max_rb = 0, max_viewport[2] = {0, 0};
   glGetIntegerv(GL_MAX_RENDERBUFFER_SIZE, &max_rb);
   glGetIntegerv(GL_MAX_VIEWPORT_DIMS, max_viewport);
@@ -390,7 +403,8 @@ bool GlRenderer::Render(const PinholeView& view, const RenderSettings& settings,
   const float far_depth = 0.f;  // Reversed depth.
   glClearBufferfv(GL_DEPTH, 0, &far_depth);
 
-  glUseProgram(impl.program);
+  const Impl::Program& program = impl.programs[settings.lighting ? 1 : 0];
+  glUseProgram(program.id);
   double clip_from_cam[16];
   PinholeClipFromCam(view, clip_from_cam);
   const Eigen::Matrix4d cam_from_world_4 = [&] {
@@ -403,10 +417,9 @@ bool GlRenderer::Render(const PinholeView& view, const RenderSettings& settings,
     clip_f[i] = static_cast<float>(clip_from_cam[i]);
     cam_f[i] = static_cast<float>(cam_from_world_4.data()[i]);  // Eigen is column-major.
   }
-  glUniformMatrix4fv(impl.loc_clip_from_cam, 1, GL_FALSE, clip_f);
-  glUniformMatrix4fv(impl.loc_cam_from_world, 1, GL_FALSE, cam_f);
-  glUniform1i(impl.loc_lighting, settings.lighting ? 1 : 0);
-  glUniform1i(impl.loc_texture, 0);
+  glUniformMatrix4fv(program.loc_clip_from_cam, 1, GL_FALSE, clip_f);
+  glUniformMatrix4fv(program.loc_cam_from_world, 1, GL_FALSE, cam_f);
+  glUniform1i(program.loc_texture, 0);
   glActiveTexture(GL_TEXTURE0);
   // Conservative frustum culling of chunks: a chunk is skipped only when all
   // eight corners of its box are outside one clip plane, so nothing that
@@ -429,14 +442,14 @@ bool GlRenderer::Render(const PinholeView& view, const RenderSettings& settings,
     return true;
   };
   for (const GpuMesh& mesh : impl.meshes) {
-    glUniform4fv(impl.loc_factor, 1, mesh.base_color_factor.data());
-    glUniform1i(impl.loc_has_texture, mesh.texture >= 0 ? 1 : 0);
+    glUniform4fv(program.loc_factor, 1, mesh.base_color_factor.data());
+    glUniform1i(program.loc_has_texture, mesh.texture >= 0 ? 1 : 0);
     if (mesh.texture >= 0) glBindTexture(GL_TEXTURE_2D, impl.textures[mesh.texture]);
     glBindVertexArray(mesh.vao);
     for (const Chunk& chunk : mesh.chunks) {
       if (outside(chunk.box_in_world)) continue;
       // gl_PrimitiveID restarts at 0 in every draw call.
-      glUniform1ui(impl.loc_triangle_base, mesh.triangle_base + chunk.first_triangle);
+      glUniform1ui(program.loc_triangle_base, mesh.triangle_base + chunk.first_triangle);
       glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(3 * chunk.num_triangles), GL_UNSIGNED_INT,
                      reinterpret_cast<void*>(static_cast<uintptr_t>(3 * chunk.first_triangle) * sizeof(uint32_t)));
     }
