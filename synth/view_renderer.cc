@@ -320,13 +320,20 @@ bool ViewRenderer::Render(const Rigid3d& cam_from_world, double near_z, double f
       planes_in_cam_[k] << n, scale * triangles[k].d + n.dot(cam_from_world.translation);
     }
   });
+  // Raw pointers in locals: the byte stores below may alias anything else,
+  // members and vector internals included, which would be reloaded after each.
+  const bool distorted = distorted_;
+  const float* center_u = center_u_.data();
+  const float* center_v = center_v_.data();
+  const DepthCell* depth_cells = depth_cells_.data();
+  const uint32_t* ids = buffers_.triangle.data();
+  const uint32_t virtual_width = static_cast<uint32_t>(buffers_.width);
   const auto pixel_depth = [&](int col, int row, size_t p) {
-    const Eigen::Vector3d ray = distorted_ ? Eigen::Vector3d(center_u_[p], center_v_[p], 1.0)
-                                           : Eigen::Vector3d((col + 0.5 - cx) * inv_fx, (row + 0.5 - cy) * inv_fy, 1.0);
-    const DepthCell& cell = depth_cells_[p];
+    const Eigen::Vector3d ray = distorted ? Eigen::Vector3d(center_u[p], center_v[p], 1.0)
+                                          : Eigen::Vector3d((col + 0.5 - cx) * inv_fx, (row + 0.5 - cy) * inv_fy, 1.0);
+    const DepthCell& cell = depth_cells[p];
     if (cell.cell == kNone) return 0.f;
-    const uint32_t* ids = buffers_.triangle.data();
-    const uint32_t below = cell.dy * static_cast<uint32_t>(buffers_.width);
+    const uint32_t below = cell.dy * virtual_width;
     const uint32_t candidates[5] = {ids[cell.cell], ids[cell.quad], ids[cell.quad + cell.dx], ids[cell.quad + below],
                                     ids[cell.quad + cell.dx + below]};
     return ExactDepth(triangles, planes_in_cam_, candidates, ray, world_from_cam, center_in_world);
@@ -363,27 +370,31 @@ bool ViewRenderer::Render(const Rigid3d& cam_from_world, double near_z, double f
   }
   const Eigen::Vector3f background = gl_->Background() * 255.f;
   const float inv_count = 1.f / (s * s);
+  const uint8_t* virtual_rgb = buffers_.rgb.data();
+  const BilinearTap* taps = taps_.data();
+  uint8_t* out_rgb = image->rgb.data();
+  float* out_z = depth ? depth->z.data() : nullptr;
   ParallelRows(height, options_.threads, [&](int begin, int end) {
     for (int row = begin; row < end; ++row) {
       for (int col = 0; col < width; ++col) {
         const size_t p = static_cast<size_t>(row) * width + col;
         float sum[3] = {0, 0, 0};
-        if (!distorted_) {
+        if (!distorted) {
           for (int b = 0; b < s; ++b) {
-            const uint8_t* src = &buffers_.rgb[((static_cast<size_t>(row) * s + b) * buffers_.width + col * s) * 3];
+            const uint8_t* src = &virtual_rgb[((static_cast<size_t>(row) * s + b) * virtual_width + col * s) * 3];
             for (int a = 0; a < s; ++a) {
               for (int c = 0; c < 3; ++c) sum[c] += src[a * 3 + c];
             }
           }
         } else {
-          const size_t row_bytes = static_cast<size_t>(buffers_.width) * 3;
+          const size_t row_bytes = static_cast<size_t>(virtual_width) * 3;
           for (int k = 0; k < s * s; ++k) {
-            const BilinearTap& tap = taps_[p * s * s + k];
+            const BilinearTap& tap = taps[p * s * s + k];
             if (tap.index == kNone) {
               for (int c = 0; c < 3; ++c) sum[c] += background[c];
               continue;
             }
-            const uint8_t* p00 = &buffers_.rgb[static_cast<size_t>(tap.index) * 3];
+            const uint8_t* p00 = &virtual_rgb[static_cast<size_t>(tap.index) * 3];
             const uint8_t* p10 = p00 + 3 * tap.dx;
             const uint8_t* p01 = p00 + row_bytes * tap.dy;
             const uint8_t* p11 = p01 + 3 * tap.dx;
@@ -394,9 +405,9 @@ bool ViewRenderer::Render(const Rigid3d& cam_from_world, double near_z, double f
           }
         }
         for (int c = 0; c < 3; ++c) {
-          image->rgb[p * 3 + c] = static_cast<uint8_t>(std::clamp(sum[c] * inv_count + 0.5f, 0.f, 255.f));
+          out_rgb[p * 3 + c] = static_cast<uint8_t>(std::clamp(sum[c] * inv_count + 0.5f, 0.f, 255.f));
         }
-        if (depth) depth->z[p] = pixel_depth(col, row, p);
+        if (out_z) out_z[p] = pixel_depth(col, row, p);
       }
     }
   });
