@@ -350,10 +350,10 @@ int Main(int argc, char** argv) {
   app.add_option("--preconditioner", args.preconditioner,
                  "For iterative_schur: schur_jacobi or cluster_jacobi (default: schur_jacobi)")
       ->check(CLI::IsMember({"schur_jacobi", "cluster_jacobi"}));
-  app.add_option("--threads", args.threads,
-                 "Threads, 0 = all cores (default: 0). Output is identical for any value: Ceres's parallel "
-                 "reductions sum in scheduling order, so the solve runs on one thread unless "
-                 "--nondeterministic-threads");
+  AddThreadsOption(app, &args.threads,
+                   "the solve runs on one thread unless --nondeterministic-threads (Ceres's parallel reductions sum "
+                   "in scheduling order)")
+      ->capture_default_str();
   app.add_flag("--nondeterministic-threads", args.nondeterministic,
                "Give Ceres --threads threads: faster on large problems, but the last digits of the result "
                "then vary from run to run");
