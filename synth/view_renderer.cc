@@ -5,29 +5,24 @@
 #include <limits>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-#include <thread>
 
 #include "lib/io/png.h"
+#include "lib/util/thread_pool.h"
 #include "synth/procedural.h"
 
 namespace mvg::synth {
 namespace {
 
-// Runs fn(begin, end) on contiguous row ranges; every row is computed the
-// same way whatever the split, so results do not depend on `threads`.
+// Runs fn(begin, end) on contiguous row ranges, one per thread, through
+// lib/util's ParallelFor; every row is computed the same way whatever the
+// split, so results do not depend on `threads`.
 template <typename F>
 void ParallelRows(int rows, int threads, F&& fn) {
-  threads = std::max(1, std::min(threads, rows));
-  if (threads == 1) {
-    fn(0, rows);
-    return;
-  }
-  std::vector<std::thread> workers;
-  for (int t = 0; t < threads; ++t) {
-    const int begin = rows * t / threads, end = rows * (t + 1) / threads;
-    workers.emplace_back([&fn, begin, end] { fn(begin, end); });
-  }
-  for (std::thread& worker : workers) worker.join();
+  const int chunks = std::max(1, std::min(ResolveNumThreads(threads), rows));
+  ParallelFor(static_cast<size_t>(chunks), chunks, [&](size_t chunk) {
+    const int c = static_cast<int>(chunk);
+    fn(static_cast<int>(int64_t(rows) * c / chunks), static_cast<int>(int64_t(rows) * (c + 1) / chunks));
+  });
 }
 
 bool CameraHasDistortion(const Camera& camera) {

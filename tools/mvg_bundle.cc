@@ -11,6 +11,7 @@
 #include "lib/optim/bundle_adjustment.h"
 #include "lib/util/atomic_file.h"
 #include "lib/util/progress.h"
+#include "lib/util/thread_pool.h"
 #include "tools/cli.h"
 #include "tools/tool_common.h"
 
@@ -203,7 +204,7 @@ BundleAdjustmentOptions MakeOptions(const Args& args) {
   options.gradient_tolerance = args.gradient_tolerance;
   options.parameter_tolerance = args.parameter_tolerance;
   if (args.threads < 0) throw ToolError("--threads must be >= 0: " + std::to_string(args.threads));
-  options.num_threads = args.threads == 0 ? std::max(1u, std::thread::hardware_concurrency()) : args.threads;
+  options.num_threads = ResolveNumThreads(args.threads);
   options.deterministic = !args.nondeterministic;
   if (args.filter_px < 0 || !std::isfinite(args.filter_px)) {
     throw ToolError("--filter-px must be >= 0: " + std::to_string(args.filter_px));
