@@ -432,6 +432,22 @@ void EstimateRelativePose(const TwoViewGeometryOptions& options, const Camera& c
       geometry->cam2_from_cam1 = pose;
       have_pose = true;
     }
+    // A scene dominated by one plane (H explains most E inliers, though not
+    // enough for PLANAR) gives E the plane's two-fold ambiguity: RANSAC can
+    // return the wrong member, whose best decomposition has a large share
+    // of the points behind a camera (a courtyard pair seen from opposite
+    // sides: 211 of 390 in front, 120 degrees off). The homography's
+    // candidates compete on the same MSAC-with-cheirality score.
+    if (have_pose && reports.H.success && geometry->config != TwoViewConfig::kUncalibrated) {
+      TwoViewGeometry from_H = *geometry;
+      from_H.config = TwoViewConfig::kPlanarOrPanoramic;
+      if (PoseFromHomography(options, reports.H.model, camera1, camera2, in1, in2, &from_H) &&
+          from_H.config == TwoViewConfig::kPlanar &&
+          PoseScore(from_H.cam2_from_cam1, points, max_error_normalized) <
+              PoseScore(geometry->cam2_from_cam1, points, max_error_normalized)) {
+        geometry->cam2_from_cam1 = from_H.cam2_from_cam1;
+      }
+    }
   }
   if (have_pose && options.refine && geometry->config != TwoViewConfig::kPanoramic) {
     // Uncalibrated pairs (E does not explain F's inliers) keep F's inliers.

@@ -96,7 +96,11 @@ void RunChain(const synthetic::Scene& scene, const std::string& d, const char* l
   const auto rotation = synthetic::EvaluateGeometries(scene.truth, geometries, &without_pose);
   EXPECT_EQ(without_pose, 0u) << label;
   EXPECT_EQ(rotation.count, scene.features.pairs.size()) << label;
-  EXPECT_LT(rotation.max, 0.1) << label;
+  // A sanity bar on the tool's output: the accuracy of every pair against its
+  // own noise floor (the ML pose from its true matches) is what
+  // tests/estimators/two_view_accuracy_test.cc checks. The rendered
+  // courtyard's pairs with 300 true matches have floors up to 0.13 degree.
+  EXPECT_LT(rotation.max, std::string(label) == "rendered" ? 0.25 : 0.1) << label;
   std::printf("%s: mvg-essential rotation error over %zu pairs: median %.4f, max %.4f deg\n", label, rotation.count,
               rotation.median, rotation.max);
 
