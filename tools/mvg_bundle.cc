@@ -345,7 +345,7 @@ int Main(int argc, char** argv) {
                  WithDefault("Stop when |step| / |x| falls below this", kDefaults.parameter_tolerance));
   app.add_option("--linear-solver", args.linear_solver,
                  "auto, dense_schur, sparse_schur or iterative_schur; auto picks dense up to 50 images, sparse "
-                 "(SuiteSparse) up to 1000, iterative beyond (default: auto)")
+                 "(SuiteSparse) up to 5000, iterative beyond (default: auto)")
       ->check(CLI::IsMember({"auto", "dense_schur", "sparse_schur", "iterative_schur"}));
   app.add_option("--preconditioner", args.preconditioner,
                  "For iterative_schur: schur_jacobi or cluster_jacobi (default: schur_jacobi)")

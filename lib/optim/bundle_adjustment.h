@@ -68,11 +68,15 @@ struct BundleAdjustmentOptions {
   std::set<image_t> local_image_ids;
 
   // kAuto: DENSE_SCHUR up to kMaxDenseImages images, SPARSE_SCHUR (SuiteSparse)
-  // up to kMaxSparseImages, ITERATIVE_SCHUR beyond.
+  // up to kMaxSparseImages, ITERATIVE_SCHUR beyond. COLMAP switches to the
+  // iterative solver at 1000 images; on a generated 5000-image survey
+  // (1.29M observations) SPARSE_SCHUR took 7 s per iteration against 38 s
+  // for ITERATIVE_SCHUR with Schur-Jacobi, and ended lower, for 15% more
+  // memory (docs/bundle.md), hence 5000.
   BundleLinearSolver linear_solver = BundleLinearSolver::kAuto;
   BundlePreconditioner preconditioner = BundlePreconditioner::kSchurJacobi;
   static constexpr size_t kMaxDenseImages = 50;
-  static constexpr size_t kMaxSparseImages = 1000;
+  static constexpr size_t kMaxSparseImages = 5000;
 
   // Threads for Ceres, used only when `deterministic` is false: Ceres's
   // parallel reductions are not order-stable (see BundleAdjust).
