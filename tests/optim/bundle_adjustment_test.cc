@@ -206,8 +206,9 @@ TEST(BundleAdjust, GaugeFixedWhenNothingIsFixed) {
     best = std::min(best, std::abs(after / before - 1));
   }
   EXPECT_LT(best, 1e-6);
-  // 6 + 1 gauge freedoms removed: 8 images x 6, the points, one PINHOLE's fx, fy.
-  EXPECT_EQ(report.num_parameters, 8 * 6 + 3 * estimate.points3D.size() + 2 - 1 + 1);
+  // The first pose is constant (8 of 9 images free) and the scale is held by
+  // a residual, not a parameter: 8 x 6 pose, 3 per point, the PINHOLE's fx, fy.
+  EXPECT_EQ(report.num_parameters, 8 * 6 + 3 * estimate.points3D.size() + 2);
 }
 
 TEST(BundleAdjust, FixedImagesPointsAndCamerasStayPut) {
@@ -256,9 +257,10 @@ TEST(BundleAdjust, LocalAdjustmentMovesOnlyTheLocalImagesAndTheirPoints) {
       EXPECT_EQ(estimate.points3D.at(point3D_id).xyz, point3D.xyz);
     }
   }
-  EXPECT_EQ(estimate.cameras.at(1).params, start.cameras.at(1).params == estimate.cameras.at(1).params
-                                               ? start.cameras.at(1).params
-                                               : estimate.cameras.at(1).params);
+  // Free: the two local poses, their points, and the shared PINHOLE camera's
+  // fx, fy (a local image uses it); no gauge residual, the neighbours fix it.
+  EXPECT_EQ(report.num_parameters, 2 * 6 + 3 * local_points.size() + 2);
+  EXPECT_NE(estimate.cameras.at(1).params, start.cameras.at(1).params);
 }
 
 TEST(BundleAdjust, ByteIdenticalForAnyThreadCount) {
