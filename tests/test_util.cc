@@ -48,6 +48,16 @@ std::string MakeTempDir() {
   return dir;
 }
 
+void AddUnregisteredImage(Reconstruction* reconstruction, image_t image_id, size_t num_points2D) {
+  Image pending;
+  pending.image_id = image_id;
+  pending.camera_id = reconstruction->images.begin()->second.camera_id;
+  pending.name = "pending" + std::to_string(image_id) + ".png";
+  pending.registered = false;
+  pending.points2D.resize(num_points2D);
+  reconstruction->images[image_id] = pending;
+}
+
 std::string ReadFile(const std::string& path) {
   std::ifstream file(path, std::ios::binary);
   std::ostringstream buffer;

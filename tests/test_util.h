@@ -47,6 +47,10 @@ std::string DataPath(const std::string& relative);
 // some 2D points without a 3D point.
 Reconstruction RandomReconstruction(std::mt19937_64& rng, int num_images, int num_points);
 
+// Adds an image the mapper knows but has not posed (registered = false): the
+// camera of the first image, `num_points2D` points observing nothing.
+void AddUnregisteredImage(Reconstruction* reconstruction, image_t image_id, size_t num_points2D);
+
 std::string ReadFile(const std::string& path);
 void WriteFile(const std::string& path, const std::string& content);
 

@@ -324,13 +324,7 @@ TEST(ColmapModel, WritersLeaveOutUnregisteredImages) {
   auto rng = test::TestRng();
   const Reconstruction original = test::RandomReconstruction(rng, 3, 40);
   Reconstruction with_pending = original;
-  Image pending;
-  pending.image_id = 50;
-  pending.camera_id = original.images.begin()->second.camera_id;
-  pending.name = "pending.png";
-  pending.registered = false;
-  pending.points2D.resize(3);
-  with_pending.images[50] = pending;
+  test::AddUnregisteredImage(&with_pending, 50, 3);
   for (ModelFormat format : {ModelFormat::kText, ModelFormat::kBinary}) {
     const std::string dir = MakeTempDir();
     WriteOrDie(with_pending, dir, format);

@@ -122,13 +122,7 @@ TEST(Reconstruction, UnregisteredImagesAreKeptButLeftOutOfModelFiles) {
   auto rng = test::TestRng();
   Reconstruction r = test::RandomReconstruction(rng, 4, 50);
   // A fifth image the mapper knows but has not posed: keypoints, no points3D.
-  Image pending;
-  pending.image_id = 99;
-  pending.camera_id = r.images.begin()->second.camera_id;
-  pending.name = "pending.png";
-  pending.registered = false;
-  pending.points2D.resize(7);
-  r.images[99] = pending;
+  test::AddUnregisteredImage(&r, 99, 7);
   EXPECT_TRUE(r.Check().empty());
   const ReconstructionStats stats = r.ComputeStats();
   EXPECT_EQ(stats.num_images, 5u);
