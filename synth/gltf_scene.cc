@@ -104,34 +104,21 @@ const char* ModeName(int mode) {
 
 }  // namespace
 
-bool LoadGltfScene(const std::string& path, Scene* scene, std::string* error) {
-  tinygltf::TinyGLTF loader;
-  tinygltf::Model model;
-  std::string err, warn;
-  const bool binary = EndsWith(path, ".glb");
-  const bool ok = binary ? loader.LoadBinaryFromFile(&model, &err, &warn, path)
-                         : loader.LoadASCIIFromFile(&model, &err, &warn, path);
-  if (!ok || !err.empty()) {
-    while (!err.empty() && (err.back() == '\n' || err.back() == ' ')) err.pop_back();
-    *error = path + ": cannot load glTF: " + (err.empty() ? std::string("unknown error") : err);
-    return false;
-  }
-  *scene = Scene();
-  scene->name = path;
-
-  // One Texture per glTF texture (image + sampler).
-  std::vector<int> texture_of_gltf(model.textures.size(), -1);
+// One Texture per glTF texture (image + sampler); texture_of_gltf[t] is the
+// index in scene->textures of glTF texture t (-1 without an image).
+bool ReadTextures(const tinygltf::Model& model, Scene* scene, std::vector<int>* texture_of_gltf, std::string* error) {
+  texture_of_gltf->assign(model.textures.size(), -1);
   for (size_t t = 0; t < model.textures.size(); ++t) {
     const tinygltf::Texture& gltf_texture = model.textures[t];
     if (gltf_texture.source < 0 || gltf_texture.source >= static_cast<int>(model.images.size())) continue;
     const tinygltf::Image& image = model.images[gltf_texture.source];
     const std::string image_name = image.uri.empty() ? "image " + std::to_string(gltf_texture.source) : image.uri;
     if (image.image.empty() || image.width <= 0 || image.height <= 0) {
-      *error = path + ": texture image '" + image_name + "' has no pixels (missing or undecodable file)";
+      *error = "texture image '" + image_name + "' has no pixels (missing or undecodable file)";
       return false;
     }
     if (image.bits != 8 && image.bits != 16) {
-      *error = path + ": texture image '" + image_name + "' has " + std::to_string(image.bits) + "-bit channels";
+      *error = "texture image '" + image_name + "' has " + std::to_string(image.bits) + "-bit channels";
       return false;
     }
     Texture texture;
@@ -161,9 +148,15 @@ bool LoadGltfScene(const std::string& path, Scene* scene, std::string* error) {
       texture.sampler.wrap_s = s.wrapS;
       texture.sampler.wrap_t = s.wrapT;
     }
-    texture_of_gltf[t] = static_cast<int>(scene->textures.size());
+    (*texture_of_gltf)[t] = static_cast<int>(scene->textures.size());
     scene->textures.push_back(std::move(texture));
   }
+  return true;
+}
+
+// Base colour factor and texture of every material (TEXCOORD_0 only).
+bool ReadMaterials(const tinygltf::Model& model, const std::vector<int>& texture_of_gltf, Scene* scene,
+                   std::string* error) {
   for (const tinygltf::Material& gltf_material : model.materials) {
     Material material;
     const auto& pbr = gltf_material.pbrMetallicRoughness;
@@ -172,18 +165,132 @@ bool LoadGltfScene(const std::string& path, Scene* scene, std::string* error) {
     }
     if (pbr.baseColorTexture.index >= 0) {
       if (pbr.baseColorTexture.index >= static_cast<int>(model.textures.size())) {
-        *error = path + ": material '" + gltf_material.name + "' refers to missing texture " +
+        *error = "material '" + gltf_material.name + "' refers to missing texture " +
                  std::to_string(pbr.baseColorTexture.index);
         return false;
       }
       if (pbr.baseColorTexture.texCoord != 0) {
-        *error = path + ": material '" + gltf_material.name + "' uses TEXCOORD_" +
+        *error = "material '" + gltf_material.name + "' uses TEXCOORD_" +
                  std::to_string(pbr.baseColorTexture.texCoord) + "; only TEXCOORD_0 is supported";
         return false;
       }
       material.texture = texture_of_gltf[pbr.baseColorTexture.index];
     }
     scene->materials.push_back(material);
+  }
+
+  return true;
+}
+
+// The triangles of one primitive, its positions moved into the world by
+// world_from_node, strips and fans unrolled into triangle lists. `where`
+// prefixes every failure.
+bool ReadPrimitive(const tinygltf::Model& model, const tinygltf::Primitive& primitive,
+                   const Eigen::Matrix4d& world_from_node, const Scene& scene, const std::string& where, Mesh* out,
+                   std::string* failure) {
+  const int mode = primitive.mode < 0 ? TINYGLTF_MODE_TRIANGLES : primitive.mode;
+  if (mode != TINYGLTF_MODE_TRIANGLES && mode != TINYGLTF_MODE_TRIANGLE_STRIP &&
+      mode != TINYGLTF_MODE_TRIANGLE_FAN) {
+    *failure = where + "unsupported primitive mode " + std::to_string(mode) + " (" + ModeName(mode) +
+               "); only TRIANGLES, TRIANGLE_STRIP and TRIANGLE_FAN are drawn";
+    return false;
+  }
+  const auto position = primitive.attributes.find("POSITION");
+  if (position == primitive.attributes.end()) {
+    *failure = where + "has no POSITION attribute";
+    return false;
+  }
+  Mesh mesh;
+  std::vector<float> values;
+  int nc = 0;
+  if (!ReadAccessor(model, position->second, &values, &nc, failure)) { *failure = where + *failure; return false; }
+  if (nc != 3) { *failure = where + "POSITION is not VEC3"; return false; }
+  for (size_t i = 0; i < values.size() / 3; ++i) {
+    const Eigen::Vector4d p_node(values[3 * i], values[3 * i + 1], values[3 * i + 2], 1.0);
+    mesh.positions_in_world.push_back((world_from_node * p_node).head<3>().cast<float>());
+  }
+  const size_t n = mesh.positions_in_world.size();
+  const auto uv = primitive.attributes.find("TEXCOORD_0");
+  if (uv != primitive.attributes.end()) {
+    if (!ReadAccessor(model, uv->second, &values, &nc, failure)) { *failure = where + *failure; return false; }
+    if (nc != 2 || values.size() != 2 * n) { *failure = where + "TEXCOORD_0 is not VEC2 per vertex"; return false; }
+    for (size_t i = 0; i < n; ++i) mesh.uvs.emplace_back(values[2 * i], values[2 * i + 1]);
+  }
+  const auto color = primitive.attributes.find("COLOR_0");
+  if (color != primitive.attributes.end()) {
+    if (!ReadAccessor(model, color->second, &values, &nc, failure)) { *failure = where + *failure; return false; }
+    if ((nc != 3 && nc != 4) || values.size() != nc * n) { *failure = where + "COLOR_0 is not VEC3/VEC4 per vertex"; return false; }
+    for (size_t i = 0; i < n; ++i) {
+      mesh.colors.emplace_back(values[nc * i], values[nc * i + 1], values[nc * i + 2], nc == 4 ? values[nc * i + 3] : 1.f);
+    }
+  }
+  std::vector<uint32_t> order;
+  if (primitive.indices >= 0) {
+    if (!ReadAccessor(model, primitive.indices, &values, &nc, failure)) { *failure = where + *failure; return false; }
+    for (float v : values) order.push_back(static_cast<uint32_t>(v));
+    // Floats hold integers exactly only up to 2^24; re-read big ones.
+    if (n > (1u << 24)) { *failure = where + "more than 2^24 vertices"; return false; }
+  } else {
+    for (size_t i = 0; i < n; ++i) order.push_back(static_cast<uint32_t>(i));
+  }
+  if (mode == TINYGLTF_MODE_TRIANGLES) {
+    mesh.indices.assign(order.begin(), order.end() - order.size() % 3);
+  } else if (mode == TINYGLTF_MODE_TRIANGLE_STRIP) {
+    for (size_t i = 2; i < order.size(); ++i) {
+      if (i % 2 == 0) mesh.indices.insert(mesh.indices.end(), {order[i - 2], order[i - 1], order[i]});
+      else mesh.indices.insert(mesh.indices.end(), {order[i - 1], order[i - 2], order[i]});
+    }
+  } else {
+    for (size_t i = 2; i < order.size(); ++i) mesh.indices.insert(mesh.indices.end(), {order[0], order[i - 1], order[i]});
+  }
+  mesh.material = primitive.material;
+  if (mesh.material >= static_cast<int>(scene.materials.size())) {
+    *failure = where + "refers to missing material " + std::to_string(mesh.material);
+    return false;
+  }
+  if (mesh.material >= 0 && scene.materials[mesh.material].texture >= 0 && mesh.uvs.empty()) {
+    *failure = where + "textured material without TEXCOORD_0";
+    return false;
+  }
+  *out = std::move(mesh);
+  return true;
+}
+
+// The nodes to draw: the default scene's (else the first scene's), or every
+// node that is nobody's child when the file has no scenes.
+std::vector<int> SceneRoots(const tinygltf::Model& model) {
+  std::vector<int> roots;
+  if (!model.scenes.empty()) {
+    const int s = model.defaultScene >= 0 && model.defaultScene < static_cast<int>(model.scenes.size()) ? model.defaultScene : 0;
+    roots = model.scenes[s].nodes;
+  } else {
+    std::vector<bool> is_child(model.nodes.size(), false);
+    for (const auto& node : model.nodes) for (int c : node.children) if (c >= 0 && c < static_cast<int>(is_child.size())) is_child[c] = true;
+    for (size_t i = 0; i < model.nodes.size(); ++i) if (!is_child[i]) roots.push_back(static_cast<int>(i));
+  }
+  return roots;
+}
+
+bool LoadGltfScene(const std::string& path, Scene* scene, std::string* error) {
+  tinygltf::TinyGLTF loader;
+  tinygltf::Model model;
+  std::string err, warn;
+  const bool binary = EndsWith(path, ".glb");
+  const bool ok = binary ? loader.LoadBinaryFromFile(&model, &err, &warn, path)
+                         : loader.LoadASCIIFromFile(&model, &err, &warn, path);
+  if (!ok || !err.empty()) {
+    while (!err.empty() && (err.back() == '\n' || err.back() == ' ')) err.pop_back();
+    *error = path + ": cannot load glTF: " + (err.empty() ? std::string("unknown error") : err);
+    return false;
+  }
+  *scene = Scene();
+  scene->name = path;
+
+  std::vector<int> texture_of_gltf;
+  if (!ReadTextures(model, scene, &texture_of_gltf, error) ||
+      !ReadMaterials(model, texture_of_gltf, scene, error)) {
+    *error = path + ": " + *error;
+    return false;
   }
 
   std::string failure;
@@ -204,66 +311,8 @@ bool LoadGltfScene(const std::string& path, Scene* scene, std::string* error) {
       for (size_t p = 0; p < gltf_mesh.primitives.size(); ++p) {
         const tinygltf::Primitive& primitive = gltf_mesh.primitives[p];
         const std::string where = "mesh '" + gltf_mesh.name + "' primitive " + std::to_string(p) + ": ";
-        const int mode = primitive.mode < 0 ? TINYGLTF_MODE_TRIANGLES : primitive.mode;
-        if (mode != TINYGLTF_MODE_TRIANGLES && mode != TINYGLTF_MODE_TRIANGLE_STRIP &&
-            mode != TINYGLTF_MODE_TRIANGLE_FAN) {
-          failure = where + "unsupported primitive mode " + std::to_string(mode) + " (" + ModeName(mode) +
-                    "); only TRIANGLES, TRIANGLE_STRIP and TRIANGLE_FAN are drawn";
-          return false;
-        }
-        const auto position = primitive.attributes.find("POSITION");
-        if (position == primitive.attributes.end()) {
-          failure = where + "has no POSITION attribute";
-          return false;
-        }
         Mesh mesh;
-        std::vector<float> values;
-        int nc = 0;
-        if (!ReadAccessor(model, position->second, &values, &nc, &failure)) { failure = where + failure; return false; }
-        if (nc != 3) { failure = where + "POSITION is not VEC3"; return false; }
-        for (size_t i = 0; i < values.size() / 3; ++i) {
-          const Eigen::Vector4d p_node(values[3 * i], values[3 * i + 1], values[3 * i + 2], 1.0);
-          mesh.positions_in_world.push_back((world_from_node * p_node).head<3>().cast<float>());
-        }
-        const size_t n = mesh.positions_in_world.size();
-        const auto uv = primitive.attributes.find("TEXCOORD_0");
-        if (uv != primitive.attributes.end()) {
-          if (!ReadAccessor(model, uv->second, &values, &nc, &failure)) { failure = where + failure; return false; }
-          if (nc != 2 || values.size() != 2 * n) { failure = where + "TEXCOORD_0 is not VEC2 per vertex"; return false; }
-          for (size_t i = 0; i < n; ++i) mesh.uvs.emplace_back(values[2 * i], values[2 * i + 1]);
-        }
-        const auto color = primitive.attributes.find("COLOR_0");
-        if (color != primitive.attributes.end()) {
-          if (!ReadAccessor(model, color->second, &values, &nc, &failure)) { failure = where + failure; return false; }
-          if ((nc != 3 && nc != 4) || values.size() != nc * n) { failure = where + "COLOR_0 is not VEC3/VEC4 per vertex"; return false; }
-          for (size_t i = 0; i < n; ++i) {
-            mesh.colors.emplace_back(values[nc * i], values[nc * i + 1], values[nc * i + 2], nc == 4 ? values[nc * i + 3] : 1.f);
-          }
-        }
-        std::vector<uint32_t> order;
-        if (primitive.indices >= 0) {
-          if (!ReadAccessor(model, primitive.indices, &values, &nc, &failure)) { failure = where + failure; return false; }
-          for (float v : values) order.push_back(static_cast<uint32_t>(v));
-          // Floats hold integers exactly only up to 2^24; re-read big ones.
-          if (n > (1u << 24)) { failure = where + "more than 2^24 vertices"; return false; }
-        } else {
-          for (size_t i = 0; i < n; ++i) order.push_back(static_cast<uint32_t>(i));
-        }
-        if (mode == TINYGLTF_MODE_TRIANGLES) {
-          mesh.indices.assign(order.begin(), order.end() - order.size() % 3);
-        } else if (mode == TINYGLTF_MODE_TRIANGLE_STRIP) {
-          for (size_t i = 2; i < order.size(); ++i) {
-            if (i % 2 == 0) mesh.indices.insert(mesh.indices.end(), {order[i - 2], order[i - 1], order[i]});
-            else mesh.indices.insert(mesh.indices.end(), {order[i - 1], order[i - 2], order[i]});
-          }
-        } else {
-          for (size_t i = 2; i < order.size(); ++i) mesh.indices.insert(mesh.indices.end(), {order[0], order[i - 1], order[i]});
-        }
-        mesh.material = primitive.material;
-        if (mesh.material >= 0 && scene->materials[mesh.material].texture >= 0 && mesh.uvs.empty()) {
-          failure = where + "textured material without TEXCOORD_0";
-          return false;
-        }
+        if (!ReadPrimitive(model, primitive, world_from_node, *scene, where, &mesh, &failure)) return false;
         scene->meshes.push_back(std::move(mesh));
       }
     }
@@ -272,15 +321,7 @@ bool LoadGltfScene(const std::string& path, Scene* scene, std::string* error) {
     }
     return true;
   };
-  std::vector<int> roots;
-  if (!model.scenes.empty()) {
-    const int s = model.defaultScene >= 0 && model.defaultScene < static_cast<int>(model.scenes.size()) ? model.defaultScene : 0;
-    roots = model.scenes[s].nodes;
-  } else {
-    std::vector<bool> is_child(model.nodes.size(), false);
-    for (const auto& node : model.nodes) for (int c : node.children) if (c >= 0 && c < static_cast<int>(is_child.size())) is_child[c] = true;
-    for (size_t i = 0; i < model.nodes.size(); ++i) if (!is_child[i]) roots.push_back(static_cast<int>(i));
-  }
+  const std::vector<int> roots = SceneRoots(model);
   for (int root : roots) {
     if (!visit(root, Eigen::Matrix4d::Identity(), 0)) {
       *error = path + ": " + failure;

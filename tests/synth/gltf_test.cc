@@ -148,6 +148,10 @@ TEST(GltfScene, BadFilesFailWithTheCause) {
   EXPECT_NE(error.find("unsupported primitive mode 1 (LINES)"), std::string::npos) << error;
   EXPECT_FALSE(LoadGltfScene(WriteTriangleGltf(dir, "points.gltf", R"(, "mode": 0)"), &scene, &error));
   EXPECT_NE(error.find("POINTS"), std::string::npos) << error;
+  // A primitive naming a material the file does not have (it used to be read
+  // out of bounds).
+  EXPECT_FALSE(LoadGltfScene(WriteTriangleGltf(dir, "nomaterial.gltf", R"(, "material": 5)"), &scene, &error));
+  EXPECT_NE(error.find("primitive 0: refers to missing material 5"), std::string::npos) << error;
 
   WriteFile(dir + "/empty.gltf", R"({"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": []}]})");
   EXPECT_FALSE(LoadGltfScene(dir + "/empty.gltf", &scene, &error));
