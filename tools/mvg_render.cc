@@ -144,111 +144,91 @@ nlohmann::json PoseJson(const Rigid3d& b_from_a) {
           {"tx", b_from_a.translation.x()}, {"ty", b_from_a.translation.y()}, {"tz", b_from_a.translation.z()}};
 }
 
-int Run(const Args& args) {
-  uint64_t width = 0, height = 0;
-  ParseImageSize(args.image_size, "--image-size", &width, &height);
-  if (width < 8 || height < 8 || width > 8192 || height > 8192) {
-    throw ToolError("--image-size must be between 8x8 and 8192x8192: " + args.image_size);
-  }
-  if (args.views < 1) throw ToolError("--views must be at least 1");
-  if (args.out.empty()) throw ToolError("--out is required");
-  if (IsFile(args.out)) throw ToolError("--out must be a folder: " + args.out);
-  if (!args.model.empty()) RequireDir(args.model, "--model folder");
-
-  // Fail fast, before building the scene.
-  if (args.model.empty()) CameraFromFlags(args.camera_model, args.camera_params, width, height);
-  synth::Scene scene = LoadScene(args);
-  Log(2, "scene %s: %zu triangles, %zu vertices, %zu textures\n", scene.name.c_str(), scene.NumTriangles(),
-      scene.NumVertices(), scene.textures.size());
-
-  std::map<camera_t, Camera> cameras;
+// The views of --model: its own cameras, poses and names ('/' in a name
+// becomes '_').
+std::vector<synth::ViewSpec> ViewsFromModel(const std::string& dir, std::map<camera_t, Camera>* cameras) {
   std::vector<synth::ViewSpec> views;
-  std::string trajectory = args.trajectory.empty() ? (scene.chessboard ? "random" : "orbit") : args.trajectory;
-  if (!args.model.empty()) {
-    Reconstruction model;
+  Reconstruction model;
+  std::string error;
+  if (!ReadColmapModel(dir, &model, &error)) throw ToolError(error);
+  if (model.images.empty()) throw ToolError("--model has no images: " + dir);
+  // The model's own cameras and poses.
+  for (const auto& [image_id, image] : model.images) {
+    synth::ViewSpec spec;
+    spec.name = image.name;
+    spec.camera_id = image.camera_id;
+    spec.cam_from_world = image.cam_from_world;
+    if (spec.name.find('/') != std::string::npos) {
+      for (char& c : spec.name) if (c == '/') c = '_';
+    }
+    views.push_back(spec);
+  }
+  *cameras = model.cameras;
+  return views;
+}
+
+// The views of a generated trajectory, placed clear of the geometry (board
+// views by their corners, then checked for clearance), named 000001.png, ...
+std::vector<synth::ViewSpec> GeneratedViews(const Args& args, const synth::Scene& scene, const std::string& trajectory,
+                                            uint64_t width, uint64_t height, std::map<camera_t, Camera>* cameras) {
+  std::vector<synth::ViewSpec> views;
+  const Camera camera = CameraFromFlags(args.camera_model, args.camera_params, width, height);
+  (*cameras)[camera.camera_id] = camera;
+  std::vector<Rigid3d> poses;
+  synth::PlacementOptions placement;
+  placement.min_depth = args.min_depth;
+  placement.min_overlap = args.min_overlap;
+  const bool board_views = trajectory == "cover" || (trajectory == "random" && scene.chessboard);
+  if (!board_views) {
+    synth::TrajectoryRequest request;
+    request.type = trajectory;
+    request.views = args.views;
+    request.elevation_deg = args.elevation_deg;
+    request.radius = args.radius;
+    request.seed = args.seed;
+    request.placement = placement;
     std::string error;
-    if (!ReadColmapModel(args.model, &model, &error)) throw ToolError(error);
-    if (model.images.empty()) throw ToolError("--model has no images: " + args.model);
-    trajectory = "poses";
-    // The model's own cameras and poses.
-    for (const auto& [image_id, image] : model.images) {
-      synth::ViewSpec spec;
-      spec.name = image.name;
-      spec.camera_id = image.camera_id;
-      spec.cam_from_world = image.cam_from_world;
-      if (spec.name.find('/') != std::string::npos) {
-        for (char& c : spec.name) if (c == '/') c = '_';
-      }
-      views.push_back(spec);
-    }
-    cameras = model.cameras;
+    const auto placed = synth::PlaceTrajectory(scene, camera, request, &error);
+    if (!placed) throw ToolError(error);
+    poses = *placed;
+  } else if (trajectory == "cover") {
+    if (!scene.chessboard) throw ToolError("--trajectory cover needs a board scene (builtin:charuco)");
+    if (scene.chessboard->NumFaces() > 1) throw ToolError("--trajectory cover needs a single board (builtin:charuco), not " + scene.name);
+    std::string error;
+    const auto board_poses = synth::CoveringBoardTrajectory(scene, camera, args.views, args.seed,
+                                                            std::min(100, scene.chessboard->cols * scene.chessboard->rows / 3),
+                                                            &error);
+    if (!board_poses) throw ToolError(error, "use a larger board");
+    poses = *board_poses;
   } else {
-    const Camera camera = CameraFromFlags(args.camera_model, args.camera_params, width, height);
-    cameras[camera.camera_id] = camera;
-    std::vector<Rigid3d> poses;
-    synth::PlacementOptions placement;
-    placement.min_depth = args.min_depth;
-    placement.min_overlap = args.min_overlap;
-    const bool board_views = trajectory == "cover" || (trajectory == "random" && scene.chessboard);
-    if (!board_views) {
-      synth::TrajectoryRequest request;
-      request.type = trajectory;
-      request.views = args.views;
-      request.elevation_deg = args.elevation_deg;
-      request.radius = args.radius;
-      request.seed = args.seed;
-      request.placement = placement;
-      std::string error;
-      const auto placed = synth::PlaceTrajectory(scene, camera, request, &error);
-      if (!placed) throw ToolError(error);
-      poses = *placed;
-    } else if (trajectory == "cover") {
-      if (!scene.chessboard) throw ToolError("--trajectory cover needs a board scene (builtin:charuco)");
-      if (scene.chessboard->NumFaces() > 1) throw ToolError("--trajectory cover needs a single board (builtin:charuco), not " + scene.name);
-      std::string error;
-      const auto board_poses = synth::CoveringBoardTrajectory(scene, camera, args.views, args.seed,
-                                                              std::min(100, scene.chessboard->cols * scene.chessboard->rows / 3),
-                                                              &error);
-      if (!board_poses) throw ToolError(error, "use a larger board");
-      poses = *board_poses;
-    } else {
-      std::string error;
-      const auto board_poses = synth::ChessboardTrajectory(scene, camera, args.views, args.seed, &error);
-      if (!board_poses) throw ToolError(error, "use a smaller board, a shorter focal length or less distortion");
-      poses = *board_poses;
-    }
-    if (board_views) {
-      // Board views are placed by their corners; they must be clear all the same.
-      std::string error;
-      if (!synth::CheckViewsClear(synth::ViewChecker(scene, camera, placement), poses, &error)) {
-        throw ToolError("--trajectory " + trajectory + ": " + error, "use a smaller --min-depth");
-      }
-    }
-    for (size_t k = 0; k < poses.size(); ++k) {
-      synth::ViewSpec spec;
-      char name[32];
-      std::snprintf(name, sizeof(name), "%06zu.png", k + 1);
-      spec.name = name;
-      spec.camera_id = camera.camera_id;
-      spec.cam_from_world = poses[k];
-      views.push_back(spec);
+    std::string error;
+    const auto board_poses = synth::ChessboardTrajectory(scene, camera, args.views, args.seed, &error);
+    if (!board_poses) throw ToolError(error, "use a smaller board, a shorter focal length or less distortion");
+    poses = *board_poses;
+  }
+  if (board_views) {
+    // Board views are placed by their corners; they must be clear all the same.
+    std::string error;
+    if (!synth::CheckViewsClear(synth::ViewChecker(scene, camera, placement), poses, &error)) {
+      throw ToolError("--trajectory " + trajectory + ": " + error, "use a smaller --min-depth");
     }
   }
+  for (size_t k = 0; k < poses.size(); ++k) {
+    synth::ViewSpec spec;
+    char name[32];
+    std::snprintf(name, sizeof(name), "%06zu.png", k + 1);
+    spec.name = name;
+    spec.camera_id = camera.camera_id;
+    spec.cam_from_world = poses[k];
+    views.push_back(spec);
+  }
+  return views;
+}
 
-  EnsureDir(args.out);
-  synth::DatasetOptions options = args.dataset;
-  options.render.threads = ResolveNumThreads(args.threads);
-  options.raster_threads = options.render.threads;
-  options.seed = args.seed;
-  // No command line here: the truth must not depend on --threads or paths.
-  options.comment = std::string("mvg-render ") + MVG_VERSION + " ground truth (how: see manifest.json)";
-  Progress progress("rendered", views.size());
-  options.progress = [&](size_t done, size_t) { progress.Update(done); };
-  synth::DatasetSummary summary;
-  std::string error;
-  if (!synth::RenderDataset(scene, cameras, views, options, args.out, &summary, &error)) throw ToolError(error);
-  progress.Finish();
-
+// manifest.json: how the data set was made (docs/render.md).
+nlohmann::json ManifestJson(const Args& args, const synth::Scene& scene, const std::string& trajectory,
+                            const std::map<camera_t, Camera>& cameras, const std::vector<synth::ViewSpec>& views,
+                            const synth::DatasetOptions& options, const synth::DatasetSummary& summary) {
   nlohmann::json manifest;
   manifest["tool"] = "mvg-render";
   manifest["version"] = MVG_VERSION;
@@ -316,6 +296,51 @@ int Run(const Args& args) {
   manifest["images"] = images;
   manifest["files"] = {{"images", "images/"}, {"depth", "depth/"}, {"gt", "gt/"}};
   if (scene.chessboard) manifest["files"]["corners"] = "corners.txt";
+  return manifest;
+}
+
+int Run(const Args& args) {
+  uint64_t width = 0, height = 0;
+  ParseImageSize(args.image_size, "--image-size", &width, &height);
+  if (width < 8 || height < 8 || width > 8192 || height > 8192) {
+    throw ToolError("--image-size must be between 8x8 and 8192x8192: " + args.image_size);
+  }
+  if (args.views < 1) throw ToolError("--views must be at least 1");
+  if (args.out.empty()) throw ToolError("--out is required");
+  if (IsFile(args.out)) throw ToolError("--out must be a folder: " + args.out);
+  if (!args.model.empty()) RequireDir(args.model, "--model folder");
+
+  // Fail fast, before building the scene.
+  if (args.model.empty()) CameraFromFlags(args.camera_model, args.camera_params, width, height);
+  synth::Scene scene = LoadScene(args);
+  Log(2, "scene %s: %zu triangles, %zu vertices, %zu textures\n", scene.name.c_str(), scene.NumTriangles(),
+      scene.NumVertices(), scene.textures.size());
+
+  std::map<camera_t, Camera> cameras;
+  std::vector<synth::ViewSpec> views;
+  std::string trajectory = args.trajectory.empty() ? (scene.chessboard ? "random" : "orbit") : args.trajectory;
+  if (!args.model.empty()) {
+    views = ViewsFromModel(args.model, &cameras);
+    trajectory = "poses";
+  } else {
+    views = GeneratedViews(args, scene, trajectory, width, height, &cameras);
+  }
+
+  EnsureDir(args.out);
+  synth::DatasetOptions options = args.dataset;
+  options.render.threads = ResolveNumThreads(args.threads);
+  options.raster_threads = options.render.threads;
+  options.seed = args.seed;
+  // No command line here: the truth must not depend on --threads or paths.
+  options.comment = std::string("mvg-render ") + MVG_VERSION + " ground truth (how: see manifest.json)";
+  Progress progress("rendered", views.size());
+  options.progress = [&](size_t done, size_t) { progress.Update(done); };
+  synth::DatasetSummary summary;
+  std::string error;
+  if (!synth::RenderDataset(scene, cameras, views, options, args.out, &summary, &error)) throw ToolError(error);
+  progress.Finish();
+
+  const nlohmann::json manifest = ManifestJson(args, scene, trajectory, cameras, views, options, summary);
   if (!WriteFileAtomic(args.out + "/manifest.json", manifest.dump(2) + "\n", &error)) throw ToolError(error);
 
   const double n = static_cast<double>(views.size());
