@@ -132,10 +132,8 @@ bool ReadBal(const std::string& path, Reconstruction* reconstruction, std::strin
 bool WriteBal(const Reconstruction& model, const std::string& path, std::string* error,
               const std::string& comment) {
   // Unregistered images are not part of a model file.
-  const Reconstruction registered_only =
-      model.NumRegisteredImages() == model.images.size() ? Reconstruction() : model.RegisteredOnly();
-  const Reconstruction& reconstruction =
-      model.NumRegisteredImages() == model.images.size() ? model : registered_only;
+  Reconstruction storage;
+  const Reconstruction& reconstruction = model.RegisteredOnly(&storage);
   // BAL indices are dense: map ids to 0.. in id order.
   std::map<image_t, uint64_t> camera_index;
   for (const auto& [image_id, image] : reconstruction.images) {

@@ -432,10 +432,8 @@ bool WriteColmapCamerasText(const std::map<camera_t, Camera>& cameras, const std
 bool WriteColmapModel(const Reconstruction& model, const std::string& dir,
                       ModelFormat format, std::string* error, const std::string& comment) {
   // Unregistered images are not part of a model file.
-  const Reconstruction registered_only =
-      model.NumRegisteredImages() == model.images.size() ? Reconstruction() : model.RegisteredOnly();
-  const Reconstruction& reconstruction =
-      model.NumRegisteredImages() == model.images.size() ? model : registered_only;
+  Reconstruction storage;
+  const Reconstruction& reconstruction = model.RegisteredOnly(&storage);
   if (!DirExists(dir)) {
     *error = "output folder does not exist: " + dir;
     return false;

@@ -10,10 +10,8 @@ namespace mvg {
 bool WritePly(const Reconstruction& model, const std::string& path, std::string* error,
               const PlyOptions& options) {
   // Unregistered images are not part of a model file.
-  const Reconstruction registered_only =
-      model.NumRegisteredImages() == model.images.size() ? Reconstruction() : model.RegisteredOnly();
-  const Reconstruction& reconstruction =
-      model.NumRegisteredImages() == model.images.size() ? model : registered_only;
+  Reconstruction storage;
+  const Reconstruction& reconstruction = model.RegisteredOnly(&storage);
   const size_t num_vertices =
       reconstruction.points3D.size() + (options.with_cameras ? reconstruction.images.size() : 0);
   std::ostringstream out;

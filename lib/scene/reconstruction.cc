@@ -273,12 +273,13 @@ size_t Reconstruction::NumRegisteredImages() const {
       std::count_if(images.begin(), images.end(), [](const auto& entry) { return entry.second.registered; }));
 }
 
-Reconstruction Reconstruction::RegisteredOnly() const {
-  Reconstruction registered_only = *this;
-  for (auto it = registered_only.images.begin(); it != registered_only.images.end();) {
-    it = it->second.registered ? std::next(it) : registered_only.images.erase(it);
+const Reconstruction& Reconstruction::RegisteredOnly(Reconstruction* storage) const {
+  if (NumRegisteredImages() == images.size()) return *this;
+  *storage = *this;
+  for (auto it = storage->images.begin(); it != storage->images.end();) {
+    it = it->second.registered ? std::next(it) : storage->images.erase(it);
   }
-  return registered_only;
+  return *storage;
 }
 
 }  // namespace mvg

@@ -107,8 +107,9 @@ class Reconstruction {
   size_t NumObservations() const;
   size_t NumRegisteredImages() const;
   // This reconstruction without its unregistered images (what a model file
-  // holds); a copy.
-  Reconstruction RegisteredOnly() const;
+  // holds): itself when every image is registered, else a copy of it without
+  // them in *storage.
+  const Reconstruction& RegisteredOnly(Reconstruction* storage) const;
 };
 
 // Equality of two reconstructions up to `tolerance` on every real number

@@ -128,9 +128,13 @@ TEST(Reconstruction, UnregisteredImagesAreKeptButLeftOutOfModelFiles) {
   EXPECT_EQ(stats.num_images, 5u);
   EXPECT_EQ(stats.num_registered_images, 4u);
   EXPECT_EQ(r.NumRegisteredImages(), 4u);
-  const Reconstruction registered = r.RegisteredOnly();
+  Reconstruction storage;
+  const Reconstruction& registered = r.RegisteredOnly(&storage);
+  EXPECT_EQ(&registered, &storage);
   EXPECT_EQ(registered.images.size(), 4u);
   EXPECT_EQ(registered.points3D.size(), r.points3D.size());
+  const Reconstruction all_registered = registered;
+  EXPECT_EQ(&all_registered.RegisteredOnly(&storage), &all_registered);  // No copy when nothing is left out.
 
   // An unregistered image may not observe a point3D.
   const auto& [point3D_id, point3D] = *r.points3D.begin();
