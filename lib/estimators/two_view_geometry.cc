@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <stdexcept>
 
 #include "lib/geometry/rotation.h"
@@ -58,6 +59,11 @@ bool InBorder(const Eigen::Vector2d& xy, const Camera& camera, double border) {
 }
 
 
+// The final least-squares window in noise sigmas: 3.5-4 came closest to the
+// gold standard on the rendered courtyard (tests/estimators); 3 cuts true
+// matches, 4.5 and more take in matches near an epipolar line by chance.
+constexpr double kLeastSquaresWindowSigmas = 4;
+
 // Robust ML-style refinement of cam2_from_cam1 on the Sampson error, in
 // normalized units (threshold t):
 //  1. Cauchy at t on the RANSAC inliers, so that a model in a wrong basin is
@@ -78,14 +84,6 @@ bool InBorder(const Eigen::Vector2d& xy, const Camera& camera, double border) {
 //     robust loss leaves it up to 4x farther from least squares on the true
 //     matches than this step does (tests/estimators/two_view_accuracy_test).
 // Finally the inliers are those within t (and in front, when calibrated).
-// PLANAR pairs are refined like CALIBRATED ones, from the better of the
-// homography's and E's pose: the refinement starts in the right basin, and
-// every courtyard pair converged to its least-squares optimum.
-// The final least-squares window in noise sigmas: 3.5-4 came closest to the
-// gold standard on the rendered courtyard (tests/estimators); 3 cuts true
-// matches, 4.5 and more take in matches near an epipolar line by chance.
-constexpr double kLeastSquaresWindowSigmas = 4;
-
 void RefineTwoViewPose(const std::vector<Eigen::Vector3d>& r1, const std::vector<Eigen::Vector3d>& r2,
                        double threshold, bool calibrated, std::vector<char>* inlier_mask, Rigid3d* cam2_from_cam1) {
   const size_t n = r1.size();
@@ -110,6 +108,12 @@ void RefineTwoViewPose(const std::vector<Eigen::Vector3d>& r1, const std::vector
       window.push_back(std::sqrt(residuals[i]));
     }
   };
+  // The noise sigma of the selected matches: 1.4826 x their median absolute
+  // Sampson residual (MAD).
+  const auto window_sigma = [&] {
+    std::nth_element(window.begin(), window.begin() + window.size() / 2, window.end());
+    return 1.4826 * window[window.size() / 2];
+  };
   // Step 1 on the RANSAC inliers (in front).
   if (calibrated) CountPointsInFront(*cam2_from_cam1, r1, r2, &in_front);
   n1.clear();
@@ -128,8 +132,7 @@ void RefineTwoViewPose(const std::vector<Eigen::Vector3d>& r1, const std::vector
   for (int round = 0; round < 3; ++round) {
     select(1.5 * threshold, nullptr);
     if (window.size() < 5) break;
-    std::nth_element(window.begin(), window.begin() + window.size() / 2, window.end());
-    const double sigma = 1.4826 * window[window.size() / 2];
+    const double sigma = window_sigma();
     // Exact data: keep the scale well above rounding.
     refine.loss_scale = std::max(2 * sigma, 1e-3 * threshold);
     if (!RefineRelativePose(refine, n1, n2, cam2_from_cam1)) break;
@@ -139,8 +142,7 @@ void RefineTwoViewPose(const std::vector<Eigen::Vector3d>& r1, const std::vector
   // changing, so that the set agrees with the pose that it gave.
   select(1.5 * threshold, nullptr);
   if (window.size() >= 5) {
-    std::nth_element(window.begin(), window.begin() + window.size() / 2, window.end());
-    const double sigma = 1.4826 * window[window.size() / 2];
+    const double sigma = window_sigma();
     const double max_error = std::min(std::max(kLeastSquaresWindowSigmas * sigma, 1e-3 * threshold), threshold);
     RefineOptions least_squares = refine;
     least_squares.loss = LossFunctionType::kTrivial;
@@ -355,34 +357,35 @@ bool IsWatermark(const TwoViewGeometryOptions& options, const Camera& camera1,
   return report.success && static_cast<double>(report.support.num_inliers) >= min_inliers;
 }
 
-// The pose of a planar-or-panoramic pair from the calibrated homography's
-// decomposition (R, t/d): no translation means rotation only (panoramic);
-// otherwise the candidate with most inliers in front (planar). False if no
-// candidate has any.
-bool PoseFromHomography(const TwoViewGeometryOptions& options, const Eigen::Matrix3d& H, const Camera& camera1,
-                        const Camera& camera2, const std::vector<Eigen::Vector3d>& in1,
-                        const std::vector<Eigen::Vector3d>& in2, TwoViewGeometry* geometry) {
+// The pose from the calibrated homography's decomposition (R, t/d): a
+// candidate without translation means rotation only (panoramic); otherwise
+// the candidate with most inliers in front, t normalized (planar). Nothing
+// if no candidate has any.
+struct HomographyPose {
+  Rigid3d cam2_from_cam1;
+  bool panoramic = false;
+};
+std::optional<HomographyPose> PoseFromHomography(const TwoViewGeometryOptions& options, const Eigen::Matrix3d& H,
+                                                 const Camera& camera1, const Camera& camera2,
+                                                 const std::vector<Eigen::Vector3d>& in1,
+                                                 const std::vector<Eigen::Vector3d>& in2) {
   const Eigen::Matrix3d Hn = camera2.CalibrationMatrix().inverse() * H * camera1.CalibrationMatrix();
   std::vector<Rigid3d> poses;
   std::vector<Eigen::Vector3d> normals;
   DecomposeHomography(Hn, &poses, &normals);
   size_t best_in_front = 0;
-  bool have_pose = false;
+  std::optional<HomographyPose> best;
   for (const Rigid3d& pose : poses) {
     if (pose.translation.norm() <= options.max_panoramic_translation) {
-      geometry->cam2_from_cam1 = Rigid3d(pose.rotation, Eigen::Vector3d::Zero());
-      geometry->config = TwoViewConfig::kPanoramic;
-      return true;
+      return HomographyPose{Rigid3d(pose.rotation, Eigen::Vector3d::Zero()), true};
     }
     const size_t in_front = CountPointsInFront(pose, in1, in2);
     if (in_front > best_in_front) {
       best_in_front = in_front;
-      geometry->cam2_from_cam1 = Rigid3d(pose.rotation, pose.translation.normalized());
-      geometry->config = TwoViewConfig::kPlanar;
-      have_pose = true;
+      best = HomographyPose{Rigid3d(pose.rotation, pose.translation.normalized()), false};
     }
   }
-  return have_pose;
+  return best;
 }
 
 // MSAC score of a pose over all matches on the Sampson error, those behind a
@@ -411,17 +414,24 @@ void EstimateRelativePose(const TwoViewGeometryOptions& options, const Camera& c
                           TwoViewGeometry* geometry, std::vector<char>* inlier_mask) {
   const size_t n = points.r1.size();
   const std::vector<Eigen::Vector3d> in1 = Select(points.r1, *inlier_mask), in2 = Select(points.r2, *inlier_mask);
+  // Replaces the pose by `candidate` when it scores better.
+  const auto keep_better = [&](const Rigid3d& candidate) {
+    if (PoseScore(candidate, points, max_error_normalized) <
+        PoseScore(geometry->cam2_from_cam1, points, max_error_normalized)) {
+      geometry->cam2_from_cam1 = candidate;
+    }
+  };
   bool have_pose = false;
   if (geometry->config == TwoViewConfig::kPlanarOrPanoramic && reports.H.success) {
-    have_pose = PoseFromHomography(options, reports.H.model, camera1, camera2, in1, in2, geometry);
+    if (const auto from_H = PoseFromHomography(options, reports.H.model, camera1, camera2, in1, in2)) {
+      geometry->cam2_from_cam1 = from_H->cam2_from_cam1;
+      geometry->config = from_H->panoramic ? TwoViewConfig::kPanoramic : TwoViewConfig::kPlanar;
+      have_pose = true;
+    }
   }
   if (have_pose && geometry->config == TwoViewConfig::kPlanar && reports.E.success) {
     Rigid3d pose;
-    if (RelativePoseFromEssential(reports.E.model, in1, in2, &pose, nullptr) > 0 &&
-        PoseScore(pose, points, max_error_normalized) <
-            PoseScore(geometry->cam2_from_cam1, points, max_error_normalized)) {
-      geometry->cam2_from_cam1 = pose;
-    }
+    if (RelativePoseFromEssential(reports.E.model, in1, in2, &pose, nullptr) > 0) keep_better(pose);
   }
   if (!have_pose && geometry->config != TwoViewConfig::kPanoramic && (reports.E.success || reports.F.success)) {
     const Eigen::Matrix3d E = reports.E.success ? reports.E.model
@@ -439,14 +449,8 @@ void EstimateRelativePose(const TwoViewGeometryOptions& options, const Camera& c
     // sides: 211 of 390 in front, 120 degrees off). The homography's
     // candidates compete on the same MSAC-with-cheirality score.
     if (have_pose && reports.H.success && geometry->config != TwoViewConfig::kUncalibrated) {
-      TwoViewGeometry from_H = *geometry;
-      from_H.config = TwoViewConfig::kPlanarOrPanoramic;
-      if (PoseFromHomography(options, reports.H.model, camera1, camera2, in1, in2, &from_H) &&
-          from_H.config == TwoViewConfig::kPlanar &&
-          PoseScore(from_H.cam2_from_cam1, points, max_error_normalized) <
-              PoseScore(geometry->cam2_from_cam1, points, max_error_normalized)) {
-        geometry->cam2_from_cam1 = from_H.cam2_from_cam1;
-      }
+      const auto from_H = PoseFromHomography(options, reports.H.model, camera1, camera2, in1, in2);
+      if (from_H && !from_H->panoramic) keep_better(from_H->cam2_from_cam1);
     }
   }
   if (have_pose && options.refine && geometry->config != TwoViewConfig::kPanoramic) {
