@@ -13,14 +13,11 @@ bool ElementLess(const TrackElement& a, const TrackElement& b) {
   return a.image_id != b.image_id ? a.image_id < b.image_id : a.point2D_idx < b.point2D_idx;
 }
 
-// Inserts `element` keeping the list sorted; false if the list holds an
-// observation of that image already.
-bool InsertSorted(std::vector<TrackElement>* list, const TrackElement& element) {
-  const auto it = std::lower_bound(list->begin(), list->end(), element,
-                                   [](const TrackElement& a, const TrackElement& b) { return a.image_id < b.image_id; });
-  if (it != list->end() && it->image_id == element.image_id) return false;
-  list->insert(it, element);
-  return true;
+// Where an observation of `image_id` is, or would go, in a list sorted by
+// image id (at most one observation per image).
+std::vector<TrackElement>::iterator FindImage(std::vector<TrackElement>* list, image_t image_id) {
+  return std::lower_bound(list->begin(), list->end(), image_id,
+                          [](const TrackElement& e, image_t id) { return e.image_id < id; });
 }
 
 }  // namespace
@@ -60,14 +57,14 @@ size_t CorrespondenceGraph::AddCorrespondences(image_t image_id1, image_t image_
     auto& list2 = node2.correspondences[match.point2D_idx2];
     const TrackElement to2{image_id2, match.point2D_idx2}, to1{image_id1, match.point2D_idx1};
     // Both directions or neither: check before inserting.
-    const auto has_image = [](const std::vector<TrackElement>& list, image_t id) {
-      return std::any_of(list.begin(), list.end(), [id](const TrackElement& e) { return e.image_id == id; });
-    };
-    if (has_image(list1, image_id2) || has_image(list2, image_id1)) continue;
+    const auto at1 = FindImage(&list1, image_id2), at2 = FindImage(&list2, image_id1);
+    if ((at1 != list1.end() && at1->image_id == image_id2) || (at2 != list2.end() && at2->image_id == image_id1)) {
+      continue;
+    }
     if (list1.empty()) ++node1.num_observations;
     if (list2.empty()) ++node2.num_observations;
-    InsertSorted(&list1, to2);
-    InsertSorted(&list2, to1);
+    list1.insert(at1, to2);
+    list2.insert(at2, to1);
     ++node1.num_correspondences;
     ++node2.num_correspondences;
     ++added;
