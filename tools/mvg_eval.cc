@@ -51,9 +51,6 @@ Reconstruction LoadModel(const std::string& dir, const std::string& what) {
   return reconstruction;
 }
 
-// "nan" / "inf" are not JSON: non-finite numbers become null.
-nlohmann::json Number(double value) { return std::isfinite(value) ? nlohmann::json(value) : nlohmann::json(); }
-
 void WriteText(const std::string& path, const std::string& content) {
   std::string error;
   if (!WriteFileAtomic(path, content, &error)) throw ToolError(error);

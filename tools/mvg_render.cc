@@ -344,8 +344,8 @@ int Run(const Args& args) {
   if (!WriteFileAtomic(args.out + "/manifest.json", manifest.dump(2) + "\n", &error)) throw ToolError(error);
 
   const double n = static_cast<double>(views.size());
-  Log(1, "wrote %s: %zu images %dx%d, %zu points3D, %zu observations%s\n", args.out.c_str(), views.size(),
-      width, height, summary.num_points3D, summary.num_observations,
+  Log(1, "wrote %s: %zu images %llux%llu, %zu points3D, %zu observations%s\n", args.out.c_str(), views.size(),
+      static_cast<unsigned long long>(width), static_cast<unsigned long long>(height), summary.num_points3D, summary.num_observations,
       scene.chessboard ? ", corners.txt" : "");
   Log(1, "time: render %.3f s (%.1f fps incl. readback), write %.3f s, truth %.3f s\n", summary.render_s,
       n / std::max(summary.render_s, 1e-9), summary.write_s, summary.truth_s);

@@ -140,11 +140,6 @@ TEST(MvgBundle, BadInputIsAClearErrorAndWritesNothing) {
     test::WriteFile(path + "/points3D.txt", p);
     return path;
   };
-  auto replace_first = [](std::string text, const std::string& from, const std::string& to) {
-    const size_t at = text.find(from);
-    EXPECT_NE(at, std::string::npos) << from;
-    return text.replace(at, from.size(), to);
-  };
   // An image whose camera is missing: the camera line removed.
   const std::string missing_camera = make("missing_camera", "# no cameras\n", images, points);
   // NaN in a camera parameter (OPENCV: fx is the 5th field).
