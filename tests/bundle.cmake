@@ -6,3 +6,7 @@ mvg_add_test(bundle_test SOURCES optim/bundle_adjustment_test.cc ${CMAKE_SOURCE_
 mvg_add_test(bundle_tool_test SOURCES optim/mvg_bundle_test.cc ${CMAKE_SOURCE_DIR}/bench/bundle_problem.cc
   LIBS mvg_io mvg_test_util nlohmann_json::nlohmann_json)
 add_dependencies(bundle_tool_test mvg-bundle)
+# On the rig's ground truth (renders its scenes with mvg-render).
+mvg_add_test(bundle_rendered_test SOURCES optim/bundle_rendered_test.cc ${CMAKE_SOURCE_DIR}/bench/bundle_problem.cc
+  LIBS mvg_optim mvg_io mvg_test_util)
+add_dependencies(bundle_rendered_test mvg-render)
