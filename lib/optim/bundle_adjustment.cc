@@ -24,6 +24,11 @@ double SecondsSince(Clock::time_point start) {
 // orders the blocks of an elimination group by address, so their addresses
 // must increase in id order, whatever the allocator does, for its sums (and
 // so the result) to depend on the input only.
+//
+// With `image_blocks` (every camera belongs to one image; UseImageBlocks),
+// each image is one block instead: rotation, translation and its camera's
+// params side by side, `rotation` pointing at the block, `translation` and
+// the camera's entry of `cameras` into it.
 struct PoseBlock {
   double* rotation = nullptr;
   double* translation = nullptr;
@@ -36,13 +41,17 @@ struct BundleProblem {
   std::map<point3D_t, double*> points;
   std::map<camera_t, double*> cameras;
   std::set<camera_t> free_cameras;  // Used by at least one free image.
+  bool image_blocks = false;
 };
 
-ceres::CostFunction* CreateBundleCost(CameraModelId model_id, const Eigen::Vector2d& xy, bool analytic) {
+ceres::CostFunction* CreateBundleCost(CameraModelId model_id, const Eigen::Vector2d& xy, bool analytic,
+                                      bool image_blocks) {
   ceres::CostFunction* cost = nullptr;
   VisitCameraModel(model_id, [&](auto model) {
     using Model = decltype(model);
-    if (analytic) {
+    if (image_blocks) {
+      cost = new BundleImageBlockAnalyticCost<Model>(xy);
+    } else if (analytic) {
       cost = new BundleReprojectionAnalyticCost<Model>(xy);
     } else {
       cost = ReprojectionErrorCost<Model, /*kMirrorBehind=*/true>::Create(xy);
@@ -121,13 +130,20 @@ void PackBlocks(const Reconstruction& reconstruction, BundleProblem* problem) {
     next += 3;
   }
   for (auto& [image_id, block] : problem->poses) {
-    const Rigid3d& cam_from_world = reconstruction.images.at(image_id).cam_from_world;
+    const Image& image = reconstruction.images.at(image_id);
     block.rotation = next;
     block.translation = next + 4;
-    std::copy_n(cam_from_world.rotation.normalized().coeffs().data(), 4, block.rotation);
-    std::copy_n(cam_from_world.translation.data(), 3, block.translation);
+    std::copy_n(image.cam_from_world.rotation.normalized().coeffs().data(), 4, block.rotation);
+    std::copy_n(image.cam_from_world.translation.data(), 3, block.translation);
     next += 7;
+    if (problem->image_blocks) {
+      const std::vector<double>& values = reconstruction.cameras.at(image.camera_id).params;
+      problem->cameras.at(image.camera_id) = next;
+      std::copy(values.begin(), values.end(), next);
+      next += values.size();
+    }
   }
+  if (problem->image_blocks) return;
   for (auto& [camera_id, params] : problem->cameras) {
     const std::vector<double>& values = reconstruction.cameras.at(camera_id).params;
     params = next;
@@ -180,9 +196,57 @@ struct ScaleGaugeCost {
   double distance_;
 };
 
+// ScaleGaugeCost on an image block (rotation, translation, camera params).
+struct ImageBlockScaleGaugeCost {
+  ScaleGaugeCost cost;
+  template <typename T>
+  bool operator()(T const* const* blocks, T* residual) const {
+    return cost(blocks[0], blocks[0] + 4, residual);
+  }
+};
+
+// r = kWeight [2 sign(w) vec(q_0^-1 q), t - t_0] on an image block, q_0 and
+// t_0 the start: holds the first image of an image-block problem where it
+// started. Like ScaleGaugeCost it is zero at every minimum (the reprojection
+// cost is invariant under the rigid motion it pins); it stands in for a
+// constant pose, which would leave that image's block with a smaller
+// tangent space than the others' and so cost Ceres its fixed-size Schur
+// eliminator.
+struct PoseGaugeCost {
+  static constexpr double kWeight = 1e3;
+  PoseGaugeCost(const Eigen::Quaterniond& rotation, const Eigen::Vector3d& translation)
+      : rotation_(rotation), translation_(translation) {}
+
+  template <typename T>
+  bool operator()(T const* const* blocks, T* residual) const {
+    const Eigen::Map<const Eigen::Quaternion<T>> q(blocks[0]);
+    const Eigen::Map<const Eigen::Matrix<T, 3, 1>> t(blocks[0] + 4);
+    const Eigen::Quaternion<T> delta = rotation_.conjugate().cast<T>() * q;
+    const T sign = delta.w() < T(0) ? T(-2 * kWeight) : T(2 * kWeight);
+    for (int k = 0; k < 3; ++k) {
+      residual[k] = sign * delta.vec()[k];
+      residual[3 + k] = T(kWeight) * (t[k] - T(translation_[k]));
+    }
+    return true;
+  }
+
+ private:
+  Eigen::Quaterniond rotation_;
+  Eigen::Vector3d translation_;
+};
+
+template <typename Functor>
+ceres::CostFunction* ImageBlockGaugeCost(Functor* functor, int block_size, int num_residuals) {
+  auto* cost = new ceres::DynamicAutoDiffCostFunction<Functor, 10>(functor);
+  cost->AddParameterBlock(block_size);
+  cost->SetNumResiduals(num_residuals);
+  return cost;
+}
+
 // Fixes the similarity gauge (see the header): marks the first pose constant
-// and adds a ScaleGaugeCost on a second image; returns that residual block
-// (nullptr when the gauge is fixed otherwise).
+// (image blocks: holds it by a PoseGaugeCost) and adds a ScaleGaugeCost on a
+// second image; returns that residual block (nullptr when the gauge is fixed
+// otherwise).
 ceres::ResidualBlockId FixGauge(const BundleAdjustmentOptions& options, const Reconstruction& reconstruction,
                                 BundleProblem* bundle, ceres::Problem* problem) {
   if (!options.refine_poses || !options.refine_points || !options.local_image_ids.empty()) return nullptr;
@@ -193,7 +257,18 @@ ceres::ResidualBlockId FixGauge(const BundleAdjustmentOptions& options, const Re
   }
   if (fixed.size() >= 2) return nullptr;
   const image_t first = fixed.empty() ? bundle->poses.begin()->first : fixed.front();
-  bundle->poses.at(first).constant = true;
+  const auto block_size = [&](image_t image_id) {
+    return 7 + static_cast<int>(reconstruction.cameras.at(reconstruction.images.at(image_id).camera_id).params.size());
+  };
+  if (!bundle->image_blocks) {
+    bundle->poses.at(first).constant = true;
+  } else if (fixed.empty()) {
+    const Rigid3d& cam_from_world = reconstruction.images.at(first).cam_from_world;
+    problem->AddResidualBlock(
+        ImageBlockGaugeCost(new PoseGaugeCost(cam_from_world.rotation.normalized(), cam_from_world.translation),
+                            block_size(first), 6),
+        nullptr, bundle->poses.at(first).rotation);
+  }
   // The second image: the one sharing most points with the first (lowest id
   // on ties) at a nonzero distance from it.
   const Eigen::Vector3d center1 = reconstruction.images.at(first).CenterInWorld();
@@ -211,6 +286,11 @@ ceres::ResidualBlockId FixGauge(const BundleAdjustmentOptions& options, const Re
   if (second == kInvalidImageId) return nullptr;
   PoseBlock& block = bundle->poses.at(second);
   const double distance = (reconstruction.images.at(second).CenterInWorld() - center1).norm();
+  if (bundle->image_blocks) {
+    return problem->AddResidualBlock(
+        ImageBlockGaugeCost(new ImageBlockScaleGaugeCost{ScaleGaugeCost(center1, distance)}, block_size(second), 1),
+        nullptr, block.rotation);
+  }
   return problem->AddResidualBlock(
       new ceres::AutoDiffCostFunction<ScaleGaugeCost, 1, 4, 3>(new ScaleGaugeCost(center1, distance)), nullptr,
       block.rotation, block.translation);
@@ -228,6 +308,25 @@ std::vector<int> ConstantCameraParams(const Camera& camera, const CameraRefineme
     if (!free) constant.push_back(k);
   }
   return constant;
+}
+
+// One block per image (BundleProblem::image_blocks) when the analytic cost
+// is used, poses move, every camera belongs to one image of the problem, and
+// no image is held with its camera free (which would split its block).
+bool UseImageBlocks(const BundleAdjustmentOptions& options, const Reconstruction& reconstruction,
+                    const BundleProblem& bundle) {
+  if (!options.analytic_jacobians || !options.refine_poses) return false;
+  std::set<camera_t> seen;
+  for (const auto& [image_id, block] : bundle.poses) {
+    const camera_t camera_id = reconstruction.images.at(image_id).camera_id;
+    if (!seen.insert(camera_id).second) return false;
+    const Camera& camera = reconstruction.cameras.at(camera_id);
+    if (block.constant && bundle.free_cameras.count(camera_id) > 0 &&
+        ConstantCameraParams(camera, options.RefinementOf(camera_id)).size() < camera.params.size()) {
+      return false;
+    }
+  }
+  return true;
 }
 
 // Sum of squared residuals (trivial loss) over the problem's observations.
@@ -421,9 +520,12 @@ std::vector<ceres::ResidualBlockId> AddReprojectionResiduals(const BundleAdjustm
       const Eigen::Map<const Eigen::Quaterniond> q(pose->second.rotation);
       const Eigen::Map<const Eigen::Vector3d> t(pose->second.translation);
       if ((q * Eigen::Map<const Eigen::Vector3d>(xyz) + t).z() <= 0) ++report->num_observations_behind_camera;
-      blocks.push_back(problem->AddResidualBlock(
-          CreateBundleCost(reconstruction.cameras.at(image.camera_id).model_id, xy, options.analytic_jacobians), loss,
-          pose->second.rotation, pose->second.translation, xyz, bundle.cameras.at(image.camera_id)));
+      ceres::CostFunction* cost = CreateBundleCost(reconstruction.cameras.at(image.camera_id).model_id, xy,
+                                                   options.analytic_jacobians, bundle.image_blocks);
+      blocks.push_back(bundle.image_blocks
+                           ? problem->AddResidualBlock(cost, loss, pose->second.rotation, xyz)
+                           : problem->AddResidualBlock(cost, loss, pose->second.rotation, pose->second.translation,
+                                                       xyz, bundle.cameras.at(image.camera_id)));
     }
   }
   report->num_observations = blocks.size();
@@ -436,17 +538,35 @@ std::vector<ceres::ResidualBlockId> AddReprojectionResiduals(const BundleAdjustm
 // parameters that are not refined.
 void SetConstantsAndManifolds(const BundleAdjustmentOptions& options, const Reconstruction& reconstruction,
                               const BundleProblem& bundle, ceres::Problem* problem) {
+  for (const auto& [point3D_id, xyz] : bundle.points) {
+    if (!options.refine_points || options.fixed_point3D_ids.count(point3D_id) > 0) {
+      problem->SetParameterBlockConstant(xyz);
+    }
+  }
+  if (bundle.image_blocks) {
+    // A camera here belongs to its image: free with it, constant with it.
+    for (const auto& [image_id, block] : bundle.poses) {
+      if (block.constant) {
+        problem->SetParameterBlockConstant(block.rotation);
+        continue;
+      }
+      const camera_t camera_id = reconstruction.images.at(image_id).camera_id;
+      const Camera& camera = reconstruction.cameras.at(camera_id);
+      std::vector<int> constant = ConstantCameraParams(camera, options.RefinementOf(camera_id));
+      for (int& index : constant) index += 3;  // After the translation.
+      problem->SetManifold(block.rotation,
+                           new ceres::ProductManifold<ceres::EigenQuaternionManifold, ceres::SubsetManifold>(
+                               ceres::EigenQuaternionManifold(),
+                               ceres::SubsetManifold(3 + static_cast<int>(camera.params.size()), constant)));
+    }
+    return;
+  }
   for (const auto& [image_id, block] : bundle.poses) {
     if (block.constant) {
       problem->SetParameterBlockConstant(block.rotation);
       problem->SetParameterBlockConstant(block.translation);
     } else {
       problem->SetManifold(block.rotation, new ceres::EigenQuaternionManifold);
-    }
-  }
-  for (const auto& [point3D_id, xyz] : bundle.points) {
-    if (!options.refine_points || options.fixed_point3D_ids.count(point3D_id) > 0) {
-      problem->SetParameterBlockConstant(xyz);
     }
   }
   for (const auto& [camera_id, params] : bundle.cameras) {
@@ -466,9 +586,10 @@ std::shared_ptr<ceres::ParameterBlockOrdering> SchurOrdering(const BundleProblem
   auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
   for (const auto& [point3D_id, xyz] : bundle.points) ordering->AddElementToGroup(xyz, 0);
   for (const auto& [image_id, block] : bundle.poses) {
-    ordering->AddElementToGroup(block.rotation, 1);
-    ordering->AddElementToGroup(block.translation, 1);
+    ordering->AddElementToGroup(block.rotation, 1);  // The whole block with image_blocks.
+    if (!bundle.image_blocks) ordering->AddElementToGroup(block.translation, 1);
   }
+  if (bundle.image_blocks) return ordering;
   for (const auto& [camera_id, params] : bundle.cameras) ordering->AddElementToGroup(params, 1);
   return ordering;
 }
@@ -541,6 +662,7 @@ BundleAdjustmentReport BundleAdjust(const BundleAdjustmentOptions& options, Reco
 
   BundleProblem bundle;
   SelectBlocks(options, *reconstruction, &bundle);
+  bundle.image_blocks = UseImageBlocks(options, *reconstruction, bundle);
   PackBlocks(*reconstruction, &bundle);
   std::unique_ptr<ceres::LossFunction> loss(CreateLoss(options.loss, options.loss_scale_px));
   ceres::Problem::Options problem_options;

@@ -10,6 +10,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <type_traits>
 
 #include "lib/camera/camera.h"
@@ -306,10 +307,66 @@ class PoseReprojectionAnalyticCost : public ceres::SizedCostFunction<2, 4, 3> {
 // adjustment) with the rigid part in closed form: p = R(q) X + t, dp/dt = I,
 // dp/dX = R, dp/dq_k = dR_k X, negated where p is mirrored (p -> -p behind a
 // perspective camera); only the projection runs on Jets, of 3 +
-// kNumParams dimensions instead of 10 + kNumParams. Same residuals and
-// parameter blocks: [0] rotation (4, x y z w), [1] translation (3), [2]
-// point3D_in_world (3), [3] camera params. The tests compare it with
+// kNumParams dimensions instead of 10 + kNumParams. Writes the residual and
+// each Jacobian block whose pointer is non-null (row-major, 2 rows): dq 2x4
+// (x y z w), dt 2x3, dX 2x3, dc 2 x kNumParams. The tests compare it with
 // autodiff; bench/bundle_bench.cc measures the difference.
+template <typename CameraModel>
+bool BundleReprojectionWithJacobians(const Eigen::Vector2d& xy, const double* q, const double* translation,
+                                     const double* point3D, const double* params, double* residuals, double* dq,
+                                     double* dt, double* dX, double* dc) {
+  constexpr int kN = CameraModel::kNumParams;
+  const Eigen::Matrix3d R = Eigen::Map<const Eigen::Quaterniond>(q).toRotationMatrix();
+  const Eigen::Map<const Eigen::Vector3d> t(translation);
+  const Eigen::Map<const Eigen::Vector3d> X(point3D);
+  Eigen::Vector3d p = R * X + t;
+  double sign = 1;
+  if (IsPerspectiveModel<CameraModel>() && p.z() < 0) {
+    p = -p;
+    sign = -1;
+  }
+  if (dq == nullptr && dt == nullptr && dX == nullptr && dc == nullptr) {
+    double x, y;
+    if (!CameraModel::ImgFromCam(params, p[0], p[1], p[2], &x, &y)) return false;
+    residuals[0] = x - xy.x();
+    residuals[1] = y - xy.y();
+    return true;
+  }
+  using Jet = ceres::Jet<double, 3 + kN>;
+  Jet jet_params[kN];
+  for (int k = 0; k < kN; ++k) jet_params[k] = Jet(params[k], 3 + k);
+  Jet x, y;
+  if (!CameraModel::ImgFromCam(jet_params, Jet(p[0], 0), Jet(p[1], 1), Jet(p[2], 2), &x, &y)) return false;
+  // The residual in doubles, as without Jacobians: Jet arithmetic rounds
+  // differently (a / b is a * (1 / b)), and Ceres compares costs of both kinds.
+  double xd = 0, yd = 0;  // ImgFromCam succeeds: the Jet call did.
+  CameraModel::ImgFromCam(params, p[0], p[1], p[2], &xd, &yd);
+  residuals[0] = xd - xy.x();
+  residuals[1] = yd - xy.y();
+  // d(residual)/dp, with the mirror's sign folded in.
+  Eigen::Matrix<double, 2, 3> J;
+  J.row(0) = sign * x.v.template head<3>().transpose();
+  J.row(1) = sign * y.v.template head<3>().transpose();
+  using Matrix23 = Eigen::Matrix<double, 2, 3, Eigen::RowMajor>;
+  if (dq != nullptr) {
+    Eigen::Matrix3d dR[4];
+    QuaternionRotationDerivatives(q[0], q[1], q[2], q[3], dR);
+    Eigen::Map<Eigen::Matrix<double, 2, 4, Eigen::RowMajor>> dq_map(dq);
+    for (int k = 0; k < 4; ++k) dq_map.col(k) = J * (dR[k] * X);
+  }
+  if (dt != nullptr) Eigen::Map<Matrix23>{dt} = J;
+  if (dX != nullptr) Eigen::Map<Matrix23>{dX} = J * R;
+  if (dc != nullptr) {
+    Eigen::Map<Eigen::Matrix<double, 2, kN, Eigen::RowMajor>> dc_map(dc);
+    dc_map.row(0) = x.v.template tail<kN>().transpose();
+    dc_map.row(1) = y.v.template tail<kN>().transpose();
+  }
+  return true;
+}
+
+// BundleReprojectionWithJacobians as a cost function. Parameter blocks: [0]
+// rotation (4, x y z w), [1] translation (3), [2] point3D_in_world (3), [3]
+// camera params; the same residuals as ReprojectionErrorCost<CameraModel, true>.
 template <typename CameraModel>
 class BundleReprojectionAnalyticCost
     : public ceres::SizedCostFunction<2, 4, 3, 3, CameraModel::kNumParams> {
@@ -317,59 +374,48 @@ class BundleReprojectionAnalyticCost
   explicit BundleReprojectionAnalyticCost(const Eigen::Vector2d& xy) : xy_(xy) {}
 
   bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
-    constexpr int kN = CameraModel::kNumParams;
-    const double* q = parameters[0];
-    const Eigen::Matrix3d R = Eigen::Map<const Eigen::Quaterniond>(q).toRotationMatrix();
-    const Eigen::Map<const Eigen::Vector3d> t(parameters[1]);
-    const Eigen::Map<const Eigen::Vector3d> X(parameters[2]);
-    const double* params = parameters[3];
-    Eigen::Vector3d p = R * X + t;
-    double sign = 1;
-    if (IsPerspectiveModel<CameraModel>() && p.z() < 0) {
-      p = -p;
-      sign = -1;
+    double* none[4] = {nullptr, nullptr, nullptr, nullptr};
+    double** J = jacobians != nullptr ? jacobians : none;
+    return BundleReprojectionWithJacobians<CameraModel>(xy_, parameters[0], parameters[1], parameters[2],
+                                                        parameters[3], residuals, J[0], J[1], J[2], J[3]);
+  }
+
+ private:
+  Eigen::Vector2d xy_;
+};
+
+// The same residual with one parameter block per image: [0] the image block
+// (rotation x y z w, translation, then the camera params: 7 + kNumParams),
+// [1] point3D_in_world (3). Bundle adjustment uses it when every camera
+// belongs to one image (BAL problems, one camera per image): with a single
+// f-block per image, Ceres's Schur eliminator updates one cell per pair of
+// images of a track instead of nine, through its fixed-size <2, 3, 9> path.
+template <typename CameraModel>
+class BundleImageBlockAnalyticCost
+    : public ceres::SizedCostFunction<2, 7 + CameraModel::kNumParams, 3> {
+ public:
+  static constexpr int kN = CameraModel::kNumParams;
+  static constexpr int kBlockSize = 7 + kN;
+  explicit BundleImageBlockAnalyticCost(const Eigen::Vector2d& xy) : xy_(xy) {}
+
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
+    const double* block = parameters[0];
+    if (jacobians == nullptr || (jacobians[0] == nullptr && jacobians[1] == nullptr)) {
+      return BundleReprojectionWithJacobians<CameraModel>(xy_, block, block + 4, parameters[1], block + 7, residuals,
+                                                          nullptr, nullptr, nullptr, nullptr);
     }
-    if (jacobians == nullptr) {
-      double x, y;
-      if (!CameraModel::ImgFromCam(params, p[0], p[1], p[2], &x, &y)) return false;
-      residuals[0] = x - xy_.x();
-      residuals[1] = y - xy_.y();
-      return true;
+    double dq[8], dt[6], dc[2 * kN];
+    if (!BundleReprojectionWithJacobians<CameraModel>(xy_, block, block + 4, parameters[1], block + 7, residuals, dq,
+                                                      dt, jacobians[1], dc)) {
+      return false;
     }
-    using Jet = ceres::Jet<double, 3 + kN>;
-    Jet jet_params[kN];
-    for (int k = 0; k < kN; ++k) jet_params[k] = Jet(params[k], 3 + k);
-    Jet x, y;
-    if (!CameraModel::ImgFromCam(jet_params, Jet(p[0], 0), Jet(p[1], 1), Jet(p[2], 2), &x, &y)) return false;
-    // The residual in doubles, as without Jacobians: Jet arithmetic rounds
-    // differently (a / b is a * (1 / b)), and Ceres compares costs of both kinds.
-    double xd = 0, yd = 0;  // ImgFromCam succeeds: the Jet call did.
-    CameraModel::ImgFromCam(params, p[0], p[1], p[2], &xd, &yd);
-    residuals[0] = xd - xy_.x();
-    residuals[1] = yd - xy_.y();
-    // d(residual)/dp, with the mirror's sign folded in.
-    Eigen::Matrix<double, 2, 3> J;
-    J.row(0) = sign * x.v.template head<3>().transpose();
-    J.row(1) = sign * y.v.template head<3>().transpose();
     if (jacobians[0] != nullptr) {
-      Eigen::Matrix3d dR[4];
-      QuaternionRotationDerivatives(q[0], q[1], q[2], q[3], dR);
-      Eigen::Map<Eigen::Matrix<double, 2, 4, Eigen::RowMajor>> dq(jacobians[0]);
-      for (int k = 0; k < 4; ++k) dq.col(k) = J * (dR[k] * X);
-    }
-    using Matrix23 = Eigen::Matrix<double, 2, 3, Eigen::RowMajor>;
-    if (jacobians[1] != nullptr) {
-      Eigen::Map<Matrix23> dt(jacobians[1]);
-      dt = J;
-    }
-    if (jacobians[2] != nullptr) {
-      Eigen::Map<Matrix23> dX(jacobians[2]);
-      dX = J * R;
-    }
-    if (jacobians[3] != nullptr) {
-      Eigen::Map<Eigen::Matrix<double, 2, kN, Eigen::RowMajor>> dc(jacobians[3]);
-      dc.row(0) = x.v.template tail<kN>().transpose();
-      dc.row(1) = y.v.template tail<kN>().transpose();
+      for (int row = 0; row < 2; ++row) {
+        double* out = jacobians[0] + row * kBlockSize;
+        std::copy_n(dq + 4 * row, 4, out);
+        std::copy_n(dt + 3 * row, 3, out + 4);
+        std::copy_n(dc + kN * row, kN, out + 7);
+      }
     }
     return true;
   }

@@ -121,6 +121,28 @@ TEST(BundleReprojectionAnalyticCost, MatchesAutodiffForEveryModel) {
       ASSERT_TRUE(analytic.Evaluate(parameters, rc, nullptr));
       EXPECT_EQ(rc[0], ra[0]);
       EXPECT_EQ(rc[1], ra[1]);
+      // One block per image: [q t params] and the point, the same residual
+      // and the same derivatives side by side.
+      std::vector<double> block(q.data(), q.data() + 4);
+      block.insert(block.end(), t.data(), t.data() + 3);
+      block.insert(block.end(), params.begin(), params.end());
+      const double* image_parameters[2] = {block.data(), point.data()};
+      BundleImageBlockAnalyticCost<Model> image_block(xy);
+      constexpr int kBlock = 7 + Model::kNumParams;
+      std::vector<double> j_block(2 * kBlock), j_point(6);
+      double* pc[2] = {j_block.data(), j_point.data()};
+      double rd[2];
+      ASSERT_TRUE(image_block.Evaluate(image_parameters, rd, pc));
+      EXPECT_EQ(rd[0], ra[0]);
+      EXPECT_EQ(rd[1], ra[1]);
+      for (int row = 0; row < 2; ++row) {
+        for (int k = 0; k < 4; ++k) EXPECT_EQ(j_block[row * kBlock + k], ja[0][row * 4 + k]);
+        for (int k = 0; k < 3; ++k) EXPECT_EQ(j_block[row * kBlock + 4 + k], ja[1][row * 3 + k]);
+        for (int k = 0; k < Model::kNumParams; ++k) {
+          EXPECT_EQ(j_block[row * kBlock + 7 + k], ja[3][row * Model::kNumParams + k]);
+        }
+        for (int k = 0; k < 3; ++k) EXPECT_EQ(j_point[row * 3 + k], ja[2][row * 3 + k]);
+      }
     }
   });
 }
@@ -380,6 +402,42 @@ TEST(BundleAdjust, InvalidInputLeavesTheModelUntouched) {
 // Real data: BAL's ladybug-49-1800 reaches (within 0.1% of) the optimum an
 // independent solver finds, 3001.37, keeping all 10863 observations, the 31
 // behind their cameras at the start included.
+// One camera per image: the analytic cost then runs on one block per image
+// (rotation, translation, camera) with the first pose held by a gauge
+// residual; autodiff keeps the separate blocks and a constant first pose.
+// Both must reach the same optimum, and the first image must stay put.
+TEST(BundleAdjust, ImageBlocksReachTheSameOptimumAsSeparateBlocks) {
+  bench::BundleProblemOptions problem_options;
+  problem_options.num_images = 12;
+  problem_options.shared_camera = false;
+  problem_options.camera_model = CameraModelId::kSimpleRadial;
+  Reconstruction start;
+  PerturbedProblem(problem_options, &start);
+  ASSERT_EQ(start.cameras.size(), start.images.size());
+  BundleAdjustmentOptions options;
+  options.function_tolerance = options.gradient_tolerance = options.parameter_tolerance = 1e-14;
+  Reconstruction blocks = start, separate = start;
+  const BundleAdjustmentReport with_blocks = BundleAdjust(options, &blocks);
+  options.analytic_jacobians = false;
+  const BundleAdjustmentReport with_separate = BundleAdjust(options, &separate);
+  ASSERT_TRUE(with_blocks.success && with_separate.success);
+  EXPECT_TRUE(with_blocks.converged) << with_blocks.message;
+  EXPECT_NEAR(with_blocks.final_cost, with_separate.final_cost, 1e-9 * with_separate.final_cost);
+  // 12 free poses (the first held by a residual), points, f and k per camera.
+  EXPECT_EQ(with_blocks.num_parameters, 12 * 6 + 3 * start.points3D.size() + 12 * 2);
+  EXPECT_EQ(with_separate.num_parameters, 11 * 6 + 3 * start.points3D.size() + 12 * 2);
+  const Image& first_before = start.images.begin()->second;
+  const Image& first_after = blocks.images.begin()->second;
+  EXPECT_LT((first_after.cam_from_world.translation - first_before.cam_from_world.translation).norm(), 1e-9);
+  EXPECT_LT(first_after.cam_from_world.rotation.angularDistance(first_before.cam_from_world.rotation), 1e-9);
+  for (const auto& [image_id, image] : separate.images) {
+    EXPECT_LT((blocks.images.at(image_id).CenterInWorld() - image.CenterInWorld()).norm(), 1e-6) << image_id;
+  }
+  for (const auto& [camera_id, camera] : separate.cameras) {
+    EXPECT_NEAR(blocks.cameras.at(camera_id).params[0], camera.params[0], 1e-6 * camera.params[0]);
+  }
+}
+
 TEST(BundleAdjust, LadybugReachesTheReferenceOptimum) {
   Reconstruction reconstruction;
   std::string error;
