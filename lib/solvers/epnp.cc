@@ -275,61 +275,82 @@ inline void CholeskySolveInPlace(const double (&chol)[kU][kU], const double (&in
 }
 
 // EPnP with K control points (4 general, 3 planar): unknowns are the 3K
-// camera-frame control-point coordinates. On success, *cost is
-// residuals.Cost of *cam_from_world.
+// camera-frame control-point coordinates, found in the steps of the paper
+// (Lepetit, Moreno-Noguer and Fua, "EPnP", IJCV 2009): the normal matrix of
+// the barycentric system, its kernel vectors, the betas that combine them for
+// a kernel of dimension N = 1..kMaxN, and for each the pose by Procrustes,
+// the cheapest kept. On success, *cost is residuals.Cost of *cam_from_world.
 template <int K>
-bool EPnPWithControlPoints(const std::vector<Eigen::Vector3d>& X, const Eigen::Vector3d& centroid,
-                           const Eigen::Matrix3d& axes, const Eigen::Vector3d& extents,
-                           const RayResiduals& residuals, Rigid3d* cam_from_world, double* cost) {
-  constexpr int kU = 3 * K;
-  constexpr int kPairs = K * (K - 1) / 2;
-  constexpr int kBlocks = K * (K + 1) / 2;
-  const size_t n = X.size();
-  // World control points: centroid and centroid + extent * axis.
-  Eigen::Vector3d cw[K];
-  cw[0] = centroid;
-  for (int j = 1; j < K; ++j) cw[j] = centroid + extents(j - 1) * axes.col(j - 1);
-  double scaled_axes[K - 1][3];
-  for (int j = 0; j < K - 1; ++j) {
-    for (int u = 0; u < 3; ++u) scaled_axes[j][u] = axes(u, j) / extents(j);
+class EPnPWithControlPoints {
+ public:
+  EPnPWithControlPoints(const std::vector<Eigen::Vector3d>& X, const Eigen::Vector3d& centroid,
+                        const Eigen::Matrix3d& axes, const Eigen::Vector3d& extents, const RayResiduals& residuals)
+      : X_(X), centroid_(centroid), residuals_(residuals), n_(X.size()) {
+    // World control points: centroid and centroid + extent * axis.
+    cw_[0] = centroid;
+    for (int j = 1; j < K; ++j) cw_[j] = centroid + extents(j - 1) * axes.col(j - 1);
+    for (int j = 0; j < K - 1; ++j) {
+      for (int u = 0; u < 3; ++u) scaled_axes_[j][u] = axes(u, j) / extents(j);
+    }
   }
+
+  bool Solve(Rigid3d* cam_from_world, double* cost) {
+    cam_from_world_ = cam_from_world;
+    if (!BuildNormalMatrix() || !FactorShifted() || !IterateFirstKernelVector()) return false;
+    TryOneKernelVector();
+    // An exact fit (noise-free data, 1-dimensional kernel) cannot improve.
+    if (!(best_cost_ < 1e-24 * n_)) {
+      Eigen::Matrix<double, kU, kMaxN> V;
+      if (IterateKernelBasis(&V)) TrySeveralKernelVectors(V);
+    }
+    *cost = best_cost_;
+    return found_;
+  }
+
+ private:
+  static constexpr int kU = 3 * K;
+  static constexpr int kPairs = K * (K - 1) / 2;
+  static constexpr int kBlocks = K * (K + 1) / 2;
+  static constexpr int kMaxN = K == 4 ? 4 : 3;
+  static constexpr int kIterations = 3;
+  static constexpr int kProducts = kMaxN * (kMaxN + 1) / 2;
+
   // Barycentric coordinates and the normal matrix M^T M. The two rows of
   // point i are alpha^T (x) b1^T and alpha^T (x) b2^T, so their contribution
   // is (alpha alpha^T) (x) (b1 b1^T + b2 b2^T) = (alpha alpha^T) (x) (I - d d^T):
   // K (K + 1) / 2 symmetric 3 x 3 blocks, each a multiple of I minus a
   // multiple of the 6 distinct entries of d d^T (a 12 x 12 rank-1 update per
-  // point was a sixth of EPnP).
-  thread_local std::vector<Eigen::Matrix<double, K, 1>> alphas;
-  alphas.resize(n);
-  double aat[kBlocks] = {};
-  double add[6][kBlocks] = {};
-  for (size_t i = 0; i < n; ++i) {
-    const double dX0 = X[i](0) - centroid(0), dX1 = X[i](1) - centroid(1),
-                 dX2 = X[i](2) - centroid(2);
-    double a[K];
-    double sum = 0;
-    for (int j = 1; j < K; ++j) {
-      a[j] = scaled_axes[j - 1][0] * dX0 + scaled_axes[j - 1][1] * dX1 + scaled_axes[j - 1][2] * dX2;
-      sum += a[j];
+  // point was a sixth of EPnP). False if not finite.
+  bool BuildNormalMatrix() {
+    thread_local std::vector<Eigen::Matrix<double, K, 1>> alphas;
+    alphas.resize(n_);
+    alphas_ = &alphas;
+    double aat[kBlocks] = {};
+    double add[6][kBlocks] = {};
+    for (size_t i = 0; i < n_; ++i) {
+      const double dX0 = X_[i](0) - centroid_(0), dX1 = X_[i](1) - centroid_(1), dX2 = X_[i](2) - centroid_(2);
+      double a[K];
+      double sum = 0;
+      for (int j = 1; j < K; ++j) {
+        a[j] = scaled_axes_[j - 1][0] * dX0 + scaled_axes_[j - 1][1] * dX1 + scaled_axes_[j - 1][2] * dX2;
+        sum += a[j];
+      }
+      a[0] = 1 - sum;
+      for (int j = 0; j < K; ++j) alphas[i](j) = a[j];
+      const double d0 = residuals_.d[i](0), d1 = residuals_.d[i](1), d2 = residuals_.d[i](2);
+      const double dd[6] = {d0 * d0, d0 * d1, d0 * d2, d1 * d1, d1 * d2, d2 * d2};
+      double aa[kBlocks];
+      int b = 0;
+      for (int j = 0; j < K; ++j) {
+        for (int k = j; k < K; ++k, ++b) aa[b] = a[j] * a[k];
+      }
+      // Contiguous block index innermost: the loops vectorize.
+      for (int b = 0; b < kBlocks; ++b) aat[b] += aa[b];
+      for (int e = 0; e < 6; ++e) {
+        for (int b = 0; b < kBlocks; ++b) add[e][b] += dd[e] * aa[b];
+      }
     }
-    a[0] = 1 - sum;
-    for (int j = 0; j < K; ++j) alphas[i](j) = a[j];
-    const double d0 = residuals.d[i](0), d1 = residuals.d[i](1), d2 = residuals.d[i](2);
-    const double dd[6] = {d0 * d0, d0 * d1, d0 * d2, d1 * d1, d1 * d2, d2 * d2};
-    double aa[kBlocks];
-    int b = 0;
-    for (int j = 0; j < K; ++j) {
-      for (int k = j; k < K; ++k, ++b) aa[b] = a[j] * a[k];
-    }
-    // Contiguous block index innermost: the loops vectorize.
-    for (int b = 0; b < kBlocks; ++b) aat[b] += aa[b];
-    for (int e = 0; e < 6; ++e) {
-      for (int b = 0; b < kBlocks; ++b) add[e][b] += dd[e] * aa[b];
-    }
-  }
-  static constexpr int kSym[3][3] = {{0, 1, 2}, {1, 3, 4}, {2, 4, 5}};
-  double MtM[kU][kU];
-  {
+    static constexpr int kSym[3][3] = {{0, 1, 2}, {1, 3, 4}, {2, 4, 5}};
     double sum = 0;
     int b = 0;
     for (int j = 0; j < K; ++j) {
@@ -337,171 +358,97 @@ bool EPnPWithControlPoints(const std::vector<Eigen::Vector3d>& X, const Eigen::V
         for (int u = 0; u < 3; ++u) {
           for (int v = 0; v < 3; ++v) {
             const double value = (u == v ? aat[b] : 0.0) - add[kSym[u][v]][b];
-            MtM[3 * j + u][3 * k + v] = value;
-            MtM[3 * k + v][3 * j + u] = value;
+            MtM_[3 * j + u][3 * k + v] = value;
+            MtM_[3 * k + v][3 * j + u] = value;
             sum += value;
           }
         }
       }
     }
-    if (!std::isfinite(sum)) return false;
+    return std::isfinite(sum);
   }
-  constexpr int kMaxN = K == 4 ? 4 : 3;
-  // Null-space vectors v_1..v_N, smallest eigenvalues first. A full 12 x 12
+
+  // Cholesky L L^T of MtM + shift I, the shift 1e-12 trace(MtM) for the
+  // inverse iteration below; hand-written (Eigen's solve with a matrix
+  // right-hand side takes its blocked GEMM/TRSM paths at this size), fully
+  // unrolled like the solves. False if not positive definite.
+  bool FactorShifted() {
+    double trace = 0;
+    for (int u = 0; u < kU; ++u) trace += MtM_[u][u];
+    const double shift = 1e-12 * trace;
+#pragma GCC unroll 16
+    for (int c = 0; c < kU; ++c) {
+      double d = MtM_[c][c] + shift;
+#pragma GCC unroll 16
+      for (int k = 0; k < c; ++k) d -= chol_[c][k] * chol_[c][k];
+      if (!(d > 0)) return false;
+      chol_[c][c] = std::sqrt(d);
+      const double inv = 1.0 / chol_[c][c];
+      inv_diag_[c] = inv;
+#pragma GCC unroll 16
+      for (int r = c + 1; r < kU; ++r) {
+        double v = MtM_[r][c];
+#pragma GCC unroll 16
+        for (int k = 0; k < c; ++k) v -= chol_[r][k] * chol_[c][k];
+        chol_[r][c] = v * inv;
+      }
+    }
+    return true;
+  }
+
+  // Fixed, generic start vectors of the kernel iteration.
+  static const Eigen::Matrix<double, kU, kMaxN>& Start() {
+    static const Eigen::Matrix<double, kU, kMaxN> start = [] {
+      Eigen::Matrix<double, kU, kMaxN> m;
+      for (int r = 0; r < kU; ++r) {
+        for (int k = 0; k < kMaxN; ++k) m(r, k) = std::cos(1.0 + 0.7 * r + 2.3 * k * r + k);
+      }
+      return m;
+    }();
+    return start;
+  }
+
+  // The kernel vectors v_1..v_N, smallest eigenvalues first. A full 12 x 12
   // eigen-decomposition was 60% of the solver; only the kMaxN smallest
   // eigenvectors are needed, so: subspace (block inverse) iteration with a
   // tiny shift, which converges at (l_k + mu) / (l_{kMaxN+1} + mu) per step,
-  // at once for the exact-data kernel.
-  // Inaccuracy in the higher vectors only affects the initial betas, which
-  // are refined below, and the pose is refined at the end.
-  double trace = 0;
-  for (int u = 0; u < kU; ++u) trace += MtM[u][u];
-  const double shift = 1e-12 * trace;
-  // Cholesky L L^T of MtM + shift I, hand-written (Eigen's solve with a
-  // matrix right-hand side takes its blocked GEMM/TRSM paths at this size),
-  // fully unrolled like the solve below.
-  double chol[kU][kU], inv_diag[kU];
-#pragma GCC unroll 16
-  for (int c = 0; c < kU; ++c) {
-    double d = MtM[c][c] + shift;
-#pragma GCC unroll 16
-    for (int k = 0; k < c; ++k) d -= chol[c][k] * chol[c][k];
-    if (!(d > 0)) return false;
-    chol[c][c] = std::sqrt(d);
-    const double inv = 1.0 / chol[c][c];
-    inv_diag[c] = inv;
-#pragma GCC unroll 16
-    for (int r = c + 1; r < kU; ++r) {
-      double v = MtM[r][c];
-#pragma GCC unroll 16
-      for (int k = 0; k < c; ++k) v -= chol[r][k] * chol[c][k];
-      chol[r][c] = v * inv;
-    }
-  }
-  static const Eigen::Matrix<double, kU, kMaxN> kStart = [] {
-    Eigen::Matrix<double, kU, kMaxN> start;
-    for (int r = 0; r < kU; ++r) {
-      for (int k = 0; k < kMaxN; ++k) start(r, k) = std::cos(1.0 + 0.7 * r + 2.3 * k * r + k);  // fixed, generic
-    }
-    return start;
-  }();
-  constexpr int kIterations = 3;
-  // With Gram-Schmidt in column order this is orthogonal iteration, whose
-  // k-th column converges to the k-th smallest eigenvector and depends only
-  // on columns 1..k (no Rayleigh-Ritz step: a 4x4 eigensolver here cost 14%
-  // of EPnP). So v_1 is iterated alone first, keeping its iterates for the
-  // others: on exact data the N = 1 candidate is exact and they are never
+  // at once for the exact-data kernel. Inaccuracy in the higher vectors only
+  // affects the initial betas, which are refined, and the pose is refined at
+  // the end. With Gram-Schmidt in column order this is orthogonal iteration,
+  // whose k-th column converges to the k-th smallest eigenvector and depends
+  // only on columns 1..k (no Rayleigh-Ritz step: a 4x4 eigensolver here cost
+  // 14% of EPnP). So v_1 is iterated alone first, keeping its iterates for
+  // the others: on exact data the N = 1 candidate is exact and they are never
   // needed.
-  double v1[kIterations][kU][1];
-  {
+  bool IterateFirstKernelVector() {
     double v[kU];
-    for (int r = 0; r < kU; ++r) v[r] = kStart(r, 0);
+    for (int r = 0; r < kU; ++r) v[r] = Start()(r, 0);
     for (int it = 0; it < kIterations; ++it) {
-      CholeskySolveInPlace<kU>(chol, inv_diag, v);
+      CholeskySolveInPlace<kU>(chol_, inv_diag_, v);
       double norm2 = 0;
       for (int r = 0; r < kU; ++r) norm2 += v[r] * v[r];
       const double norm = std::sqrt(norm2);
       if (!(norm > 0) || !std::isfinite(norm)) return false;
       const double inv = 1.0 / norm;
-      for (int r = 0; r < kU; ++r) v1[it][r][0] = v[r] *= inv;
+      for (int r = 0; r < kU; ++r) v1_[it][r] = v[r] *= inv;
     }
+    return true;
   }
 
-  double best_cost = std::numeric_limits<double>::infinity();
-  bool found = false;
-  thread_local std::vector<Eigen::Vector3d> Xc;
-  Xc.resize(n);
-  // Camera-frame points from the control points cc (3K values), sign fixed
-  // by positive depth, then Procrustes and the cost.
-  const auto try_control_points = [&](const double* cc) {
-    double side = 0;
-    for (size_t i = 0; i < n; ++i) {
-      double p[3] = {0, 0, 0};
-      for (int j = 0; j < K; ++j) {
-        const double a = alphas[i](j);
-        for (int u = 0; u < 3; ++u) p[u] += a * cc[3 * j + u];
-      }
-      Xc[i] = Eigen::Vector3d(p[0], p[1], p[2]);
-      side += residuals.d[i](0) * p[0] + residuals.d[i](1) * p[1] + residuals.d[i](2) * p[2];
-    }
-    if (side < 0) {
-      for (auto& p : Xc) p = -p;
-    }
-    Eigen::Matrix3d R;
-    Eigen::Vector3d t;
-    if (!RigidFromPoints(X, centroid, Xc.data(), &R, &t)) return;
-    const double candidate_cost = residuals.Cost(X, R, t);
-    if (candidate_cost < best_cost) {
-      const Rigid3d candidate(Eigen::Quaterniond(R).normalized(), t);
-      if (!candidate.AllFinite()) return;
-      best_cost = candidate_cost;
-      *cam_from_world = candidate;
-      found = true;
-    }
-  };
-
-  // N = 1: beta from the distances between control points, |beta dv|^2 =
-  // rho, linearized in beta^2, then Gauss-Newton on beta (scalar code for the
-  // common exact-data path).
-  double rho[kPairs];
-  {
-    double L0[kPairs];
-    double L0L0 = 0, L0rho = 0;
-    int pair = 0;
-    for (int a = 0; a < K; ++a) {
-      for (int b = a + 1; b < K; ++b, ++pair) {
-        rho[pair] = (cw[a] - cw[b]).squaredNorm();
-        double l = 0;
-        for (int u = 0; u < 3; ++u) {
-          const double dv = v1[kIterations - 1][3 * a + u][0] - v1[kIterations - 1][3 * b + u][0];
-          l += dv * dv;
-        }
-        L0[pair] = l;
-        L0L0 += l * l;
-        L0rho += l * rho[pair];
-      }
-    }
-    const double prod = L0rho / L0L0;
-    double beta = std::sqrt(std::abs(prod));
-    if (L0L0 > 0 && std::isfinite(prod) && beta > 0) {
-      for (int it = 0; it < 8; ++it) {
-        double JtJ = 0, Jtr = 0;
-        for (int p = 0; p < kPairs; ++p) {
-          const double r = beta * beta * L0[p] - rho[p];
-          const double J = 2 * beta * L0[p];
-          JtJ += J * J;
-          Jtr += J * r;
-        }
-        const double step = -Jtr / JtJ;
-        if (!std::isfinite(step)) break;
-        beta += step;
-        if (std::abs(step) < 1e-13 * std::abs(beta)) break;
-      }
-      double cc[kU];
-      for (int r = 0; r < kU; ++r) cc[r] = beta * v1[kIterations - 1][r][0];
-      try_control_points(cc);
-    }
-  }
-  // An exact fit (noise-free data, 1-dimensional kernel) cannot improve.
-  if (best_cost < 1e-24 * n) {
-    *cost = best_cost;
-    return found;
-  }
-
-  // v_2..v_kMaxN: the same orthogonal iteration against the stored v_1.
-  Eigen::Matrix<double, kU, kMaxN> V;
-  {
+  // v_2..v_kMaxN: the same orthogonal iteration against the stored v_1
+  // iterates; V gets v_1..v_kMaxN as columns.
+  bool IterateKernelBasis(Eigen::Matrix<double, kU, kMaxN>* V) const {
     double w[kU][kMaxN - 1];
     for (int r = 0; r < kU; ++r) {
-      for (int k = 1; k < kMaxN; ++k) w[r][k - 1] = kStart(r, k);
+      for (int k = 1; k < kMaxN; ++k) w[r][k - 1] = Start()(r, k);
     }
     for (int it = 0; it < kIterations; ++it) {
-      CholeskySolveInPlace<kU, kMaxN - 1>(chol, inv_diag, w);
+      CholeskySolveInPlace<kU, kMaxN - 1>(chol_, inv_diag_, w);
       // Modified Gram-Schmidt.
       for (int k = 0; k < kMaxN - 1; ++k) {
         double dot = 0;
-        for (int r = 0; r < kU; ++r) dot += v1[it][r][0] * w[r][k];
-        for (int r = 0; r < kU; ++r) w[r][k] -= dot * v1[it][r][0];
+        for (int r = 0; r < kU; ++r) dot += v1_[it][r] * w[r][k];
+        for (int r = 0; r < kU; ++r) w[r][k] -= dot * v1_[it][r];
         for (int l = 0; l < k; ++l) {
           dot = 0;
           for (int r = 0; r < kU; ++r) dot += w[r][l] * w[r][k];
@@ -510,22 +457,67 @@ bool EPnPWithControlPoints(const std::vector<Eigen::Vector3d>& X, const Eigen::V
         double norm2 = 0;
         for (int r = 0; r < kU; ++r) norm2 += w[r][k] * w[r][k];
         const double norm = std::sqrt(norm2);
-        if (!(norm > 0) || !std::isfinite(norm)) return found;
+        if (!(norm > 0) || !std::isfinite(norm)) return false;
         const double inv = 1.0 / norm;
         for (int r = 0; r < kU; ++r) w[r][k] *= inv;
       }
     }
     for (int r = 0; r < kU; ++r) {
-      V(r, 0) = v1[kIterations - 1][r][0];
-      for (int k = 1; k < kMaxN; ++k) V(r, k) = w[r][k - 1];
+      (*V)(r, 0) = v1_[kIterations - 1][r];
+      for (int k = 1; k < kMaxN; ++k) (*V)(r, k) = w[r][k - 1];
     }
+    return true;
   }
-  // Distances between control points, and L: |sum_k beta_k dv_k|^2 as a
-  // linear function of the products beta_k beta_l (k <= l).
-  constexpr int kProducts = kMaxN * (kMaxN + 1) / 2;
-  Eigen::Matrix<double, kPairs, kProducts> L;
-  Eigen::Matrix<double, 3, kMaxN> dv[kPairs];
-  {
+
+  // N = 1: beta from the distances rho between control points, |beta dv|^2 =
+  // rho, linearized in beta^2, then Gauss-Newton on beta (scalar code for the
+  // common exact-data path). Sets rho_ for the other kernel dimensions.
+  void TryOneKernelVector() {
+    const double* v = v1_[kIterations - 1];
+    double L0[kPairs];
+    double L0L0 = 0, L0rho = 0;
+    int pair = 0;
+    for (int a = 0; a < K; ++a) {
+      for (int b = a + 1; b < K; ++b, ++pair) {
+        rho_[pair] = (cw_[a] - cw_[b]).squaredNorm();
+        double l = 0;
+        for (int u = 0; u < 3; ++u) {
+          const double dv = v[3 * a + u] - v[3 * b + u];
+          l += dv * dv;
+        }
+        L0[pair] = l;
+        L0L0 += l * l;
+        L0rho += l * rho_[pair];
+      }
+    }
+    const double prod = L0rho / L0L0;
+    double beta = std::sqrt(std::abs(prod));
+    if (!(L0L0 > 0 && std::isfinite(prod) && beta > 0)) return;
+    for (int it = 0; it < 8; ++it) {
+      double JtJ = 0, Jtr = 0;
+      for (int p = 0; p < kPairs; ++p) {
+        const double r = beta * beta * L0[p] - rho_[p];
+        const double J = 2 * beta * L0[p];
+        JtJ += J * J;
+        Jtr += J * r;
+      }
+      const double step = -Jtr / JtJ;
+      if (!std::isfinite(step)) break;
+      beta += step;
+      if (std::abs(step) < 1e-13 * std::abs(beta)) break;
+    }
+    double cc[kU];
+    for (int r = 0; r < kU; ++r) cc[r] = beta * v[r];
+    TryControlPoints(cc);
+  }
+
+  // N = 2..kMaxN: L maps the products beta_k beta_l (k <= l) to the squared
+  // control-point distances |sum_k beta_k dv_k|^2; linearized initial betas
+  // from the products that involve beta_1 (for small N all products), as in
+  // the paper and OpenCV, then Gauss-Newton on the N betas.
+  void TrySeveralKernelVectors(const Eigen::Matrix<double, kU, kMaxN>& V) {
+    Eigen::Matrix<double, kPairs, kProducts> L;
+    Eigen::Matrix<double, 3, kMaxN> dv[kPairs];
     int pair = 0;
     for (int a = 0; a < K; ++a) {
       for (int b = a + 1; b < K; ++b, ++pair) {
@@ -540,45 +532,56 @@ bool EPnPWithControlPoints(const std::vector<Eigen::Vector3d>& X, const Eigen::V
         }
       }
     }
-  }
-  const Eigen::Map<const Eigen::Matrix<double, kPairs, 1>> rho_vec(rho);
-  auto product_index = [](int k, int l) {  // k <= l
-    return k * kMaxN - k * (k - 1) / 2 + (l - k);
-  };
-
-  for (int N = 2; N <= kMaxN; ++N) {
-    // Linearized initial betas from the products that involve beta_1 (and
-    // for small N all products), as in the paper / OpenCV.
-    Eigen::Matrix<double, kMaxN, 1> beta = Eigen::Matrix<double, kMaxN, 1>::Zero();
-    {
-      int cols[kProducts];
-      int num_cols = 0;
-      const bool all_products = N * (N + 1) / 2 <= kPairs;
-      for (int k = 0; k < N; ++k) {
-        for (int l = k; l < N; ++l) {
-          if (all_products || k == 0) cols[num_cols++] = product_index(k, l);
-        }
-      }
-      Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kProducts, 1> prod(num_cols);
-      Eigen::Matrix<double, kPairs, Eigen::Dynamic, 0, kPairs, kProducts> Lsub(kPairs, num_cols);
-      for (int c = 0; c < num_cols; ++c) Lsub.col(c) = L.col(cols[c]);
-      prod = Lsub.colPivHouseholderQr().solve(rho_vec);
-      if (!AllFinite(prod)) continue;
-      // prod[0] = beta1^2 and prod[k] = beta1 beta_{k+1} for k < N (both when
-      // only the beta_1 products are used and when all are, in that order).
-      const double b1 = std::sqrt(std::abs(prod(0)));
-      if (!(b1 > 0)) continue;
-      beta(0) = b1;
-      for (int k = 1; k < N; ++k) beta(k) = prod(k) / b1;
+    for (int N = 2; N <= kMaxN; ++N) {
+      Eigen::Matrix<double, kMaxN, 1> beta;
+      if (!InitialBetas(L, N, &beta)) continue;
+      RefineBetas(dv, N, &beta);
+      const Eigen::Matrix<double, kU, 1> cc = V.leftCols(N) * beta.head(N);
+      TryControlPoints(cc.data());
+      if (best_cost_ < 1e-24 * n_) break;
     }
-    // Gauss-Newton on the N betas: sum_pairs (|sum beta_k dv_k|^2 - rho)^2
-    // (fixed-size normal equations; beta_k = 0 for k >= N).
+  }
+
+  // Linearized betas for kernel dimension N (zero beyond N); false if the
+  // least-squares solve fails or beta_1 vanishes.
+  bool InitialBetas(const Eigen::Matrix<double, kPairs, kProducts>& L, int N,
+                    Eigen::Matrix<double, kMaxN, 1>* beta) const {
+    const auto product_index = [](int k, int l) {  // k <= l
+      return k * kMaxN - k * (k - 1) / 2 + (l - k);
+    };
+    int cols[kProducts];
+    int num_cols = 0;
+    const bool all_products = N * (N + 1) / 2 <= kPairs;
+    for (int k = 0; k < N; ++k) {
+      for (int l = k; l < N; ++l) {
+        if (all_products || k == 0) cols[num_cols++] = product_index(k, l);
+      }
+    }
+    Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kProducts, 1> prod(num_cols);
+    Eigen::Matrix<double, kPairs, Eigen::Dynamic, 0, kPairs, kProducts> Lsub(kPairs, num_cols);
+    for (int c = 0; c < num_cols; ++c) Lsub.col(c) = L.col(cols[c]);
+    prod = Lsub.colPivHouseholderQr().solve(Eigen::Map<const Eigen::Matrix<double, kPairs, 1>>(rho_));
+    if (!AllFinite(prod)) return false;
+    // prod[0] = beta1^2 and prod[k] = beta1 beta_{k+1} for k < N (both when
+    // only the beta_1 products are used and when all are, in that order).
+    const double b1 = std::sqrt(std::abs(prod(0)));
+    if (!(b1 > 0)) return false;
+    beta->setZero();
+    (*beta)(0) = b1;
+    for (int k = 1; k < N; ++k) (*beta)(k) = prod(k) / b1;
+    return true;
+  }
+
+  // Gauss-Newton on the N betas: sum_pairs (|sum beta_k dv_k|^2 - rho)^2
+  // (fixed-size normal equations; beta_k = 0 for k >= N).
+  void RefineBetas(const Eigen::Matrix<double, 3, kMaxN> (&dv)[kPairs], int N,
+                   Eigen::Matrix<double, kMaxN, 1>* beta) const {
     for (int it = 0; it < 8; ++it) {
       Eigen::Matrix<double, kMaxN, kMaxN> JtJ = Eigen::Matrix<double, kMaxN, kMaxN>::Zero();
       Eigen::Matrix<double, kMaxN, 1> Jtr = Eigen::Matrix<double, kMaxN, 1>::Zero();
       for (int pair = 0; pair < kPairs; ++pair) {
-        const Eigen::Vector3d diff = dv[pair] * beta;
-        const double r = diff.squaredNorm() - rho[pair];
+        const Eigen::Vector3d diff = dv[pair] * *beta;
+        const double r = diff.squaredNorm() - rho_[pair];
         Eigen::Matrix<double, kMaxN, 1> J = Eigen::Matrix<double, kMaxN, 1>::Zero();
         for (int k = 0; k < N; ++k) J(k) = 2 * diff.dot(dv[pair].col(k));
         JtJ += J * J.transpose();
@@ -587,16 +590,58 @@ bool EPnPWithControlPoints(const std::vector<Eigen::Vector3d>& X, const Eigen::V
       for (int k = N; k < kMaxN; ++k) JtJ(k, k) = 1;  // inactive betas stay 0
       const Eigen::Matrix<double, kMaxN, 1> step = JtJ.ldlt().solve(-Jtr);
       if (!AllFinite(step)) break;
-      beta += step;
-      if (step.norm() < 1e-13 * beta.norm()) break;
+      *beta += step;
+      if (step.norm() < 1e-13 * beta->norm()) break;
     }
-    const Eigen::Matrix<double, kU, 1> cc = V.leftCols(N) * beta.head(N);
-    try_control_points(cc.data());
-    if (best_cost < 1e-24 * n) break;
   }
-  *cost = best_cost;
-  return found;
-}
+
+  // Camera-frame points from the control points cc (3K values), sign fixed
+  // by positive depth, then Procrustes; kept if cheaper than the best so far.
+  void TryControlPoints(const double* cc) {
+    thread_local std::vector<Eigen::Vector3d> Xc;
+    Xc.resize(n_);
+    const std::vector<Eigen::Matrix<double, K, 1>>& alphas = *alphas_;
+    double side = 0;
+    for (size_t i = 0; i < n_; ++i) {
+      double p[3] = {0, 0, 0};
+      for (int j = 0; j < K; ++j) {
+        const double a = alphas[i](j);
+        for (int u = 0; u < 3; ++u) p[u] += a * cc[3 * j + u];
+      }
+      Xc[i] = Eigen::Vector3d(p[0], p[1], p[2]);
+      side += residuals_.d[i](0) * p[0] + residuals_.d[i](1) * p[1] + residuals_.d[i](2) * p[2];
+    }
+    if (side < 0) {
+      for (auto& p : Xc) p = -p;
+    }
+    Eigen::Matrix3d R;
+    Eigen::Vector3d t;
+    if (!RigidFromPoints(X_, centroid_, Xc.data(), &R, &t)) return;
+    const double candidate_cost = residuals_.Cost(X_, R, t);
+    if (candidate_cost < best_cost_) {
+      const Rigid3d candidate(Eigen::Quaterniond(R).normalized(), t);
+      if (!candidate.AllFinite()) return;
+      best_cost_ = candidate_cost;
+      *cam_from_world_ = candidate;
+      found_ = true;
+    }
+  }
+
+  const std::vector<Eigen::Vector3d>& X_;
+  const Eigen::Vector3d& centroid_;
+  const RayResiduals& residuals_;
+  const size_t n_;
+  Eigen::Vector3d cw_[K];
+  double scaled_axes_[K - 1][3];
+  const std::vector<Eigen::Matrix<double, K, 1>>* alphas_ = nullptr;
+  double MtM_[kU][kU];
+  double chol_[kU][kU], inv_diag_[kU];
+  double v1_[kIterations][kU];  // The iterates of v_1.
+  double rho_[kPairs];
+  Rigid3d* cam_from_world_ = nullptr;
+  double best_cost_ = std::numeric_limits<double>::infinity();
+  bool found_ = false;
+};
 
 }  // namespace
 
@@ -646,10 +691,10 @@ int EPnP(const std::vector<Eigen::Vector3d>& rays_in_cam,
   const RayResiduals residuals(rays_in_cam);
   Rigid3d cam_from_world;
   double best_cost = std::numeric_limits<double>::infinity();
-  bool ok = planar ? EPnPWithControlPoints<3>(points3D_in_world, centroid, axes, extents, residuals,
-                                              &cam_from_world, &best_cost)
-                   : EPnPWithControlPoints<4>(points3D_in_world, centroid, axes, extents, residuals,
-                                              &cam_from_world, &best_cost);
+  bool ok = planar ? EPnPWithControlPoints<3>(points3D_in_world, centroid, axes, extents, residuals)
+                         .Solve(&cam_from_world, &best_cost)
+                   : EPnPWithControlPoints<4>(points3D_in_world, centroid, axes, extents, residuals)
+                         .Solve(&cam_from_world, &best_cost);
   if (!ok) best_cost = std::numeric_limits<double>::infinity();
   // With 4 or 5 general points the EPnP kernel has dimension 4 or 2 and the
   // linearized betas are only approximations; Gauss-Newton from them can
