@@ -75,7 +75,7 @@ bool RenderDataset(const Scene& scene, const std::map<camera_t, Camera>& cameras
   std::vector<SurfaceSample> samples;
   std::vector<size_t> first_sample_of_view;
   CornerTruth corner_truth;
-  if (scene.chessboard) corner_truth.board = *scene.chessboard;
+  if (scene.target) corner_truth.target = *scene.target;
   const Eigen::AlignedBox3d bounds = scene.Bounds();
 
   // Pass 1: render, write, draw the candidate surface points.
@@ -117,8 +117,8 @@ bool RenderDataset(const Scene& scene, const std::map<camera_t, Camera>& cameras
     first_sample_of_view.push_back(samples.size());
     std::vector<SurfaceSample> view_samples = SampleVisibleSurface(view, image.rgb, v, track_options);
     samples.insert(samples.end(), view_samples.begin(), view_samples.end());
-    if (scene.chessboard) {
-      CornerView corners = ProjectCorners(*scene.chessboard, view.camera, spec.cam_from_world);
+    if (scene.target) {
+      CornerView corners = ProjectCorners(*scene.target, view.camera, spec.cam_from_world);
       corners.image_id = static_cast<image_t>(v + 1);
       corners.name = spec.name;
       corner_truth.views.push_back(std::move(corners));
@@ -155,7 +155,7 @@ bool RenderDataset(const Scene& scene, const std::map<camera_t, Camera>& cameras
   }
   AddTracks(samples, observations, track_options, &truth);
   if (!WriteColmapModel(truth, out_dir + "/gt", ModelFormat::kText, error, options.comment)) return false;
-  if (scene.chessboard) {
+  if (scene.target) {
     if (!WriteCornerTruth(out_dir + "/corners.txt", corner_truth, options.comment, error)) return false;
     summary->num_corner_views = corner_truth.views.size();
   }

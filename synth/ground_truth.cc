@@ -60,20 +60,22 @@ void AddTracks(const std::vector<SurfaceSample>& samples,
   }
 }
 
-CornerView ProjectCorners(const ChessboardTarget& board, const Camera& camera,
+CornerView ProjectCorners(const PlacedTarget& target, const Camera& camera,
                           const Rigid3d& cam_from_world) {
+  const BoardSpec& board = target.board;
   CornerView view;
-  view.cam_from_target = cam_from_world * board.target_from_world.Inverse();
-  const std::vector<Eigen::Vector3d> corners = board.CornersInTarget();
-  const size_t corners_per_face = static_cast<size_t>(board.cols) * board.rows;
+  view.cam_from_target = cam_from_world * target.target_from_world.Inverse();
+  const std::vector<Eigen::Vector3d> corners = board.CornerPoints();
+  const size_t corners_per_face = static_cast<size_t>(board.CornerCols()) * board.CornerRows();
   for (size_t k = 0; k < corners.size(); ++k) {
     const Eigen::Vector3d point_in_cam = view.cam_from_target * corners[k];
     if (!(point_in_cam.z() > 0)) continue;
     // Of several boards, only those seen from the front (the ray goes into
     // the board, along its +z).
-    if (!board.target_from_faces.empty()) {
+    if (board.NumFaces() > 1) {
       const Eigen::Vector3d into_board_in_cam =
-          view.cam_from_target.rotation * (board.target_from_faces[k / corners_per_face].rotation * Eigen::Vector3d::UnitZ());
+          view.cam_from_target.rotation *
+          (board.TargetFromFace(static_cast<int>(k / corners_per_face)).rotation * Eigen::Vector3d::UnitZ());
       if (!(point_in_cam.dot(into_board_in_cam) > 0)) continue;
     }
     const std::optional<Eigen::Vector2d> xy = camera.ImgFromCam(point_in_cam);
@@ -104,19 +106,20 @@ bool WriteCornerTruth(const std::string& path, const CornerTruth& truth, const s
          "# VIEW IMAGE_ID NAME QW QX QY QZ TX TY TZ NUM_CORNERS: cam_from_target, then NUM_CORNERS lines\n"
          "#   CORNER_ID X Y in pixels, COLMAP convention (top-left image corner (0, 0), first pixel\n"
          "#   centre (0.5, 0.5)); only corners in front of the camera and inside the image.\n";
-  out << "BOARD " << truth.board.cols << " " << truth.board.rows << " " << FormatDouble(truth.board.square) << "\n";
-  if (truth.board.IsCharuco()) {
+  const BoardSpec& board = truth.target.board;
+  out << "BOARD " << board.CornerCols() << " " << board.CornerRows() << " " << FormatDouble(board.Square()) << "\n";
+  if (board.IsCharuco()) {
     out << "# CHARUCO MARKER DICT: a ChArUco board of COLS + 1 by ROWS + 1 squares, marker side in metres,\n"
            "#   OpenCV dictionary; CORNER_ID is then its ChArUco corner id.\n";
-    out << "CHARUCO " << FormatDouble(truth.board.marker) << " " << truth.board.dictionary << "\n";
+    out << "CHARUCO " << FormatDouble(board.charuco.marker) << " " << board.charuco.dictionary_name << "\n";
   }
-  if (!truth.board.target_from_faces.empty()) {
+  if (board.NumFaces() > 1) {
     out << "# FACE QW QX QY QZ TX TY TZ, one a board of several (the ChArUco cube): target_from_face of\n"
            "#   board f = 0, 1, ...; its corner (i, j) is target_from_face * (i * SQUARE, j * SQUARE, 0),\n"
            "#   CORNER_ID = f * COLS * ROWS + j * COLS + i, its marker ids start at f * (COLS + 1) * (ROWS + 1) / 2.\n";
-    for (const Rigid3d& target_from_face : truth.board.target_from_faces) out << "FACE" << PoseText(target_from_face) << "\n";
+    for (int f = 0; f < board.NumFaces(); ++f) out << "FACE" << PoseText(board.TargetFromFace(f)) << "\n";
   }
-  out << "TARGET_FROM_WORLD" << PoseText(truth.board.target_from_world) << "\n";
+  out << "TARGET_FROM_WORLD" << PoseText(truth.target.target_from_world) << "\n";
   for (const CornerView& view : truth.views) {
     out << "VIEW " << view.image_id << " " << view.name << PoseText(view.cam_from_target) << " "
         << view.corners.size() << "\n";
@@ -142,30 +145,54 @@ bool ReadCornerTruth(const std::string& path, CornerTruth* truth, std::string* e
     };
     reader.ExpectTokens(&tokens, "BOARD line");
     if (tokens.size() != 4 || tokens[0] != "BOARD") reader.Fail("expected 'BOARD COLS ROWS SQUARE'");
-    truth->board.cols = static_cast<int>(reader.ToInt(tokens[1], "COLS"));
-    truth->board.rows = static_cast<int>(reader.ToInt(tokens[2], "ROWS"));
-    truth->board.square = reader.ToDouble(tokens[3], "SQUARE");
-    if (truth->board.cols < 1 || truth->board.rows < 1 || !(truth->board.square > 0)) {
-      reader.Fail("board must have positive COLS, ROWS and SQUARE");
+    BoardSpec& board = truth->target.board;
+    const int64_t cols = reader.ToInt(tokens[1], "COLS"), rows = reader.ToInt(tokens[2], "ROWS");
+    const double square = reader.ToDouble(tokens[3], "SQUARE");
+    if (cols < 1 || rows < 1 || cols > 10000 || rows > 10000 || !(square > 0) || !std::isfinite(square)) {
+      reader.Fail("board must have COLS and ROWS in [1, 10000] and a positive SQUARE");
     }
+    board.kind = BoardSpec::Kind::kChessboard;
+    board.chessboard = ChessboardSpec{static_cast<int>(cols), static_cast<int>(rows), square};
     reader.ExpectTokens(&tokens, "TARGET_FROM_WORLD line");
     if (!tokens.empty() && tokens[0] == "CHARUCO") {
       if (tokens.size() != 3) reader.Fail("expected 'CHARUCO MARKER DICT'");
-      truth->board.marker = reader.ToDouble(tokens[1], "MARKER");
-      truth->board.dictionary = tokens[2];
-      if (!(truth->board.marker > 0) || !(truth->board.marker < truth->board.square)) {
+      CharucoSpec& charuco = board.charuco;
+      charuco.squares_x = static_cast<int>(cols) + 1;
+      charuco.squares_y = static_cast<int>(rows) + 1;
+      charuco.square = square;
+      charuco.marker = reader.ToDouble(tokens[1], "MARKER");
+      if (!(charuco.marker > 0) || !(charuco.marker < square)) {
         reader.Fail("MARKER must be positive and smaller than SQUARE");
       }
+      const std::optional<int> dictionary = CharucoDictionaryFromName(tokens[2], &charuco.dictionary_name);
+      if (!dictionary) reader.Fail("unknown ChArUco dictionary: " + tokens[2]);
+      charuco.dictionary = *dictionary;
+      board.kind = BoardSpec::Kind::kCharuco;
       reader.ExpectTokens(&tokens, "TARGET_FROM_WORLD line");
     }
+    // FACE lines: the ChArUco cube's three faces, as lib/calib/target.h lays them out.
+    std::vector<Rigid3d> faces;
     while (!tokens.empty() && tokens[0] == "FACE") {
       if (tokens.size() != 8) reader.Fail("expected 'FACE QW QX QY QZ TX TY TZ'");
-      truth->board.target_from_faces.push_back(read_pose(tokens, 1));
+      faces.push_back(read_pose(tokens, 1));
       reader.ExpectTokens(&tokens, "TARGET_FROM_WORLD line");
     }
+    if (!faces.empty()) {
+      if (board.kind != BoardSpec::Kind::kCharuco || faces.size() != CharucoCubeSpec::kNumFaces) {
+        reader.Fail("FACE lines describe the ChArUco cube: a CHARUCO line and 3 FACE lines");
+      }
+      board.kind = BoardSpec::Kind::kCharucoCube;
+      for (int f = 0; f < board.NumFaces(); ++f) {
+        const Rigid3d expected = board.TargetFromFace(f);
+        if (faces[f].rotation.angularDistance(expected.rotation) > 1e-9 ||
+            (faces[f].translation - expected.translation).norm() > 1e-9 * square) {
+          reader.Fail("FACE " + std::to_string(f) + " is not the ChArUco cube's face " + std::to_string(f));
+        }
+      }
+    }
     if (tokens.size() != 8 || tokens[0] != "TARGET_FROM_WORLD") reader.Fail("expected 'TARGET_FROM_WORLD QW QX QY QZ TX TY TZ'");
-    truth->board.target_from_world = read_pose(tokens, 1);
-    const int num_corners = truth->board.cols * truth->board.rows * truth->board.NumFaces();
+    truth->target.target_from_world = read_pose(tokens, 1);
+    const int num_corners = board.NumCorners();
     while (reader.NextTokens(&tokens)) {
       if (tokens.size() != 11 || tokens[0] != "VIEW") reader.Fail("expected 'VIEW IMAGE_ID NAME QW QX QY QZ TX TY TZ NUM_CORNERS'");
       CornerView view;

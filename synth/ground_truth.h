@@ -58,13 +58,14 @@ struct CornerView {
   std::vector<CornerObservation> corners;  // Only corners inside the image and in front.
 };
 struct CornerTruth {
-  ChessboardTarget board;
+  PlacedTarget target;
   std::vector<CornerView> views;
 };
 
-// The corners of `board` as seen by a camera at cam_from_world: every inner
-// corner that is in front and projects inside the image.
-CornerView ProjectCorners(const ChessboardTarget& board, const Camera& camera,
+// The corners of `target` as seen by a camera at cam_from_world: every inner
+// corner that is in front (of several boards: on a board seen from its front)
+// and projects inside the image.
+CornerView ProjectCorners(const PlacedTarget& target, const Camera& camera,
                           const Rigid3d& cam_from_world);
 
 // corners.txt (see docs/render.md): text, 17 significant digits, atomic.

@@ -387,11 +387,10 @@ Scene MakeChessboardScene(int cols, int rows, double square) {
   add_quad(cols * square, -square, x1, rows * square, white);
   scene.meshes.push_back(std::move(mesh));
 
-  ChessboardTarget target;
-  target.cols = cols;
-  target.rows = rows;
-  target.square = square;
-  scene.chessboard = target;
+  PlacedTarget target;
+  target.board.kind = BoardSpec::Kind::kChessboard;
+  target.board.chessboard = ChessboardSpec{cols, rows, square};
+  scene.target = target;
 
   ViewHint hint;
   hint.center = Eigen::Vector3d(0.5 * (cols - 1) * square, 0.5 * (rows - 1) * square, 0);
@@ -458,14 +457,11 @@ void AddCharucoBoard(Scene* scene, int squares_x, int squares_y, double square, 
   }
 }
 
-ChessboardTarget CharucoTarget(int squares_x, int squares_y, double square, double marker,
-                               const std::string& dictionary_name) {
-  ChessboardTarget target;
-  target.cols = squares_x - 1;
-  target.rows = squares_y - 1;
-  target.square = square;
-  target.marker = marker;
-  target.dictionary = dictionary_name;
+PlacedTarget CharucoTarget(BoardSpec::Kind kind, int squares_x, int squares_y, double square, double marker,
+                           int dictionary, const std::string& dictionary_name) {
+  PlacedTarget target;
+  target.board.kind = kind;
+  target.board.charuco = CharucoSpec{squares_x, squares_y, square, marker, dictionary, dictionary_name};
   return target;
 }
 
@@ -478,7 +474,8 @@ Scene MakeCharucoScene(int squares_x, int squares_y, double square, double marke
   scene.background = Eigen::Vector3f(0.5f, 0.5f, 0.5f);
   scene.up_in_world = -Eigen::Vector3d::UnitZ();
   AddCharucoBoard(&scene, squares_x, squares_y, square, marker, dictionary, px_per_square, 0, Rigid3d(), "charuco");
-  scene.chessboard = CharucoTarget(squares_x, squares_y, square, marker, dictionary_name);
+  scene.target =
+      CharucoTarget(BoardSpec::Kind::kCharuco, squares_x, squares_y, square, marker, dictionary, dictionary_name);
 
   ViewHint hint;
   hint.center = Eigen::Vector3d(0.5 * (squares_x - 2) * square, 0.5 * (squares_y - 2) * square, 0);
@@ -499,14 +496,14 @@ Scene MakeCharucoCubeScene(int squares_x, int squares_y, double square, double m
   scene.name = "builtin:charuco-cube";
   scene.background = Eigen::Vector3f(0.5f, 0.5f, 0.5f);
   scene.up_in_world = Eigen::Vector3d::UnitZ();  // Face 0 is the floor.
-  ChessboardTarget target = CharucoTarget(squares_x, squares_y, square, marker, dictionary_name);
-  const int num_markers = squares_x * squares_y / 2;
-  for (int f = 0; f < 3; ++f) {
-    target.target_from_faces.push_back(CharucoCubeTargetFromFace(f, square));
+  const PlacedTarget target = CharucoTarget(BoardSpec::Kind::kCharucoCube, squares_x, squares_y, square, marker,
+                                            dictionary, dictionary_name);
+  const int num_markers = target.board.charuco.NumMarkers();
+  for (int f = 0; f < target.board.NumFaces(); ++f) {
     AddCharucoBoard(&scene, squares_x, squares_y, square, marker, dictionary, px_per_square, f * num_markers,
-                    target.target_from_faces.back(), "charuco_face" + std::to_string(f));
+                    target.board.TargetFromFace(f), "charuco_face" + std::to_string(f));
   }
-  scene.chessboard = target;
+  scene.target = target;
 
   ViewHint hint;
   const double extent = (std::max(squares_x, squares_y) + 2) * square;

@@ -5,29 +5,9 @@
 
 namespace mvg::synth {
 
-std::vector<Eigen::Vector3d> ChessboardTarget::CornersOfOneFace() const {
-  std::vector<Eigen::Vector3d> corners;
-  corners.reserve(static_cast<size_t>(cols) * rows);
-  for (int j = 0; j < rows; ++j) {
-    for (int i = 0; i < cols; ++i) corners.emplace_back(i * square, j * square, 0.0);
-  }
-  return corners;
-}
-
-std::vector<Eigen::Vector3d> ChessboardTarget::CornersInTarget() const {
-  const std::vector<Eigen::Vector3d> face = CornersOfOneFace();
-  if (target_from_faces.empty()) return face;
-  std::vector<Eigen::Vector3d> corners;
-  corners.reserve(face.size() * target_from_faces.size());
-  for (const Rigid3d& target_from_face : target_from_faces) {
-    for (const Eigen::Vector3d& corner_in_face : face) corners.push_back(target_from_face * corner_in_face);
-  }
-  return corners;
-}
-
-std::vector<Eigen::Vector3d> ChessboardTarget::CornersInWorld() const {
+std::vector<Eigen::Vector3d> PlacedTarget::CornersInWorld() const {
   const Rigid3d world_from_target = target_from_world.Inverse();
-  std::vector<Eigen::Vector3d> corners = CornersInTarget();
+  std::vector<Eigen::Vector3d> corners = board.CornerPoints();
   for (Eigen::Vector3d& corner : corners) corner = world_from_target * corner;
   return corners;
 }

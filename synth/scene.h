@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "lib/calib/target.h"
 #include "lib/geometry/rigid3d.h"
 
 namespace mvg::synth {
@@ -52,27 +53,13 @@ struct Mesh {
   size_t NumTriangles() const { return indices.size() / 3; }
 };
 
-// A planar chessboard: inner corner (i, j), i < cols, j < rows, lies at
-// (i * square, j * square, 0) in the target frame; corner id = j * cols + i.
-// A ChArUco board (marker > 0) has cols + 1 by rows + 1 squares and the same
-// corners, whose ids are then OpenCV 4.6's ChArUco corner ids.
-struct ChessboardTarget {
-  int cols = 0;  // Inner corners along the target's x axis.
-  int rows = 0;  // Inner corners along y.
-  double square = 0;  // Side of one square in metres.
-  double marker = 0;  // ChArUco only: marker side in metres (0: a plain chessboard).
-  std::string dictionary;  // ChArUco only: OpenCV dictionary name, e.g. DICT_5X5_250.
-  bool IsCharuco() const { return marker > 0; }
-  // A target of several such boards (the ChArUco cube): board f's corner k
-  // is target_from_faces[f] * CornersOfOneFace()[k], id f * cols * rows + k,
-  // and its marker ids start at f * NumMarkers. Empty: one board in the target
-  // frame itself.
-  std::vector<Rigid3d> target_from_faces;
-  int NumFaces() const { return target_from_faces.empty() ? 1 : static_cast<int>(target_from_faces.size()); }
+// A calibration target in the scene: the board type mvg-calibrate uses
+// (lib/calib/target.h: chessboard, ChArUco board or ChArUco cube, corner ids
+// and target-frame positions as there) and where it stands.
+struct PlacedTarget {
+  BoardSpec board;
   Rigid3d target_from_world;
-  std::vector<Eigen::Vector3d> CornersOfOneFace() const;
-  std::vector<Eigen::Vector3d> CornersInTarget() const;
-  std::vector<Eigen::Vector3d> CornersInWorld() const;
+  std::vector<Eigen::Vector3d> CornersInWorld() const;  // Indexed by corner id.
 };
 
 // Where the trajectories go, in world: orbits circle `center` at
@@ -98,7 +85,7 @@ struct Scene {
   std::vector<Texture> textures;
   Eigen::Vector3f background = Eigen::Vector3f(0.5f, 0.5f, 0.5f);  // RGB in [0, 1].
   Eigen::Vector3d up_in_world = Eigen::Vector3d::UnitY();  // glTF is y-up; so are the builtins.
-  std::optional<ChessboardTarget> chessboard;
+  std::optional<PlacedTarget> target;  // Board scenes only.
   std::optional<ViewHint> view_hint;
   // What the scene shows more than once on purpose (builtin:facade), empty
   // when no two surfaces share texture content.

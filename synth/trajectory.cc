@@ -297,15 +297,16 @@ bool CheckViewsClear(const ViewChecker& checker, const std::vector<Rigid3d>& cam
 
 std::optional<std::vector<Rigid3d>> ChessboardTrajectory(const Scene& scene, const Camera& camera,
                                                          int n, uint64_t seed, std::string* error) {
-  if (!scene.chessboard) {
+  if (!scene.target) {
     *error = "scene '" + scene.name + "' has no chessboard target";
     return std::nullopt;
   }
-  const ChessboardTarget& board = *scene.chessboard;
+  const PlacedTarget& placed = *scene.target;
+  const BoardSpec& board = placed.board;
   SceneRng rng(seed ^ 0x626f617264ull);
-  const std::vector<Eigen::Vector3d> corners = board.CornersInTarget();
-  Eigen::Vector3d board_center(0.5 * (board.cols - 1) * board.square, 0.5 * (board.rows - 1) * board.square, 0);
-  double extent = (board.cols + 1) * board.square;
+  const std::vector<Eigen::Vector3d> corners = board.CornerPoints();
+  Eigen::Vector3d board_center(0.5 * (board.CornerCols() - 1) * board.Square(), 0.5 * (board.CornerRows() - 1) * board.Square(), 0);
+  double extent = (board.CornerCols() + 1) * board.Square();
   // The direction the views come from (the boards' common front), the most
   // they tilt away from it, and how much of the image width the target fills.
   Eigen::Vector3d front = -Eigen::Vector3d::UnitZ(), up = -Eigen::Vector3d::UnitY();
@@ -318,7 +319,7 @@ std::optional<std::vector<Rigid3d>> ChessboardTrajectory(const Scene& scene, con
     board_center = Eigen::Vector3d::Zero();
     front = Eigen::Vector3d::Zero();
     for (const Eigen::Vector3d& corner : corners) board_center += corner / corners.size();
-    for (const Rigid3d& target_from_face : board.target_from_faces) front -= target_from_face.rotation * Eigen::Vector3d::UnitZ();
+    for (int f = 0; f < board.NumFaces(); ++f) front -= board.TargetFromFace(f).rotation * Eigen::Vector3d::UnitZ();
     front.normalize();
     up = std::abs(front.z()) < 0.9 ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d::UnitX();
     up = (up - up.dot(front) * front).normalized();
@@ -359,11 +360,12 @@ std::optional<std::vector<Rigid3d>> ChessboardTrajectory(const Scene& scene, con
     // Every corner inside, with a margin of one projected square (and, for
     // several boards, every board seen from its front).
     bool ok = true;
-    for (const Rigid3d& target_from_face : board.target_from_faces) {
+    for (int f = 0; f < board.NumFaces() && board.NumFaces() > 1; ++f) {
+      const Rigid3d target_from_face = board.TargetFromFace(f);
       ok = ok && (center_in_target - target_from_face.translation).dot(target_from_face.rotation * Eigen::Vector3d::UnitZ()) < 0;
     }
     const Eigen::Vector3d square_center = cam_from_target * board_center;
-    const double margin = camera.FocalLengthX() * board.square / std::max(square_center.z(), 1e-9);
+    const double margin = camera.FocalLengthX() * board.Square() / std::max(square_center.z(), 1e-9);
     for (const Eigen::Vector3d& corner : corners) {
       const Eigen::Vector3d p = cam_from_target * corner;
       const std::optional<Eigen::Vector2d> xy = camera.ImgFromCam(p);
@@ -381,20 +383,21 @@ std::optional<std::vector<Rigid3d>> ChessboardTrajectory(const Scene& scene, con
         break;
       }
     }
-    if (ok) poses.push_back(cam_from_target * board.target_from_world);
+    if (ok) poses.push_back(cam_from_target * placed.target_from_world);
   }
   return poses;
 }
 
 std::optional<std::vector<Rigid3d>> CoveringBoardTrajectory(const Scene& scene, const Camera& camera, int n,
                                                             uint64_t seed, int min_corners, std::string* error) {
-  if (!scene.chessboard) {
+  if (!scene.target) {
     *error = "scene '" + scene.name + "' has no board target";
     return std::nullopt;
   }
-  const ChessboardTarget& board = *scene.chessboard;
+  const PlacedTarget& placed = *scene.target;
+  const BoardSpec& board = placed.board;
   SceneRng rng(seed ^ 0x636f766572ull);
-  const std::vector<Eigen::Vector3d> corners = board.CornersInTarget();
+  const std::vector<Eigen::Vector3d> corners = board.CornerPoints();
   const double w = static_cast<double>(camera.width), h = static_cast<double>(camera.height);
   const Eigen::Vector2d anchors[8] = {{0, 0}, {w, 0}, {0, h}, {w, h}, {w / 2, 0}, {w / 2, h}, {0, h / 2}, {w, h / 2}};
   const double margin_px = 4, reach_px = 60;
@@ -405,9 +408,9 @@ std::optional<std::vector<Rigid3d>> CoveringBoardTrajectory(const Scene& scene, 
     for (int attempt = 0; attempt < 20000 && !found; ++attempt) {
       const Eigen::Vector2d anchor =
           kind < 8 ? anchors[kind] : Eigen::Vector2d(rng.Uniform(0.15, 0.85) * w, rng.Uniform(0.15, 0.85) * h);
-      const Eigen::Vector3d on_board(rng.Uniform(1.5, board.cols - 2.5) * board.square,
-                                     rng.Uniform(1.5, board.rows - 2.5) * board.square, 0);
-      const double distance = camera.FocalLengthX() * board.square / rng.Uniform(25, 55);
+      const Eigen::Vector3d on_board(rng.Uniform(1.5, board.CornerCols() - 2.5) * board.Square(),
+                                     rng.Uniform(1.5, board.CornerRows() - 2.5) * board.Square(), 0);
+      const double distance = camera.FocalLengthX() * board.Square() / rng.Uniform(25, 55);
       const Eigen::Vector3d ray = camera.CamFromImg(anchor).normalized();
       const double tilt_axis = rng.Uniform(0, 2 * M_PI);
       const Eigen::Quaterniond facing = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), ray);
@@ -432,10 +435,10 @@ std::optional<std::vector<Rigid3d>> CoveringBoardTrajectory(const Scene& scene, 
       };
       int visible = 0;
       double nearest = std::numeric_limits<double>::infinity();
-      for (int j = 0; j < board.rows; ++j) {
-        for (int i = 0; i < board.cols; ++i) {
+      for (int j = 0; j < board.CornerRows(); ++j) {
+        for (int i = 0; i < board.CornerCols(); ++i) {
           Eigen::Vector2d xy;
-          if (!seen(corners[j * board.cols + i], &xy)) continue;
+          if (!seen(corners[j * board.CornerCols() + i], &xy)) continue;
           // A ChArUco corner is found only with both markers beside it: the
           // two white squares among the four around it must be in view.
           bool detectable = true;
@@ -444,7 +447,7 @@ std::optional<std::vector<Rigid3d>> CoveringBoardTrajectory(const Scene& scene, 
               if ((a + b) % 2 == 0) continue;  // Black square (a, b) spans [(a-1) s, a s] x [(b-1) s, b s].
               for (int da = -1; da <= 0 && detectable; ++da) {
                 for (int db = -1; db <= 0 && detectable; ++db) {
-                  detectable = seen(Eigen::Vector3d((a + da) * board.square, (b + db) * board.square, 0), nullptr);
+                  detectable = seen(Eigen::Vector3d((a + da) * board.Square(), (b + db) * board.Square(), 0), nullptr);
                 }
               }
             }
@@ -455,7 +458,7 @@ std::optional<std::vector<Rigid3d>> CoveringBoardTrajectory(const Scene& scene, 
         }
       }
       if (visible < min_corners || (kind < 8 && nearest > reach_px)) continue;
-      poses.push_back(cam_from_target * board.target_from_world);
+      poses.push_back(cam_from_target * placed.target_from_world);
       found = true;
     }
     if (!found) {

@@ -178,7 +178,7 @@ std::vector<synth::ViewSpec> GeneratedViews(const Args& args, const synth::Scene
   synth::PlacementOptions placement;
   placement.min_depth = args.min_depth;
   placement.min_overlap = args.min_overlap;
-  const bool board_views = trajectory == "cover" || (trajectory == "random" && scene.chessboard);
+  const bool board_views = trajectory == "cover" || (trajectory == "random" && scene.target);
   if (!board_views) {
     synth::TrajectoryRequest request;
     request.type = trajectory;
@@ -192,11 +192,11 @@ std::vector<synth::ViewSpec> GeneratedViews(const Args& args, const synth::Scene
     if (!placed) throw ToolError(error);
     poses = *placed;
   } else if (trajectory == "cover") {
-    if (!scene.chessboard) throw ToolError("--trajectory cover needs a board scene (builtin:charuco)");
-    if (scene.chessboard->NumFaces() > 1) throw ToolError("--trajectory cover needs a single board (builtin:charuco), not " + scene.name);
+    if (!scene.target) throw ToolError("--trajectory cover needs a board scene (builtin:charuco)");
+    if (scene.target->board.NumFaces() > 1) throw ToolError("--trajectory cover needs a single board (builtin:charuco), not " + scene.name);
     std::string error;
     const auto board_poses = synth::CoveringBoardTrajectory(scene, camera, args.views, args.seed,
-                                                            std::min(100, scene.chessboard->cols * scene.chessboard->rows / 3),
+                                                            std::min(100, scene.target->board.CornerCols() * scene.target->board.CornerRows() / 3),
                                                             &error);
     if (!board_poses) throw ToolError(error, "use a larger board");
     poses = *board_poses;
@@ -247,19 +247,20 @@ nlohmann::json ManifestJson(const Args& args, const synth::Scene& scene, const s
     manifest["scene"]["texture_size"] = args.courtyard.texture_size;
   }
   if (!scene.repetition.empty()) manifest["scene"]["repetition"] = scene.repetition;
-  if (scene.chessboard) {
-    manifest["scene"]["board"] = {{"cols", scene.chessboard->cols}, {"rows", scene.chessboard->rows},
-                                  {"square", scene.chessboard->square},
-                                  {"target_from_world", PoseJson(scene.chessboard->target_from_world)}};
-    if (scene.chessboard->IsCharuco()) {
-      manifest["scene"]["board"]["squares_x"] = scene.chessboard->cols + 1;
-      manifest["scene"]["board"]["squares_y"] = scene.chessboard->rows + 1;
-      manifest["scene"]["board"]["marker"] = scene.chessboard->marker;
-      manifest["scene"]["board"]["dictionary"] = scene.chessboard->dictionary;
+  if (scene.target) {
+    const BoardSpec& board = scene.target->board;
+    manifest["scene"]["board"] = {{"cols", board.CornerCols()}, {"rows", board.CornerRows()},
+                                  {"square", board.Square()},
+                                  {"target_from_world", PoseJson(scene.target->target_from_world)}};
+    if (board.IsCharuco()) {
+      manifest["scene"]["board"]["squares_x"] = board.charuco.squares_x;
+      manifest["scene"]["board"]["squares_y"] = board.charuco.squares_y;
+      manifest["scene"]["board"]["marker"] = board.charuco.marker;
+      manifest["scene"]["board"]["dictionary"] = board.charuco.dictionary_name;
     }
-    if (!scene.chessboard->target_from_faces.empty()) {
+    if (board.NumFaces() > 1) {
       nlohmann::json faces = nlohmann::json::array();
-      for (const Rigid3d& target_from_face : scene.chessboard->target_from_faces) faces.push_back(PoseJson(target_from_face));
+      for (int f = 0; f < board.NumFaces(); ++f) faces.push_back(PoseJson(board.TargetFromFace(f)));
       manifest["scene"]["board"]["target_from_faces"] = faces;
     }
   }
@@ -295,7 +296,7 @@ nlohmann::json ManifestJson(const Args& args, const synth::Scene& scene, const s
   }
   manifest["images"] = images;
   manifest["files"] = {{"images", "images/"}, {"depth", "depth/"}, {"gt", "gt/"}};
-  if (scene.chessboard) manifest["files"]["corners"] = "corners.txt";
+  if (scene.target) manifest["files"]["corners"] = "corners.txt";
   return manifest;
 }
 
@@ -318,7 +319,7 @@ int Run(const Args& args) {
 
   std::map<camera_t, Camera> cameras;
   std::vector<synth::ViewSpec> views;
-  std::string trajectory = args.trajectory.empty() ? (scene.chessboard ? "random" : "orbit") : args.trajectory;
+  std::string trajectory = args.trajectory.empty() ? (scene.target ? "random" : "orbit") : args.trajectory;
   if (!args.model.empty()) {
     views = ViewsFromModel(args.model, &cameras);
     trajectory = "poses";
@@ -346,7 +347,7 @@ int Run(const Args& args) {
   const double n = static_cast<double>(views.size());
   Log(1, "wrote %s: %zu images %llux%llu, %zu points3D, %zu observations%s\n", args.out.c_str(), views.size(),
       static_cast<unsigned long long>(width), static_cast<unsigned long long>(height), summary.num_points3D, summary.num_observations,
-      scene.chessboard ? ", corners.txt" : "");
+      scene.target ? ", corners.txt" : "");
   Log(1, "time: render %.3f s (%.1f fps incl. readback), write %.3f s, truth %.3f s\n", summary.render_s,
       n / std::max(summary.render_s, 1e-9), summary.write_s, summary.truth_s);
   return 0;

@@ -96,6 +96,12 @@ std::vector<Eigen::Vector3d> CharucoCubeSpec::CornerPoints() const {
   return points;
 }
 
+Rigid3d BoardSpec::TargetFromFace(int f) const {
+  if (kind == Kind::kCharucoCube) return CharucoCube().TargetFromFace(f);
+  if (f != 0) throw std::invalid_argument("BoardSpec: a single board has no face " + std::to_string(f));
+  return Rigid3d();
+}
+
 std::vector<Eigen::Vector3d> BoardSpec::CornerPoints() const {
   switch (kind) {
     case Kind::kChessboard: return chessboard.CornerPoints();

@@ -88,7 +88,10 @@ struct CharucoCubeSpec {
   std::vector<Eigen::Vector3d> CornerPoints() const;
 };
 
-// The target given by --board: one of the three.
+// The target given by --board: one of the three. The one target type of the
+// project: mvg-calibrate detects and calibrates with it, and the renderer
+// (synth::PlacedTarget) draws it and writes its corner truth, so this file and
+// target.cc form their own small library (mvg_target: Eigen only).
 struct BoardSpec {
   enum class Kind { kChessboard, kCharuco, kCharucoCube };
   Kind kind = Kind::kChessboard;
@@ -96,6 +99,17 @@ struct BoardSpec {
   CharucoSpec charuco;  // kCharuco's board; kCharucoCube's face board.
   // kCharucoCube's target, derived from its face board.
   CharucoCubeSpec CharucoCube() const { return CharucoCubeSpec{charuco}; }
+  bool IsCharuco() const { return kind != Kind::kChessboard; }
+  int NumFaces() const { return kind == Kind::kCharucoCube ? CharucoCubeSpec::kNumFaces : 1; }
+  // Inner corners of one board (one face) along its x and y axes.
+  int CornerCols() const { return IsCharuco() ? charuco.CornerCols() : chessboard.cols; }
+  int CornerRows() const { return IsCharuco() ? charuco.CornerRows() : chessboard.rows; }
+  int NumCorners() const { return NumFaces() * CornerCols() * CornerRows(); }
+  double Square() const { return IsCharuco() ? charuco.square : chessboard.square; }
+  // Face f's board frame in the target frame: the identity for one board,
+  // CharucoCubeSpec::TargetFromFace for the cube. Throws unless 0 <= f <
+  // NumFaces().
+  Rigid3d TargetFromFace(int f) const;
   // "chessboard 12x9 inner corners", "ChArUco 13x10 squares" or "ChArUco
   // cube of 3 faces of 8x6 squares".
   std::string Describe() const;

@@ -417,10 +417,10 @@ TEST(MvgCalibrateOnMvgRender, CharucoCornerTruthIdsMatchDetections) {
   synth::CornerTruth truth;
   std::string error;
   ASSERT_TRUE(synth::ReadCornerTruth(dir + "/corners.txt", &truth, &error)) << error;
-  EXPECT_TRUE(truth.board.IsCharuco());
-  EXPECT_EQ(truth.board.dictionary, "DICT_5X5_250");
+  EXPECT_TRUE(truth.target.board.IsCharuco());
+  EXPECT_EQ(truth.target.board.charuco.dictionary_name, "DICT_5X5_250");
   const CharucoSpec board = ParseTargetSpec("charuco:12x9:0.03:0.021:DICT_5X5_250", &error)->charuco;
-  ASSERT_EQ(truth.board.cols, board.CornerCols());
+  ASSERT_EQ(truth.target.board.CornerCols(), board.CornerCols());
   ASSERT_EQ(truth.views.size(), 10u);
   CompareDetectionsWithTruth(truth, dir, board.NumCorners(),
                              [&](const cv::Mat& image, CharucoDetection* detection) { DetectCharuco(image, board, detection); },
@@ -490,8 +490,8 @@ TEST(MvgCalibrateOnMvgRender, CharucoCubeCalibratesByDlt) {
   const auto board = ParseTargetSpec("charuco-cube:8x6:0.04:0.028", &error);
   ASSERT_TRUE(board) << error;
   const CharucoCubeSpec cube = board->CharucoCube();
-  ASSERT_EQ(truth.board.NumFaces(), CharucoCubeSpec::kNumFaces);
-  const std::vector<Eigen::Vector3d> target = cube.CornerPoints(), rendered = truth.board.CornersInTarget();
+  ASSERT_EQ(truth.target.board.NumFaces(), CharucoCubeSpec::kNumFaces);
+  const std::vector<Eigen::Vector3d> target = cube.CornerPoints(), rendered = truth.target.board.CornerPoints();
   ASSERT_EQ(target.size(), rendered.size());
   for (size_t k = 0; k < target.size(); ++k) EXPECT_LT((target[k] - rendered[k]).norm(), 1e-12) << k;
   ASSERT_EQ(truth.views.size(), 16u);

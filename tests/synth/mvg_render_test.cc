@@ -41,9 +41,9 @@ TEST(MvgRender, ChessboardDataSetHasEveryOutput) {
   EXPECT_EQ(gt.images.size(), 3u);
   synth::CornerTruth corners;
   ASSERT_TRUE(synth::ReadCornerTruth(out + "/corners.txt", &corners, &error)) << error;
-  EXPECT_EQ(corners.board.cols, 7);
-  EXPECT_EQ(corners.board.rows, 5);
-  EXPECT_EQ(corners.board.square, 0.03);
+  EXPECT_EQ(corners.target.board.CornerCols(), 7);
+  EXPECT_EQ(corners.target.board.CornerRows(), 5);
+  EXPECT_EQ(corners.target.board.Square(), 0.03);
   ASSERT_EQ(corners.views.size(), 3u);
   for (const synth::CornerView& view : corners.views) {
     EXPECT_EQ(view.corners.size(), 35u);

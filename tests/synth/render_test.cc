@@ -102,9 +102,9 @@ struct CornerCase {
 // (CamFromImg) are intersected with the board plane in double precision.
 std::vector<double> AnalyticChessboardRows(const Scene& scene, const Camera& camera, const Rigid3d& cam_from_world,
                                            int s, int row_step) {
-  const ChessboardTarget& board = *scene.chessboard;
-  const double sq = board.square;
-  const Rigid3d target_from_cam = (cam_from_world * board.target_from_world.Inverse()).Inverse();
+  const PlacedTarget& target = *scene.target;
+  const double sq = target.board.Square();
+  const Rigid3d target_from_cam = (cam_from_world * target.target_from_world.Inverse()).Inverse();
   const Eigen::Vector3f bg = scene.background * 255.f;
   const double background = (0.299 * bg.x() + 0.587 * bg.y() + 0.114 * bg.z());
   std::vector<double> grey;
@@ -120,10 +120,10 @@ std::vector<double> AnalyticChessboardRows(const Scene& scene, const Camera& cam
           if (ray.z() > 0 && dir.z() != 0 && -origin.z() / dir.z() > 0) {
             const Eigen::Vector3d p = origin - origin.z() / dir.z() * dir;
             const int ia = static_cast<int>(std::floor(p.x() / sq)) + 1, ib = static_cast<int>(std::floor(p.y() / sq)) + 1;
-            if (ia >= 0 && ia <= board.cols && ib >= 0 && ib <= board.rows) {
+            if (ia >= 0 && ia <= target.board.CornerCols() && ib >= 0 && ib <= target.board.CornerRows()) {
               value = (ia + ib) % 2 == 0 ? 0 : 255;
-            } else if (p.x() >= -2 * sq && p.x() < (board.cols + 1) * sq && p.y() >= -2 * sq &&
-                       p.y() < (board.rows + 1) * sq) {
+            } else if (p.x() >= -2 * sq && p.x() < (target.board.CornerCols() + 1) * sq && p.y() >= -2 * sq &&
+                       p.y() < (target.board.CornerRows() + 1) * sq) {
               value = 255;
             }
           }
@@ -183,7 +183,7 @@ void CheckChessboardCorners(const CornerCase& c) {
     RgbImage image;
     DepthMap depth;
     ASSERT_TRUE(renderer.Render(cam_from_world, near_z, far_z, &image, &depth, &error)) << error;
-    const CornerView truth = ProjectCorners(*scene.chessboard, camera, cam_from_world);
+    const CornerView truth = ProjectCorners(*scene.target, camera, cam_from_world);
     ASSERT_EQ(truth.corners.size(), static_cast<size_t>(cols * rows));
     cv::Mat rgb(image.height, image.width, CV_8UC3, image.rgb.data()), grey;
     cv::cvtColor(rgb, grey, cv::COLOR_RGB2GRAY);

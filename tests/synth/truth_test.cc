@@ -199,10 +199,8 @@ TEST(GroundTruthModel, TracksProjectOntoWhatIsDrawn) {
 TEST(CornerTruthFile, RoundTripIsExact) {
   std::mt19937_64 rng = TestRng();
   CornerTruth truth;
-  truth.board.cols = 7;
-  truth.board.rows = 5;
-  truth.board.square = 0.025;
-  truth.board.target_from_world = mvg::test::RandomRigid3d(rng);
+  truth.target.board.chessboard = ChessboardSpec{7, 5, 0.025};
+  truth.target.target_from_world = mvg::test::RandomRigid3d(rng);
   for (int v = 0; v < 3; ++v) {
     CornerView view;
     view.image_id = v + 1;
@@ -216,11 +214,12 @@ TEST(CornerTruthFile, RoundTripIsExact) {
   ASSERT_TRUE(WriteCornerTruth(path, truth, "test", &error)) << error;
   CornerTruth read;
   ASSERT_TRUE(ReadCornerTruth(path, &read, &error)) << error;
-  EXPECT_EQ(read.board.cols, 7);
-  EXPECT_EQ(read.board.rows, 5);
-  EXPECT_EQ(read.board.square, 0.025);
+  EXPECT_EQ(read.target.board.kind, BoardSpec::Kind::kChessboard);
+  EXPECT_EQ(read.target.board.CornerCols(), 7);
+  EXPECT_EQ(read.target.board.CornerRows(), 5);
+  EXPECT_EQ(read.target.board.Square(), 0.025);
   ASSERT_EQ(read.views.size(), 3u);
-  EXPECT_EQ(read.board.target_from_world.translation, truth.board.target_from_world.translation);
+  EXPECT_EQ(read.target.target_from_world.translation, truth.target.target_from_world.translation);
   for (int v = 0; v < 3; ++v) {
     EXPECT_EQ(read.views[v].name, truth.views[v].name);
     EXPECT_EQ(read.views[v].image_id, truth.views[v].image_id);
@@ -244,7 +243,7 @@ TEST(ProjectCorners, KeepsOnlyCornersInsideTheImage) {
   // Corner (0, 0) straight ahead at 1 m: it is at the image centre; corners
   // with i >= 1 are at x >= 60, with i = 5.. out of the 100 px image.
   const Rigid3d cam_from_world(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0, 0, 1));
-  const CornerView view = ProjectCorners(*scene.chessboard, camera, cam_from_world);
+  const CornerView view = ProjectCorners(*scene.target, camera, cam_from_world);
   for (const CornerObservation& corner : view.corners) {
     const int i = corner.corner_id % 5, j = corner.corner_id / 5;
     EXPECT_NEAR(corner.xy.x(), 50 + 100 * 0.1 * i, 1e-9);
@@ -252,18 +251,18 @@ TEST(ProjectCorners, KeepsOnlyCornersInsideTheImage) {
   }
   EXPECT_EQ(view.corners.size(), 5u * 4u);  // x up to 90, y up to 80: all inside.
   const Rigid3d shifted(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.25, 0, 1));
-  EXPECT_EQ(ProjectCorners(*scene.chessboard, camera, shifted).corners.size(), 3u * 4u);  // x = 75 + 10 i < 100.
+  EXPECT_EQ(ProjectCorners(*scene.target, camera, shifted).corners.size(), 3u * 4u);  // x = 75 + 10 i < 100.
 }
 
 // The ChArUco cube's corners.txt: the FACE lines round-trip, ids run face
 // after face, and a view lists only the faces it sees from the front.
 TEST(CornerTruthFile, CharucoCubeFacesRoundTripAndOnlyFrontFacesAreListed) {
   const Scene scene = MakeCharucoCubeScene(8, 6, 0.04, 0.028, 6, "DICT_5X5_250", 16);
-  ASSERT_TRUE(scene.chessboard);
-  const ChessboardTarget& cube = *scene.chessboard;
-  ASSERT_EQ(cube.NumFaces(), 3);
+  ASSERT_TRUE(scene.target);
+  const PlacedTarget& cube = *scene.target;
+  ASSERT_EQ(cube.board.NumFaces(), 3);
   EXPECT_EQ(scene.Validate(), "");
-  const std::vector<Eigen::Vector3d> corners = cube.CornersInTarget();
+  const std::vector<Eigen::Vector3d> corners = cube.board.CornerPoints();
   ASSERT_EQ(corners.size(), 105u);
   // Face f in the plane n_f = 0 (z, x, y), its board frame's z into the wall.
   for (int f = 0; f < 3; ++f) {
@@ -274,7 +273,7 @@ TEST(CornerTruthFile, CharucoCubeFacesRoundTripAndOnlyFrontFacesAreListed) {
   const auto poses = ChessboardTrajectory(scene, camera, 3, 1, &error);
   ASSERT_TRUE(poses) << error;
   CornerTruth truth;
-  truth.board = cube;
+  truth.target = cube;
   for (size_t v = 0; v < poses->size(); ++v) {
     CornerView view = ProjectCorners(cube, camera, (*poses)[v]);
     EXPECT_EQ(view.corners.size(), 105u) << v;  // Every corner of every face in view.
@@ -299,14 +298,20 @@ TEST(CornerTruthFile, CharucoCubeFacesRoundTripAndOnlyFrontFacesAreListed) {
   ASSERT_TRUE(WriteCornerTruth(path, truth, "test", &error)) << error;
   CornerTruth read;
   ASSERT_TRUE(ReadCornerTruth(path, &read, &error)) << error;
-  ASSERT_EQ(read.board.target_from_faces.size(), 3u);
-  for (int f = 0; f < 3; ++f) {
-    EXPECT_EQ(read.board.target_from_faces[f].translation, cube.target_from_faces[f].translation);
-    EXPECT_NEAR(read.board.target_from_faces[f].rotation.angularDistance(cube.target_from_faces[f].rotation), 0, 1e-15);
-  }
-  EXPECT_TRUE(read.board.IsCharuco());
+  EXPECT_EQ(read.target.board.kind, BoardSpec::Kind::kCharucoCube);
+  EXPECT_EQ(read.target.board.charuco.dictionary_name, "DICT_5X5_250");
+  EXPECT_EQ(read.target.board.charuco.squares_x, 8);
+  EXPECT_EQ(read.target.board.charuco.marker, 0.028);
   ASSERT_EQ(read.views.size(), 3u);
   EXPECT_EQ(read.views[2].corners.back().corner_id, 104);
+  // A FACE that is not the cube's is refused.
+  std::string text = mvg::test::ReadFile(path);
+  const size_t face = text.find("\nFACE ");
+  ASSERT_NE(face, std::string::npos);
+  text.replace(face + 1, text.find('\n', face + 1) - face - 1, "FACE 1 0 0 0 0 0 0");
+  mvg::test::WriteFile(path, text);
+  EXPECT_FALSE(ReadCornerTruth(path, &read, &error));
+  EXPECT_NE(error.find("is not the ChArUco cube's face 0"), std::string::npos) << error;
 }
 
 }  // namespace
