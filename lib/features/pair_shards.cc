@@ -1,0 +1,176 @@
+#include "lib/features/pair_shards.h"
+
+#include <algorithm>
+#include <stdexcept>
+
+#include "lib/util/atomic_file.h"
+#include "lib/util/text.h"
+
+namespace mvg {
+namespace {
+
+bool SameImage(const ImageKeypoints& a, const ImageKeypoints& b) {
+  if (a.image_id != b.image_id || a.camera_id != b.camera_id || a.name != b.name ||
+      a.has_shape != b.has_shape || a.descriptor_dim != b.descriptor_dim ||
+      a.keypoints.size() != b.keypoints.size() || a.descriptors != b.descriptors) {
+    return false;
+  }
+  for (size_t k = 0; k < a.keypoints.size(); ++k) {
+    const Keypoint& p = a.keypoints[k];
+    const Keypoint& q = b.keypoints[k];
+    if (p.xy != q.xy || p.scale != q.scale || p.orientation != q.orientation) return false;
+  }
+  return true;
+}
+
+// Sorts the records of every shard into one list by (image_id1, image_id2);
+// false naming the two shards of a pair that appears twice (in either order).
+template <typename Record>
+bool MergeSortedRecords(std::vector<std::vector<Record>>* shards, const std::vector<std::string>& shard_names,
+                        const char* what, std::vector<Record>* merged, std::string* error) {
+  struct Entry {
+    image_t low, high;
+    size_t shard, index;
+  };
+  std::vector<Entry> entries;
+  for (size_t s = 0; s < shards->size(); ++s) {
+    for (size_t i = 0; i < (*shards)[s].size(); ++i) {
+      const Record& r = (*shards)[s][i];
+      entries.push_back({std::min(r.image_id1, r.image_id2), std::max(r.image_id1, r.image_id2), s, i});
+    }
+  }
+  std::sort(entries.begin(), entries.end(), [](const Entry& a, const Entry& b) {
+    return a.low != b.low ? a.low < b.low : a.high != b.high ? a.high < b.high : a.shard < b.shard;
+  });
+  for (size_t e = 1; e < entries.size(); ++e) {
+    const Entry& a = entries[e - 1];
+    const Entry& b = entries[e];
+    if (a.low == b.low && a.high == b.high) {
+      *error = "merge: " + std::string(what) + " of pair " + std::to_string(a.low) + " " + std::to_string(a.high) +
+               " in " + shard_names[a.shard] + " and in " + shard_names[b.shard] +
+               (a.shard == b.shard ? " (twice)" : "") + ": shards must not overlap";
+      return false;
+    }
+  }
+  merged->clear();
+  merged->reserve(entries.size());
+  for (const Entry& e : entries) merged->push_back(std::move((*shards)[e.shard][e.index]));
+  return true;
+}
+
+}  // namespace
+
+void NormalizePairs(ImagePairs* pairs) {
+  for (auto& [a, b] : *pairs) {
+    if (a == b) throw std::invalid_argument("NormalizePairs: image " + std::to_string(a) + " paired with itself");
+    if (a > b) std::swap(a, b);
+  }
+  std::sort(pairs->begin(), pairs->end());
+  pairs->erase(std::unique(pairs->begin(), pairs->end()), pairs->end());
+}
+
+bool ReadImagePairs(const std::string& path, const std::map<std::string, image_t>& image_ids, ImagePairs* pairs,
+                    std::string* error) {
+  pairs->clear();
+  try {
+    TextReader reader(path);
+    std::vector<std::string> tokens;
+    ImagePairs result;
+    while (reader.NextTokens(&tokens)) {
+      if (tokens.size() != 2) {
+        reader.Fail("expected two image names (NAME1 NAME2), got " + std::to_string(tokens.size()) + " fields");
+      }
+      image_t ids[2];
+      for (int t = 0; t < 2; ++t) {
+        const auto it = image_ids.find(tokens[t]);
+        if (it == image_ids.end()) reader.Fail("unknown image '" + tokens[t] + "'");
+        ids[t] = it->second;
+      }
+      if (ids[0] == ids[1]) reader.Fail("image '" + tokens[0] + "' paired with itself");
+      result.emplace_back(ids[0], ids[1]);
+    }
+    NormalizePairs(&result);
+    *pairs = std::move(result);
+  } catch (const ParseError& e) {
+    *error = e.what();
+    return false;
+  }
+  return true;
+}
+
+bool WriteImagePairs(const ImagePairs& pairs, const std::map<image_t, std::string>& image_names,
+                     const std::string& path, std::string* error, const std::string& comment) {
+  std::string text;
+  if (!comment.empty()) text += "# " + comment + "\n";
+  for (const auto& [a, b] : pairs) {
+    const auto name1 = image_names.find(a);
+    const auto name2 = image_names.find(b);
+    if (name1 == image_names.end() || name2 == image_names.end()) {
+      *error = path + ": not written: pair " + std::to_string(a) + " " + std::to_string(b) +
+               " names an image id without a name";
+      return false;
+    }
+    text += name1->second + " " + name2->second + "\n";
+  }
+  return WriteFileAtomic(path, text, error);
+}
+
+std::vector<ImagePairs> SplitPairs(const ImagePairs& pairs, int num_shards) {
+  if (num_shards < 1) throw std::invalid_argument("SplitPairs: num_shards must be >= 1 (got " +
+                                                  std::to_string(num_shards) + ")");
+  std::vector<ImagePairs> shards(num_shards);
+  const size_t base = pairs.size() / num_shards;
+  const size_t extra = pairs.size() % num_shards;
+  size_t begin = 0;
+  for (size_t s = 0; s < shards.size(); ++s) {
+    const size_t size = base + (s < extra ? 1 : 0);
+    shards[s].assign(pairs.begin() + begin, pairs.begin() + begin + size);
+    begin += size;
+  }
+  return shards;
+}
+
+std::string ShardPath(const std::string& path, int index, int num_shards) {
+  const std::string tag = "." + std::to_string(index) + "-of-" + std::to_string(num_shards);
+  const size_t slash = path.find_last_of('/');
+  const size_t dot = path.find_last_of('.');
+  const bool has_extension = dot != std::string::npos && dot > 0 && (slash == std::string::npos || dot > slash + 1);
+  if (!has_extension) return path + tag;
+  return path.substr(0, dot) + tag + path.substr(dot);
+}
+
+bool MergeFeatureMatches(std::vector<FeatureMatches>* shards, const std::vector<std::string>& shard_names,
+                         FeatureMatches* merged, std::string* error) {
+  if (shard_names.size() != shards->size()) throw std::invalid_argument("MergeFeatureMatches: one name per shard");
+  FeatureMatches result;
+  std::map<image_t, size_t> first_shard;
+  for (size_t s = 0; s < shards->size(); ++s) {
+    for (auto& [id, image] : (*shards)[s].images) {
+      const auto [it, inserted] = first_shard.emplace(id, s);
+      if (inserted) {
+        result.images.emplace(id, std::move(image));
+      } else if (!SameImage(result.images.at(id), image)) {
+        *error = "merge: image " + std::to_string(id) + " (" + image.name + ") differs between " +
+                 shard_names[it->second] + " and " + shard_names[s] +
+                 ": the shards must come from one feature set (same images and extraction options)";
+        return false;
+      }
+    }
+  }
+  std::vector<std::vector<ImagePairMatches>> pairs;
+  for (FeatureMatches& shard : *shards) pairs.push_back(std::move(shard.pairs));
+  if (!MergeSortedRecords(&pairs, shard_names, "matches", &result.pairs, error)) return false;
+  *merged = std::move(result);
+  return true;
+}
+
+bool MergeTwoViewGeometries(std::vector<std::vector<TwoViewGeometry>>* shards,
+                            const std::vector<std::string>& shard_names, std::vector<TwoViewGeometry>* merged,
+                            std::string* error) {
+  if (shard_names.size() != shards->size()) {
+    throw std::invalid_argument("MergeTwoViewGeometries: one name per shard");
+  }
+  return MergeSortedRecords(shards, shard_names, "geometry", merged, error);
+}
+
+}  // namespace mvg

@@ -1,0 +1,65 @@
+// Pair lists for matching: the pairs file (COLMAP matches_importer's
+// `NAME1 NAME2` a line), splitting a list into shards that run as independent
+// jobs, and merging the shards' outputs into the file one run would write.
+//
+// A pair list is sorted, without duplicates, and each pair has id1 < id2;
+// mvg-match matches (and writes) pairs in that order, so the merge of the
+// shards' outputs, sorted the same way, is the single run's output.
+#pragma once
+
+#include <map>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "lib/scene/features.h"
+#include "lib/scene/two_view_geometry.h"
+
+namespace mvg {
+
+using ImagePairs = std::vector<std::pair<image_t, image_t>>;
+
+// Sorts, orders each pair as (smaller id, larger id) and drops duplicates.
+// Throws std::invalid_argument for a pair of an image with itself.
+void NormalizePairs(ImagePairs* pairs);
+
+// Reads `NAME1 NAME2` lines (blank lines and '#' comments skipped) into a
+// normalized list, names resolved through `image_ids`. A pair named twice
+// (in either order) is kept once. False with "FILE:LINE: what" for a line
+// that is not two names, an unknown name, or an image paired with itself.
+bool ReadImagePairs(const std::string& path, const std::map<std::string, image_t>& image_ids,
+                    ImagePairs* pairs, std::string* error);
+
+// Writes one `NAME1 NAME2` line per pair, in list order, after a `# comment`
+// line when `comment` is not empty (COLMAP skips '#' lines). False with an
+// error for an id without a name; written through a temporary file.
+bool WriteImagePairs(const ImagePairs& pairs, const std::map<image_t, std::string>& image_names,
+                     const std::string& path, std::string* error, const std::string& comment = "");
+
+// Splits `pairs` into `num_shards` consecutive runs whose sizes differ by at
+// most one (the first shards take the extra pairs); shards are empty when
+// there are fewer pairs than shards. Consecutive runs of a sorted list keep
+// each shard's pairs on few first images. Throws std::invalid_argument when
+// num_shards < 1.
+std::vector<ImagePairs> SplitPairs(const ImagePairs& pairs, int num_shards);
+
+// The path of shard `index` (1-based) of `num_shards`: "DIR/STEM.INDEX-of-N.EXT"
+// for "DIR/STEM.EXT" (no extension: "PATH.INDEX-of-N").
+std::string ShardPath(const std::string& path, int index, int num_shards);
+
+// Joins shard outputs into the one file a single run over all their pairs
+// writes: the images of every shard (each image must be identical wherever it
+// appears: name, camera, keypoints, descriptors) and all pairs, sorted by
+// (image_id1, image_id2). False with an error naming the shards (by
+// `shard_names`, parallel to `shards`) for an image that differs between
+// shards or a pair present in two shards. `shards` is consumed.
+bool MergeFeatureMatches(std::vector<FeatureMatches>* shards, const std::vector<std::string>& shard_names,
+                         FeatureMatches* merged, std::string* error);
+
+// The same for two-view geometries files: all records sorted by
+// (image_id1, image_id2); a pair in two shards is an error.
+bool MergeTwoViewGeometries(std::vector<std::vector<TwoViewGeometry>>* shards,
+                            const std::vector<std::string>& shard_names, std::vector<TwoViewGeometry>* merged,
+                            std::string* error);
+
+}  // namespace mvg
