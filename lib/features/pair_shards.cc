@@ -1,8 +1,11 @@
 #include "lib/features/pair_shards.h"
 
 #include <algorithm>
+#include <cstring>
+#include <fstream>
 #include <stdexcept>
 
+#include "lib/io/features.h"
 #include "lib/util/atomic_file.h"
 #include "lib/util/text.h"
 
@@ -171,6 +174,78 @@ bool MergeTwoViewGeometries(std::vector<std::vector<TwoViewGeometry>>* shards,
     throw std::invalid_argument("MergeTwoViewGeometries: one name per shard");
   }
   return MergeSortedRecords(shards, shard_names, "geometry", merged, error);
+}
+
+ShardFileKind DetectShardFileKind(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  char magic[8] = {0};
+  in.read(magic, 8);
+  if (in.gcount() == 8 && std::memcmp(magic, "MVGFEAT1", 8) == 0) return ShardFileKind::kMatches;
+  if (in.gcount() == 8 && std::memcmp(magic, "MVGTVGS1", 8) == 0) return ShardFileKind::kGeometries;
+  in.clear();
+  in.seekg(0);
+  std::string line;
+  while (std::getline(in, line)) {
+    const size_t start = line.find_first_not_of(" \t\r");
+    if (start == std::string::npos || line[start] == '#') continue;
+    const std::string word = line.substr(start, line.find_first_of(" \t\r", start) - start);
+    if (word == "IMAGE" || word == "PAIR") return ShardFileKind::kMatches;
+    if (word == "GEOMETRY") return ShardFileKind::kGeometries;
+    return ShardFileKind::kUnknown;
+  }
+  return ShardFileKind::kUnknown;
+}
+
+bool MergeShardFiles(const std::vector<std::string>& shard_paths, const std::string& out_path,
+                     const std::string& comment, MergeSummary* summary, std::string* error) {
+  *summary = MergeSummary();
+  if (shard_paths.empty()) {
+    *error = "merge: no shard files";
+    return false;
+  }
+  // The kind: the one every shard with records agrees on.
+  ShardFileKind kind = ShardFileKind::kUnknown;
+  std::string kind_source;
+  for (const std::string& path : shard_paths) {
+    std::ifstream probe(path);
+    if (!probe) {
+      *error = path + ": cannot open shard file";
+      return false;
+    }
+    const ShardFileKind shard_kind = DetectShardFileKind(path);
+    if (shard_kind == ShardFileKind::kUnknown) continue;
+    if (kind != ShardFileKind::kUnknown && shard_kind != kind) {
+      *error = "merge: " + path + " and " + kind_source +
+               " are of different kinds (a matches file and a geometries file)";
+      return false;
+    }
+    kind = shard_kind;
+    kind_source = path;
+  }
+  if (kind == ShardFileKind::kUnknown) {
+    // Only empty text shards: an empty geometries file is the one thing they can be.
+    kind = ShardFileKind::kGeometries;
+  }
+  summary->kind = kind;
+  if (kind == ShardFileKind::kMatches) {
+    std::vector<FeatureMatches> shards(shard_paths.size());
+    for (size_t s = 0; s < shard_paths.size(); ++s) {
+      if (!ReadFeatureMatches(shard_paths[s], &shards[s], error)) return false;
+    }
+    FeatureMatches merged;
+    if (!MergeFeatureMatches(&shards, shard_paths, &merged, error)) return false;
+    summary->num_images = merged.images.size();
+    summary->num_pairs = merged.pairs.size();
+    return WriteFeatureMatches(merged, out_path, error, comment);
+  }
+  std::vector<std::vector<TwoViewGeometry>> shards(shard_paths.size());
+  for (size_t s = 0; s < shard_paths.size(); ++s) {
+    if (!ReadTwoViewGeometries(shard_paths[s], &shards[s], error)) return false;
+  }
+  std::vector<TwoViewGeometry> merged;
+  if (!MergeTwoViewGeometries(&shards, shard_paths, &merged, error)) return false;
+  summary->num_pairs = merged.size();
+  return WriteTwoViewGeometries(merged, out_path, error, comment);
 }
 
 }  // namespace mvg

@@ -62,4 +62,25 @@ bool MergeTwoViewGeometries(std::vector<std::vector<TwoViewGeometry>>* shards,
                             const std::vector<std::string>& shard_names, std::vector<TwoViewGeometry>* merged,
                             std::string* error);
 
+enum class ShardFileKind { kUnknown, kMatches, kGeometries };
+
+// What a shard file holds: keypoints-and-matches (binary magic MVGFEAT1 or a
+// first record IMAGE / PAIR) or two-view geometries (MVGTVGS1 or GEOMETRY);
+// kUnknown for a text file without records (an empty shard's geometries) or
+// anything else.
+ShardFileKind DetectShardFileKind(const std::string& path);
+
+struct MergeSummary {
+  ShardFileKind kind = ShardFileKind::kUnknown;
+  size_t num_images = 0;
+  size_t num_pairs = 0;  // Pair or geometry records.
+};
+
+// Reads the shard files (all of one kind), merges them as above and writes
+// `out_path` (text or binary by its name, like every mvg writer) with the
+// `comment` a single run writes, through a temporary file. False with an
+// error naming the file for unreadable or mixed shards (nothing written).
+bool MergeShardFiles(const std::vector<std::string>& shard_paths, const std::string& out_path,
+                     const std::string& comment, MergeSummary* summary, std::string* error);
+
 }  // namespace mvg

@@ -242,5 +242,55 @@ TEST(MergeShards, GeometriesEqualTheSingleRunByteForByte) {
   EXPECT_NE(error.find("geometry of pair 1 3 in g0 and in g1"), std::string::npos) << error;
 }
 
+TEST(MergeShardFiles, KindsFilesAndErrors) {
+  auto rng = test::TestRng();
+  const FeatureMatches single = AllPairs(rng);
+  const std::vector<TwoViewGeometry> geometries = Geometries(single);
+  const std::string dir = test::MakeTempDir();
+  std::string error;
+  ASSERT_TRUE(WriteFeatureMatches(single, dir + "/single.txt", &error, "mvg-match 0.1.0")) << error;
+  ASSERT_TRUE(WriteTwoViewGeometries(geometries, dir + "/single_g.bin", &error)) << error;
+  // Four shards of which the last is empty (fewer pairs than shards is allowed).
+  std::vector<FeatureMatches> shards = Shards(single, 3);
+  shards.push_back(FeatureMatches{single.images, {}});
+  std::vector<std::string> matches, geoms;
+  size_t begin = 0;
+  for (size_t s = 0; s < shards.size(); ++s) {
+    matches.push_back(dir + "/m" + std::to_string(s) + ".txt");
+    geoms.push_back(dir + "/g" + std::to_string(s) + (s % 2 ? ".bin" : ".txt"));  // Forms may mix.
+    ASSERT_TRUE(WriteFeatureMatches(shards[s], matches.back(), &error, "shard")) << error;
+    const std::vector<TwoViewGeometry> part(geometries.begin() + begin,
+                                            geometries.begin() + begin + shards[s].pairs.size());
+    begin += shards[s].pairs.size();
+    ASSERT_TRUE(WriteTwoViewGeometries(part, geoms.back(), &error, "shard")) << error;
+  }
+  EXPECT_EQ(DetectShardFileKind(matches[0]), ShardFileKind::kMatches);
+  EXPECT_EQ(DetectShardFileKind(geoms[0]), ShardFileKind::kGeometries);
+  EXPECT_EQ(DetectShardFileKind(geoms[1]), ShardFileKind::kGeometries);
+  EXPECT_EQ(DetectShardFileKind(geoms[3]), ShardFileKind::kGeometries);  // Binary: the magic.
+  MergeSummary summary;
+  ASSERT_TRUE(MergeShardFiles(matches, dir + "/merged.txt", "mvg-match 0.1.0", &summary, &error)) << error;
+  EXPECT_EQ(summary.kind, ShardFileKind::kMatches);
+  EXPECT_EQ(summary.num_images, 5u);
+  EXPECT_EQ(summary.num_pairs, 10u);
+  EXPECT_EQ(test::ReadFile(dir + "/merged.txt"), test::ReadFile(dir + "/single.txt"));
+  ASSERT_TRUE(MergeShardFiles(geoms, dir + "/merged_g.bin", "", &summary, &error)) << error;
+  EXPECT_EQ(summary.kind, ShardFileKind::kGeometries);
+  EXPECT_EQ(test::ReadFile(dir + "/merged_g.bin"), test::ReadFile(dir + "/single_g.bin"));
+
+  EXPECT_FALSE(MergeShardFiles({matches[0], geoms[1]}, dir + "/bad.txt", "", &summary, &error));
+  EXPECT_NE(error.find("different kinds"), std::string::npos) << error;
+  EXPECT_FALSE(MergeShardFiles({matches[0], dir + "/none.txt"}, dir + "/bad.txt", "", &summary, &error));
+  EXPECT_NE(error.find("none.txt: cannot open"), std::string::npos) << error;
+  EXPECT_FALSE(MergeShardFiles({matches[0], matches[0]}, dir + "/bad.txt", "", &summary, &error));
+  EXPECT_NE(error.find("shards must not overlap"), std::string::npos) << error;
+  // A truncated shard: the reader's error, nothing written.
+  const std::string text = test::ReadFile(matches[1]);
+  test::WriteFile(dir + "/cut.txt", text.substr(0, text.size() / 2));
+  EXPECT_FALSE(MergeShardFiles({matches[0], dir + "/cut.txt"}, dir + "/bad.txt", "", &summary, &error));
+  EXPECT_NE(error.find("cut.txt"), std::string::npos) << error;
+  EXPECT_NE(test::RunCommand("test -e " + dir + "/bad.txt").exit_code, 0);
+}
+
 }  // namespace
 }  // namespace mvg
