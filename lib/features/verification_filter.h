@@ -1,0 +1,49 @@
+// Rules that reject verified pairs which the rest of the data contradicts:
+// repeated structure (two faces of a box, a facade's identical windows) can
+// give a pair many matches that a wrong geometry explains. Applied after
+// verification (mvg-match --verify):
+//
+// - inlier ratio: a pair keeps its geometry only if its inliers are at least
+//   min_inlier_ratio of its matches;
+// - rotation cycles (calibrated pairs, whose cam2_from_cam1 is known up to the
+//   translation's scale): for every triplet of images (i, j, k) whose three
+//   pairs are verified with a pose, R_ik should equal R_jk R_ij; a triplet
+//   whose cycle rotation exceeds max_cycle_error_deg is bad. Greedily, the
+//   pair with the most bad triplets beyond its good ones is rejected and its
+//   triplets forgotten, until every pair has at least as many good triplets
+//   as bad. Pairs in no triplet are kept.
+// Rejected pairs become DEGENERATE with no inliers and zero matrices.
+#pragma once
+
+#include <cstddef>
+#include <map>
+#include <vector>
+
+#include "lib/camera/camera.h"
+#include "lib/scene/features.h"
+#include "lib/scene/two_view_geometry.h"
+
+namespace mvg {
+
+struct PairConsistencyOptions {
+  double min_inlier_ratio = 0.0;  // In [0, 1]; 0 disables.
+  double max_cycle_error_deg = 5.0;  // > 0.
+  // Throws std::invalid_argument naming the bad field and its value.
+  void Check() const;
+};
+
+struct PairConsistencyStats {
+  size_t num_rejected_ratio = 0;
+  size_t num_rejected_cycles = 0;
+  size_t num_triplets = 0;
+  size_t num_bad_triplets = 0;  // Before any rejection.
+};
+
+// Applies the rules to `geometries` (one per pair of `features`, in order).
+// A pair's rotation is used when both images' cameras are in `cameras` and
+// its configuration has a pose (CALIBRATED, PLANAR, PANORAMIC).
+PairConsistencyStats RejectInconsistentPairs(const PairConsistencyOptions& options, const FeatureMatches& features,
+                                             const std::map<camera_t, Camera>& cameras,
+                                             std::vector<TwoViewGeometry>* geometries);
+
+}  // namespace mvg
