@@ -15,6 +15,9 @@ namespace mvg {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
+// xy_mvg = xy_opencv_sift + this: +0.5 for the pixel convention, -0.25 for
+// OpenCV 4.6's upsampled first octave (see ExtractSift).
+constexpr double kOpenCvToMvgShift = 0.5 - 0.25;
 
 // OpenCV packs the octave into the low byte of KeyPoint::octave as a signed
 // 8-bit value (-1 for the upsampled first octave).
@@ -114,7 +117,11 @@ void ExtractSift(const GreyImage& image, const SiftOptions& options, ImageKeypoi
   }
 
   const double contrast_threshold = 2 * options.peak_threshold * options.octave_resolution;
-  cv::Ptr<cv::SIFT> sift = cv::SIFT::create(0, options.octave_resolution, contrast_threshold, options.edge_threshold);
+  // OpenCV keeps the strongest max_num_features (by response) before it
+  // computes descriptors, which saves describing the rest; the octave filter
+  // below runs on those.
+  cv::Ptr<cv::SIFT> sift = cv::SIFT::create(options.max_num_features, options.octave_resolution, contrast_threshold,
+                                            options.edge_threshold);
   std::vector<cv::KeyPoint> detected;
   cv::Mat descriptors;
   if (options.upright) {
@@ -123,8 +130,9 @@ void ExtractSift(const GreyImage& image, const SiftOptions& options, ImageKeypoi
     sift->detectAndCompute(input, cv::noArray(), detected, descriptors);
   }
 
-  // Keep the first num_octaves octaves, then the strongest max_num_features
-  // (ties by detection order, which OpenCV sorts by position).
+  // Keep the first num_octaves octaves, then at most max_num_features (OpenCV
+  // may keep more on a tie in response; ties by detection order, which OpenCV
+  // sorts by position).
   std::vector<int> kept;
   for (int i = 0; i < static_cast<int>(detected.size()); ++i) {
     if (KeypointOctave(detected[i]) < -1 + options.num_octaves) kept.push_back(i);
@@ -176,9 +184,14 @@ void ExtractSift(const GreyImage& image, const SiftOptions& options, ImageKeypoi
   for (size_t k = 0; k < kept.size(); ++k) {
     const cv::KeyPoint& cv_keypoint = detected[kept[k]];
     Keypoint& keypoint = keypoints->keypoints[k];
-    // OpenCV's first pixel centre is (0, 0); ours is (0.5, 0.5). Downsized
-    // images scale positions about the corner (COLMAP's convention).
-    keypoint.xy = Eigen::Vector2d((cv_keypoint.pt.x + 0.5) * scale_x, (cv_keypoint.pt.y + 0.5) * scale_y);
+    // OpenCV's first pixel centre is (0, 0); ours is (0.5, 0.5). OpenCV 4.6
+    // also reports positions as the index in its 2x-upsampled first octave
+    // divided by 2, and that octave's pixel centres sit at 2 x + 0.5 (a
+    // half-pixel-centred resize): 0.25 px off its own convention (OpenCV 4.8
+    // added enable_precise_upscale for this). Test Sift.PixelConventionIsColmaps.
+    // Downsized images scale positions about the corner (COLMAP's convention).
+    keypoint.xy = Eigen::Vector2d((cv_keypoint.pt.x + kOpenCvToMvgShift) * scale_x,
+                                  (cv_keypoint.pt.y + kOpenCvToMvgShift) * scale_y);
     keypoint.scale = 0.5 * cv_keypoint.size * 0.5 * (scale_x + scale_y);
     double angle = options.upright ? 0.0 : cv_keypoint.angle * kPi / 180.0;
     if (angle >= 2 * kPi) angle -= 2 * kPi;

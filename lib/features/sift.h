@@ -3,8 +3,10 @@
 //
 // Conventions (docs/conventions.md, docs/match.md):
 // - Positions: OpenCV puts the first pixel's centre at (0, 0), mvg (COLMAP) at
-//   (0.5, 0.5): xy = xy_opencv + (0.5, 0.5), then scaled back to the original
-//   image when it was downsized for max_image_size (COLMAP's Rescale).
+//   (0.5, 0.5), and OpenCV 4.6's SIFT reports positions 0.25 px too far right
+//   and down (its upsampled first octave's index / 2): xy = xy_opencv + 0.25,
+//   then scaled back to the original image when it was downsized for
+//   max_image_size (COLMAP's Rescale). Test Sift.PixelConventionIsColmaps.
 // - Scale: the keypoint's Gaussian sigma in pixels (OpenCV's size is the
 //   diameter, 2 sigma), so scale = size / 2, as COLMAP's VLFeat frames.
 // - Orientation: radians in [0, 2 pi), the angle that turns +x towards +y in
