@@ -6,8 +6,6 @@
 #include <stdexcept>
 
 #include "lib/io/features.h"
-#include "lib/util/atomic_file.h"
-#include "lib/util/text.h"
 
 namespace mvg {
 namespace {
@@ -62,61 +60,6 @@ bool MergeSortedRecords(std::vector<std::vector<Record>>* shards, const std::vec
 }
 
 }  // namespace
-
-void NormalizePairs(ImagePairs* pairs) {
-  for (auto& [a, b] : *pairs) {
-    if (a == b) throw std::invalid_argument("NormalizePairs: image " + std::to_string(a) + " paired with itself");
-    if (a > b) std::swap(a, b);
-  }
-  std::sort(pairs->begin(), pairs->end());
-  pairs->erase(std::unique(pairs->begin(), pairs->end()), pairs->end());
-}
-
-bool ReadImagePairs(const std::string& path, const std::map<std::string, image_t>& image_ids, ImagePairs* pairs,
-                    std::string* error) {
-  pairs->clear();
-  try {
-    TextReader reader(path);
-    std::vector<std::string> tokens;
-    ImagePairs result;
-    while (reader.NextTokens(&tokens)) {
-      if (tokens.size() != 2) {
-        reader.Fail("expected two image names (NAME1 NAME2), got " + std::to_string(tokens.size()) + " fields");
-      }
-      image_t ids[2];
-      for (int t = 0; t < 2; ++t) {
-        const auto it = image_ids.find(tokens[t]);
-        if (it == image_ids.end()) reader.Fail("unknown image '" + tokens[t] + "'");
-        ids[t] = it->second;
-      }
-      if (ids[0] == ids[1]) reader.Fail("image '" + tokens[0] + "' paired with itself");
-      result.emplace_back(ids[0], ids[1]);
-    }
-    NormalizePairs(&result);
-    *pairs = std::move(result);
-  } catch (const ParseError& e) {
-    *error = e.what();
-    return false;
-  }
-  return true;
-}
-
-bool WriteImagePairs(const ImagePairs& pairs, const std::map<image_t, std::string>& image_names,
-                     const std::string& path, std::string* error, const std::string& comment) {
-  std::string text;
-  if (!comment.empty()) text += "# " + comment + "\n";
-  for (const auto& [a, b] : pairs) {
-    const auto name1 = image_names.find(a);
-    const auto name2 = image_names.find(b);
-    if (name1 == image_names.end() || name2 == image_names.end()) {
-      *error = path + ": not written: pair " + std::to_string(a) + " " + std::to_string(b) +
-               " names an image id without a name";
-      return false;
-    }
-    text += name1->second + " " + name2->second + "\n";
-  }
-  return WriteFileAtomic(path, text, error);
-}
 
 std::vector<ImagePairs> SplitPairs(const ImagePairs& pairs, int num_shards) {
   if (num_shards < 1) throw std::invalid_argument("SplitPairs: num_shards must be >= 1 (got " +

@@ -1,6 +1,6 @@
-// Pair lists for matching: the pairs file (COLMAP matches_importer's
-// `NAME1 NAME2` a line), splitting a list into shards that run as independent
-// jobs, and merging the shards' outputs into the file one run would write.
+// Splitting a pair list (lib/features/pair_selection.h; the pairs file is
+// written and read there) into shards that run as independent jobs, and
+// merging the shards' outputs into the file one run would write.
 //
 // A pair list is sorted, without duplicates, and each pair has id1 < id2;
 // mvg-match matches (and writes) pairs in that order, so the merge of the
@@ -12,29 +12,11 @@
 #include <utility>
 #include <vector>
 
+#include "lib/features/pair_selection.h"
 #include "lib/scene/features.h"
 #include "lib/scene/two_view_geometry.h"
 
 namespace mvg {
-
-using ImagePairs = std::vector<std::pair<image_t, image_t>>;
-
-// Sorts, orders each pair as (smaller id, larger id) and drops duplicates.
-// Throws std::invalid_argument for a pair of an image with itself.
-void NormalizePairs(ImagePairs* pairs);
-
-// Reads `NAME1 NAME2` lines (blank lines and '#' comments skipped) into a
-// normalized list, names resolved through `image_ids`. A pair named twice
-// (in either order) is kept once. False with "FILE:LINE: what" for a line
-// that is not two names, an unknown name, or an image paired with itself.
-bool ReadImagePairs(const std::string& path, const std::map<std::string, image_t>& image_ids,
-                    ImagePairs* pairs, std::string* error);
-
-// Writes one `NAME1 NAME2` line per pair, in list order, after a `# comment`
-// line when `comment` is not empty (COLMAP skips '#' lines). False with an
-// error for an id without a name; written through a temporary file.
-bool WriteImagePairs(const ImagePairs& pairs, const std::map<image_t, std::string>& image_names,
-                     const std::string& path, std::string* error, const std::string& comment = "");
 
 // Splits `pairs` into `num_shards` consecutive runs whose sizes differ by at
 // most one (the first shards take the extra pairs); shards are empty when

@@ -1,5 +1,5 @@
-// Pairs files, splitting a pair list into shards, and merging shard outputs
-// back into the single run's file byte for byte.
+// Splitting a pair list into shards, and merging shard outputs back into
+// the single run's file byte for byte.
 #include "lib/features/pair_shards.h"
 
 #include <gtest/gtest.h>
@@ -9,58 +9,6 @@
 
 namespace mvg {
 namespace {
-
-std::map<std::string, image_t> Ids() { return {{"a.png", 1}, {"b.png", 2}, {"c.png", 3}, {"d.png", 4}}; }
-std::map<image_t, std::string> Names() { return {{1, "a.png"}, {2, "b.png"}, {3, "c.png"}, {4, "d.png"}}; }
-
-TEST(PairsFile, RoundTripAndNormalization) {
-  const std::string dir = test::MakeTempDir();
-  const ImagePairs pairs = {{1, 2}, {1, 4}, {2, 3}, {3, 4}};
-  std::string error;
-  ASSERT_TRUE(WriteImagePairs(pairs, Names(), dir + "/pairs.txt", &error, "mvg-match 0.1.0 pairs")) << error;
-  EXPECT_EQ(test::ReadFile(dir + "/pairs.txt"), "# mvg-match 0.1.0 pairs\na.png b.png\na.png d.png\nb.png c.png\nc.png d.png\n");
-  ImagePairs read;
-  ASSERT_TRUE(ReadImagePairs(dir + "/pairs.txt", Ids(), &read, &error)) << error;
-  EXPECT_EQ(read, pairs);
-
-  // Any order, either orientation, repeats and comments: a sorted, unique list.
-  test::WriteFile(dir + "/messy.txt", "# comment\n\nd.png c.png\nb.png a.png\n  c.png   d.png  \na.png b.png\n");
-  ASSERT_TRUE(ReadImagePairs(dir + "/messy.txt", Ids(), &read, &error)) << error;
-  EXPECT_EQ(read, (ImagePairs{{1, 2}, {3, 4}}));
-
-  test::WriteFile(dir + "/empty.txt", "# nothing\n");
-  ASSERT_TRUE(ReadImagePairs(dir + "/empty.txt", Ids(), &read, &error)) << error;
-  EXPECT_TRUE(read.empty());
-}
-
-TEST(PairsFile, ErrorsNameFileAndLine) {
-  const std::string dir = test::MakeTempDir();
-  struct Case {
-    std::string content, message;
-  };
-  const std::vector<Case> cases = {
-      {"a.png b.png\na.png e.png\n", "bad.txt:2: unknown image 'e.png'"},
-      {"# x\nzz.png a.png\n", "bad.txt:2: unknown image 'zz.png'"},
-      {"a.png b.png c.png\n", "bad.txt:1: expected two image names (NAME1 NAME2), got 3 fields"},
-      {"a.png\n", "bad.txt:1: expected two image names (NAME1 NAME2), got 1 fields"},
-      {"a.png b.png\n\nc.png c.png\n", "bad.txt:3: image 'c.png' paired with itself"},
-  };
-  for (const Case& c : cases) {
-    test::WriteFile(dir + "/bad.txt", c.content);
-    ImagePairs read = {{7, 8}};
-    std::string error;
-    EXPECT_FALSE(ReadImagePairs(dir + "/bad.txt", Ids(), &read, &error)) << c.content;
-    EXPECT_NE(error.find(c.message), std::string::npos) << error;
-    EXPECT_TRUE(read.empty());
-  }
-  std::string error;
-  ImagePairs read;
-  EXPECT_FALSE(ReadImagePairs(dir + "/missing.txt", Ids(), &read, &error));
-  EXPECT_NE(error.find("missing.txt"), std::string::npos) << error;
-  EXPECT_FALSE(WriteImagePairs({{1, 9}}, Names(), dir + "/out.txt", &error));
-  EXPECT_NE(error.find("1 9"), std::string::npos) << error;
-  EXPECT_FALSE(test::RunCommand("test -e " + dir + "/out.txt").exit_code == 0);  // Nothing partial.
-}
 
 TEST(SplitPairs, BalancedConsecutiveAndComplete) {
   ImagePairs pairs;
