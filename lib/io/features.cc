@@ -40,6 +40,13 @@ void WriteHeader(std::ostream& out, const std::string& comment) {
 
 std::string D(double v) { return FormatDouble(v); }
 
+// docs/conventions.md: a quaternion off unit by more than rounding is
+// normalized; one within 1e-12 is kept as written, so that reading and
+// writing again gives the same bytes (merged shards equal a single run).
+Eigen::Quaterniond UnitIfOff(const Eigen::Quaterniond& q) {
+  return std::abs(q.norm() - 1) > 1e-12 ? q.normalized() : q;
+}
+
 void WriteMatrix(std::ostream& out, const char* tag, const Eigen::Matrix3d& M) {
   out << tag;
   for (int r = 0; r < 3; ++r) {
@@ -289,7 +296,7 @@ bool ReadTwoViewGeometries(const std::string& path, std::vector<TwoViewGeometry>
         double q[4], t[3];
         for (double& v : q) v = in.ReadFinite("quaternion");
         for (double& v : t) v = in.ReadFinite("translation");
-        geometry.cam2_from_cam1 = Rigid3d(Eigen::Quaterniond(q[0], q[1], q[2], q[3]).normalized(),
+        geometry.cam2_from_cam1 = Rigid3d(UnitIfOff(Eigen::Quaterniond(q[0], q[1], q[2], q[3])),
                                           Eigen::Vector3d(t[0], t[1], t[2]));
         in.CheckCount(num_inliers, 8, "number of inliers");
         geometry.inlier_matches.resize(num_inliers);
@@ -329,7 +336,7 @@ bool ReadTwoViewGeometries(const std::string& path, std::vector<TwoViewGeometry>
         for (int k = 0; k < 7; ++k) v[k] = in.ToDouble(tokens[1 + k], "pose value");
         const Eigen::Quaterniond q(v[0], v[1], v[2], v[3]);
         if (std::abs(q.norm() - 1) > 1e-2) in.Fail("quaternion is not unit: norm " + D(q.norm()));
-        geometry.cam2_from_cam1 = Rigid3d(q.normalized(), Eigen::Vector3d(v[4], v[5], v[6]));
+        geometry.cam2_from_cam1 = Rigid3d(UnitIfOff(q), Eigen::Vector3d(v[4], v[5], v[6]));
         for (uint64_t k = 0; k < num_inliers; ++k) {
           in.ExpectTokens(&tokens, "inlier match " + std::to_string(k));
           ExpectSize(in, tokens, 2, "inlier line (IDX1 IDX2)");
@@ -519,7 +526,7 @@ bool ReadPoses(const std::string& path, std::vector<ImagePose>* poses, std::stri
       for (int k = 0; k < 7; ++k) v[k] = in.ToDouble(tokens[7 + k], "pose value");
       const Eigen::Quaterniond q(v[0], v[1], v[2], v[3]);
       if (std::abs(q.norm() - 1) > 1e-2) in.Fail("quaternion is not unit: norm " + D(q.norm()));
-      pose.cam_from_world = Rigid3d(q.normalized(), Eigen::Vector3d(v[4], v[5], v[6]));
+      pose.cam_from_world = Rigid3d(UnitIfOff(q), Eigen::Vector3d(v[4], v[5], v[6]));
       in.ExpectTokens(&tokens, "CAMERA line");
       if (tokens[0] != "CAMERA" || tokens.size() < 4) in.Fail("expected CAMERA MODEL WIDTH HEIGHT PARAMS...");
       const auto model = CameraModelIdFromName(tokens[1]);

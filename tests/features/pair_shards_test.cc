@@ -154,7 +154,11 @@ std::vector<TwoViewGeometry> Geometries(const FeatureMatches& features) {
     if (g.config == TwoViewConfig::kCalibrated) {
       g.E = Eigen::Matrix3d::Random();
       g.F = Eigen::Matrix3d::Random();
-      g.cam2_from_cam1.translation = Eigen::Vector3d(0.6, 0, 0.8);
+      // A rotation whose quaternion is unit only up to rounding: reading
+      // must keep it as written for the merge to reproduce the bytes.
+      g.cam2_from_cam1 = Rigid3d(Eigen::Quaterniond(0.865298516764748, 0.00046043154881765736, 0.47127129625506076,
+                                                    0.17076776690462009),
+                                 Eigen::Vector3d(-0.86531601734759722, -0.17026338079887399, 0.47142186126719932));
       g.inlier_matches.assign(pair.matches.begin(), pair.matches.end() - 1);
       g.num_in_front = g.inlier_matches.size();
     }
