@@ -8,6 +8,8 @@
 
 #include "lib/features/matching.h"
 #include "lib/features/pair_selection.h"
+#include "lib/features/pair_shards.h"
+#include "lib/features/retrieval.h"
 #include "lib/features/sift.h"
 #include "lib/features/verification_filter.h"
 #include "lib/io/colmap_database.h"
@@ -37,16 +39,22 @@ constexpr const char* kFooter = R"(Examples:
   mvg-match --images video/ --mode sequential --overlap 5 --out matches.bin
   mvg-match --images photos/ --mode pairs --pairs pairs.txt --out matches.txt
   mvg-match --features keypoints.bin --out matches.bin          # keypoints from an earlier run
+  mvg-match --features keypoints.bin --mode retrieval --neighbors 10 --out matches.bin
+  # One job as 3 independent runs (docs/retrieval.md):
+  mvg-match --features keypoints.bin --mode retrieval --neighbors 10 --out-pairs pairs.txt --shards 3
+  mvg-match --features keypoints.bin --mode pairs --pairs pairs.1-of-3.txt --out matches.1-of-3.bin
+  mvg-match merge --out matches.bin matches.1-of-3.bin matches.2-of-3.bin matches.3-of-3.bin
   mvg-match --images photos/ --mode none --out keypoints.bin     # extraction only
   mvg-match --from-colmap-db colmap/database.db --out matches.bin --geometries geometries.bin
 
 Exit status: 0 on success (also with skipped images), 1 on bad input, 2 on bad usage.)";
 
-enum class PairMode { kExhaustive, kSequential, kPairs, kNone };
+enum class PairMode { kExhaustive, kSequential, kPairs, kRetrieval, kNone };
 
 const EnumNames<PairMode> kModes = {{"exhaustive", PairMode::kExhaustive},
                                     {"sequential", PairMode::kSequential},
                                     {"pairs", PairMode::kPairs},
+                                    {"retrieval", PairMode::kRetrieval},
                                     {"none", PairMode::kNone}};
 const EnumNames<MatcherType> kMatchers = {{"cascade", MatcherType::kCascadeHash},
                                           {"brute", MatcherType::kBruteForce}};
@@ -65,6 +73,9 @@ struct Settings {
   MatchingOptions matching;
   TwoViewGeometryOptions verification;
   PairConsistencyOptions consistency;
+  RetrievalOptions retrieval;
+  std::string out_pairs;  // --out-pairs: the selected pair list (and --shards files).
+  int shards = 1;
 };
 
 double Seconds(std::chrono::steady_clock::time_point since) {
@@ -72,6 +83,70 @@ double Seconds(std::chrono::steady_clock::time_point since) {
 }
 
 // --- Pair selection -------------------------------------------------------
+// --mode retrieval: each image with its --neighbors most similar others by
+// VLAD over the images' own descriptors (docs/retrieval.md).
+ImagePairs RetrievalPairs(const Settings& s, const FeatureMatches& features) {
+  RetrievalOptions options = s.retrieval;
+  options.seed = s.seed;
+  options.num_threads = s.threads;
+  ImagePairs pairs;
+  std::string error;
+  RetrievalStats stats;
+  Progress progress("images encoded for retrieval", features.images.size());
+  if (!RetrievePairs(features, options, &pairs, &error, &stats, [&](size_t done) { progress.Update(done); })) {
+    throw ToolError(error);
+  }
+  progress.Finish();
+  Log(1, "mvg-match: retrieval: %zu pairs for %zu images (K = %d; %d words from %zu of %zu descriptors, %d k-means "
+      "iterations); training %.2f s, encoding %.2f s, ranking %.2f s\n", pairs.size(), stats.num_images,
+      options.num_neighbors, options.num_words, stats.num_training_descriptors, stats.num_descriptors,
+      stats.kmeans_iterations_run, stats.train_time_s, stats.encode_time_s, stats.rank_time_s);
+  return pairs;
+}
+
+// The header of the matches and geometries files: no command line, so that
+// shards merged with `mvg-match merge` equal a single run byte for byte (and
+// --threads does not show in the files).
+std::string MatchFileComment() { return std::string("mvg-match ") + MVG_VERSION; }
+
+// --out-pairs: the pair list, and with --shards N its N consecutive parts.
+void WritePairLists(const Settings& s, const FeatureMatches& features, const ImagePairs& pairs) {
+  std::map<image_t, std::string> names;
+  for (const auto& [id, image] : features.images) names[id] = image.name;
+  const std::string comment = MatchFileComment() + " pairs (" + EnumName(kModes, s.mode) + ")";
+  std::string error;
+  if (!WriteImagePairs(pairs, names, s.out_pairs, &error, comment)) throw ToolError(error);
+  if (s.shards > 1) {
+    const std::vector<ImagePairs> parts = SplitPairs(pairs, s.shards);
+    for (int i = 0; i < s.shards; ++i) {
+      const std::string path = ShardPath(s.out_pairs, i + 1, s.shards);
+      const std::string part_comment = comment + ", shard " + std::to_string(i + 1) + " of " + std::to_string(s.shards);
+      if (!WriteImagePairs(parts[i], names, path, &error, part_comment)) throw ToolError(error);
+    }
+  }
+  Log(1, "mvg-match: wrote %zu pairs to %s%s\n", pairs.size(), s.out_pairs.c_str(),
+      s.shards > 1 ? (" and " + std::to_string(s.shards) + " shards " + ShardPath(s.out_pairs, 1, s.shards) + " ...")
+                         .c_str()
+                   : "");
+}
+
+// `mvg-match merge --out FILE SHARD...`: the shards' matches (or geometries)
+// files joined into the file one run over all their pairs writes.
+int MergeShards(const std::string& out_path, const std::vector<std::string>& shard_paths) {
+  for (const std::string& path : shard_paths) RequireFile(path, "shard file");
+  MergeSummary summary;
+  std::string error;
+  if (!MergeShardFiles(shard_paths, out_path, MatchFileComment(), &summary, &error)) throw ToolError(error);
+  if (summary.kind == ShardFileKind::kMatches) {
+    Log(1, "mvg-match merge: %zu shards, %zu images, %zu pairs -> %s\n", shard_paths.size(), summary.num_images,
+        summary.num_pairs, out_path.c_str());
+  } else {
+    Log(1, "mvg-match merge: %zu shards, %zu geometries -> %s\n", shard_paths.size(), summary.num_pairs,
+        out_path.c_str());
+  }
+  return 0;
+}
+
 // The pairs to match, (id1 < id2) sorted. Retrieval (--mode retrieval, the
 // `retrieval` branch: lib/features/retrieval.h) plugs in here as one more
 // mode returning the same vector.
@@ -91,7 +166,7 @@ ImagePairs SelectPairs(const Settings& s, const FeatureMatches& features) {
       if (!ReadImagePairs(s.pairs_path, id_by_name, &pairs, &error)) throw ToolError(error);
       return pairs;
     }
-    // RETRIEVAL: case PairMode::kRetrieval: return RetrievalPairs(...);
+    case PairMode::kRetrieval: return RetrievalPairs(s, features);
     case PairMode::kNone: return {};
   }
   return {};
@@ -196,9 +271,9 @@ int ImportColmap(const Settings& s) {
   ColmapDatabase database;
   std::string error;
   if (!ReadColmapDatabase(s.from_colmap_db, &database, &error)) throw ToolError(error);
-  if (!WriteFeatureMatches(database.features, s.out_path, &error, WrittenBy("mvg-match"))) throw ToolError(error);
+  if (!WriteFeatureMatches(database.features, s.out_path, &error, MatchFileComment())) throw ToolError(error);
   if (!s.geometries_path.empty() &&
-      !WriteTwoViewGeometries(database.geometries, s.geometries_path, &error, WrittenBy("mvg-match"))) {
+      !WriteTwoViewGeometries(database.geometries, s.geometries_path, &error, MatchFileComment())) {
     throw ToolError(error);
   }
   if (!s.out_cameras.empty()) {
@@ -239,6 +314,10 @@ void CheckSettings(Settings& s) {
   CheckOptions([&] { s.consistency.Check(); }, {{"min_inlier_ratio", "--min-inlier-ratio"},
                                                 {"max_cycle_error_deg", "--max-cycle-error-deg"}});
   if (s.overlap < 1) throw ToolError("--overlap must be >= 1 (got " + std::to_string(s.overlap) + ")");
+  CheckOptions([&] { s.retrieval.Check(); }, {{"num_neighbors", "--neighbors"}});
+  if (s.shards < 1) throw ToolError("--shards must be >= 1 (got " + std::to_string(s.shards) + ")");
+  if (s.shards > 1 && s.out_pairs.empty()) throw ToolError("--shards N goes with --out-pairs FILE");
+  if (s.out_path.empty() && s.out_pairs.empty()) throw ToolError("--out FILE is required (or --out-pairs FILE)");
   if (!CameraModelIdFromName(s.camera_model)) {
     throw ToolError("--camera-model: unknown model '" + s.camera_model + "'", "one of " + AllCameraModelNames());
   }
@@ -279,6 +358,8 @@ int Run(Settings s) {
   const std::map<camera_t, Camera> cameras = AssignCameras(s, sizes, &features, &known);
 
   const ImagePairs pairs = SelectPairs(s, features);
+  if (!s.out_pairs.empty()) WritePairLists(s, features, pairs);
+  if (s.out_path.empty()) return 0;  // --out-pairs only: the lists are the job.
   const auto match_start = std::chrono::steady_clock::now();
   if (!pairs.empty()) {
     Log(1, "mvg-match: matching %zu pairs (%s)\n", pairs.size(), EnumName(kMatchers, s.matching.matcher).c_str());
@@ -309,8 +390,8 @@ int Run(Settings s) {
 
   // Every output is complete in memory before the first is written.
   std::string error;
-  if (!WriteFeatureMatches(features, s.out_path, &error, WrittenBy("mvg-match"))) throw ToolError(error);
-  if (s.verify && !WriteTwoViewGeometries(geometries, s.geometries_path, &error, WrittenBy("mvg-match"))) {
+  if (!WriteFeatureMatches(features, s.out_path, &error, MatchFileComment())) throw ToolError(error);
+  if (s.verify && !WriteTwoViewGeometries(geometries, s.geometries_path, &error, MatchFileComment())) {
     throw ToolError(error);
   }
   if (!s.colmap_db_path.empty()) {
@@ -354,12 +435,22 @@ int Main(int argc, char** argv) {
   app.add_option("--images", s.images_dir, "Folder of images (any format OpenCV reads, grey or colour)");
   app.add_option("--features", s.features_path,
                  "Keypoints file with 128-byte descriptors (an earlier --mode none run) instead of --images");
-  app.add_option("--out", s.out_path, "Keypoints and matches file to write (.bin: binary, else text)")->required();
+  app.add_option("--out", s.out_path, "Keypoints and matches file to write (.bin: binary, else text)");
   AddEnumOption(app, "--mode", &s.mode, kModes,
                 "Pairs to match: exhaustive (all), sequential (each image with the next --overlap), pairs "
-                "(--pairs FILE), none (keypoints only)");
+                "(--pairs FILE), retrieval (each image's --neighbors most similar, docs/retrieval.md), none "
+                "(keypoints only)");
   app.add_option("--pairs", s.pairs_path, "Pair list for --mode pairs: NAME1 NAME2 a line (docs/formats.md)");
   app.add_option("--overlap", s.overlap, "--mode sequential: images matched after each, >= 1");
+  app.add_option("--neighbors", s.retrieval.num_neighbors,
+                 "--mode retrieval: most similar images matched with each (VLAD over the images' own RootSIFT; "
+                 "about N x K pairs), >= 1");
+  app.add_option("--out-pairs", s.out_pairs,
+                 "Also write the selected pair list (NAME1 NAME2 a line, --pairs reads it); without --out, "
+                 "only the list");
+  app.add_option("--shards", s.shards,
+                 "With --out-pairs: also split the list into N consecutive parts STEM.i-of-N.EXT, each a job "
+                 "for --mode pairs; join the outputs with `mvg-match merge`");
   app.add_option("--cameras", s.cameras_path,
                  "COLMAP cameras.txt/.bin: known cameras (one for all images, or camera id = image id); "
                  "verification then estimates E");
@@ -404,7 +495,20 @@ int Main(int argc, char** argv) {
   app.add_option("--seed", s.seed, "Random seed of the hashing projections and of each pair's RANSAC");
   AddThreadsOption(app, &s.threads, "images extracted and pairs matched in parallel");
   AddVerbosityFlags(app, &quiet, &verbose, "Print per-image results on stderr");
-  return ParseAndRun(app, argc, argv, quiet, verbose, [&] { return Run(s); });
+  std::string merge_out;
+  std::vector<std::string> merge_shards;
+  app.require_subcommand(0, 1);
+  app.fallthrough();  // --quiet etc. also after `merge`; set before the subcommand, which copies it.
+  CLI::App* merge = app.add_subcommand(
+      "merge", "Join the matches (or geometries) files of the shard runs into the file one run over all their "
+               "pairs writes, byte for byte (pairs in id order; images identical in every shard)");
+  merge->add_option("--out", merge_out, "Merged matches or geometries file (.bin: binary, else text)")->required();
+  merge->add_option("SHARD", merge_shards, "The shard runs' --out (or --geometries) files, in any order")
+      ->required();
+  return ParseAndRun(app, argc, argv, quiet, verbose, [&] {
+    if (merge->parsed()) return MergeShards(merge_out, merge_shards);
+    return Run(s);
+  });
 }
 
 }  // namespace
