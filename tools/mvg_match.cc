@@ -130,12 +130,65 @@ void WritePairLists(const Settings& s, const FeatureMatches& features, const Ima
                    : "");
 }
 
-// `mvg-match merge --out FILE SHARD...`: the shards' matches (or geometries)
-// files joined into the file one run over all their pairs writes.
-int MergeShards(const std::string& out_path, const std::vector<std::string>& shard_paths) {
-  for (const std::string& path : shard_paths) RequireFile(path, "shard file");
-  MergeSummary summary;
+// The consistency rules of a single run (RejectInconsistentPairs) on merged
+// geometries: the shards ran with --no-consistency, since the rules look at
+// triplets of pairs that different shards hold. `matches_path` is the merged
+// matches file; the calibrated cameras are those of --cameras that its
+// images use (as a single run with --cameras takes them).
+void ApplyConsistencyToMerged(const Settings& s, const std::string& matches_path,
+                              std::vector<TwoViewGeometry>* geometries) {
+  RequireFile(matches_path, "merged matches file");
+  FeatureMatches features;
   std::string error;
+  if (!ReadFeatureMatches(matches_path, &features, &error)) throw ToolError(error);
+  bool same_pairs = features.pairs.size() == geometries->size();
+  for (size_t p = 0; same_pairs && p < geometries->size(); ++p) {
+    same_pairs = features.pairs[p].image_id1 == (*geometries)[p].image_id1 &&
+                 features.pairs[p].image_id2 == (*geometries)[p].image_id2;
+  }
+  if (!same_pairs) {
+    throw ToolError(matches_path + ": its pairs are not those of the geometries shards",
+                    "give the merge of the same shard runs' --out files");
+  }
+  std::map<camera_t, Camera> calibrated;
+  if (!s.cameras_path.empty()) {
+    RequireFile(s.cameras_path, "cameras file");
+    std::map<camera_t, Camera> cameras;
+    if (!ReadColmapCameras(s.cameras_path, &cameras, &error)) throw ToolError(error);
+    for (const auto& [id, image] : features.images) {
+      const auto it = cameras.find(image.camera_id);
+      if (it != cameras.end()) calibrated[it->first] = it->second;
+    }
+  }
+  const PairConsistencyStats stats = RejectInconsistentPairs(s.consistency, features, calibrated, geometries);
+  Log(1, "mvg-match merge: consistency rules rejected %zu pairs (%zu too few inliers, %zu rotation cycles)\n",
+      stats.num_rejected_ratio + stats.num_rejected_cycles, stats.num_rejected_ratio, stats.num_rejected_cycles);
+}
+
+// `mvg-match merge --out FILE SHARD...`: the shards' matches (or geometries)
+// files joined into the file one run over all their pairs writes; with
+// --matches, geometries also go through the consistency rules.
+int MergeShards(const Settings& s, const std::string& out_path, const std::string& matches_path,
+                const std::vector<std::string>& shard_paths) {
+  for (const std::string& path : shard_paths) RequireFile(path, "shard file");
+  std::string error;
+  if (!matches_path.empty()) {
+    std::vector<std::vector<TwoViewGeometry>> shards(shard_paths.size());
+    for (size_t i = 0; i < shard_paths.size(); ++i) {
+      if (DetectShardFileKind(shard_paths[i]) == ShardFileKind::kMatches) {
+        throw ToolError(shard_paths[i] + ": a matches file; --matches goes with merging geometries shards");
+      }
+      if (!ReadTwoViewGeometries(shard_paths[i], &shards[i], &error)) throw ToolError(error);
+    }
+    std::vector<TwoViewGeometry> geometries;
+    if (!MergeTwoViewGeometries(&shards, shard_paths, &geometries, &error)) throw ToolError(error);
+    ApplyConsistencyToMerged(s, matches_path, &geometries);
+    if (!WriteTwoViewGeometries(geometries, out_path, &error, MatchFileComment())) throw ToolError(error);
+    Log(1, "mvg-match merge: %zu shards, %zu geometries -> %s\n", shard_paths.size(), geometries.size(),
+        out_path.c_str());
+    return 0;
+  }
+  MergeSummary summary;
   if (!MergeShardFiles(shard_paths, out_path, MatchFileComment(), &summary, &error)) throw ToolError(error);
   if (summary.kind == ShardFileKind::kMatches) {
     Log(1, "mvg-match merge: %zu shards, %zu images, %zu pairs -> %s\n", shard_paths.size(), summary.num_images,
@@ -495,7 +548,7 @@ int Main(int argc, char** argv) {
   app.add_option("--seed", s.seed, "Random seed of the hashing projections and of each pair's RANSAC");
   AddThreadsOption(app, &s.threads, "images extracted and pairs matched in parallel");
   AddVerbosityFlags(app, &quiet, &verbose, "Print per-image results on stderr");
-  std::string merge_out;
+  std::string merge_out, merge_matches;
   std::vector<std::string> merge_shards;
   app.require_subcommand(0, 1);
   app.fallthrough();  // --quiet etc. also after `merge`; set before the subcommand, which copies it.
@@ -503,10 +556,18 @@ int Main(int argc, char** argv) {
       "merge", "Join the matches (or geometries) files of the shard runs into the file one run over all their "
                "pairs writes, byte for byte (pairs in id order; images identical in every shard)");
   merge->add_option("--out", merge_out, "Merged matches or geometries file (.bin: binary, else text)")->required();
+  merge->add_option("--matches", merge_matches,
+                    "Geometries shards of runs with --no-consistency: the merged matches file; the consistency "
+                    "rules (--min-inlier-ratio, --max-cycle-error-deg, the cameras of --cameras) then run on the "
+                    "merged geometries as in a single run");
   merge->add_option("SHARD", merge_shards, "The shard runs' --out (or --geometries) files, in any order")
       ->required();
   return ParseAndRun(app, argc, argv, quiet, verbose, [&] {
-    if (merge->parsed()) return MergeShards(merge_out, merge_shards);
+    if (merge->parsed()) {
+      CheckOptions([&] { s.consistency.Check(); }, {{"min_inlier_ratio", "--min-inlier-ratio"},
+                                                    {"max_cycle_error_deg", "--max-cycle-error-deg"}});
+      return MergeShards(s, merge_out, merge_matches, merge_shards);
+    }
     return Run(s);
   });
 }
