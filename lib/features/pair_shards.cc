@@ -146,6 +146,14 @@ bool MergeShardFiles(const std::vector<std::string>& shard_paths, const std::str
     *error = "merge: no shard files";
     return false;
   }
+  for (size_t i = 0; i < shard_paths.size(); ++i) {
+    for (size_t j = 0; j < i; ++j) {
+      if (shard_paths[i] == shard_paths[j]) {
+        *error = "merge: " + shard_paths[i] + " given twice";
+        return false;
+      }
+    }
+  }
   // The kind: the one every shard with records agrees on.
   ShardFileKind kind = ShardFileKind::kUnknown;
   std::string kind_source;

@@ -61,7 +61,8 @@ struct MergeSummary {
 // Reads the shard files (all of one kind), merges them as above and writes
 // `out_path` (text or binary by its name, like every mvg writer) with the
 // `comment` a single run writes, through a temporary file. False with an
-// error naming the file for unreadable or mixed shards (nothing written).
+// error naming the file for unreadable or mixed shards or a file given
+// twice (nothing written).
 bool MergeShardFiles(const std::vector<std::string>& shard_paths, const std::string& out_path,
                      const std::string& comment, MergeSummary* summary, std::string* error);
 

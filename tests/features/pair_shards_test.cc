@@ -235,6 +235,9 @@ TEST(MergeShardFiles, KindsFilesAndErrors) {
   EXPECT_FALSE(MergeShardFiles({matches[0], dir + "/none.txt"}, dir + "/bad.txt", "", &summary, &error));
   EXPECT_NE(error.find("none.txt: cannot open"), std::string::npos) << error;
   EXPECT_FALSE(MergeShardFiles({matches[0], matches[0]}, dir + "/bad.txt", "", &summary, &error));
+  EXPECT_NE(error.find("m0.txt given twice"), std::string::npos) << error;
+  EXPECT_FALSE(MergeShardFiles({matches[0], matches[1], dir + "/./m0.txt"}, dir + "/bad.txt", "", &summary,
+                               &error));  // The same file by another name: its pairs overlap.
   EXPECT_NE(error.find("shards must not overlap"), std::string::npos) << error;
   // A truncated shard: the reader's error, nothing written.
   const std::string text = test::ReadFile(matches[1]);
