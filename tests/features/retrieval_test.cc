@@ -48,13 +48,18 @@ FeatureMatches SyntheticPlaces(int num_places, int per_place, std::mt19937_64& r
   return features;
 }
 
+RetrievalOptions Options(int num_neighbors, int num_words) {
+  RetrievalOptions options;
+  options.num_neighbors = num_neighbors;
+  options.num_words = num_words;
+  return options;
+}
+
 TEST(Retrieval, PairsImagesOfTheSamePlace) {
   auto rng = test::TestRng();
   const int kPlaces = 5, kPerPlace = 4;
   const FeatureMatches features = SyntheticPlaces(kPlaces, kPerPlace, rng);
-  RetrievalOptions options;
-  options.num_neighbors = kPerPlace - 1;
-  options.num_words = 16;
+  RetrievalOptions options = Options(kPerPlace - 1, 16);
   Pairs pairs;
   std::string error;
   RetrievalStats stats;
@@ -74,9 +79,7 @@ TEST(Retrieval, PairsImagesOfTheSamePlace) {
 TEST(Retrieval, OutputIsSortedUniqueAndBoundedByK) {
   auto rng = test::TestRng();
   const FeatureMatches features = SyntheticPlaces(3, 5, rng);
-  RetrievalOptions options;
-  options.num_neighbors = 2;
-  options.num_words = 8;
+  RetrievalOptions options = Options(2, 8);
   Pairs pairs;
   std::string error;
   ASSERT_TRUE(RetrievePairs(features, options, &pairs, &error)) << error;
@@ -96,9 +99,7 @@ TEST(Retrieval, OutputIsSortedUniqueAndBoundedByK) {
 TEST(Retrieval, SameResultForAnyThreadCount) {
   auto rng = test::TestRng();
   const FeatureMatches features = SyntheticPlaces(6, 3, rng);
-  RetrievalOptions options;
-  options.num_neighbors = 4;
-  options.num_words = 32;
+  RetrievalOptions options = Options(4, 32);
   options.max_training_descriptors = 5000;  // A real sample.
   Vocabulary one, two;
   Pairs pairs_one, pairs_two;
@@ -148,9 +149,7 @@ TEST(Retrieval, ImagesWithoutDescriptorsGetNoPairs) {
   empty.image_id = 100;
   empty.camera_id = 1;
   empty.name = "empty.png";
-  RetrievalOptions options;
-  options.num_neighbors = 2;
-  options.num_words = 8;
+  RetrievalOptions options = Options(2, 8);
   Pairs pairs;
   std::string error;
   ASSERT_TRUE(RetrievePairs(features, options, &pairs, &error)) << error;
