@@ -38,10 +38,10 @@ struct RetrievalOptions {
   int num_words = 64;
   // Descriptors sampled (without replacement, seeded) to train the
   // vocabulary; all of them when there are fewer.
-  int max_training_descriptors = 100000;
+  int max_training_descriptors = 32768;
   // Lloyd iterations after k-means++ seeding (stops early when no
   // assignment changes).
-  int kmeans_iterations = 15;
+  int kmeans_iterations = 10;
   uint64_t seed = 0;
   int num_threads = 0;  // 0: every core.
 
