@@ -51,6 +51,17 @@ const EnumNames<PairMode> kModes = {{"exhaustive", PairMode::kExhaustive},
 const EnumNames<MatcherType> kMatchers = {{"cascade", MatcherType::kCascadeHash},
                                           {"brute", MatcherType::kBruteForce}};
 
+// mvg-essential's options with a 1 px threshold instead of COLMAP's 4: SIFT
+// positions on the pixels are accurate to a fraction of a pixel, and at 4 px
+// wrong matches along the epipolar lines pass (repeated windows, T-junctions):
+// 98.0-98.7% correct verified matches at 4 px, 99.2-99.3% at 1 px on the
+// rendered scenes of docs/match.md.
+TwoViewGeometryOptions MatchVerificationOptions() {
+  TwoViewGeometryOptions options;
+  options.max_error_px = 1.0;
+  return options;
+}
+
 struct Settings {
   std::string images_dir, features_path, out_path, pairs_path, geometries_path, cameras_path, colmap_db_path;
   std::string from_colmap_db, out_cameras;
@@ -63,7 +74,7 @@ struct Settings {
   bool no_ratio_test = false, no_cross_check = false, no_refine = false, no_consistency = false;
   SiftOptions sift;
   MatchingOptions matching;
-  TwoViewGeometryOptions verification;
+  TwoViewGeometryOptions verification = MatchVerificationOptions();
   PairConsistencyOptions consistency;
 };
 
@@ -334,11 +345,13 @@ int Run(Settings s) {
       [&] { std::string list; for (const auto& n : skipped) list += (list.empty() ? "" : ", ") + n; return list; }().c_str(),
       num_keypoints, features.pairs.size(), num_matches, extract_s, match_s);
   if (s.verify) {
+    const PairConsistencyStats& c = consistency_stats;
     Log(1, "mvg-match: %zu of %zu pairs verified, %zu inlier matches (%zu pairs rejected by the consistency rules: "
-        "%zu too few inliers for their matches, %zu contradicted by rotation cycles); verification %.2f s\n",
-        num_verified, geometries.size(), num_inliers, consistency_stats.num_rejected_ratio +
-        consistency_stats.num_rejected_cycles, consistency_stats.num_rejected_ratio,
-        consistency_stats.num_rejected_cycles, verify_s);
+        "%zu contradicting their known cameras, %zu too few inliers for their matches, %zu breaking rotation cycles "
+        "(%zu of %zu triplets bad)); verification %.2f s\n",
+        num_verified, geometries.size(), num_inliers,
+        c.num_rejected_uncalibrated + c.num_rejected_ratio + c.num_rejected_cycles, c.num_rejected_uncalibrated,
+        c.num_rejected_ratio, c.num_rejected_cycles, c.num_bad_triplets, c.num_triplets, verify_s);
   }
   Log(1, "mvg-match: wrote %s%s%s%s%s\n", s.out_path.c_str(), s.verify ? ", " : "", s.verify ? s.geometries_path.c_str() : "",
       s.colmap_db_path.empty() ? "" : ", ", s.colmap_db_path.c_str());

@@ -51,9 +51,19 @@ PairConsistencyStats RejectInconsistentPairs(const PairConsistencyOptions& optio
                                 " geometries for " + std::to_string(features.pairs.size()) + " pairs");
   }
   PairConsistencyStats stats;
+  auto calibrated = [&](image_t id) {
+    const auto it = features.images.find(id);
+    return it != features.images.end() && cameras.count(it->second.camera_id) > 0;
+  };
   for (size_t p = 0; p < geometries->size(); ++p) {
     TwoViewGeometry& g = (*geometries)[p];
     if (g.inlier_matches.empty()) continue;
+    if (options.reject_uncalibrated && calibrated(g.image_id1) && calibrated(g.image_id2) &&
+        (g.config == TwoViewConfig::kUncalibrated || g.config == TwoViewConfig::kPlanarOrPanoramic)) {
+      Reject(&g);
+      ++stats.num_rejected_uncalibrated;
+      continue;
+    }
     if (static_cast<double>(g.inlier_matches.size()) < options.min_inlier_ratio * features.pairs[p].matches.size()) {
       Reject(&g);
       ++stats.num_rejected_ratio;
@@ -62,10 +72,6 @@ PairConsistencyStats RejectInconsistentPairs(const PairConsistencyOptions& optio
 
   // Edges: pairs with a pose between calibrated images, keyed (small, large)
   // id with the rotation cam_large_from_cam_small.
-  auto calibrated = [&](image_t id) {
-    const auto it = features.images.find(id);
-    return it != features.images.end() && cameras.count(it->second.camera_id) > 0;
-  };
   std::map<std::pair<image_t, image_t>, size_t> edge_of;
   std::vector<size_t> edge_geometry;
   std::vector<Eigen::Matrix3d> edge_rotation;

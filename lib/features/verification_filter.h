@@ -3,6 +3,10 @@
 // give a pair many matches that a wrong geometry explains. Applied after
 // verification (mvg-match --verify):
 //
+// - known cameras: a pair of calibrated images whose matches E (with those
+//   cameras) does not explain but F does (configuration UNCALIBRATED, or
+//   PLANAR_OR_PANORAMIC) contradicts its cameras: rejected (on repeated
+//   structure these are the wrong pairs, e.g. windows of different walls);
 // - inlier ratio: a pair keeps its geometry only if its inliers are at least
 //   min_inlier_ratio of its matches;
 // - rotation cycles (calibrated pairs, whose cam2_from_cam1 is known up to the
@@ -26,6 +30,7 @@
 namespace mvg {
 
 struct PairConsistencyOptions {
+  bool reject_uncalibrated = true;  // The known-cameras rule.
   double min_inlier_ratio = 0.0;  // In [0, 1]; 0 disables.
   double max_cycle_error_deg = 5.0;  // > 0.
   // Throws std::invalid_argument naming the bad field and its value.
@@ -33,6 +38,7 @@ struct PairConsistencyOptions {
 };
 
 struct PairConsistencyStats {
+  size_t num_rejected_uncalibrated = 0;
   size_t num_rejected_ratio = 0;
   size_t num_rejected_cycles = 0;
   size_t num_triplets = 0;

@@ -51,6 +51,39 @@ TEST(MvgMatch, VerifiedMatchesAreCorrectAndDeterministic) {
   EXPECT_GE(score.Precision(), 0.99) << score.num_correct << " of " << score.num_matches;
 }
 
+// True repetition (builtin:facade: 80 identical windows): verified matches
+// stay >= 99% correct, because the pairs matched across different walls'
+// windows contradict the known cameras and are rejected; without the rules
+// they are kept.
+TEST(MvgMatch, RepeatedStructureStaysAbove99Percent) {
+  const std::string dir = test::MakeTempDir();
+  const std::string scene = dir + "/facade";
+  const test::CommandResult render = test::RunCommand(
+      test::ToolPath("render") + " --scene builtin:facade --trajectory orbit --views 8 --image-size 640x480 --seed 5 "
+      "--supersample 1 --quiet --out " + scene);
+  ASSERT_EQ(render.exit_code, 0) << render.err;
+  RigTruth truth;
+  std::string error;
+  ASSERT_TRUE(ReadRigTruth(scene, {}, &truth, &error)) << error;
+  MatchScore scores[2];
+  for (int rules = 0; rules < 2; ++rules) {
+    const std::string tag = std::to_string(rules);
+    const test::CommandResult r = test::RunCommand(
+        Match() + " --images " + scene + "/images --cameras " + scene + "/gt/cameras.txt --verify --geometries " +
+        dir + "/g" + tag + ".bin --out " + dir + "/m" + tag + ".bin -q" + (rules ? "" : " --no-consistency"));
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    FeatureMatches features;
+    std::vector<TwoViewGeometry> geometries;
+    ASSERT_TRUE(ReadFeatureMatches(dir + "/m" + tag + ".bin", &features, &error)) << error;
+    ASSERT_TRUE(ReadTwoViewGeometries(dir + "/g" + tag + ".bin", &geometries, &error)) << error;
+    for (size_t p = 0; p < geometries.size(); ++p) features.pairs[p].matches = geometries[p].inlier_matches;
+    ASSERT_TRUE(ScoreMatches(features, truth, MatchScoringOptions(), 2, &scores[rules], &error)) << error;
+  }
+  EXPECT_GT(scores[1].num_matches, 3000u);
+  EXPECT_GE(scores[1].Precision(), 0.99) << scores[1].num_correct << " of " << scores[1].num_matches;
+  EXPECT_LT(scores[0].Precision(), scores[1].Precision());
+}
+
 // The exported database: colmap mapper registers every view.
 TEST(MvgMatch, ColmapMapperRegistersEveryView) {
   if (!test::HaveColmap()) GTEST_SKIP() << "colmap not installed";
