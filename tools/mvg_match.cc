@@ -172,8 +172,9 @@ void ApplyConsistencyToMerged(const Settings& s, const std::string& matches_path
     }
   }
   const PairConsistencyStats stats = RejectInconsistentPairs(s.consistency, features, calibrated, geometries);
-  Log(1, "mvg-match merge: consistency rules rejected %zu pairs (%zu too few inliers, %zu rotation cycles)\n",
-      stats.num_rejected_ratio + stats.num_rejected_cycles, stats.num_rejected_ratio, stats.num_rejected_cycles);
+  Log(1, "mvg-match merge: consistency rules rejected %zu pairs (%zu contradicting their known cameras, %zu too few "
+      "inliers, %zu rotation cycles)\n", stats.num_rejected_uncalibrated + stats.num_rejected_ratio +
+      stats.num_rejected_cycles, stats.num_rejected_uncalibrated, stats.num_rejected_ratio, stats.num_rejected_cycles);
 }
 
 // `mvg-match merge --out FILE SHARD...`: the shards' matches (or geometries)
