@@ -8,7 +8,8 @@ add_library(mvg_io
   depth_map.cc
   bal.cc
   ply.cc
-  features.cc)
+  features.cc
+  image_header.cc)
 target_link_libraries(mvg_io PUBLIC mvg_scene mvg_util PRIVATE SQLite::SQLite3)
 
 # PNG writing through OpenCV (png.h): its own target so that mvg_io itself

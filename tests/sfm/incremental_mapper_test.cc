@@ -1,0 +1,213 @@
+// The incremental mapper on rendered scenes (mvg-render's truth with noisy
+// keypoints and outlier matches): every view registered in one model, pose
+// accuracy after a similarity alignment, several models for disconnected
+// scenes, determinism across thread counts, and the failure cases.
+#include "lib/sfm/incremental_mapper.h"
+
+#include <gtest/gtest.h>
+
+#include "tests/sfm/sfm_scenes.h"
+
+namespace mvg {
+namespace {
+
+using test::CompareWithTruth;
+using test::NoisyVerifiedMatches;
+using test::RenderedTruth;
+
+constexpr double kMaxMedianRotationErrorDeg = 0.05;
+constexpr double kMaxMedianCenterErrorRelative = 0.001;
+constexpr double kSigmaPx = 0.5;
+constexpr double kOutlierRatio = 0.2;
+
+MapperInput KnownCameras(const Reconstruction& truth, const test::SceneMatches& scene) {
+  MapperInput input;
+  input.features = &scene.features;
+  input.geometries = &scene.geometries;
+  input.cameras = truth.cameras;
+  for (const auto& [id, camera] : truth.cameras) {
+    input.cameras_with_prior_focal_length.insert(id);
+    input.fixed_cameras.insert(id);
+  }
+  return input;
+}
+
+void ExpectAccurate(const MapperResult& result, const Reconstruction& truth, const std::string& what) {
+  ASSERT_EQ(result.models.size(), 1u) << what;
+  EXPECT_EQ(result.models[0].images.size(), truth.images.size()) << what;
+  const ModelComparison c = CompareWithTruth(result.models[0], truth);
+  EXPECT_EQ(c.num_common_images, truth.images.size()) << what;
+  EXPECT_LT(c.median_rotation_error_deg, kMaxMedianRotationErrorDeg) << what;
+  EXPECT_LT(c.median_center_error_relative, kMaxMedianCenterErrorRelative) << what;
+  std::printf("%s: %zu/%zu registered, median rotation %.4f deg, median centre %.5f of extent, AUC@1 %.4f\n",
+              what.c_str(), c.num_common_images, truth.images.size(), c.median_rotation_error_deg,
+              c.median_center_error_relative, c.auc.empty() ? 0.0 : c.auc[0]);
+}
+
+MapperResult Map(const MapperInput& input, int threads = 2, IncrementalMapperOptions options = {}) {
+  options.num_threads = threads;
+  MapperResult result;
+  std::string error;
+  EXPECT_TRUE(RunIncrementalMapper(options, input, &result, &error)) << error;
+  return result;
+}
+
+TEST(IncrementalMapper, Builtin30ViewsKnownCamera) {
+  const Reconstruction truth = RenderedTruth("orbit30", "--views 30 --image-size 640x480 --seed 5");
+  const auto scene = NoisyVerifiedMatches(truth, kSigmaPx, kOutlierRatio, true, 1);
+  ExpectAccurate(Map(KnownCameras(truth, scene)), truth, "builtin_30");
+}
+
+TEST(IncrementalMapper, Builtin100Views) {
+  const Reconstruction truth = RenderedTruth("orbit100", "--views 100 --image-size 480x360 --seed 6");
+  const auto scene = NoisyVerifiedMatches(truth, kSigmaPx, kOutlierRatio, true, 2);
+  ExpectAccurate(Map(KnownCameras(truth, scene)), truth, "builtin_100");
+}
+
+TEST(IncrementalMapper, GltfDuck) {
+  const Reconstruction truth = RenderedTruth(
+      "duck", "--scene " + test::DataPath("gltf/Duck/Duck.glb") + " --trajectory orbit --views 24 --image-size 640x480 --seed 7");
+  const auto scene = NoisyVerifiedMatches(truth, kSigmaPx, kOutlierRatio, true, 3);
+  ExpectAccurate(Map(KnownCameras(truth, scene)), truth, "gltf_duck");
+}
+
+// OPENCV distortion with the camera unknown: the mapper starts from an OPENCV
+// camera with zero distortion and a focal length 1.2 x the larger side and
+// refines it in registration and bundle adjustment.
+TEST(IncrementalMapper, OpencvDistortionFocalUnknown) {
+  const Reconstruction truth =
+      RenderedTruth("opencv", "--views 30 --image-size 640x480 --seed 8 --camera-model OPENCV "
+                              "--camera-params 520,515,322,238,-0.12,0.03,0.0005,-0.0004");
+  const auto scene = NoisyVerifiedMatches(truth, kSigmaPx, kOutlierRatio, false, 4);
+  MapperInput input;
+  input.features = &scene.features;
+  input.geometries = &scene.geometries;
+  for (const auto& [id, camera] : truth.cameras) {
+    input.cameras[id] = Camera::CreateDefault(id, CameraModelId::kOpenCV, 1.2 * 640, 640, 480);
+  }
+  const MapperResult result = Map(input);
+  ExpectAccurate(result, truth, "opencv_focal_unknown");
+  const Camera& estimated = result.models.at(0).cameras.begin()->second;
+  const Camera& actual = truth.cameras.begin()->second;
+  EXPECT_NEAR(estimated.params[0], actual.params[0], 0.01 * actual.params[0]);
+  EXPECT_NEAR(estimated.params[4], actual.params[4], 0.02);
+}
+
+TEST(IncrementalMapper, FocalUnknownSimpleRadial) {
+  const Reconstruction truth = RenderedTruth("orbit30", "--views 30 --image-size 640x480 --seed 5");
+  const auto scene = NoisyVerifiedMatches(truth, kSigmaPx, kOutlierRatio, false, 5);
+  MapperInput input;
+  input.features = &scene.features;
+  input.geometries = &scene.geometries;
+  for (const auto& [id, camera] : truth.cameras) {
+    input.cameras[id] = Camera::CreateDefault(id, CameraModelId::kSimpleRadial, 1.2 * 640, 640, 480);
+  }
+  const MapperResult result = Map(input);
+  ExpectAccurate(result, truth, "focal_unknown");
+  EXPECT_NEAR(result.models.at(0).cameras.begin()->second.params[0], truth.cameras.begin()->second.params[0], 5.0);
+}
+
+TEST(IncrementalMapper, IdenticalForAnyThreadCount) {
+  const Reconstruction truth = RenderedTruth("orbit30", "--views 30 --image-size 640x480 --seed 5");
+  const auto scene = NoisyVerifiedMatches(truth, kSigmaPx, kOutlierRatio, true, 6);
+  const MapperResult one = Map(KnownCameras(truth, scene), 1);
+  const MapperResult three = Map(KnownCameras(truth, scene), 3);
+  ASSERT_EQ(one.models.size(), three.models.size());
+  for (size_t m = 0; m < one.models.size(); ++m) {
+    std::vector<std::string> differences;
+    EXPECT_TRUE(ReconstructionsEqual(one.models[m], three.models[m], 0, &differences))
+        << (differences.empty() ? "" : differences[0]);
+  }
+}
+
+TEST(IncrementalMapper, TwoScenesGiveTwoModels) {
+  const Reconstruction orbit = RenderedTruth("orbit30", "--views 30 --image-size 640x480 --seed 5");
+  const Reconstruction duck = RenderedTruth(
+      "duck", "--scene " + test::DataPath("gltf/Duck/Duck.glb") + " --trajectory orbit --views 24 --image-size 640x480 --seed 7");
+  auto a = NoisyVerifiedMatches(orbit, kSigmaPx, kOutlierRatio, true, 7);
+  const auto b = NoisyVerifiedMatches(duck, kSigmaPx, kOutlierRatio, true, 8, 1000);
+  // Both scenes' truth cameras have id 1: the duck's becomes camera 2.
+  for (auto& [id, image] : b.features.images) {
+    ImageKeypoints copy = image;
+    copy.camera_id = 2;
+    copy.name = "duck/" + copy.name;
+    a.features.images[id] = copy;
+  }
+  a.features.pairs.insert(a.features.pairs.end(), b.features.pairs.begin(), b.features.pairs.end());
+  a.geometries.insert(a.geometries.end(), b.geometries.begin(), b.geometries.end());
+  MapperInput input;
+  input.features = &a.features;
+  input.geometries = &a.geometries;
+  input.cameras[1] = orbit.cameras.at(1);
+  input.cameras[2] = duck.cameras.at(1);
+  input.cameras[2].camera_id = 2;
+  input.fixed_cameras = {1, 2};
+  input.cameras_with_prior_focal_length = {1, 2};
+  const MapperResult result = Map(input);
+  ASSERT_EQ(result.models.size(), 2u);
+  EXPECT_EQ(result.models[0].images.size(), orbit.images.size());  // Largest first.
+  EXPECT_EQ(result.models[1].images.size(), duck.images.size());
+  // Each model against its own truth (the duck's names carry the prefix).
+  Reconstruction duck_truth = duck;
+  for (auto& [id, image] : duck_truth.images) image.name = "duck/" + image.name;
+  const std::vector<std::pair<const Reconstruction*, const Reconstruction*>> model_and_truth = {
+      {&result.models[0], &orbit}, {&result.models[1], &duck_truth}};
+  for (const auto& [model, truth] : model_and_truth) {
+    const ModelComparison c = CompareWithTruth(*model, *truth);
+    EXPECT_EQ(c.num_common_images, truth->images.size());
+    EXPECT_LT(c.median_rotation_error_deg, kMaxMedianRotationErrorDeg);
+    EXPECT_LT(c.median_center_error_relative, kMaxMedianCenterErrorRelative);
+  }
+}
+
+TEST(IncrementalMapper, FailsWithOneImage) {
+  FeatureMatches features;
+  features.images[1].image_id = 1;
+  features.images[1].camera_id = 1;
+  features.images[1].name = "a.png";
+  features.images[1].keypoints.resize(10);
+  std::vector<TwoViewGeometry> geometries;
+  MapperInput input;
+  input.features = &features;
+  input.geometries = &geometries;
+  input.cameras[1] = Camera::CreateDefault(1, CameraModelId::kSimpleRadial, 768, 640, 480);
+  MapperResult result;
+  std::string error;
+  EXPECT_FALSE(RunIncrementalMapper(IncrementalMapperOptions(), input, &result, &error));
+  EXPECT_NE(error.find("at least two images"), std::string::npos) << error;
+  EXPECT_TRUE(result.models.empty());
+}
+
+// Unrelated images: matches between two different scenes' images are random
+// (outliers only), verification finds no geometry.
+TEST(IncrementalMapper, FailsWithUnrelatedImages) {
+  const Reconstruction truth = RenderedTruth("orbit30", "--views 30 --image-size 640x480 --seed 5");
+  auto scene = NoisyVerifiedMatches(truth, kSigmaPx, 0, true, 9);
+  std::mt19937_64 rng(3);
+  for (ImagePairMatches& pair : scene.features.pairs) {
+    const size_t n1 = scene.features.images.at(pair.image_id1).keypoints.size();
+    const size_t n2 = scene.features.images.at(pair.image_id2).keypoints.size();
+    for (FeatureMatch& m : pair.matches) m = {static_cast<uint32_t>(rng() % n1), static_cast<uint32_t>(rng() % n2)};
+  }
+  scene.geometries = VerifyPairs(TwoViewGeometryOptions(), 2, scene.features, truth.cameras, nullptr);
+  MapperResult result;
+  std::string error;
+  EXPECT_FALSE(RunIncrementalMapper(IncrementalMapperOptions(), KnownCameras(truth, scene), &result, &error));
+  EXPECT_FALSE(error.empty());
+  EXPECT_TRUE(result.models.empty());
+}
+
+// Every pair verified DEGENERATE (no inliers): nothing to start from.
+TEST(IncrementalMapper, FailsWhenAllPairsDegenerate) {
+  const Reconstruction truth = RenderedTruth("orbit30", "--views 30 --image-size 640x480 --seed 5");
+  auto scene = NoisyVerifiedMatches(truth, kSigmaPx, 0, true, 10);
+  for (TwoViewGeometry& g : scene.geometries) g.config = TwoViewConfig::kDegenerate, g.inlier_matches.clear();
+  MapperResult result;
+  std::string error;
+  EXPECT_FALSE(RunIncrementalMapper(IncrementalMapperOptions(), KnownCameras(truth, scene), &result, &error));
+  EXPECT_NE(error.find("degenerate"), std::string::npos) << error;
+  EXPECT_TRUE(result.models.empty());
+}
+
+}  // namespace
+}  // namespace mvg
