@@ -192,11 +192,18 @@ class Mapper {
     for (const Keypoint& kp : k2.keypoints) xy2.push_back(kp.xy);
     // Re-estimated with the current cameras: the stored geometry may be
     // uncalibrated (F only) or made with other intrinsics.
+    // A CALIBRATED geometry verified with the cameras' known focal lengths
+    // is used as it is (COLMAP databases, --cameras).
+    const bool reuse = stored.config == TwoViewConfig::kCalibrated &&
+                       input_.cameras_with_prior_focal_length.count(k1.camera_id) &&
+                       input_.cameras_with_prior_focal_length.count(k2.camera_id) &&
+                       NumRegisteredWithCamera(k1.camera_id) == 0 && NumRegisteredWithCamera(k2.camera_id) == 0 &&
+                       stored.cam2_from_cam1.translation.norm() > 0.5;
     TwoViewGeometryOptions two_view = options_.two_view;
     two_view.ransac.random_seed = MixSeed(options_.seed, PairKey(id1, id2));
     two_view.min_num_inliers = static_cast<int>(std::min<size_t>(min_inliers, 1u << 30));
     const TwoViewGeometry g =
-        EstimateTwoViewGeometry(two_view, &camera1, xy1, &camera2, xy2, stored.inlier_matches);
+        reuse ? stored : EstimateTwoViewGeometry(two_view, &camera1, xy1, &camera2, xy2, stored.inlier_matches);
     if ((g.config != TwoViewConfig::kCalibrated && g.config != TwoViewConfig::kPlanar) ||
         g.inlier_matches.size() < min_inliers) {
       Log(2, "initial pair (%u, %u): re-estimated as %s with %zu inliers\n", id1, id2, TwoViewConfigName(g.config),
@@ -518,7 +525,9 @@ class Mapper {
 
   BundleAdjustmentOptions BaseBundleOptions(int max_iterations) const {
     BundleAdjustmentOptions ba;
-    ba.loss = BundleLoss::kCauchy;
+    // COLMAP's choice: a robust loss while a new image's observations are
+    // still unfiltered (local), squared errors once the filters ran (global).
+    ba.loss = BundleLoss::kSoftL1;
     ba.loss_scale_px = 1.0;
     ba.max_num_iterations = max_iterations;
     ba.function_tolerance = 1e-5;
@@ -557,7 +566,7 @@ class Mapper {
     if (ba.local_image_ids.size() == model_.images.size()) ba.local_image_ids.clear();
     {
       ScopedTimer timer(&result_->timings.local_ba_s);
-      BundleAdjust(ba, &model_);
+      LogBundle("local", BundleAdjust(ba, &model_));
       SyncCameras();
     }
     const std::set<point3D_t> local_points = PointsOf(ba.local_image_ids);
@@ -572,6 +581,7 @@ class Mapper {
     for (int round = 0; round < 2; ++round) {
       BundleAdjustmentOptions ba =
           BaseBundleOptions(final ? options_.global_ba_max_iterations : options_.intermediate_ba_max_iterations);
+      ba.loss = BundleLoss::kTrivial;
       if (final) {
         const BundleAdjustmentOptions defaults;
         ba.function_tolerance = defaults.function_tolerance;
@@ -579,15 +589,22 @@ class Mapper {
       }
       {
         ScopedTimer timer(&result_->timings.global_ba_s);
-        BundleAdjust(ba, &model_);
+        LogBundle(final ? "final" : "global", BundleAdjust(ba, &model_));
         SyncCameras();
       }
       ScopedTimer timer(&result_->timings.filtering_s);
       const size_t before = model_.NumObservations();
       const size_t removed = FilterModel(nullptr);
-      // COLMAP repeats the global adjustment while filtering changes the model.
-      if (removed < 0.001 * before) break;
+      // COLMAP repeats the global adjustment while filtering changes the
+      // model; an intermediate one is continued by the next anyway.
+      if (!final || removed < 0.001 * before) break;
     }
+  }
+
+  static void LogBundle(const char* what, const BundleAdjustmentReport& r) {
+    Log(2, "%s bundle adjustment: %zu images, %zu points3D, %d iterations, rms %.3f -> %.3f px, %.2f s (%s)\n", what,
+        r.num_images, r.num_points3D, r.num_iterations, r.initial_rms_px, r.final_rms_px, r.time_s,
+        r.termination.c_str());
   }
 
   void SyncCameras() {

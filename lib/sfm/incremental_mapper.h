@@ -78,8 +78,8 @@ struct IncrementalMapperOptions {
   // after this many iterations or at a relative cost change of 1e-5; the
   // final one runs up to global_ba_max_iterations to BundleAdjustmentOptions'
   // tolerances.
-  int intermediate_ba_max_iterations = 15;
-  int global_ba_max_iterations = 100;
+  int intermediate_ba_max_iterations = 10;
+  int global_ba_max_iterations = 50;
   // Intrinsics refined in bundle adjustment for the cameras not in
   // MapperInput::fixed_cameras (focal length and distortion; COLMAP's default).
   CameraRefinement refine_cameras;
