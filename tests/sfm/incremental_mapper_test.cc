@@ -53,20 +53,20 @@ MapperResult Map(const MapperInput& input, int threads = 2, IncrementalMapperOpt
 }
 
 TEST(IncrementalMapper, Builtin30ViewsKnownCamera) {
-  const Reconstruction truth = RenderedTruth("orbit30", "--views 30 --image-size 640x480 --seed 5");
+  const Reconstruction truth = RenderedTruth("orbit30", "--views 30 --image-size 640x480 --seed 5 --points-per-view 300");
   const auto scene = NoisyVerifiedMatches(truth, kSigmaPx, kOutlierRatio, true, 1);
   ExpectAccurate(Map(KnownCameras(truth, scene)), truth, "builtin_30");
 }
 
 TEST(IncrementalMapper, Builtin100Views) {
-  const Reconstruction truth = RenderedTruth("orbit100", "--views 100 --image-size 480x360 --seed 6");
+  const Reconstruction truth = RenderedTruth("orbit100", "--views 100 --image-size 480x360 --seed 6 --points-per-view 200");
   const auto scene = NoisyVerifiedMatches(truth, kSigmaPx, kOutlierRatio, true, 2);
   ExpectAccurate(Map(KnownCameras(truth, scene)), truth, "builtin_100");
 }
 
 TEST(IncrementalMapper, GltfDuck) {
   const Reconstruction truth = RenderedTruth(
-      "duck", "--scene " + test::DataPath("gltf/Duck/Duck.glb") + " --trajectory orbit --views 24 --image-size 640x480 --seed 7");
+      "duck", "--scene " + test::DataPath("gltf/Duck/Duck.glb") + " --trajectory orbit --views 24 --image-size 640x480 --seed 7 --points-per-view 300");
   const auto scene = NoisyVerifiedMatches(truth, kSigmaPx, kOutlierRatio, true, 3);
   ExpectAccurate(Map(KnownCameras(truth, scene)), truth, "gltf_duck");
 }
@@ -76,7 +76,7 @@ TEST(IncrementalMapper, GltfDuck) {
 // refines it in registration and bundle adjustment.
 TEST(IncrementalMapper, OpencvDistortionFocalUnknown) {
   const Reconstruction truth =
-      RenderedTruth("opencv", "--views 30 --image-size 640x480 --seed 8 --camera-model OPENCV "
+      RenderedTruth("opencv", "--views 30 --image-size 640x480 --seed 8 --points-per-view 300 --camera-model OPENCV "
                               "--camera-params 520,515,322,238,-0.12,0.03,0.0005,-0.0004");
   const auto scene = NoisyVerifiedMatches(truth, kSigmaPx, kOutlierRatio, false, 4);
   MapperInput input;
@@ -94,7 +94,7 @@ TEST(IncrementalMapper, OpencvDistortionFocalUnknown) {
 }
 
 TEST(IncrementalMapper, FocalUnknownSimpleRadial) {
-  const Reconstruction truth = RenderedTruth("orbit30", "--views 30 --image-size 640x480 --seed 5");
+  const Reconstruction truth = RenderedTruth("orbit30", "--views 30 --image-size 640x480 --seed 5 --points-per-view 300");
   const auto scene = NoisyVerifiedMatches(truth, kSigmaPx, kOutlierRatio, false, 5);
   MapperInput input;
   input.features = &scene.features;
@@ -108,7 +108,7 @@ TEST(IncrementalMapper, FocalUnknownSimpleRadial) {
 }
 
 TEST(IncrementalMapper, IdenticalForAnyThreadCount) {
-  const Reconstruction truth = RenderedTruth("orbit30", "--views 30 --image-size 640x480 --seed 5");
+  const Reconstruction truth = RenderedTruth("orbit30", "--views 30 --image-size 640x480 --seed 5 --points-per-view 300");
   const auto scene = NoisyVerifiedMatches(truth, kSigmaPx, kOutlierRatio, true, 6);
   const MapperResult one = Map(KnownCameras(truth, scene), 1);
   const MapperResult three = Map(KnownCameras(truth, scene), 3);
@@ -121,9 +121,9 @@ TEST(IncrementalMapper, IdenticalForAnyThreadCount) {
 }
 
 TEST(IncrementalMapper, TwoScenesGiveTwoModels) {
-  const Reconstruction orbit = RenderedTruth("orbit30", "--views 30 --image-size 640x480 --seed 5");
+  const Reconstruction orbit = RenderedTruth("orbit30", "--views 30 --image-size 640x480 --seed 5 --points-per-view 300");
   const Reconstruction duck = RenderedTruth(
-      "duck", "--scene " + test::DataPath("gltf/Duck/Duck.glb") + " --trajectory orbit --views 24 --image-size 640x480 --seed 7");
+      "duck", "--scene " + test::DataPath("gltf/Duck/Duck.glb") + " --trajectory orbit --views 24 --image-size 640x480 --seed 7 --points-per-view 300");
   auto a = NoisyVerifiedMatches(orbit, kSigmaPx, kOutlierRatio, true, 7);
   const auto b = NoisyVerifiedMatches(duck, kSigmaPx, kOutlierRatio, true, 8, 1000);
   // Both scenes' truth cameras have id 1: the duck's becomes camera 2.
@@ -181,7 +181,7 @@ TEST(IncrementalMapper, FailsWithOneImage) {
 // Unrelated images: matches between two different scenes' images are random
 // (outliers only), verification finds no geometry.
 TEST(IncrementalMapper, FailsWithUnrelatedImages) {
-  const Reconstruction truth = RenderedTruth("orbit30", "--views 30 --image-size 640x480 --seed 5");
+  const Reconstruction truth = RenderedTruth("orbit30", "--views 30 --image-size 640x480 --seed 5 --points-per-view 300");
   auto scene = NoisyVerifiedMatches(truth, kSigmaPx, 0, true, 9);
   std::mt19937_64 rng(3);
   for (ImagePairMatches& pair : scene.features.pairs) {
@@ -199,7 +199,7 @@ TEST(IncrementalMapper, FailsWithUnrelatedImages) {
 
 // Every pair verified DEGENERATE (no inliers): nothing to start from.
 TEST(IncrementalMapper, FailsWhenAllPairsDegenerate) {
-  const Reconstruction truth = RenderedTruth("orbit30", "--views 30 --image-size 640x480 --seed 5");
+  const Reconstruction truth = RenderedTruth("orbit30", "--views 30 --image-size 640x480 --seed 5 --points-per-view 300");
   auto scene = NoisyVerifiedMatches(truth, kSigmaPx, 0, true, 10);
   for (TwoViewGeometry& g : scene.geometries) g.config = TwoViewConfig::kDegenerate, g.inlier_matches.clear();
   MapperResult result;
