@@ -3,12 +3,17 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include <chrono>
 #include <cstdio>
 #include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
 
+#include "lib/features/matching.h"
+#include "lib/features/pair_selection.h"
+#include "lib/features/sift.h"
+#include "lib/features/verification_filter.h"
 #include "lib/io/colmap_database.h"
 #include "lib/io/colmap_model.h"
 #include "lib/io/features.h"
@@ -174,12 +179,52 @@ void WriteModels(const std::vector<Reconstruction>& models, const Args& args) {
   }
 }
 
-int Run(const Args& args, IncrementalMapperOptions& options) {
-  if (args.colmap_db.empty() == args.matches.empty()) {
-    throw ToolError("give exactly one of --colmap-db and --matches",
-                    "extraction and matching inside mvg-sfm need mvg-match (not built in yet): run mvg-match, "
-                    "or COLMAP's feature_extractor + exhaustive_matcher and pass --colmap-db");
+struct FrontEndTimes {
+  double extraction_s = 0, matching_s = 0, verification_s = 0;
+};
+
+double SecondsSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+// mvg-match's pipeline with its library defaults: SIFT on every image file
+// of the folder, exhaustive pairs, cascade-hashing matching.
+void ExtractAndMatch(const Args& args, int threads, FeatureMatches* features, FrontEndTimes* times) {
+  const auto start = std::chrono::steady_clock::now();
+  const std::vector<std::string> names = ListImageFiles(args.images);
+  if (names.empty()) throw ToolError("--images " + args.images + ": no image files");
+  Log(1, "mvg-sfm: extracting features of %zu images\n", names.size());
+  Progress progress("images extracted", names.size());
+  std::vector<ExtractedImage> extracted =
+      ExtractImages(args.images, names, SiftOptions(), threads, [&](size_t done) { progress.Update(done); });
+  progress.Finish();
+  for (ExtractedImage& image : extracted) {
+    if (!image.ok) {
+      Log(1, "mvg-sfm: skipped %s: %s\n", image.name.c_str(), image.error.c_str());
+      continue;
+    }
+    features->images[image.keypoints.image_id] = std::move(image.keypoints);
   }
+  times->extraction_s = SecondsSince(start);
+  const auto match_start = std::chrono::steady_clock::now();
+  std::vector<image_t> ids;
+  for (const auto& [id, image] : features->images) ids.push_back(id);
+  const ImagePairs pairs = ExhaustivePairs(ids);
+  Progress matched("pairs matched", pairs.size());
+  MatchPairs(MatchingOptions(), pairs, threads, features, [&](size_t done) { matched.Update(done); });
+  matched.Finish();
+  times->matching_s = SecondsSince(match_start);
+}
+
+int Run(const Args& args, IncrementalMapperOptions& options) {
+  if (!args.colmap_db.empty() && !args.matches.empty()) {
+    throw ToolError("give one of --colmap-db, --matches and --images alone, not --colmap-db and --matches");
+  }
+  if (args.colmap_db.empty() && args.matches.empty() && args.images.empty()) {
+    throw ToolError("nothing to map: give --images DIR (extraction and matching here), --matches FILE or --colmap-db DB");
+  }
+  const bool front_end = args.colmap_db.empty() && args.matches.empty();
+  FrontEndTimes times;
   if (!args.images.empty()) RequireDir(args.images, "images folder");
   if (!args.cameras.empty()) RequireFile(args.cameras, "cameras file");
   if (IsFile(args.out)) throw ToolError("--out must be a folder: " + args.out);
@@ -199,6 +244,8 @@ int Run(const Args& args, IncrementalMapperOptions& options) {
     if (args.camera_model != "SIMPLE_RADIAL" || !args.image_size.empty()) {
       Log(1, "mvg-sfm: the database's cameras are used (--camera-model and --image-size ignored)\n");
     }
+  } else if (front_end) {
+    ExtractAndMatch(args, options.num_threads, &features, &times);
   } else {
     RequireFile(args.matches, "matches file");
     if (!ReadFeatureMatches(args.matches, &features, &error)) throw ToolError(error);
@@ -206,7 +253,10 @@ int Run(const Args& args, IncrementalMapperOptions& options) {
   if (!args.cameras.empty()) {
     std::map<camera_t, Camera> known;
     if (!ReadColmapCameras(args.cameras, &known, &error)) throw ToolError(error);
-    for (const auto& [id, image] : features.images) {
+    for (auto& [id, image] : features.images) {
+      // Images extracted here have no camera yet: a file with one camera is
+      // every image's.
+      if (!known.count(image.camera_id) && known.size() == 1 && front_end) image.camera_id = known.begin()->first;
       if (!known.count(image.camera_id)) {
         throw ToolError(args.cameras + ": no camera " + std::to_string(image.camera_id) + " for image " + image.name);
       }
@@ -228,13 +278,23 @@ int Run(const Args& args, IncrementalMapperOptions& options) {
       RequireFile(args.geometries, "geometries file");
       if (!ReadTwoViewGeometries(args.geometries, &geometries, &error)) throw ToolError(error);
     } else {
-      Log(1, "mvg-sfm: verifying %zu pairs\n", features.pairs.size());
+      // As mvg-match --verify: E for cameras with a known focal length, F and
+      // H otherwise (the mapper re-estimates its initial pair), then the
+      // pair consistency rules; 1 px when the features were extracted here.
+      const auto verify_start = std::chrono::steady_clock::now();
+      std::map<camera_t, Camera> calibrated;
+      for (camera_t id : input.cameras_with_prior_focal_length) calibrated[id] = input.cameras.at(id);
+      Log(1, "mvg-sfm: verifying %zu pairs (%s)\n", features.pairs.size(),
+          calibrated.empty() ? "uncalibrated: F and H" : "calibrated: E, F and H");
       Progress progress("pairs verified", features.pairs.size());
       TwoViewGeometryOptions two_view = options.two_view;
       two_view.ransac.random_seed = options.seed;
-      geometries = VerifyPairs(two_view, options.num_threads, features, input.cameras, nullptr,
+      if (front_end) two_view.max_error_px = 1.0;
+      geometries = VerifyPairs(two_view, options.num_threads, features, calibrated, nullptr,
                                [&](size_t done) { progress.Update(done); });
       progress.Finish();
+      if (front_end) RejectInconsistentPairs(PairConsistencyOptions(), features, calibrated, &geometries);
+      times.verification_s = SecondsSince(verify_start);
     }
   }
   for (const TwoViewGeometry& g : geometries) {
@@ -286,10 +346,18 @@ int Run(const Args& args, IncrementalMapperOptions& options) {
         break;
     }
   };
+  if (front_end) {
+    Log(1, "mvg-sfm: extraction %.2f s, matching %.2f s, verification %.2f s\n", times.extraction_s, times.matching_s,
+        times.verification_s);
+  }
   if (!RunIncrementalMapper(options, input, &result, &error, on_event)) throw ToolError(error);
   WriteModels(result.models, args);
   if (!args.log.empty()) {
-    const std::string text = LogJson(result, features, args, options.num_threads, options.seed).dump(2) + "\n";
+    nlohmann::json log = LogJson(result, features, args, options.num_threads, options.seed);
+    log["timings_s"]["extraction"] = times.extraction_s;
+    log["timings_s"]["matching"] = times.matching_s;
+    log["timings_s"]["verification"] = times.verification_s;
+    const std::string text = log.dump(2) + "\n";
     if (!WriteFileAtomic(args.log, text, &error)) throw ToolError(error);
   }
   size_t registered = 0;

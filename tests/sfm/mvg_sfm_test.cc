@@ -151,6 +151,32 @@ TEST(MvgSfm, AllDegenerateFailsAndKeepsEarlierOutput) {
   EXPECT_EQ(test::RunCommand("ls -A " + dir + "/out 2>/dev/null").out, "");
 }
 
+// The whole chain: rendered images in, extraction and matching with
+// mvg-match's defaults inside mvg-sfm, a model out; once with the true
+// camera, once with the focal length unknown (no EXIF: 1.2 x 640 to start).
+TEST(MvgSfm, ImagesToModel) {
+  const std::string dir = test::MakeTempDir();
+  const auto render = test::RunCommand(test::ToolPath("render") +
+                                       " --views 8 --image-size 640x480 --seed 13 --texture-size 1024 --threads 2 -q"
+                                       " --out " + dir + "/scene");
+  ASSERT_EQ(render.exit_code, 0) << render.err;
+  Reconstruction truth;
+  std::string error;
+  ASSERT_TRUE(ReadColmapModel(dir + "/scene/gt", &truth, &error)) << error;
+  for (const std::string& cameras : {" --cameras " + dir + "/scene/gt/cameras.txt", std::string(" --camera-model PINHOLE")}) {
+    const auto r = Sfm("--images " + dir + "/scene/images" + cameras + " --out " + dir + "/sparse --threads 2 -q");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    Reconstruction model;
+    ASSERT_TRUE(ReadColmapModel(dir + "/sparse/0", &model, &error)) << error;
+    EXPECT_EQ(model.images.size(), truth.images.size()) << cameras;
+    const ModelComparison c = test::CompareWithTruth(model, truth);
+    EXPECT_LT(c.median_rotation_error_deg, 0.1) << cameras;
+    std::printf("images -> model (%s): %zu/%zu registered, median rotation %.4f deg, centre %.5f of extent\n",
+                cameras.c_str(), c.num_common_images, truth.images.size(), c.median_rotation_error_deg,
+                c.median_center_error_relative);
+  }
+}
+
 TEST(MvgSfm, BadUsage) {
   EXPECT_EQ(Sfm("--out /tmp/x --format png").exit_code, 2);
   const auto r = Sfm("--out " + test::MakeTempDir() + "/out");
