@@ -5,8 +5,12 @@ one row per scene and pipeline, in the order the names are given. A scene
 without a report is a row saying so (the table is still written).
 
 Usage: summary.py OUT NAME...
-       summary.py --accuracy SUMMARY.json   prints the summary without the
-           time and memory columns (what must not depend on where it ran)
+       summary.py --reproducible SUMMARY.json   prints the columns that must
+           not depend on where or when the batch ran: scene, pipeline, status,
+           views, camera model, registered, chain. Not the errors: COLMAP 3.8 is
+           not deterministic (measured: two runs on the same images with one
+           thread, identical keypoints, different raw matches and geometries),
+           so every figure after its matching varies from run to run.
 """
 import csv
 import io
@@ -18,7 +22,7 @@ PIPELINES = ("colmap", "mvg")
 COLUMNS = ["scene", "pipeline", "status", "views", "camera_model", "registered", "auc1", "auc2", "auc5", "auc10",
            "median_rotation_error_deg", "median_center_error_percent", "points3D", "mean_reprojection_error_px",
            "time_s", "peak_memory_mb", "chain"]
-TIMING = ("time_s", "peak_memory_mb")
+REPRODUCIBLE = ("scene", "pipeline", "status", "views", "camera_model", "registered", "chain")
 
 
 def rows_of(name, report):
@@ -79,10 +83,10 @@ def write_atomic(path, text):
 
 
 def main(argv):
-    if len(argv) == 3 and argv[1] == "--accuracy":
+    if len(argv) == 3 and argv[1] == "--reproducible":
         with open(argv[2]) as f:
             rows = json.load(f)["rows"]
-        print(json.dumps([{k: v for k, v in r.items() if k not in TIMING} for r in rows], indent=1))
+        print(json.dumps([{k: r.get(k) for k in REPRODUCIBLE} for r in rows], indent=1))
         return 0
     if len(argv) < 3:
         print(__doc__.strip().split("\n\n")[1], file=sys.stderr)
