@@ -13,18 +13,12 @@
 # Exit status: 0 when every scene and the summary ran, else non-zero
 #   (the failed scenes are in OUT/parallel.joblog, the summary still written).
 set -euo pipefail
-root=$(cd "$(dirname "$0")/../.." && pwd)
-out=${1:-$root/build/batch}
+out=${1:-$(dirname "$0")/../../build/batch}
 [ $# -gt 0 ] && shift
 logins=("$@")
 [ ${#logins[@]} -gt 0 ] || logins=(:)
-mkdir -p "$out"
-out=$(cd "$out" && pwd)
-scenes=$(cd "$(dirname "${SCENES:-$root/scripts/batch/scenes.txt}")" && pwd)/$(basename "${SCENES:-scenes.txt}")
-bin=$(cd "${BIN:-$root/build/bin}" && pwd)
-threads=${THREADS:-1}
+source "$(dirname "$0")/common.sh"
 command -v parallel > /dev/null || { echo "error: GNU parallel not found (scripts/install-deps)" >&2; exit 1; }
-make="make -f $root/scripts/batch/Makefile SCENES=$scenes OUT=$out BIN=$bin THREADS=$threads"
 login_args=()
 for login in "${logins[@]}"; do login_args+=(--sshlogin "$login"); done
 status=0

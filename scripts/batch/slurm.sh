@@ -12,16 +12,11 @@
 #   summary is written (sbatch --wait; exit status of the summary job).
 # Prints the two job ids; task logs go to OUT/slurm/.
 set -euo pipefail
-root=$(cd "$(dirname "$0")/../.." && pwd)
-out=${1:-$root/build/batch}
+out=${1:-$(dirname "$0")/../../build/batch}
 [ $# -gt 0 ] && shift
+source "$(dirname "$0")/common.sh"
 mkdir -p "$out/slurm"
-out=$(cd "$out" && pwd)
-scenes=$(cd "$(dirname "${SCENES:-$root/scripts/batch/scenes.txt}")" && pwd)/$(basename "${SCENES:-scenes.txt}")
-bin=$(cd "${BIN:-$root/build/bin}" && pwd)
-threads=${THREADS:-1}
 command -v sbatch > /dev/null || { echo "error: sbatch not found (Debian: slurm-wlm, scripts/install-deps)" >&2; exit 1; }
-make="make -f $root/scripts/batch/Makefile SCENES=$scenes OUT=$out BIN=$bin THREADS=$threads"
 $make -s list > "$out/slurm/scenes.list"
 n=$(wc -l < "$out/slurm/scenes.list")
 [ "$n" -gt 0 ] || { echo "error: $scenes: no scenes" >&2; exit 1; }

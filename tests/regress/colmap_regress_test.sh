@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # ctest Regress.MvgAgainstColmap (label `regress`): scripts/colmap-regress on a
-# small rendered scene (10 orbit views of the builtin courtyard at 320x240),
+# small rendered scene (12 orbit views of the builtin courtyard at 320x240),
 # checked against the rig's truth. Fails when COLMAP's result is not what this
 # scene gives (the expectations below), or when mvg is worse than COLMAP by
 # more than the stated margins. Which mvg chain ran (report.json mvg.chain:
@@ -13,7 +13,7 @@ root=$(cd "$1" && pwd)
 bin=$(cd "$2" && pwd)
 work=$(mktemp -d /tmp/mvg-regress-test.XXXXXX)
 trap 'rm -rf "$work"' EXIT
-"$bin/mvg-render" -q --trajectory orbit --views 10 --image-size 320x240 --seed 22 --threads 2 --out "$work/rig"
+"$bin/mvg-render" -q --trajectory orbit --views 12 --image-size 320x240 --seed 22 --threads 2 --out "$work/rig"
 QUIET=1 BIN=$bin THREADS=2 "$root/scripts/colmap-regress" "$work/rig" "$work/regress"
 cat "$work/regress/report.md"
 python3 - "$work/regress/report.json" <<'PY'
