@@ -20,7 +20,7 @@ python3 - "$work/regress/report.json" <<'PY'
 import json, sys
 report = json.load(open(sys.argv[1]))
 colmap, mvg = report["colmap"], report["mvg"]
-# What COLMAP 3.8 gives on this scene (observed in three runs: 12 / 12 views,
+# What COLMAP 3.8 gives on this scene (observed in two runs: 12 / 12 views,
 # AUC@5 97.2-97.3%, median rotation error 0.084-0.093 deg); bounds well
 # outside that, so its run-to-run variation does not fail the test.
 kColmapMinAuc5 = 0.80
