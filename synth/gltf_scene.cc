@@ -17,7 +17,7 @@ bool EndsWith(const std::string& s, const std::string& suffix) {
 
 // Reads every element of an accessor as floats (normalized integers mapped
 // to [0, 1] as glTF says, plain integers as their value). Sparse accessors
-// are applied on top of the dense values.
+// and accessors without a buffer view are refused.
 bool ReadAccessor(const tinygltf::Model& model, int accessor_index, std::vector<float>* values,
                   int* num_components, std::string* error) {
   if (accessor_index < 0 || accessor_index >= static_cast<int>(model.accessors.size())) {
@@ -32,6 +32,40 @@ bool ReadAccessor(const tinygltf::Model& model, int accessor_index, std::vector<
     return false;
   }
   *num_components = nc;
+  const std::string name = "accessor " + std::to_string(accessor_index);
+  if (accessor.sparse.isSparse) {
+    *error = name + " is sparse, which is not supported";
+    return false;
+  }
+  // Every count and offset is checked against the buffer's real size before
+  // anything is allocated or read, in arithmetic that cannot wrap: a file of
+  // a few hundred bytes may claim 2^64 - 1 as an offset or 500M elements.
+  if (accessor.bufferView < 0 || accessor.bufferView >= static_cast<int>(model.bufferViews.size())) {
+    *error = name + " has no buffer view (bufferView " + std::to_string(accessor.bufferView) + ")";
+    return false;
+  }
+  const tinygltf::BufferView& view = model.bufferViews[accessor.bufferView];
+  if (view.buffer < 0 || view.buffer >= static_cast<int>(model.buffers.size())) {
+    *error = name + ": buffer view " + std::to_string(accessor.bufferView) + " refers to missing buffer " +
+             std::to_string(view.buffer);
+    return false;
+  }
+  const tinygltf::Buffer& buffer = model.buffers[view.buffer];
+  const size_t element_bytes = static_cast<size_t>(nc) * component_size;
+  const size_t stride = view.byteStride > 0 ? view.byteStride : element_bytes;
+  const size_t buffer_size = buffer.data.size();
+  const bool view_fits = view.byteOffset <= buffer_size && view.byteLength <= buffer_size - view.byteOffset;
+  const size_t view_end = view_fits ? view.byteOffset + view.byteLength : 0;
+  const size_t start = view_fits && accessor.byteOffset <= view.byteLength ? view.byteOffset + accessor.byteOffset : 0;
+  const bool fits = view_fits && accessor.byteOffset <= view.byteLength &&
+                    (accessor.count == 0 ||
+                     (element_bytes <= view_end - start &&
+                      accessor.count - 1 <= (view_end - start - element_bytes) / stride));
+  if (!fits) {
+    *error = name + " reads past the end of its buffer (count " + std::to_string(accessor.count) + ", byteOffset " +
+             std::to_string(accessor.byteOffset) + ", buffer of " + std::to_string(buffer_size) + " bytes)";
+    return false;
+  }
   values->assign(accessor.count * nc, 0.f);
   const auto convert = [&](const unsigned char* p) -> float {
     switch (accessor.componentType) {
@@ -53,25 +87,10 @@ bool ReadAccessor(const tinygltf::Model& model, int accessor_index, std::vector<
       default: return 0.f;
     }
   };
-  if (accessor.bufferView >= 0) {
-    const tinygltf::BufferView& view = model.bufferViews.at(accessor.bufferView);
-    const tinygltf::Buffer& buffer = model.buffers.at(view.buffer);
-    const size_t stride = view.byteStride > 0 ? view.byteStride : static_cast<size_t>(nc) * component_size;
-    const size_t start = view.byteOffset + accessor.byteOffset;
-    const size_t needed = accessor.count == 0 ? 0 : start + (accessor.count - 1) * stride + nc * component_size;
-    if (needed > buffer.data.size() || needed > view.byteOffset + view.byteLength) {
-      *error = "accessor " + std::to_string(accessor_index) + " reads past the end of its buffer";
-      return false;
+  for (size_t i = 0; i < accessor.count; ++i) {
+    for (int c = 0; c < nc; ++c) {
+      (*values)[i * nc + c] = convert(&buffer.data[start + i * stride + c * component_size]);
     }
-    for (size_t i = 0; i < accessor.count; ++i) {
-      for (int c = 0; c < nc; ++c) {
-        (*values)[i * nc + c] = convert(&buffer.data[start + i * stride + c * component_size]);
-      }
-    }
-  }
-  if (accessor.sparse.isSparse) {
-    *error = "accessor " + std::to_string(accessor_index) + " is sparse, which is not supported";
-    return false;
   }
   return true;
 }

@@ -14,6 +14,7 @@ namespace {
 
 using mvg::test::DataPath;
 using mvg::test::MakeTempDir;
+using mvg::test::ReadFile;
 using mvg::test::WriteFile;
 using synth::test::SharedGl;
 
@@ -152,6 +153,38 @@ TEST(GltfScene, BadFilesFailWithTheCause) {
   // out of bounds).
   EXPECT_FALSE(LoadGltfScene(WriteTriangleGltf(dir, "nomaterial.gltf", R"(, "material": 5)"), &scene, &error));
   EXPECT_NE(error.find("primitive 0: refers to missing material 5"), std::string::npos) << error;
+
+  // Offsets and counts that wrap or exceed the buffer (#16: a byteOffset near
+  // 2^64 segfaulted, another read 8 bytes before the buffer, 500M indices
+  // over a 36-byte buffer allocated 2 GB before failing).
+  const auto with_accessor = [&](const std::string& name, const std::string& from, const std::string& to,
+                                 const std::string& primitive_extra = "") {
+    const std::string path = WriteTriangleGltf(dir, name, primitive_extra);
+    std::string json = ReadFile(path);
+    const size_t at = json.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    if (at != std::string::npos) json.replace(at, from.size(), to);
+    WriteFile(path, json);
+    return path;
+  };
+  for (const char* offset : {"18446744073709551600", "18446744073709551608", "4294967296", "36", "25"}) {
+    const std::string path = with_accessor("offset.gltf", R"("bufferView": 0,)",
+                                           std::string(R"("bufferView": 0, "byteOffset": )") + offset + ",");
+    EXPECT_FALSE(LoadGltfScene(path, &scene, &error)) << offset;
+    EXPECT_NE(error.find("accessor 0"), std::string::npos) << offset << ": " << error;
+  }
+  EXPECT_FALSE(LoadGltfScene(with_accessor("viewoffset.gltf", R"("byteOffset": 0, "byteLength": 36)",
+                                           R"("byteOffset": 18446744073709551608, "byteLength": 44)"),
+                             &scene, &error));
+  EXPECT_NE(error.find("accessor 0"), std::string::npos) << error;
+  const std::string many = with_accessor("manyindices.gltf", R"("min": [0, 0, 0], "max": [1, 1, 0]})",
+                                         R"("min": [0, 0, 0], "max": [1, 1, 0]},
+                   {"bufferView": 0, "componentType": 5125, "count": 500000000, "type": "SCALAR"})",
+                                         R"(, "indices": 1)");
+  EXPECT_FALSE(LoadGltfScene(many, &scene, &error));
+  EXPECT_NE(error.find("accessor 1 reads past the end of its buffer (count 500000000"), std::string::npos) << error;
+  EXPECT_FALSE(LoadGltfScene(with_accessor("noview.gltf", R"("bufferView": 0,)", ""), &scene, &error));
+  EXPECT_NE(error.find("accessor 0 has no buffer view"), std::string::npos) << error;
 
   WriteFile(dir + "/empty.gltf", R"({"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": []}]})");
   EXPECT_FALSE(LoadGltfScene(dir + "/empty.gltf", &scene, &error));
