@@ -32,6 +32,8 @@ bool ReadBal(const std::string& path, Reconstruction* reconstruction, std::strin
     const uint64_t num_observations = reader.ToUint(tokens[2], "num_observations");
     if (num_cameras == 0 || num_points == 0) reader.Fail("empty problem");
     if (num_cameras >= kInvalidImageId) reader.Fail("too many cameras: " + tokens[0]);
+    // Each observation takes at least "0 0 0 0\n".
+    reader.CheckCount(num_observations, 8, "num_observations");
     std::vector<BalObservation> observations;
     observations.reserve(std::min<uint64_t>(num_observations, 1 << 24));
     for (uint64_t i = 0; i < num_observations; ++i) {
@@ -53,6 +55,9 @@ bool ReadBal(const std::string& path, Reconstruction* reconstruction, std::strin
     }
     // Parameters: whitespace-separated numbers, one a line in the canonical
     // files but any layout is accepted.
+    // Each parameter takes at least "0\n": 18 bytes a camera, 6 a point.
+    reader.CheckCount(num_cameras, 18, "num_cameras");
+    reader.CheckCount(num_points, 6, "num_points");
     std::vector<double> values;
     const uint64_t num_values = 9 * num_cameras + 3 * num_points;
     values.reserve(num_values);

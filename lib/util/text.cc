@@ -10,6 +10,16 @@ namespace mvg {
 
 TextReader::TextReader(const std::string& path) : path_(path), stream_(path) {
   if (!stream_) throw ParseError("cannot open " + path + ": " + std::strerror(errno));
+  stream_.seekg(0, std::ios::end);
+  const std::streamoff size = stream_.tellg();
+  file_size_ = size > 0 ? static_cast<uint64_t>(size) : 0;
+  stream_.seekg(0, std::ios::beg);
+}
+
+void TextReader::CheckCount(uint64_t n, uint64_t min_bytes_each, const std::string& what) const {
+  if (min_bytes_each > 0 && n > file_size_ / min_bytes_each) {
+    Fail(what + " " + std::to_string(n) + " exceeds what the file holds (" + std::to_string(file_size_) + " bytes)");
+  }
 }
 
 bool TextReader::NextRawLine(std::string* line) {

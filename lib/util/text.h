@@ -33,6 +33,10 @@ class TextReader {
   bool NextRawLine(std::string* line);
 
   [[noreturn]] void Fail(const std::string& what) const;
+  // Fails unless n records of at least min_bytes_each bytes fit in the
+  // file, so that a header's count cannot drive an allocation beyond what
+  // the file could hold (a BAL header claiming 2^32 points, #16).
+  void CheckCount(uint64_t n, uint64_t min_bytes_each, const std::string& what) const;
   const std::string& path() const { return path_; }
   int line_number() const { return line_number_; }
 
@@ -46,6 +50,7 @@ class TextReader {
   std::string path_;
   std::ifstream stream_;
   int line_number_ = 0;
+  uint64_t file_size_ = 0;
 };
 
 // "%.17g": enough digits that every double reads back bit-identical.

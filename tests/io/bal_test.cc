@@ -120,6 +120,11 @@ TEST(Bal, BadInput) {
   expect_error("1 1 1\n0 0 1 2\n0\n0\n0\n0\n0\n0\n500\n0\n0\n1\nnan\n1\n", "bad6.txt:13: parameter is not finite");
   expect_error(good + "1.0\n", "trailing data");
   expect_error("1 1 1\n0 0 1 2\n0\n0\n0\n0\n0\n0\n-5\n0\n0\n1\n1\n1\n", "non-positive focal length");
+  // Header counts beyond what the file can hold fail before allocating
+  // (#16: 2^32 points was std::bad_alloc).
+  expect_error("1 4294967296 1\n0 0 1 2\n", "num_points 4294967296 exceeds what the file holds");
+  expect_error("1 1 1000000000000\n0 0 1 2\n", "num_observations 1000000000000 exceeds");
+  expect_error("1000000 1 1\n0 0 1 2\n", "num_cameras 1000000 exceeds");
   Reconstruction r;
   std::string error;
   EXPECT_FALSE(ReadBal(dir + "/missing.txt", &r, &error));
