@@ -403,9 +403,13 @@ bool ReadCorrespondences(const std::string& path, std::vector<ImageCorrespondenc
       BinaryReader in(path);
       in.ExpectMagic(kCorrespondencesMagic);
       const uint64_t n = in.ReadCount("number of images", 24);
+      std::set<image_t> seen_ids;
       for (uint64_t i = 0; i < n; ++i) {
         ImageCorrespondences image;
         image.image_id = in.Read<uint32_t>("image id");
+        if (!seen_ids.insert(image.image_id).second) {
+          in.Fail("image id " + std::to_string(image.image_id) + " appears twice");
+        }
         image.camera_id = in.Read<uint32_t>("camera id");
         image.name = in.ReadBytes(in.ReadCount("name length", 1), "name");
         image.correspondences.resize(in.ReadCount("number of correspondences", 48));
@@ -421,14 +425,17 @@ bool ReadCorrespondences(const std::string& path, std::vector<ImageCorrespondenc
     } else {
       TextReader in(path);
       std::vector<std::string> tokens;
+      std::set<image_t> seen_ids;
       while (in.NextTokens(&tokens)) {
         if (tokens[0] != "IMAGE") in.Fail("expected IMAGE, got '" + tokens[0] + "'");
         ExpectSize(in, tokens, 5, "IMAGE line (IMAGE IMAGE_ID CAMERA_ID NAME NUM_CORRESPONDENCES)");
         ImageCorrespondences image;
         image.image_id = ToImageId(in, tokens[1]);
+        if (!seen_ids.insert(image.image_id).second) in.Fail("image id " + tokens[1] + " has a second IMAGE line");
         image.camera_id = ToCameraId(in, tokens[2]);
         image.name = tokens[3];
         const uint64_t n = in.ToUint(tokens[4], "number of correspondences");
+        in.CheckCount(n, 12, "number of correspondences");
         for (uint64_t k = 0; k < n; ++k) {
           in.ExpectTokens(&tokens, "correspondence " + std::to_string(k) + " of image " + image.name);
           ExpectSize(in, tokens, 6, "correspondence line (X Y PX PY PZ POINT3D_ID)");
@@ -501,12 +508,14 @@ bool ReadPoses(const std::string& path, std::vector<ImagePose>* poses, std::stri
     RefuseEmptyFile(path);
     TextReader in(path);
     std::vector<std::string> tokens;
+    std::set<image_t> seen_ids;
     while (in.NextTokens(&tokens)) {
       if (tokens[0] != "POSE") in.Fail("expected POSE, got '" + tokens[0] + "'");
       ExpectSize(in, tokens, 14,
                  "POSE line (POSE IMAGE_ID CAMERA_ID NAME STATUS NUM_INLIERS NUM_CORRESPONDENCES QW QX QY QZ TX TY TZ)");
       ImagePose pose;
       pose.image_id = ToImageId(in, tokens[1]);
+      if (!seen_ids.insert(pose.image_id).second) in.Fail("image id " + tokens[1] + " has a second POSE line");
       pose.camera_id = ToCameraId(in, tokens[2]);
       pose.name = tokens[3];
       if (tokens[4] != "ok" && tokens[4] != "no_solution") {

@@ -270,6 +270,30 @@ TEST(PosesIo, RoundTrip) {
   EXPECT_EQ(read[0].camera.params, poses[0].camera.params);
   EXPECT_EQ(read[0].cam_from_world.translation, poses[0].cam_from_world.translation);
   EXPECT_LT((read[0].cam_from_world.rotation.coeffs() - poses[0].cam_from_world.rotation.coeffs()).norm(), 1e-15);
+  // Two POSE lines for one image were read as two poses (#16).
+  poses[1].image_id = 3;
+  ASSERT_TRUE(WritePoses(poses, path, &error, "w")) << error;
+  EXPECT_FALSE(ReadPoses(path, &read, &error));
+  EXPECT_NE(error.find("poses.txt:8: image id 3 has a second POSE line"), std::string::npos) << error;
+}
+
+// Two IMAGE blocks for one image id, in text and in binary (#16).
+TEST(CorrespondencesIo, DuplicateImageIdsAreRefused) {
+  std::vector<ImageCorrespondences> images(2);
+  for (ImageCorrespondences& image : images) {
+    image.image_id = 7;
+    image.camera_id = 1;
+    image.name = "v.jpg";
+    image.correspondences.resize(1);
+  }
+  const std::string dir = test::MakeTempDir();
+  for (const std::string name : {"c.txt", "c.bin"}) {
+    std::string error;
+    ASSERT_TRUE(WriteCorrespondences(images, dir + "/" + name, &error)) << error;
+    std::vector<ImageCorrespondences> read;
+    EXPECT_FALSE(ReadCorrespondences(dir + "/" + name, &read, &error)) << name;
+    EXPECT_NE(error.find("image id 7"), std::string::npos) << error;
+  }
 }
 
 }  // namespace
