@@ -1,7 +1,7 @@
 # Camera calibration: Ceres refinement (no OpenCV) in mvg_calib; chessboard
 # and ChArUco detection and plots (OpenCV) in mvg_calib_cv.
 add_library(mvg_calib target.cc calibrate.cc)
-target_link_libraries(mvg_calib PUBLIC mvg_camera mvg_solvers Ceres::ceres)
+target_link_libraries(mvg_calib PUBLIC mvg_camera mvg_solvers mvg_util Ceres::ceres)
 
 add_library(mvg_calib_cv chessboard.cc charuco.cc board_view.cc plots.cc)
 # opencv_aruco (OpenCV 4.6's contrib module, in libopencv-dev) is not among

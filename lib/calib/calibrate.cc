@@ -4,12 +4,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <memory>
 #include <stdexcept>
 
 #include "lib/geometry/rotation.h"
 #include "lib/solvers/calibration.h"
 #include "lib/solvers/resection.h"
+#include "lib/util/text.h"
 
 namespace mvg {
 namespace {
@@ -384,6 +386,30 @@ CalibrationResult Calibrate(const std::vector<CalibrationView>& views, const Cal
           changed = true;
         }
       }
+    }
+    // A threshold below the corner noise rejects nearly everything; the
+    // views left without corners then drop out of the problem (a glog abort
+    // in the covariance, #16) or the camera rests on a handful of corners.
+    size_t num_kept = 0, num_corners = 0;
+    char sigma_text[32];
+    std::snprintf(sigma_text, sizeof(sigma_text), "%.3g", sigma);
+    for (size_t v = 0; v < views.size(); ++v) {
+      const size_t kept = std::count(result.inlier_masks[v].begin(), result.inlier_masks[v].end(), 1);
+      if (kept < min_points) {
+        result.error = "outlier rejection at " + FormatDouble(threshold) + " px leaves view " + views[v].name +
+                       " " + std::to_string(kept) + " of its " + std::to_string(views[v].points2D_px.size()) +
+                       " corners (fewer than " + std::to_string(min_points) +
+                       "): the threshold is below the corner noise (sigma " + sigma_text + " px)";
+        return result;
+      }
+      num_kept += kept;
+      num_corners += views[v].points2D_px.size();
+    }
+    if (2 * num_kept < num_corners) {
+      result.error = "outlier rejection at " + FormatDouble(threshold) + " px keeps " + std::to_string(num_kept) +
+                     " of " + std::to_string(num_corners) + " corners, fewer than half: the threshold is below " +
+                     "the corner noise (sigma " + sigma_text + " px)";
+      return result;
     }
     if (!changed) break;
   }
