@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cerrno>
+#include <climits>
 #include <cmath>
 #include <cstdlib>
 #include <stdexcept>
@@ -28,11 +30,20 @@ std::string Upper(std::string s) {
   return s;
 }
 
+// Refuses values outside int (4294967297 columns used to wrap to 1).
 bool ParseInt(const std::string& text, int* value) {
   char* end = nullptr;
-  *value = static_cast<int>(std::strtol(text.c_str(), &end, 10));
-  return !text.empty() && !*end;
+  errno = 0;
+  const long parsed = std::strtol(text.c_str(), &end, 10);
+  if (text.empty() || *end || errno == ERANGE || parsed < INT_MIN || parsed > INT_MAX) return false;
+  *value = static_cast<int>(parsed);
+  return true;
 }
+
+// Boards beyond this many corners or squares per side are refused: no
+// detector finds them, and a 3000x3000 board ran out of memory (#16).
+constexpr int kMaxBoardSide = 200;
+constexpr double kMaxSquare = 100;  // metres
 
 bool ParseDouble(const std::string& text, double* value) {
   char* end = nullptr;
@@ -156,8 +167,13 @@ std::optional<ChessboardSpec> ParseBoardSpec(const std::string& text, std::strin
     *error = "a chessboard needs at least 2x2 inner corners, got " + cols + "x" + rows;
     return std::nullopt;
   }
-  if (!(spec.square > 0) || !std::isfinite(spec.square)) {
-    *error = "square size must be positive, got " + square;
+  if (spec.cols > kMaxBoardSide || spec.rows > kMaxBoardSide) {
+    *error = "a chessboard has at most " + std::to_string(kMaxBoardSide) + "x" + std::to_string(kMaxBoardSide) +
+             " inner corners, got " + cols + "x" + rows;
+    return std::nullopt;
+  }
+  if (!(spec.square > 0) || !(spec.square <= kMaxSquare)) {
+    *error = "square size must be positive and at most 100 (metres), got " + square;
     return std::nullopt;
   }
   return spec;
@@ -195,8 +211,13 @@ std::optional<BoardSpec> ParseTargetSpec(const std::string& text, std::string* e
     *error = "a ChArUco board needs at least 3x3 squares (COLS, ROWS count squares), got " + fields[0];
     return std::nullopt;
   }
-  if (!(spec.square > 0) || !std::isfinite(spec.square)) {
-    *error = "square size must be positive, got " + fields[1];
+  if (spec.squares_x > kMaxBoardSide || spec.squares_y > kMaxBoardSide) {
+    *error = "a ChArUco board has at most " + std::to_string(kMaxBoardSide) + "x" + std::to_string(kMaxBoardSide) +
+             " squares, got " + fields[0];
+    return std::nullopt;
+  }
+  if (!(spec.square > 0) || !(spec.square <= kMaxSquare)) {
+    *error = "square size must be positive and at most 100 (metres), got " + fields[1];
     return std::nullopt;
   }
   if (!(spec.marker > 0) || !(spec.marker < spec.square)) {
