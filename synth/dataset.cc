@@ -1,13 +1,16 @@
 #include "synth/dataset.h"
 
+#include <dirent.h>
 #include <sys/stat.h>
 
 #include <cerrno>
 #include <chrono>
 #include <cstring>
 #include <memory>
+#include <set>
 
 #include "lib/io/colmap_model.h"
+#include "lib/util/atomic_file.h"
 
 namespace mvg::synth {
 namespace {
@@ -25,6 +28,40 @@ double SecondsSince(std::chrono::steady_clock::time_point start) {
 }
 
 std::string DepthName(const std::string& image_name) { return image_name + ".depth"; }
+
+std::vector<std::string> FilesIn(const std::string& dir) {
+  std::vector<std::string> names;
+  if (DIR* d = opendir(dir.c_str())) {
+    while (const dirent* entry = readdir(d)) {
+      const std::string name = entry->d_name;
+      if (name != "." && name != "..") names.push_back(name);
+    }
+    closedir(d);
+  }
+  return names;
+}
+
+// An earlier dataset's files that this one does not write (images and depth
+// maps of views it lacks, a corners.txt without a board, binary gt files):
+// removed when the outputs are committed, so no reader mixes them with the
+// new truth.
+void RemoveStaleOutputs(const std::string& out_dir, const std::vector<ViewSpec>& views, bool has_corners) {
+  std::set<std::string> images, depths;
+  for (const ViewSpec& view : views) {
+    images.insert(view.name);
+    depths.insert(DepthName(view.name));
+  }
+  for (const std::string& name : FilesIn(out_dir + "/images")) {
+    if (!images.count(name)) RemoveOutputOnCommit(out_dir + "/images/" + name);
+  }
+  for (const std::string& name : FilesIn(out_dir + "/depth")) {
+    if (!depths.count(name)) RemoveOutputOnCommit(out_dir + "/depth/" + name);
+  }
+  for (const char* name : {"cameras.bin", "images.bin", "points3D.bin"}) {
+    RemoveOutputOnCommit(out_dir + "/gt/" + name);
+  }
+  if (!has_corners) RemoveOutputOnCommit(out_dir + "/corners.txt");
+}
 
 }  // namespace
 
@@ -62,6 +99,7 @@ bool RenderDataset(const Scene& scene, const std::map<camera_t, Camera>& cameras
   for (const char* sub : {"", "/images", "/depth", "/gt"}) {
     if (!MakeDir(out_dir + std::string(sub), error)) return false;
   }
+  RemoveStaleOutputs(out_dir, views, scene.chessboard.has_value());
   std::unique_ptr<GlRenderer> gl = GlRenderer::Create(options.raster_threads, error);
   if (!gl) return false;
   if (!gl->Upload(scene, error)) return false;
@@ -150,7 +188,8 @@ bool RenderDataset(const Scene& scene, const std::map<camera_t, Camera>& cameras
     ViewTruth view;
     view.camera = cameras.at(views[v].camera_id);
     view.cam_from_world = views[v].cam_from_world;
-    if (!ReadDepthMap(out_dir + "/depth/" + DepthName(views[v].name), &view.depth, error)) return false;
+    // Staged, not yet renamed into place, when a tool's OutputTransaction is open.
+    if (!ReadDepthMap(PathToRead(out_dir + "/depth/" + DepthName(views[v].name)), &view.depth, error)) return false;
     ObserveSamples(view, static_cast<image_t>(v + 1), samples, track_options, &observations);
   }
   AddTracks(samples, observations, track_options, &truth);

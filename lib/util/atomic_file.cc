@@ -1,5 +1,9 @@
 #include "lib/util/atomic_file.h"
 
+#include <fcntl.h>
+#include <limits.h>
+#include <signal.h>
+#include <sys/syscall.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -7,14 +11,189 @@
 #include <cstdio>
 #include <cstring>
 #include <sstream>
+#include <stdexcept>
 
 namespace mvg {
 namespace {
+
 std::atomic<int> temp_counter{0};
+
+// The interrupt registry: fixed storage, so the signal handler reads it
+// without allocating. A slot is kFree, kClaimed (its path being copied in),
+// kWatched (a folder holding temporary files: the handler removes every
+// entry named *.tmp.<pid>.* in it, however many there are) or kTree (a
+// temporary folder, removed with everything in it).
+enum SlotState : int { kFree = 0, kClaimed = 1, kWatched = 2, kTree = 3 };
+constexpr int kNumSlots = 256;
+struct Slot {
+  std::atomic<int> state{kFree};
+  char path[PATH_MAX];
+};
+Slot g_slots[kNumSlots];
+static_assert(std::atomic<int>::is_always_lock_free, "the signal handler needs lock-free atomics");
+std::mutex g_watch_mutex;  // serializes WatchFolder's look-up-then-claim (never taken by the handler)
+
+std::atomic<int> g_holding{0};          // > 0 while renames run with interrupts held
+std::atomic<int> g_pending_signal{0};   // the signal that arrived meanwhile
+std::atomic<bool> g_installed{false};
+
+struct Dirent64 {
+  uint64_t d_ino;
+  int64_t d_off;
+  unsigned short d_reclen;
+  unsigned char d_type;
+  char d_name[];
+};
+
+bool IsDotOrDotDot(const char* name) { return name[0] == '.' && (name[1] == 0 || (name[1] == '.' && name[2] == 0)); }
+
+// Removes everything below the open folder `fd` (then closes it) with
+// async-signal-safe system calls only: getdents64, unlinkat, openat.
+void RemoveContentsSignalSafe(int fd, int depth) {
+  alignas(8) char buffer[4096];
+  for (;;) {
+    const long n = syscall(SYS_getdents64, fd, buffer, sizeof(buffer));
+    if (n <= 0) break;
+    for (long at = 0; at < n;) {
+      const Dirent64* entry = reinterpret_cast<const Dirent64*>(buffer + at);
+      at += entry->d_reclen;
+      const char* name = entry->d_name;
+      if (IsDotOrDotDot(name)) continue;
+      if (unlinkat(fd, name, 0) == 0) continue;
+      if (depth < 16) {
+        const int child = openat(fd, name, O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC);
+        if (child >= 0) RemoveContentsSignalSafe(child, depth + 1);
+      }
+      unlinkat(fd, name, AT_REMOVEDIR);
+    }
+  }
+  close(fd);
 }
 
-AtomicFile::AtomicFile(const std::string& path) : path_(path) {
-  temp_path_ = path + ".tmp." + std::to_string(getpid()) + "." + std::to_string(temp_counter++);
+// ".tmp.<pid>." of this process, formatted without the C library.
+void TempMarker(char* marker) {
+  char digits[24];
+  int n = 0;
+  for (long pid = getpid(); pid > 0 && n < 20; pid /= 10) digits[n++] = static_cast<char>('0' + pid % 10);
+  char* p = marker;
+  for (const char* c = ".tmp."; *c; ++c) *p++ = *c;
+  while (n > 0) *p++ = digits[--n];
+  *p++ = '.';
+  *p = 0;
+}
+
+bool Contains(const char* text, const char* part) {
+  for (; *text; ++text) {
+    const char* a = text;
+    const char* b = part;
+    while (*a && *b && *a == *b) ++a, ++b;
+    if (!*b) return true;
+  }
+  return false;
+}
+
+// Unlinks this process's temporary files in the watched folder `path`.
+void RemoveTempFilesSignalSafe(const char* path, const char* marker) {
+  const int fd = open(path, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd < 0) return;
+  alignas(8) char buffer[4096];
+  for (;;) {
+    const long n = syscall(SYS_getdents64, fd, buffer, sizeof(buffer));
+    if (n <= 0) break;
+    for (long at = 0; at < n;) {
+      const Dirent64* entry = reinterpret_cast<const Dirent64*>(buffer + at);
+      at += entry->d_reclen;
+      if (Contains(entry->d_name, marker)) unlinkat(fd, entry->d_name, 0);
+    }
+  }
+  close(fd);
+}
+
+void RemoveRegisteredSignalSafe() {
+  char marker[40];
+  TempMarker(marker);
+  for (Slot& slot : g_slots) {
+    const int state = slot.state.load(std::memory_order_acquire);
+    if (state == kWatched) {
+      RemoveTempFilesSignalSafe(slot.path, marker);
+    } else if (state == kTree) {
+      const int fd = open(slot.path, O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC);
+      if (fd >= 0) RemoveContentsSignalSafe(fd, 0);
+      rmdir(slot.path);
+    }
+  }
+}
+
+void HandleInterrupt(int signal_number) {
+  if (g_holding.load() > 0) {
+    g_pending_signal.store(signal_number);
+    return;
+  }
+  RemoveRegisteredSignalSafe();
+  _exit(128 + signal_number);
+}
+
+int ClaimSlot(const std::string& path, SlotState state) {
+  if (path.size() >= PATH_MAX) return -1;
+  for (int i = 0; i < kNumSlots; ++i) {
+    int expected = kFree;
+    if (g_slots[i].state.compare_exchange_strong(expected, kClaimed)) {
+      std::memcpy(g_slots[i].path, path.c_str(), path.size() + 1);
+      g_slots[i].state.store(state, std::memory_order_release);
+      return i;
+    }
+  }
+  return -1;
+}
+
+// The folder of `file_path` is watched for this process's temporary files
+// (once; folders stay watched for the life of the process).
+void WatchFolderOf(const std::string& file_path) {
+  const size_t slash = file_path.find_last_of('/');
+  const std::string folder = slash == std::string::npos ? "." : slash == 0 ? "/" : file_path.substr(0, slash);
+  std::lock_guard<std::mutex> lock(g_watch_mutex);
+  for (const Slot& slot : g_slots) {
+    if (slot.state.load(std::memory_order_acquire) == kWatched && folder == slot.path) return;
+  }
+  ClaimSlot(folder, kWatched);
+}
+
+std::string TempPathFor(const std::string& path) {
+  return path + ".tmp." + std::to_string(getpid()) + "." + std::to_string(temp_counter++);
+}
+
+// The one transaction alive, if any.
+std::atomic<OutputTransaction*> g_transaction{nullptr};
+
+}  // namespace
+
+void InstallInterruptCleanup() {
+  if (g_installed.exchange(true)) return;
+  struct sigaction action;
+  std::memset(&action, 0, sizeof(action));
+  action.sa_handler = HandleInterrupt;
+  sigfillset(&action.sa_mask);  // one handler at a time
+  sigaction(SIGINT, &action, nullptr);
+  sigaction(SIGTERM, &action, nullptr);
+}
+
+int RegisterTempFolder(const std::string& path) { return ClaimSlot(path, kTree); }
+
+void UnregisterTempFolder(int slot) {
+  if (slot >= 0 && slot < kNumSlots) g_slots[slot].state.store(kFree, std::memory_order_release);
+}
+
+void WithInterruptsHeld(const std::function<void()>& renames) {
+  ++g_holding;
+  renames();
+  if (--g_holding == 0) {
+    const int pending = g_pending_signal.exchange(0);
+    if (pending != 0) HandleInterrupt(pending);
+  }
+}
+
+AtomicFile::AtomicFile(const std::string& path) : path_(path), temp_path_(TempPathFor(path)) {
+  WatchFolderOf(temp_path_);  // before the file exists, so no moment leaks it
   stream_.open(temp_path_, std::ios::out | std::ios::binary | std::ios::trunc);
 }
 
@@ -38,12 +217,82 @@ bool AtomicFile::Commit(std::string* error) {
     *error = "write failed: " + path_;
     return false;
   }
-  if (std::rename(temp_path_.c_str(), path_.c_str()) != 0) {
+  if (OutputTransaction* transaction = g_transaction.load()) {
+    transaction->Add(temp_path_, path_);
+    committed_ = true;
+    return true;
+  }
+  bool renamed = false;
+  WithInterruptsHeld([&] { renamed = std::rename(temp_path_.c_str(), path_.c_str()) == 0; });
+  if (!renamed) {
     *error = "cannot rename " + temp_path_ + " to " + path_ + ": " + std::strerror(errno);
     return false;
   }
   committed_ = true;
   return true;
+}
+
+OutputTransaction::OutputTransaction() {
+  OutputTransaction* expected = nullptr;
+  if (!g_transaction.compare_exchange_strong(expected, this)) {
+    throw std::logic_error("OutputTransaction: another transaction is already open");
+  }
+}
+
+OutputTransaction::~OutputTransaction() {
+  g_transaction.store(nullptr);
+  if (done_) return;
+  for (const Staged& staged : staged_) std::remove(staged.temp_path.c_str());
+}
+
+void OutputTransaction::Add(std::string temp_path, std::string path) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  staged_index_[path] = staged_.size();
+  staged_.push_back({std::move(temp_path), std::move(path)});
+}
+
+OutputTransaction* OutputTransaction::Current() { return g_transaction.load(); }
+
+std::string OutputTransaction::PathToRead(const std::string& path) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  const auto it = staged_index_.find(path);
+  return it == staged_index_.end() ? path : staged_[it->second].temp_path;
+}
+
+std::string PathToRead(const std::string& path) {
+  OutputTransaction* transaction = g_transaction.load();
+  return transaction ? transaction->PathToRead(path) : path;
+}
+
+void RemoveOutputOnCommit(const std::string& path) {
+  if (OutputTransaction* transaction = g_transaction.load()) {
+    transaction->RemoveOnCommit(path);
+  } else {
+    std::remove(path.c_str());
+  }
+}
+
+void OutputTransaction::RemoveOnCommit(const std::string& path) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  remove_.push_back(path);
+}
+
+bool OutputTransaction::Commit(std::string* error) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  g_transaction.store(nullptr);
+  bool ok = true;
+  WithInterruptsHeld([&] {
+    for (const std::string& path : remove_) std::remove(path.c_str());
+    for (const Staged& staged : staged_) {
+      if (ok && std::rename(staged.temp_path.c_str(), staged.path.c_str()) != 0) {
+        *error = "cannot rename " + staged.temp_path + " to " + staged.path + ": " + std::strerror(errno);
+        ok = false;
+      }
+      if (!ok) std::remove(staged.temp_path.c_str());
+    }
+  });
+  done_ = true;
+  return ok;
 }
 
 bool WriteFileAtomic(const std::string& path, const std::string& content, std::string* error) {

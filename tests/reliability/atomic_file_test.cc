@@ -1,0 +1,140 @@
+// lib/util/atomic_file: output transactions and the interrupt cleanup.
+#include "lib/util/atomic_file.h"
+
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <filesystem>
+
+#include "tests/test_util.h"
+
+namespace mvg {
+namespace {
+
+using test::MakeTempDir;
+using test::ReadFile;
+using test::WriteFile;
+
+bool Exists(const std::string& path) {
+  struct stat st;
+  return stat(path.c_str(), &st) == 0;
+}
+
+size_t NumFilesIn(const std::string& dir) {
+  size_t n = 0;
+  for (const auto& entry : std::filesystem::recursive_directory_iterator(dir)) n += entry.is_regular_file();
+  return n;
+}
+
+TEST(OutputTransaction, CommitRenamesEverythingTogether) {
+  const std::string dir = MakeTempDir();
+  WriteFile(dir + "/a", "old a");
+  WriteFile(dir + "/stale", "old");
+  std::string error;
+  {
+    OutputTransaction outputs;
+    ASSERT_TRUE(WriteFileAtomic(dir + "/a", "new a", &error)) << error;
+    ASSERT_TRUE(WriteFileAtomic(dir + "/b", "new b", &error)) << error;
+    RemoveOutputOnCommit(dir + "/stale");
+    // Staged only: the old file is still in place, the new one readable.
+    EXPECT_EQ(ReadFile(dir + "/a"), "old a");
+    EXPECT_FALSE(Exists(dir + "/b"));
+    EXPECT_TRUE(Exists(dir + "/stale"));
+    EXPECT_EQ(ReadFile(PathToRead(dir + "/b")), "new b");
+    EXPECT_EQ(PathToRead(dir + "/c"), dir + "/c");
+    ASSERT_TRUE(outputs.Commit(&error)) << error;
+  }
+  EXPECT_EQ(ReadFile(dir + "/a"), "new a");
+  EXPECT_EQ(ReadFile(dir + "/b"), "new b");
+  EXPECT_FALSE(Exists(dir + "/stale"));
+  EXPECT_EQ(NumFilesIn(dir), 2u);
+}
+
+TEST(OutputTransaction, WithoutCommitNothingChanges) {
+  const std::string dir = MakeTempDir();
+  WriteFile(dir + "/a", "old a");
+  std::string error;
+  {
+    OutputTransaction outputs;
+    ASSERT_TRUE(WriteFileAtomic(dir + "/a", "new a", &error)) << error;
+    ASSERT_TRUE(WriteFileAtomic(dir + "/b", "new b", &error)) << error;
+    RemoveOutputOnCommit(dir + "/a");
+  }
+  EXPECT_EQ(ReadFile(dir + "/a"), "old a");
+  EXPECT_EQ(NumFilesIn(dir), 1u);
+  // Without a transaction a write lands at once.
+  ASSERT_TRUE(WriteFileAtomic(dir + "/b", "b", &error)) << error;
+  EXPECT_EQ(ReadFile(dir + "/b"), "b");
+}
+
+TEST(OutputTransaction, AFailedWriteNamesTheFile) {
+  const std::string dir = MakeTempDir();
+  WriteFile(dir + "/file", "");
+  std::string error;
+  OutputTransaction outputs;
+  EXPECT_FALSE(WriteFileAtomic(dir + "/file/sub", "x", &error));
+  EXPECT_NE(error.find(dir + "/file/sub"), std::string::npos) << error;
+}
+
+// A child process with a half-written file, a staged transaction and a
+// registered temporary folder is sent `signal_number`: it must exit 128 +
+// signal and leave only the earlier file.
+void ExpectSignalCleansUp(int signal_number) {
+  const std::string dir = MakeTempDir();
+  WriteFile(dir + "/out", "earlier");
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    InstallInterruptCleanup();
+    std::string error;
+    OutputTransaction outputs;
+    WriteFileAtomic(dir + "/out", "staged", &error);
+    AtomicFile half(dir + "/half");
+    half.stream() << "half written";
+    half.stream().flush();
+    const std::string folder = dir + "/folder.tmp";
+    mkdir(folder.c_str(), 0755);
+    mkdir((folder + "/sub").c_str(), 0755);
+    WriteFile(folder + "/sub/x", "x");
+    RegisterTempFolder(folder);
+    kill(getpid(), signal_number);
+    _exit(0);  // not reached
+  }
+  int status = 0;
+  ASSERT_EQ(waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFEXITED(status)) << "killed by signal " << WTERMSIG(status);
+  EXPECT_EQ(WEXITSTATUS(status), 128 + signal_number);
+  EXPECT_EQ(ReadFile(dir + "/out"), "earlier");
+  EXPECT_FALSE(Exists(dir + "/folder.tmp"));
+  EXPECT_EQ(NumFilesIn(dir), 1u);
+}
+
+TEST(InterruptCleanup, SigtermRemovesTemporariesAndExits143) { ExpectSignalCleansUp(SIGTERM); }
+TEST(InterruptCleanup, SigintRemovesTemporariesAndExits130) { ExpectSignalCleansUp(SIGINT); }
+
+// A signal during the renames of a commit is held until they are done: the
+// outputs are all new, and the process then exits 128 + signal.
+TEST(InterruptCleanup, ASignalDuringTheCommitWaitsForIt) {
+  const std::string dir = MakeTempDir();
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    InstallInterruptCleanup();
+    WithInterruptsHeld([&] {
+      kill(getpid(), SIGTERM);
+      WriteFile(dir + "/after-signal", "written while held");
+    });
+    _exit(0);  // not reached: the held signal exits right after
+  }
+  int status = 0;
+  ASSERT_EQ(waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 143);
+  EXPECT_EQ(ReadFile(dir + "/after-signal"), "written while held");
+}
+
+}  // namespace
+}  // namespace mvg
