@@ -6,7 +6,10 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <limits>
 #include <string>
 #include <utility>
 #include <vector>
@@ -63,14 +66,69 @@ CLI::Option* AddEnumOption(CLI::App& app, const std::string& flag, Enum* field, 
       ->default_str(EnumName(names, *field));
 }
 
+// Numeric option checks that, unlike CLI::Range and CLI::NonNegativeNumber,
+// refuse NaN and infinity and print their bounds as written ("must be in
+// [0, 100], got 'nan'"), not as 309-digit numbers.
+inline std::string CheckNumber(const std::string& text, double min, double max, const std::string& what) {
+  char* end = nullptr;
+  const double value = std::strtod(text.c_str(), &end);
+  if (text.empty() || end != text.c_str() + text.size()) return "must be a number " + what + ", got '" + text + "'";
+  if (!std::isfinite(value) || value < min || value > max) return "must be " + what + ", got '" + text + "'";
+  return "";
+}
+inline std::string FormatBound(double value) {
+  char text[32];
+  std::snprintf(text, sizeof(text), "%.10g", value);
+  return text;
+}
+inline CLI::Validator Within(double min, double max) {
+  const std::string what = "in [" + FormatBound(min) + ", " + FormatBound(max) + "]";
+  return CLI::Validator([=](std::string& text) { return CheckNumber(text, min, max, what); }, what);
+}
+inline CLI::Validator AtLeast(double min, const std::string& what = "") {
+  const std::string description = what.empty() ? ">= " + FormatBound(min) : what;
+  return CLI::Validator(
+      [=](std::string& text) { return CheckNumber(text, min, std::numeric_limits<double>::max(), description); },
+      description);
+}
+inline CLI::Validator Positive() {
+  return CLI::Validator(
+      [](std::string& text) {
+        const std::string problem = CheckNumber(text, 0, std::numeric_limits<double>::max(), "> 0");
+        return problem.empty() && std::strtod(text.c_str(), nullptr) == 0 ? "must be > 0, got '" + text + "'" : problem;
+      },
+      "> 0");
+}
+
 // --threads N, 0 (the default everywhere) = every core (ResolveNumThreads).
 inline CLI::Option* AddThreadsOption(CLI::App& app, int* threads, const std::string& what) {
   return app.add_option("--threads", *threads, "Threads, 0 = every core; " + what + "; output identical for any value")
-      ->check(CLI::NonNegativeNumber);
+      ->check(AtLeast(0, ">= 0 (0 = every core)"));
+}
+
+// Every floating-point option of `app` and its subcommands refuses NaN and
+// infinity at parse time (no threshold, size or sigma means anything there;
+// a lib Check() would say "must be > 0 (got inf)").
+inline void RefuseNonFiniteNumbers(CLI::App& app) {
+  const CLI::Validator finite(
+      [](std::string& text) -> std::string {
+        char* end = nullptr;
+        const double value = std::strtod(text.c_str(), &end);
+        if (end == text.c_str() + text.size() && !text.empty() && !std::isfinite(value)) {
+          return "must be a finite number, got '" + text + "'";
+        }
+        return "";
+      },
+      "");
+  for (CLI::Option* option : app.get_options()) {
+    if (option->get_type_name().rfind("FLOAT", 0) == 0) option->check(finite);
+  }
+  for (CLI::App* subcommand : app.get_subcommands([](CLI::App*) { return true; })) RefuseNonFiniteNumbers(*subcommand);
 }
 
 template <typename Body>
 int ParseAndRun(CLI::App& app, int argc, char** argv, const bool& quiet, const bool& verbose, Body&& body) {
+  RefuseNonFiniteNumbers(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

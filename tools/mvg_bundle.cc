@@ -176,7 +176,7 @@ BundleAdjustmentOptions MakeOptions(const Args& args) {
   BundleLossFromName(args.loss, &options.loss);  // Checked by CLI11.
   options.loss_scale_px = args.loss_scale_px;
   if (!(args.loss_scale_px > 0) || !std::isfinite(args.loss_scale_px)) {
-    throw ToolError("--loss-scale-px must be > 0: " + std::to_string(args.loss_scale_px));
+    throw UsageError("--loss-scale-px must be > 0: " + std::to_string(args.loss_scale_px));
   }
   auto has = [&](const char* what) { return std::find(args.refine.begin(), args.refine.end(), what) != args.refine.end(); };
   options.refine_poses = has("poses");
@@ -193,7 +193,7 @@ BundleAdjustmentOptions MakeOptions(const Args& args) {
   BundleLinearSolverFromName(args.linear_solver, &options.linear_solver);
   options.preconditioner =
       args.preconditioner == "cluster_jacobi" ? BundlePreconditioner::kClusterJacobi : BundlePreconditioner::kSchurJacobi;
-  if (args.max_iterations < 0) throw ToolError("--max-iterations must be >= 0: " + std::to_string(args.max_iterations));
+  if (args.max_iterations < 0) throw UsageError("--max-iterations must be >= 0: " + std::to_string(args.max_iterations));
   options.max_num_iterations = args.max_iterations;
   for (const auto& [flag, value] : {std::pair<const char*, double>{"--function-tolerance", args.function_tolerance},
                                     {"--gradient-tolerance", args.gradient_tolerance},
@@ -203,11 +203,11 @@ BundleAdjustmentOptions MakeOptions(const Args& args) {
   options.function_tolerance = args.function_tolerance;
   options.gradient_tolerance = args.gradient_tolerance;
   options.parameter_tolerance = args.parameter_tolerance;
-  if (args.threads < 0) throw ToolError("--threads must be >= 0: " + std::to_string(args.threads));
+  if (args.threads < 0) throw UsageError("--threads must be >= 0: " + std::to_string(args.threads));
   options.num_threads = ResolveNumThreads(args.threads);
   options.deterministic = !args.nondeterministic;
   if (args.filter_px < 0 || !std::isfinite(args.filter_px)) {
-    throw ToolError("--filter-px must be >= 0: " + std::to_string(args.filter_px));
+    throw UsageError("--filter-px must be >= 0: " + std::to_string(args.filter_px));
   }
   return options;
 }
@@ -229,6 +229,8 @@ void CheckIds(const Reconstruction& reconstruction, const BundleAdjustmentOption
 
 int Run(const Args& args) {
   const BundleAdjustmentOptions options = MakeOptions(args);
+  RequireDistinctFiles({{"IN", args.in}, {"--report", args.report_path}});
+  RequireDistinctFiles({{"OUT", args.out}, {"--report", args.report_path}});
   Input input = Load(args.in);
   CheckIds(input.reconstruction, options, args.in);
   const std::string format = args.format == "auto" ? input.kind : args.format;

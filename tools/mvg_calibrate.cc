@@ -165,7 +165,14 @@ Input ReadCorrespondences(const std::string& path, uint64_t width, uint64_t heig
       CalibrationView& view = input.views[it->second];
       view.target_points.emplace_back(reader.ToDouble(tokens[1], "X"), reader.ToDouble(tokens[2], "Y"),
                                       reader.ToDouble(tokens[3], "Z"));
-      view.points2D_px.emplace_back(reader.ToDouble(tokens[4], "x"), reader.ToDouble(tokens[5], "y"));
+      const double x = reader.ToDouble(tokens[4], "x"), y = reader.ToDouble(tokens[5], "y");
+      // Corners outside the image cannot have been detected in it: they pull
+      // the principal point off the image (5320 in a 640-wide one, #16).
+      if (!(x >= 0 && x <= static_cast<double>(width) && y >= 0 && y <= static_cast<double>(height))) {
+        reader.Fail("corner " + tokens[4] + " " + tokens[5] + " is outside the " + std::to_string(width) + "x" +
+                    std::to_string(height) + " image (--image-size)");
+      }
+      view.points2D_px.emplace_back(x, y);
     }
   } catch (const ParseError& e) {
     throw ToolError(e.what());
@@ -331,22 +338,24 @@ int Main(int argc, char** argv) {
   app.add_option("--compare", compare_path,
                  "A known camera (COLMAP cameras file, first camera) to compare the result with: parameter "
                  "errors and projection difference over the image, on stderr and in the report");
-  app.add_option("--camera-id", camera_id, "CAMERA_ID written to cameras.txt")->check(CLI::PositiveNumber);
+  app.add_option("--camera-id", camera_id, "CAMERA_ID written to cameras.txt")->check(AtLeast(1));
   app.add_flag("--fix-aspect-ratio", options.fix_aspect_ratio, "Square pixels: fy = fx (two-focal models)");
   app.add_flag("--zero-tangential", options.zero_tangential, "Fix p1 = p2 = 0 (OPENCV, FULL_OPENCV)");
   app.add_flag("--fix-principal-point", options.fix_principal_point, "Fix cx, cy at the image centre");
   app.add_option("--max-error-px", options.outlier_threshold_px,
                  "Reject corners with a larger residual, in pixels; 0 = from the data: max(" +
                      FormatDouble(options.min_outlier_threshold_px) + ", 5 sigma)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(AtLeast(0));
   app.add_option("--outlier-rounds", options.max_outlier_rounds, "Rounds of outlier rejection")
-      ->check(CLI::NonNegativeNumber);
+      ->check(AtLeast(0));
   AddThreadsOption(app, &threads, "images searched for the target in parallel");
   AddVerbosityFlags(app, &quiet, &verbose, "Also print per-view RMS");
   return ParseAndRun(app, argc, argv, quiet, verbose, [&] {
     const auto model_id = CameraModelIdFromName(camera_model);
     if (!model_id) throw ToolError("--camera-model: unknown model '" + camera_model + "'", "one of " + AllCameraModelNames());
     options.model_id = *model_id;
+    RequireDistinctFiles({{"--correspondences", correspondences}, {"--compare", compare_path}, {"--out", out},
+                          {"--report", report_path}});
     const auto start = std::chrono::steady_clock::now();
     Input input;
     if (!corr_opt->empty()) {

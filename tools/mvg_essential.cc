@@ -54,6 +54,7 @@ int Run(const std::string& matches_path, const std::string& cameras_path, const 
     ParseImageSize(image_size, "--image-size", &width, &height);
   }
   RequireFile(matches_path, "matches file");
+  RequireDistinctFiles({{"--matches", matches_path}, {"--cameras", cameras_path}, {"--out", out_path}});
   if (!cameras_path.empty()) RequireFile(cameras_path, "cameras file");
   std::optional<Camera> flag_camera;
   if (!camera_model.empty()) flag_camera = CameraFromFlags(camera_model, camera_params, width, height);

@@ -349,7 +349,7 @@ int Main(int argc, char** argv) {
       ->check(CLI::IsMember({"sim3", "se3", "none"}));
   models->add_option("--max-center-error", models_args.max_center_error,
                      "RANSAC inlier threshold on aligned camera centres, as a fraction of the extent (default: 0.05)")
-      ->check(CLI::PositiveNumber);
+      ->check(Positive());
   models->add_option("--gt", models_args.gt,
                      "Rig folder (mvg-render --out) for point accuracy against the true depth (default: the "
                      "reference's parent when the reference is its gt/ and depth/ is beside it)");
@@ -370,10 +370,10 @@ int Main(int argc, char** argv) {
   matches->add_option("--gt", matches_args.gt, "Rig folder (mvg-render --out DIR: gt/ and depth/)")->required();
   matches->add_option("--max-error-px", matches_args.max_error_px,
                       "Largest transfer error of a correct match in pixels (default: 2)")
-      ->check(CLI::PositiveNumber);
+      ->check(Positive());
   matches->add_option("--visibility-tolerance", matches_args.visibility_tolerance,
                       "Relative depth agreement for 'not occluded' in the second view (default: 0.01)")
-      ->check(CLI::Range(1e-9, 0.999999));
+      ->check(Within(1e-9, 0.999999));
   matches->add_option("--json", matches_args.json, "Write totals and per-pair scores as JSON");
   AddThreadsOption(*matches, &matches_args.threads, "pairs scored in parallel")->capture_default_str();
 

@@ -101,6 +101,8 @@ int Main(int argc, char** argv) {
                                             {"min_num_inliers", "--min-inliers"},
                                             {"confidence", "--confidence"},
                                             {"max_num_trials", "--max-trials"}});
+    RequireDistinctFiles({{"--correspondences", correspondences}, {"--cameras", cameras_path}, {"--matches", matches},
+                          {"--out", out}, {"--out-poses", poses_path}});
     std::string error;
     std::map<camera_t, Camera> cameras;
     if (!cameras_path.empty()) {
@@ -143,6 +145,7 @@ int Main(int argc, char** argv) {
     if (!ReadColmapModel(model, &reconstruction, &error)) throw ToolError(error);
     FeatureMatches features;
     if (!ReadFeatureMatches(matches, &features, &error)) throw ToolError(error);
+    RequireSharedImageNames(reconstruction, features, model, matches);
     Log(1, "mvg-pnp: model with %zu images, %zu points3D; %zu images in %s\n", reconstruction.images.size(),
         reconstruction.points3D.size(), features.images.size(), matches.c_str());
     if (!RegisterImagesIntoModel(options, threads, features, cameras, only, &reconstruction, &poses, &error)) {

@@ -163,6 +163,15 @@ std::vector<synth::ViewSpec> ViewsFromModel(const std::string& dir, std::map<cam
     }
     views.push_back(spec);
   }
+  // The renderer's limits, as for --image-size (a width of 2^32 + 1 was
+  // rendered 1 pixel wide while the truth said 4294967297, #16).
+  for (const auto& [camera_id, camera] : model.cameras) {
+    if (camera.width < 8 || camera.height < 8 || camera.width > 8192 || camera.height > 8192) {
+      throw ToolError("--model " + dir + ": camera " + std::to_string(camera_id) + " is " +
+                      std::to_string(camera.width) + "x" + std::to_string(camera.height) +
+                      ", outside the renderer's 8x8 to 8192x8192");
+    }
+  }
   *cameras = model.cameras;
   return views;
 }
@@ -369,7 +378,7 @@ int Main(int argc, char** argv) {
                  "boards anchored at the image corners, edge midpoints and anywhere, so that the views cover the "
                  "whole image; for ChArUco) (default: orbit; random for the board scenes)")
       ->check(CLI::IsMember({"orbit", "forward", "random", "cover"}));
-  app.add_option("--views", args.views, "Number of views");
+  app.add_option("--views", args.views, "Number of views")->check(Within(1, 1000000));
   app.add_option("--image-size,--size", args.image_size, "Image size WxH, 8x8 to 8192x8192 (--size: an alias)");
   app.add_option("--camera-model", args.camera_model, "COLMAP camera model: " + AllCameraModelNames());
   app.add_option("--camera-params", args.camera_params,
@@ -387,38 +396,40 @@ int Main(int argc, char** argv) {
                      "), charuco:COLSxROWS:SQUARE:MARKER[:DICT] (squares, as cv::aruco::CharucoBoard::create; default " +
                      kDefaultBoards.at("builtin:charuco") + "), charuco-cube:... (each face; default " +
                      kDefaultBoards.at("builtin:charuco-cube") + "); sides in metres");
-  app.add_option("--elevation-deg", args.elevation_deg, "Orbit elevation above the horizontal in degrees");
-  app.add_option("--radius", args.radius, "Orbit radius in metres, 0 = the scene's");
+  app.add_option("--elevation-deg", args.elevation_deg, "Orbit elevation above the horizontal in degrees")
+      ->check(Within(-89, 89));
+  app.add_option("--radius", args.radius, "Orbit radius in metres, 0 = the scene's")->check(Within(0, 1e6));
   app.add_option("--supersample", args.dataset.render.supersample,
                  "Anti-aliasing: samples per pixel along each axis")
-      ->check(CLI::Range(1, 8));
+      ->check(Within(1, 8));
   app.add_option("--noise-grey-levels", args.dataset.noise_sigma,
                  "Sigma of the Gaussian noise added to the images, in 8-bit grey levels")
-      ->check(CLI::Range(0.0, 100.0));
+      ->check(Within(0.0, 100.0));
   app.add_option("--blur-px", args.dataset.blur_sigma_px, "Sigma of the Gaussian blur in pixels")
-      ->check(CLI::Range(0.0, 50.0));
+      ->check(Within(0.0, 50.0));
   app.add_flag("--lighting", args.dataset.render.settings.lighting, "Simple headlight shading instead of unlit base colour");
   app.add_option("--points-per-view", args.dataset.tracks.points_per_view, "Surface points drawn per view for gt/")
-      ->check(CLI::Range(0, 1000000));
+      ->check(Within(0, 1000000));
   app.add_option("--visibility-tolerance", args.dataset.tracks.visibility_tolerance,
                  "Relative depth agreement for an observation to count as visible")
-      ->check(CLI::Range(1e-6, 0.5));
+      ->check(Within(1e-6, 0.5));
   app.add_option("--triangles", args.courtyard.target_triangles, "Triangle budget of the builtin courtyard")
-      ->check(CLI::Range(1000, 5000000));
+      ->check(Within(1000, 5000000));
   app.add_option("--texture-size", args.courtyard.texture_size,
                  "Side in texels of the builtin courtyard's ground texture; walls and objects scale with it")
-      ->check(CLI::Range(64, 8192));
+      ->check(Within(64, 8192));
   app.add_option("--max-half-fov-deg", args.dataset.render.max_half_fov_deg,
                  "Widest ray rendered for distorted cameras, degrees off-axis per image axis")
-      ->check(CLI::Range(10.0, 85.0));
+      ->check(Within(10.0, 85.0));
   app.add_option("--min-depth", args.min_depth,
                  "Generated views keep at least 90% of the image farther than this (camera z, metres); views that "
                  "do not are moved or drawn again, else an error (-1: the scene's: courtyard and facade 2.5, "
-                 "boards 2 squares, files 0.3 x half the bounds' diagonal)");
+                 "boards 2 squares, files 0.3 x half the bounds' diagonal)")
+      ->check(Within(-1, 1e6));
   app.add_option("--min-overlap", args.min_overlap,
                  "Orbit and forward views overlap their predecessor, random views some earlier view, by at least "
                  "this fraction of the image's surface (both ways; 0: not checked)")
-      ->check(CLI::Range(0.0, 1.0));
+      ->check(Within(0.0, 1.0));
   AddThreadsOption(app, &args.threads, "rasterization and resampling");
   return ParseAndRun(app, argc, argv, quiet, verbose, [&] { return Run(args); });
 }

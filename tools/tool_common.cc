@@ -8,16 +8,38 @@
 #include <cstdlib>
 #include <cstring>
 #include <exception>
+#include <filesystem>
 #include <sstream>
+
+#include "lib/util/atomic_file.h"
 
 namespace mvg {
 namespace {
 std::string g_command_line;
+
+// Every tool cleans up on SIGINT/SIGTERM from before main (RunTool installs
+// it again, for tools that do not link this file's static initializers).
+[[maybe_unused]] const bool g_interrupt_cleanup = [] {
+  InstallInterruptCleanup();
+  return true;
+}();
 }
 
 int RunTool(const std::function<int()>& body) {
+  InstallInterruptCleanup();
   try {
-    return body();
+    // Every output of the run is renamed into place together once the work
+    // succeeded, or none is (an unwritable second output leaves the first
+    // one's earlier version, and an interrupt leaves all of them, as before).
+    OutputTransaction outputs;
+    const int status = body();
+    std::string error;
+    if (status == 0 && !outputs.Commit(&error)) throw ToolError(error);
+    return status;
+  } catch (const UsageError& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    if (!e.hint().empty()) std::fprintf(stderr, "hint: %s\n", e.hint().c_str());
+    return 2;
   } catch (const ToolError& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
     if (!e.hint().empty()) std::fprintf(stderr, "hint: %s\n", e.hint().c_str());
@@ -57,6 +79,21 @@ void RequireFile(const std::string& path, const std::string& what) {
 
 void RequireDir(const std::string& path, const std::string& what) {
   if (!IsDir(path)) throw ToolError(what + " does not exist or is not a folder: " + path);
+}
+
+void RequireDistinctFiles(const std::vector<std::pair<std::string, std::string>>& flag_and_path) {
+  std::vector<std::pair<std::string, std::string>> seen;  // canonical path, flag
+  for (const auto& [flag, path] : flag_and_path) {
+    if (path.empty()) continue;
+    std::error_code error;
+    const std::string canonical = std::filesystem::weakly_canonical(path, error).string();
+    for (const auto& [other_canonical, other_flag] : seen) {
+      if (!error && canonical == other_canonical) {
+        throw UsageError(flag + " and " + other_flag + " are the same file: " + path);
+      }
+    }
+    seen.emplace_back(canonical, flag);
+  }
 }
 
 void EnsureDir(const std::string& path) {
@@ -129,7 +166,7 @@ void CheckOptions(const std::function<void()>& check, const std::map<std::string
     const std::string rest = colon == std::string::npos ? what : what.substr(colon + 2);
     const auto it = flag_of_field.find(rest.substr(0, rest.find(' ')));
     if (it == flag_of_field.end()) throw;
-    throw ToolError(it->second + ": " + rest);
+    throw UsageError(it->second + ": " + rest);
   }
 }
 

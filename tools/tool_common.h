@@ -7,6 +7,7 @@
 #include <map>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "lib/camera/camera.h"
@@ -24,8 +25,19 @@ class ToolError : public std::runtime_error {
   std::string hint_;
 };
 
+// Thrown for a bad option value found after parsing (an options struct's
+// Check(), a flag combination); main prints "error: <what>" and exits 2.
+class UsageError : public ToolError {
+ public:
+  using ToolError::ToolError;
+};
+
 // Runs `body`, the tool's work; turns ToolError and any other exception into
-// "error: ..." (and "hint: ...") on stderr and exit code 1.
+// "error: ..." (and "hint: ...") on stderr and exit code 1. The outputs
+// written by `body` (through lib/util/atomic_file) are one OutputTransaction:
+// renamed into place together when it returns 0, discarded otherwise.
+// SIGINT/SIGTERM during it remove every temporary output and exit 130/143
+// (InstallInterruptCleanup).
 int RunTool(const std::function<int()>& body);
 
 // The command line as one string, for "written by" comments and manifests.
@@ -39,6 +51,10 @@ void RequireFile(const std::string& path, const std::string& what);
 void RequireDir(const std::string& path, const std::string& what);
 bool IsDir(const std::string& path);
 bool IsFile(const std::string& path);
+// Fails (UsageError) when two of the named paths are the same file, e.g.
+// an output over one of the inputs (mvg-essential --out replaced its own
+// --matches, #16) or two outputs on one file. Empty paths are skipped.
+void RequireDistinctFiles(const std::vector<std::pair<std::string, std::string>>& flag_and_path);
 // Creates the folder (and its parents) if missing.
 void EnsureDir(const std::string& path);
 
@@ -55,9 +71,25 @@ std::vector<double> ParseNumberList(const std::string& text, const std::string& 
 // twice the principal point.
 Camera CameraFromFlags(const std::string& model_name, const std::string& params, uint64_t width, uint64_t height);
 
+// Fails unless a COLMAP model (Reconstruction) and a matches file
+// (FeatureMatches) share an image name: a model of another scene used to run
+// and write a result with nothing of the matches in it (#16).
+template <typename Model, typename Matches>
+void RequireSharedImageNames(const Model& model, const Matches& matches, const std::string& model_path,
+                             const std::string& matches_path) {
+  std::map<std::string, int> names;
+  for (const auto& entry : model.images) names[entry.second.name] = 1;
+  for (const auto& entry : matches.images) {
+    if (names.count(entry.second.name)) return;
+  }
+  throw ToolError("the model " + model_path + " (" + std::to_string(model.images.size()) +
+                  " images) and the matches " + matches_path + " (" + std::to_string(matches.images.size()) +
+                  " images) share no image name");
+}
+
 // Runs `check` (an options struct's Check(), which throws
 // std::invalid_argument "SomeOptions: field must ... (got value)") and turns
-// its exception into a ToolError "--flag: field must ... (got value)", the
+// its exception into a UsageError "--flag: field must ... (got value)", the
 // flag looked up by the field name in `flag_of_field` (the message as it is
 // when the field has no flag: a programmer error).
 void CheckOptions(const std::function<void()>& check, const std::map<std::string, std::string>& flag_of_field);
