@@ -14,6 +14,26 @@ option(MVG_BUILD_TESTS "Build tests" ON)
 option(MVG_BUILD_BENCH "Build benchmarks" ON)
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+
+# -DMVG_SANITIZE=address,undefined builds everything with those sanitizers
+# (`make test-asan`, build dir build-asan); UBSan findings are errors.
+set(MVG_SANITIZE "" CACHE STRING "Comma-separated -fsanitize= list (e.g. address,undefined); empty = none")
+if(MVG_SANITIZE)
+  add_compile_options(-fsanitize=${MVG_SANITIZE} -fno-sanitize-recover=all -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=${MVG_SANITIZE})
+  add_compile_definitions(MVG_SANITIZED=1)
+endif()
+# -DMVG_FUZZ=ON (clang only, build dir build-fuzz) builds the libFuzzer
+# targets in fuzz/ with ASan and UBSan (`make fuzz`).
+option(MVG_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
+if(MVG_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "MVG_FUZZ needs clang (e.g. -DCMAKE_CXX_COMPILER=clang++-15)")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 if(MVG_NATIVE)
   add_compile_options(-march=native)
 endif()
@@ -39,4 +59,7 @@ if(MVG_BUILD_TESTS)
 endif()
 if(MVG_BUILD_BENCH)
   add_subdirectory(bench)
+endif()
+if(MVG_FUZZ)
+  add_subdirectory(fuzz)
 endif()

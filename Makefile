@@ -6,7 +6,7 @@ PREFIX ?= /usr/local
 JOBS ?= $(shell nproc)
 CMAKE_FLAGS ?=
 
-.PHONY: all deps configure build test demo bench install clean
+.PHONY: all deps configure build test demo bench install clean test-asan fuzz
 
 all: build
 
@@ -35,3 +35,28 @@ install: build
 
 clean:
 	rm -rf $(BUILD)
+
+# The whole suite under AddressSanitizer + UndefinedBehaviorSanitizer (gcc),
+# in its own build folder; any report fails the test that caused it.
+ASAN_BUILD ?= build-asan
+SANITIZER_ENV = ASAN_OPTIONS=detect_leaks=1:abort_on_error=0:detect_stack_use_after_return=0:check_initialization_order=1 \
+	LSAN_OPTIONS=suppressions=$(CURDIR)/scripts/sanitizer/lsan.supp:print_suppressions=0 \
+	UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+
+test-asan: deps
+	cmake -S . -B $(ASAN_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Release -DMVG_SANITIZE=address,undefined \
+	  -DMVG_BUILD_BENCH=OFF $(CMAKE_FLAGS)
+	$(SANITIZER_ENV) cmake --build $(ASAN_BUILD) -j $(JOBS)
+	cd $(ASAN_BUILD) && $(SANITIZER_ENV) ctest --output-on-failure -j $(JOBS)
+
+# libFuzzer targets (clang, fuzz/), each run FUZZ_TIME seconds in sequence
+# on a corpus seeded from ../shared/data and a small rendered dataset.
+FUZZ_BUILD ?= build-fuzz
+FUZZ_TIME ?= 60
+FUZZ_CXX ?= clang++-15
+
+fuzz: deps
+	cmake -S . -B $(FUZZ_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER=$(FUZZ_CXX) \
+	  -DMVG_FUZZ=ON -DMVG_BUILD_TESTS=OFF -DMVG_BUILD_BENCH=OFF $(CMAKE_FLAGS)
+	cmake --build $(FUZZ_BUILD) -j $(JOBS) --target fuzz_targets mvg-render mvg-model
+	bash scripts/fuzz $(FUZZ_BUILD) $(FUZZ_TIME)

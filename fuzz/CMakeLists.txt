@@ -1,0 +1,35 @@
+# libFuzzer targets (-DMVG_FUZZ=ON with clang; `make fuzz`, scripts/fuzz):
+# one per reader listed in docs/reliability.md and one for the option-value
+# parsers. Built with ASan and UBSan by the top-level MVG_FUZZ flags.
+set(MVG_FUZZ_TARGETS "")
+function(mvg_add_fuzzer name source)
+  cmake_parse_arguments(ARG "" "" "DEFINES;LIBS" ${ARGN})
+  add_executable(${name} ${source})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS})
+  target_compile_definitions(${name} PRIVATE ${ARG_DEFINES})
+  target_link_options(${name} PRIVATE -fsanitize=fuzzer)
+  set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/fuzz)
+  set(MVG_FUZZ_TARGETS ${MVG_FUZZ_TARGETS} ${name} PARENT_SCOPE)
+endfunction()
+
+mvg_add_fuzzer(fuzz_colmap_text fuzz_colmap_model.cc LIBS mvg_io)
+mvg_add_fuzzer(fuzz_colmap_binary fuzz_colmap_model.cc DEFINES MVG_FUZZ_BINARY LIBS mvg_io)
+mvg_add_fuzzer(fuzz_bal fuzz_readers.cc DEFINES MVG_FUZZ_READER=1 LIBS mvg_io)
+mvg_add_fuzzer(fuzz_matches fuzz_readers.cc DEFINES MVG_FUZZ_READER=2 LIBS mvg_io)
+mvg_add_fuzzer(fuzz_geometries fuzz_readers.cc DEFINES MVG_FUZZ_READER=3 LIBS mvg_io)
+mvg_add_fuzzer(fuzz_correspondences fuzz_readers.cc DEFINES MVG_FUZZ_READER=4 LIBS mvg_io)
+mvg_add_fuzzer(fuzz_poses fuzz_readers.cc DEFINES MVG_FUZZ_READER=5 LIBS mvg_io)
+mvg_add_fuzzer(fuzz_cameras fuzz_readers.cc DEFINES MVG_FUZZ_READER=6 LIBS mvg_io)
+mvg_add_fuzzer(fuzz_depth_map fuzz_readers.cc DEFINES MVG_FUZZ_READER=7 LIBS mvg_io)
+mvg_add_fuzzer(fuzz_ply fuzz_readers.cc DEFINES MVG_FUZZ_READER=8 LIBS mvg_io)
+mvg_add_fuzzer(fuzz_colmap_database fuzz_readers.cc DEFINES MVG_FUZZ_READER=9 LIBS mvg_io)
+mvg_add_fuzzer(fuzz_gltf fuzz_synth.cc DEFINES MVG_FUZZ_GLTF LIBS mvg_synth)
+mvg_add_fuzzer(fuzz_corners fuzz_synth.cc LIBS mvg_synth)
+mvg_add_fuzzer(fuzz_options fuzz_options.cc LIBS mvg_calib mvg_tool_common)
+add_custom_target(fuzz_targets DEPENDS ${MVG_FUZZ_TARGETS})
+
+# The seed writer of scripts/fuzz (not a fuzzer).
+add_executable(fuzz-seeds fuzz_seeds.cc)
+target_link_libraries(fuzz-seeds PRIVATE mvg_io)
+set_target_properties(fuzz-seeds PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/fuzz)
+add_dependencies(fuzz_targets fuzz-seeds)
