@@ -47,9 +47,10 @@ struct Dirent64 {
 
 bool IsDotOrDotDot(const char* name) { return name[0] == '.' && (name[1] == 0 || (name[1] == '.' && name[2] == 0)); }
 
-// Removes everything below the open folder `fd` (then closes it) with
-// async-signal-safe system calls only: getdents64, unlinkat, openat.
-void RemoveContentsSignalSafe(int fd, int depth) {
+// Calls visit(name) for every entry of the open folder `fd` but . and ..,
+// then closes it; getdents64 into a stack buffer, so async-signal-safe.
+template <typename Visit>
+void ForEachEntrySignalSafe(int fd, Visit&& visit) {
   alignas(8) char buffer[4096];
   for (;;) {
     const long n = syscall(SYS_getdents64, fd, buffer, sizeof(buffer));
@@ -57,17 +58,23 @@ void RemoveContentsSignalSafe(int fd, int depth) {
     for (long at = 0; at < n;) {
       const Dirent64* entry = reinterpret_cast<const Dirent64*>(buffer + at);
       at += entry->d_reclen;
-      const char* name = entry->d_name;
-      if (IsDotOrDotDot(name)) continue;
-      if (unlinkat(fd, name, 0) == 0) continue;
-      if (depth < 16) {
-        const int child = openat(fd, name, O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC);
-        if (child >= 0) RemoveContentsSignalSafe(child, depth + 1);
-      }
-      unlinkat(fd, name, AT_REMOVEDIR);
+      if (!IsDotOrDotDot(entry->d_name)) visit(entry->d_name);
     }
   }
   close(fd);
+}
+
+// Removes everything below the open folder `fd` (then closes it) with
+// async-signal-safe system calls only: getdents64, unlinkat, openat.
+void RemoveContentsSignalSafe(int fd, int depth) {
+  ForEachEntrySignalSafe(fd, [&](const char* name) {
+    if (unlinkat(fd, name, 0) == 0) return;
+    if (depth < 16) {
+      const int child = openat(fd, name, O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC);
+      if (child >= 0) RemoveContentsSignalSafe(child, depth + 1);
+    }
+    unlinkat(fd, name, AT_REMOVEDIR);
+  });
 }
 
 // ".tmp.<pid>." of this process, formatted without the C library.
@@ -96,17 +103,9 @@ bool Contains(const char* text, const char* part) {
 void RemoveTempFilesSignalSafe(const char* path, const char* marker) {
   const int fd = open(path, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
   if (fd < 0) return;
-  alignas(8) char buffer[4096];
-  for (;;) {
-    const long n = syscall(SYS_getdents64, fd, buffer, sizeof(buffer));
-    if (n <= 0) break;
-    for (long at = 0; at < n;) {
-      const Dirent64* entry = reinterpret_cast<const Dirent64*>(buffer + at);
-      at += entry->d_reclen;
-      if (Contains(entry->d_name, marker)) unlinkat(fd, entry->d_name, 0);
-    }
-  }
-  close(fd);
+  ForEachEntrySignalSafe(fd, [&](const char* name) {
+    if (Contains(name, marker)) unlinkat(fd, name, 0);
+  });
 }
 
 void RemoveRegisteredSignalSafe() {
