@@ -3,9 +3,9 @@
 # mvg_target: the calibration target type, shared with the renderer (synth),
 # which must not link Ceres.
 add_library(mvg_target target.cc)
-target_link_libraries(mvg_target PUBLIC mvg_geometry Eigen3::Eigen)
+target_link_libraries(mvg_target PUBLIC mvg_geometry mvg_util Eigen3::Eigen)
 add_library(mvg_calib calibrate.cc)
-target_link_libraries(mvg_calib PUBLIC mvg_target mvg_camera mvg_solvers Ceres::ceres)
+target_link_libraries(mvg_calib PUBLIC mvg_target mvg_camera mvg_solvers mvg_util Ceres::ceres)
 
 add_library(mvg_calib_cv chessboard.cc charuco.cc board_view.cc plots.cc)
 # opencv_aruco (OpenCV 4.6's contrib module, in libopencv-dev) is not among
