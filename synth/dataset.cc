@@ -99,7 +99,7 @@ bool RenderDataset(const Scene& scene, const std::map<camera_t, Camera>& cameras
   for (const char* sub : {"", "/images", "/depth", "/gt"}) {
     if (!MakeDir(out_dir + std::string(sub), error)) return false;
   }
-  RemoveStaleOutputs(out_dir, views, scene.chessboard.has_value());
+  RemoveStaleOutputs(out_dir, views, scene.target.has_value());
   std::unique_ptr<GlRenderer> gl = GlRenderer::Create(options.raster_threads, error);
   if (!gl) return false;
   if (!gl->Upload(scene, error)) return false;

@@ -61,9 +61,9 @@ Scene MakeCharucoScene(int squares_x, int squares_y, double square, double marke
 // lib/calib's CharucoCubeTargetFromFace(f, square) maps the board frame of
 // MakeCharucoScene into it (X = 2 square (u + v) + X_b.x v + X_b.y u -
 // X_b.z n), so each margin ends at the shared edges. Face f's markers have
-// ids f * (squares_x * squares_y / 2) + (0, 1, ...); the target's
-// target_from_faces hold the three maps, and its corner ids run face after
-// face. up_in_world is +z.
+// ids f * (squares_x * squares_y / 2) + (0, 1, ...); the target is a
+// kCharucoCube BoardSpec (TargetFromFace gives the three maps), and its
+// corner ids run face after face. up_in_world is +z.
 Scene MakeCharucoCubeScene(int squares_x, int squares_y, double square, double marker, int dictionary,
                            const std::string& dictionary_name, int px_per_square = 64);
 
