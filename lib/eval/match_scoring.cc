@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <set>
+#include <stdexcept>
 
 #include "lib/io/colmap_model.h"
 #include "lib/util/thread_pool.h"
@@ -101,14 +102,14 @@ bool Transfers(const ViewTruth& from, const ViewTruth& to, const Eigen::Vector2d
 
 }  // namespace
 
-std::string MatchScoringOptions::Validate() const {
+void MatchScoringOptions::Check() const {
   if (!(max_error_px > 0) || !std::isfinite(max_error_px)) {
-    return "max_error_px must be > 0, got " + std::to_string(max_error_px);
+    throw std::invalid_argument("MatchScoringOptions: max_error_px must be > 0, got " + std::to_string(max_error_px));
   }
   if (!(visibility_tolerance > 0 && visibility_tolerance < 1)) {
-    return "visibility_tolerance must be in (0, 1), got " + std::to_string(visibility_tolerance);
+    throw std::invalid_argument("MatchScoringOptions: visibility_tolerance must be in (0, 1), got " +
+                                std::to_string(visibility_tolerance));
   }
-  return "";
 }
 
 double MatchScore::MedianCorrectPerPair() const {
@@ -162,10 +163,7 @@ bool IsCorrectMatch(const ViewTruth& view1, const ViewTruth& view2, const Eigen:
 
 bool ScoreMatches(const FeatureMatches& features, const RigTruth& truth, const MatchScoringOptions& options,
                   int threads, MatchScore* score, std::string* error) {
-  if (const std::string problem = options.Validate(); !problem.empty()) {
-    *error = problem;
-    return false;
-  }
+  options.Check();
   // The truth of each image of the file, by name.
   std::map<image_t, const ViewTruth*> view_of;
   for (const auto& [id, image] : features.images) {

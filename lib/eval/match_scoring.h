@@ -48,8 +48,8 @@ bool ReadRigTruth(const std::string& dir, const std::vector<std::string>& names,
 struct MatchScoringOptions {
   double max_error_px = 2;              // Transfer error for a correct match.
   double visibility_tolerance = 0.01;   // Relative depth agreement in image 2.
-  // Empty if usable, else what is wrong.
-  std::string Validate() const;
+  // Throws std::invalid_argument naming the bad field and value.
+  void Check() const;
 };
 
 struct PairMatchScore {
@@ -79,7 +79,7 @@ bool IsCorrectMatch(const ViewTruth& view1, const ViewTruth& view2, const Eigen:
 
 // Scores every pair of `features`; images are found in the truth by name.
 // False with the reason when an image of a pair has no truth (name unknown or
-// depth map not loaded) or the options are bad. `threads` (0 = all cores)
+// depth map not loaded); bad options throw (Check). `threads` (0 = all cores)
 // does not change the result.
 bool ScoreMatches(const FeatureMatches& features, const RigTruth& truth, const MatchScoringOptions& options,
                   int threads, MatchScore* score, std::string* error);

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
 
 #include "lib/geometry/rotation.h"
 #include "lib/robust/ransac.h"
@@ -214,18 +215,20 @@ const char* AlignmentModeName(AlignmentMode mode) {
   return "sim3";
 }
 
-std::string ModelComparisonOptions::Validate() const {
+void ModelComparisonOptions::Check() const {
+  const auto fail = [](const std::string& what, double value) {
+    throw std::invalid_argument("ModelComparisonOptions: " + what + ", got " + std::to_string(value));
+  };
   if (!(max_center_error_relative > 0) || !std::isfinite(max_center_error_relative)) {
-    return "max_center_error_relative must be > 0, got " + std::to_string(max_center_error_relative);
+    fail("max_center_error_relative must be > 0", max_center_error_relative);
   }
-  if (max_ransac_trials < 1) return "max_ransac_trials must be >= 1, got " + std::to_string(max_ransac_trials);
+  if (max_ransac_trials < 1) fail("max_ransac_trials must be >= 1", max_ransac_trials);
   for (const double t : auc_thresholds_deg) {
-    if (!(t > 0) || !std::isfinite(t)) return "AUC thresholds must be > 0, got " + std::to_string(t);
+    if (!(t > 0) || !std::isfinite(t)) fail("AUC thresholds must be > 0", t);
   }
   for (const double t : point_accuracy_thresholds) {
-    if (!(t > 0) || !std::isfinite(t)) return "point accuracy thresholds must be > 0, got " + std::to_string(t);
+    if (!(t > 0) || !std::isfinite(t)) fail("point accuracy thresholds must be > 0", t);
   }
-  return "";
 }
 
 std::vector<double> PoseAuc(std::vector<double> errors_deg, const std::vector<double>& thresholds_deg) {
@@ -255,10 +258,7 @@ std::vector<double> PoseAuc(std::vector<double> errors_deg, const std::vector<do
 
 bool CompareModels(const Reconstruction& model, const Reconstruction& reference, const ModelComparisonOptions& options,
                    const RigTruth* truth, ModelComparison* comparison, std::string* error) {
-  if (const std::string problem = options.Validate(); !problem.empty()) {
-    *error = problem;
-    return false;
-  }
+  options.Check();
   if (model.images.empty()) {
     *error = "the model has no images";
     return false;

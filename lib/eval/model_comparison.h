@@ -47,8 +47,8 @@ struct ModelComparisonOptions {
   std::vector<double> auc_thresholds_deg = {1, 2, 5, 10};
   // Point accuracy (with a rig truth): fractions of the true surface's extent.
   std::vector<double> point_accuracy_thresholds = {0.001, 0.01};
-  // Empty if usable, else what is wrong.
-  std::string Validate() const;
+  // Throws std::invalid_argument naming the bad field and value.
+  void Check() const;
 };
 
 struct ImageComparison {
