@@ -123,8 +123,7 @@ TEST(MatchScoring, BadInput) {
 
   MatchScoringOptions bad;
   bad.max_error_px = 0;
-  EXPECT_FALSE(ScoreMatches(TrueTrackMatches(truth.model), truth, bad, 1, &score, &error));
-  EXPECT_NE(error.find("max_error_px"), std::string::npos) << error;
+  EXPECT_THROW(ScoreMatches(TrueTrackMatches(truth.model), truth, bad, 1, &score, &error), std::invalid_argument);
 
   // Only the views asked for are loaded; a pair with another one is refused.
   RigTruth partial;
