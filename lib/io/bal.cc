@@ -21,6 +21,8 @@ struct BalObservation {
 
 }  // namespace
 
+constexpr double kMaxBalCoordinate = 1e8;
+
 bool ReadBal(const std::string& path, Reconstruction* reconstruction, std::string* error) {
   try {
     TextReader reader(path);
@@ -51,6 +53,11 @@ bool ReadBal(const std::string& path, Reconstruction* reconstruction, std::strin
       }
       obs.u = reader.ToDouble(tokens[2], "x");
       obs.v = reader.ToDouble(tokens[3], "y");
+      // The image size is derived from the largest |x|, |y| (found by
+      // fuzz_bal: x = 5.5e71 overflowed the uint64 width).
+      if (!(std::abs(obs.u) <= kMaxBalCoordinate && std::abs(obs.v) <= kMaxBalCoordinate)) {
+        reader.Fail("observation " + tokens[2] + " " + tokens[3] + " is beyond +-10^8 pixels");
+      }
       observations.push_back(obs);
     }
     // Parameters: whitespace-separated numbers, one a line in the canonical

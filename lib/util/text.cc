@@ -32,7 +32,9 @@ bool TextReader::NextRawLine(std::string* line) {
 bool TextReader::NextTokens(std::vector<std::string>* tokens) {
   std::string line;
   while (NextRawLine(&line)) {
-    const size_t first = line.find_first_not_of(" \t");
+    // The separators of SplitWhitespace: a line of only '\r's is blank too
+    // (found by fuzz_matches: it gave an empty token list to read [0] of).
+    const size_t first = line.find_first_not_of(" \t\r");
     if (first == std::string::npos || line[first] == '#') continue;
     *tokens = SplitWhitespace(line);
     return true;

@@ -124,6 +124,8 @@ TEST(Bal, BadInput) {
   // (#16: 2^32 points was std::bad_alloc).
   expect_error("1 4294967296 1\n0 0 1 2\n", "num_points 4294967296 exceeds what the file holds");
   expect_error("1 1 1000000000000\n0 0 1 2\n", "num_observations 1000000000000 exceeds");
+  // Found by fuzz_bal: a coordinate whose derived image width overflows.
+  expect_error("1 1 1\n0 0 5.5e71 2\n0\n0\n0\n0\n0\n0\n500\n0\n0\n1\n1\n1\n", "beyond +-10^8 pixels");
   expect_error("1000000 1 1\n0 0 1 2\n", "num_cameras 1000000 exceeds");
   Reconstruction r;
   std::string error;

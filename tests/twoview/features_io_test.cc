@@ -88,6 +88,11 @@ TEST(FeatureMatchesIo, BadInputNamesFileAndLine) {
   test::WriteFile(path, "# c\nIMAGE 1 1 a.png 2 0 0\n1 2\n3 oops\n");
   EXPECT_FALSE(ReadFeatureMatches(path, &features, &error));
   EXPECT_EQ(error, path + ":4: keypoint y is not a number: 'oops'");
+  // Found by fuzz_matches: a line of carriage returns gave every text reader
+  // an empty token list (tokens[0] read out of bounds); it is blank now.
+  test::WriteFile(path, "# c\n\r\r\r\nIMAGE 1 1 a.png 1 0 0\n\r\r\n1 2\n");
+  EXPECT_TRUE(ReadFeatureMatches(path, &features, &error)) << error;
+  EXPECT_EQ(features.images.at(1).keypoints.size(), 1u);
   test::WriteFile(path, "IMAGE 1 1 a.png 1 0 0\n1 2\nIMAGE 2 1 b.png 1 0 0\n1 2\nPAIR 1 2 1\n0 1\n");
   EXPECT_FALSE(ReadFeatureMatches(path, &features, &error));
   EXPECT_NE(error.find("match (0, 1) out of range"), std::string::npos) << error;
