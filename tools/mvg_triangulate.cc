@@ -78,7 +78,6 @@ int Main(int argc, char** argv) {
     if (!ReadColmapModel(model, &reconstruction, &error)) throw ToolError(error);
     FeatureMatches features;
     if (!ReadFeatureMatches(matches, &features, &error)) throw ToolError(error);
-    RequireSharedImageNames(reconstruction, features, model, matches);
     std::vector<TwoViewGeometry> geometries;
     if (!geometries_path.empty() && !ReadTwoViewGeometries(geometries_path, &geometries, &error)) throw ToolError(error);
     Log(1, "mvg-triangulate: model with %zu images; %zu images and %zu pairs in %s\n", reconstruction.images.size(),

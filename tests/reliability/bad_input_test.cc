@@ -196,8 +196,10 @@ TEST_F(BadInput, TwoViewTools) {
   // An unwritable --out-poses: the model (--out) must not be written either.
   Expect("pnp", "--model DIR/partial --matches DIR/scene/matches.txt --out DIR/out/model "
                 "--out-poses DIR/file/poses.txt", 1, {"DIR/file/poses.txt"});
-  Expect("triangulate", "--model DIR/other --matches DIR/scene/matches.txt --out DIR/out/model", 1,
+  Expect("pnp", "--model DIR/other --matches DIR/scene/matches.txt --out DIR/out/model", 1,
          {"share no image name", "DIR/other"});
+  Expect("triangulate", "--model DIR/other --matches DIR/scene/matches.txt --out DIR/out/model", 1,
+         {"no image of the matches file is in the model"});
   Expect("triangulate", "--model DIR/scene/poses_only --matches DIR/scene/matches.txt --out DIR/file", 1,
          {"DIR/file"});
 }

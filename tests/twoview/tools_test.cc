@@ -304,7 +304,8 @@ TEST(TwoViewTools, HelpBadInputAndNoSolution) {
             std::string::npos) << r.err;
   r = RunCommand(ToolPath("essential") + " --matches " + d + "/missing.txt --out " + d + "/g.txt --method 9pt");
   EXPECT_EQ(r.exit_code, 2);
-  // Options checked by their struct's Check(), reported under the flag.
+  // Options checked by their struct's Check(), reported under the flag as
+  // usage errors (exit 2); a malformed --image-size is bad input (exit 1).
   for (const auto& [args, message] : std::vector<std::pair<std::string, std::string>>{
            {"essential --min-inliers 5", "error: --min-inliers: min_num_inliers must be >= 8"},
            {"essential --confidence 1", "error: --confidence: confidence must be in (0, 1)"},
@@ -313,7 +314,7 @@ TEST(TwoViewTools, HelpBadInputAndNoSolution) {
            {"triangulate --model " + d + " --min-tri-angle-deg 180", "error: --min-tri-angle-deg: min_tri_angle_deg"},
            {"essential --image-size 640,480 --camera-model PINHOLE --camera-params 1,1,1,1", "error: --image-size must be WxH"}}) {
     r = RunCommand(ToolPath("") + args + " --matches " + d + "/missing.txt --out " + d + "/g.txt");
-    EXPECT_EQ(r.exit_code, 1) << args;
+    EXPECT_EQ(r.exit_code, args.find("--image-size") == std::string::npos ? 2 : 1) << args;
     EXPECT_NE(r.err.find(message), std::string::npos) << args << "\n" << r.err;
   }
   // A malformed matches file: FILE:LINE.
