@@ -86,7 +86,9 @@ inline CLI::Validator Within(double min, double max) {
   return CLI::Validator([=](std::string& text) { return CheckNumber(text, min, max, what); }, what);
 }
 inline CLI::Validator AtLeast(double min, const std::string& what = "") {
-  const std::string description = what.empty() ? ">= " + FormatBound(min) : what;
+  // Words, not ">=": help lines read "INT:at least 0=0", and "=" ends the
+  // type in the vocabulary test's parse of them.
+  const std::string description = what.empty() ? "at least " + FormatBound(min) : what;
   return CLI::Validator(
       [=](std::string& text) { return CheckNumber(text, min, std::numeric_limits<double>::max(), description); },
       description);
@@ -103,7 +105,7 @@ inline CLI::Validator Positive() {
 // --threads N, 0 (the default everywhere) = every core (ResolveNumThreads).
 inline CLI::Option* AddThreadsOption(CLI::App& app, int* threads, const std::string& what) {
   return app.add_option("--threads", *threads, "Threads, 0 = every core; " + what + "; output identical for any value")
-      ->check(AtLeast(0, ">= 0 (0 = every core)"));
+      ->check(AtLeast(0));
 }
 
 // Every floating-point option of `app` and its subcommands refuses NaN and

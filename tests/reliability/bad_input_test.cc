@@ -125,7 +125,7 @@ TEST_F(BadInput, RenderFlags) {
   // (RefuseNonFiniteNumbers in tools/cli.h).
   Expect("render", base + "--radius nan", 2, {"--radius", "nan"});
   Expect("render", base + "--visibility-tolerance -inf", 2, {"--visibility-tolerance", "-inf"});
-  Expect("render", base + "--threads -1", 2, {"--threads", "-1", ">= 0"});
+  Expect("render", base + "--threads -1", 2, {"--threads", "-1", "at least 0"});
   Expect("render", base + "--views 0", 2, {"--views", "0"});
   Expect("render", base + "--supersample 0", 2, {"--supersample"});
   Expect("render", "--views 2 --image-size -640x480 --out DIR/out/render", 1, {"--image-size", "-640x480"});
@@ -158,7 +158,7 @@ TEST_F(BadInput, Calibrate) {
            {"outlier rejection at " + std::string(threshold) + " px"});
   }
   for (const char* value : {"nan", "inf", "-1"}) Expect("calibrate", images + "--max-error-px " + std::string(value) + " " + outs, 2, {"--max-error-px", value});
-  Expect("calibrate", images + "--camera-id 0 " + outs, 2, {"--camera-id", ">= 1", "'0'"});
+  Expect("calibrate", images + "--camera-id 0 " + outs, 2, {"--camera-id", "at least 1", "'0'"});
   Expect("calibrate", images + "--threads -1 " + outs, 2, {"--threads", "-1"});
   Expect("calibrate", "--images DIR/board/images --board chessboard:4294967297x2:0.05 " + outs, 1,
          {"--board", "4294967297"});
