@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "tests/reliability/snapshot.h"
 #include "tests/test_util.h"
 
 namespace mvg {
@@ -22,17 +23,11 @@ namespace {
 namespace fs = std::filesystem;
 using test::DataPath;
 using test::ReadFile;
+using test::Snapshot;
 using test::RunCommand;
 using test::ToolPath;
 using test::WriteFile;
 
-std::map<std::string, std::string> Snapshot(const std::string& dir) {
-  std::map<std::string, std::string> files;
-  for (const auto& entry : fs::recursive_directory_iterator(dir)) {
-    if (entry.is_regular_file()) files[fs::relative(entry.path(), dir).string()] = ReadFile(entry.path().string());
-  }
-  return files;
-}
 
 // Shared inputs, made once: a synthetic two-view scene (twoview-synth), a
 // small rendered chessboard dataset, and earlier outputs in OUT/.

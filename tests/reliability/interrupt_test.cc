@@ -16,6 +16,7 @@
 #include <thread>
 #include <vector>
 
+#include "tests/reliability/snapshot.h"
 #include "tests/test_util.h"
 
 extern char** environ;
@@ -27,18 +28,10 @@ namespace fs = std::filesystem;
 using test::DataPath;
 using test::MakeTempDir;
 using test::ReadFile;
+using test::Snapshot;
 using test::RunCommand;
 using test::ToolPath;
 
-// Every file below `dir`, relative path -> content.
-std::map<std::string, std::string> Snapshot(const std::string& dir) {
-  std::map<std::string, std::string> files;
-  if (!fs::exists(dir)) return files;
-  for (const auto& entry : fs::recursive_directory_iterator(dir)) {
-    if (entry.is_regular_file()) files[fs::relative(entry.path(), dir).string()] = ReadFile(entry.path().string());
-  }
-  return files;
-}
 
 std::vector<std::string> TempFilesIn(const std::string& dir) {
   std::vector<std::string> temps;
