@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "tests/reliability/snapshot.h"
 #include "tests/test_util.h"
 
 namespace mvg {
@@ -22,17 +23,11 @@ namespace {
 namespace fs = std::filesystem;
 using test::DataPath;
 using test::ReadFile;
+using test::Snapshot;
 using test::RunCommand;
 using test::ToolPath;
 using test::WriteFile;
 
-std::map<std::string, std::string> Snapshot(const std::string& dir) {
-  std::map<std::string, std::string> files;
-  for (const auto& entry : fs::recursive_directory_iterator(dir)) {
-    if (entry.is_regular_file()) files[fs::relative(entry.path(), dir).string()] = ReadFile(entry.path().string());
-  }
-  return files;
-}
 
 // Shared inputs, made once: a synthetic two-view scene (twoview-synth), a
 // small rendered chessboard dataset, and earlier outputs in OUT/.
@@ -125,7 +120,7 @@ TEST_F(BadInput, RenderFlags) {
   // (RefuseNonFiniteNumbers in tools/cli.h).
   Expect("render", base + "--radius nan", 2, {"--radius", "nan"});
   Expect("render", base + "--visibility-tolerance -inf", 2, {"--visibility-tolerance", "-inf"});
-  Expect("render", base + "--threads -1", 2, {"--threads", "-1", ">= 0"});
+  Expect("render", base + "--threads -1", 2, {"--threads", "-1", "at least 0"});
   Expect("render", base + "--views 0", 2, {"--views", "0"});
   Expect("render", base + "--supersample 0", 2, {"--supersample"});
   Expect("render", "--views 2 --image-size -640x480 --out DIR/out/render", 1, {"--image-size", "-640x480"});
@@ -158,7 +153,7 @@ TEST_F(BadInput, Calibrate) {
            {"outlier rejection at " + std::string(threshold) + " px"});
   }
   for (const char* value : {"nan", "inf", "-1"}) Expect("calibrate", images + "--max-error-px " + std::string(value) + " " + outs, 2, {"--max-error-px", value});
-  Expect("calibrate", images + "--camera-id 0 " + outs, 2, {"--camera-id", ">= 1", "'0'"});
+  Expect("calibrate", images + "--camera-id 0 " + outs, 2, {"--camera-id", "at least 1", "'0'"});
   Expect("calibrate", images + "--threads -1 " + outs, 2, {"--threads", "-1"});
   Expect("calibrate", "--images DIR/board/images --board chessboard:4294967297x2:0.05 " + outs, 1,
          {"--board", "4294967297"});
@@ -196,8 +191,10 @@ TEST_F(BadInput, TwoViewTools) {
   // An unwritable --out-poses: the model (--out) must not be written either.
   Expect("pnp", "--model DIR/partial --matches DIR/scene/matches.txt --out DIR/out/model "
                 "--out-poses DIR/file/poses.txt", 1, {"DIR/file/poses.txt"});
-  Expect("triangulate", "--model DIR/other --matches DIR/scene/matches.txt --out DIR/out/model", 1,
+  Expect("pnp", "--model DIR/other --matches DIR/scene/matches.txt --out DIR/out/model", 1,
          {"share no image name", "DIR/other"});
+  Expect("triangulate", "--model DIR/other --matches DIR/scene/matches.txt --out DIR/out/model", 1,
+         {"no image of the matches file is in the model"});
   Expect("triangulate", "--model DIR/scene/poses_only --matches DIR/scene/matches.txt --out DIR/file", 1,
          {"DIR/file"});
 }
