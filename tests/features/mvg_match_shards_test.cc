@@ -113,7 +113,7 @@ TEST(MvgMatchShards, BadInput) {
   const std::vector<Case> cases = {
       {features + "--mode pairs --pairs " + dir + "/unknown.txt --out " + dir + "/out.bin",
        "unknown.txt:3: unknown image 'missing.png'", 1},
-      {features + "--mode retrieval --neighbors 0 --out " + dir + "/out.bin", "--neighbors", 1},
+      {features + "--mode retrieval --neighbors 0 --out " + dir + "/out.bin", "--neighbors", 2},
       {features + "--mode exhaustive --out-pairs " + dir + "/out.txt --shards 0", "--shards must be >= 1", 1},
       {features + "--mode exhaustive --out " + dir + "/out.bin --shards 2", "--shards N goes with --out-pairs", 1},
       {features + "--mode exhaustive", "--out FILE is required", 1},

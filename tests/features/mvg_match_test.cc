@@ -181,8 +181,8 @@ TEST(MvgMatch, BadInput) {
   expect_error(run("--images " + scene + "/images --mode pairs --pairs " + dir + "/pairs.txt"), 1,
                dir + "/pairs.txt:2: unknown image 'nope.png'");
   // Out-of-range options.
-  expect_error(run("--images " + scene + "/images --max-ratio 1.5"), 1, "--max-ratio");
-  expect_error(run("--images " + scene + "/images --max-features 0"), 1, "--max-features");
+  expect_error(run("--images " + scene + "/images --max-ratio 1.5"), 2, "--max-ratio");  // Check(): usage.
+  expect_error(run("--images " + scene + "/images --max-features 0"), 2, "--max-features");
   expect_error(run("--images " + scene + "/images --overlap 0 --mode sequential"), 1, "--overlap");
   expect_error(run("--images " + scene + "/images --mode nonsense"), 2, "--mode");
   expect_error(run("--images " + scene + "/images --verify"), 1, "--geometries");
