@@ -502,7 +502,12 @@ class Mapper {
         const TrackElement e = model_.points3D.at(id).track[t];
         for (const TrackElement& c : graph_.FindCorrespondences(e.image_id, e.point2D_idx)) {
           const auto image = model_.images.find(c.image_id);
-          if (image == model_.images.end() || image->second.points2D[c.point2D_idx].HasPoint3D()) continue;
+          if (image == model_.images.end()) continue;
+          const point3D_t other = image->second.points2D[c.point2D_idx].point3D_id;
+          if (other != kInvalidPoint3DId) {
+            if (other != id && options_.merge_tracks) MergePoints(id, other);
+            continue;
+          }
           if (SeesPoint(c.image_id, id)) continue;
           if (model_.ReprojectionErrorPx(model_.points3D.at(id), c) > options_.max_reprojection_error_px) continue;
           AddObservation(id, c);
@@ -511,6 +516,32 @@ class Mapper {
       }
     }
     return added;
+  }
+
+  // COLMAP's track merge: two points joined by a correspondence become one
+  // when no image sees both and every observation of both reprojects within
+  // max_reprojection_error_px from their track-length-weighted mean position.
+  // `keep` survives (the other's observations move to it).
+  bool MergePoints(point3D_t keep, point3D_t other) {
+    const Point3D& a = model_.points3D.at(keep);
+    const Point3D& b = model_.points3D.at(other);
+    for (const TrackElement& e : b.track) {
+      if (SeesPoint(e.image_id, keep)) return false;
+    }
+    Point3D merged;
+    merged.xyz = (a.xyz * static_cast<double>(a.track.size()) + b.xyz * static_cast<double>(b.track.size())) /
+                 static_cast<double>(a.track.size() + b.track.size());
+    merged.track = a.track;
+    merged.track.insert(merged.track.end(), b.track.begin(), b.track.end());
+    for (const TrackElement& e : merged.track) {
+      if (model_.ReprojectionErrorPx(merged, e) > options_.max_reprojection_error_px) return false;
+    }
+    const std::vector<TrackElement> moved = b.track;
+    model_.DeletePoint3D(other);
+    Point3D& kept = model_.points3D.at(keep);
+    kept.xyz = merged.xyz;
+    for (const TrackElement& e : moved) AddObservation(keep, e);
+    return true;
   }
 
   // Every registered image's keypoints without a point3D, again (tracks that

@@ -13,8 +13,8 @@
 //      are tried again after the model grew, up to max_reg_trials times;
 //   3. growth: the new image's keypoints continue the points3D their
 //      correspondences observe or start new tracks (TriangulateTracks, with
-//      its angle and reprojection filters), tracks are completed along the
-//      correspondence graph, local bundle adjustment around the new image,
+//      its angle and reprojection filters), tracks are completed (and
+//      merged) along the correspondence graph, local bundle adjustment around the new image,
 //      observations filtered by reprojection error and points by
 //      triangulation angle; when the model grew by global_ba_images_ratio,
 //      every registered image is retriangulated and the whole model adjusted;
@@ -67,6 +67,9 @@ struct IncrementalMapperOptions {
   TrackTriangulationOptions triangulation = DefaultTriangulationOptions();
   double max_reprojection_error_px = 4;  // Observation filter (COLMAP filter_max_reproj_error).
   double min_tri_angle_deg = 1.5;        // Point filter (COLMAP filter_min_tri_angle).
+  // Track completion also merges two points joined by a correspondence when
+  // the merged point reprojects within max_reprojection_error_px everywhere.
+  bool merge_tracks = true;
 
   // Bundle adjustment: local around each new image (it and its
   // local_ba_num_images best-connected registered images free), global when

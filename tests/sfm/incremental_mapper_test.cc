@@ -12,7 +12,7 @@ namespace mvg {
 namespace {
 
 using test::CompareWithTruth;
-using test::NoisyVerifiedMatches;
+using test::CachedNoisyVerifiedMatches;
 using test::RenderedTruth;
 
 constexpr double kMaxMedianRotationErrorDeg = 0.05;
@@ -54,20 +54,20 @@ MapperResult Map(const MapperInput& input, int threads = 2, IncrementalMapperOpt
 
 TEST(IncrementalMapper, Builtin30ViewsKnownCamera) {
   const Reconstruction truth = RenderedTruth("orbit30", "--views 30 --image-size 640x480 --seed 5 --points-per-view 300");
-  const auto scene = NoisyVerifiedMatches(truth, kSigmaPx, kOutlierRatio, true, 1);
+  const auto scene = CachedNoisyVerifiedMatches("m1", truth, kSigmaPx, kOutlierRatio, true, 1);
   ExpectAccurate(Map(KnownCameras(truth, scene)), truth, "builtin_30");
 }
 
 TEST(IncrementalMapper, Builtin100Views) {
   const Reconstruction truth = RenderedTruth("orbit100", "--views 100 --image-size 480x360 --seed 6 --points-per-view 200");
-  const auto scene = NoisyVerifiedMatches(truth, kSigmaPx, kOutlierRatio, true, 2);
+  const auto scene = CachedNoisyVerifiedMatches("m2", truth, kSigmaPx, kOutlierRatio, true, 2);
   ExpectAccurate(Map(KnownCameras(truth, scene)), truth, "builtin_100");
 }
 
 TEST(IncrementalMapper, GltfDuck) {
   const Reconstruction truth = RenderedTruth(
       "duck", "--scene " + test::DataPath("gltf/Duck/Duck.glb") + " --trajectory orbit --views 24 --image-size 640x480 --seed 7 --points-per-view 300");
-  const auto scene = NoisyVerifiedMatches(truth, kSigmaPx, kOutlierRatio, true, 3);
+  const auto scene = CachedNoisyVerifiedMatches("m3", truth, kSigmaPx, kOutlierRatio, true, 3);
   ExpectAccurate(Map(KnownCameras(truth, scene)), truth, "gltf_duck");
 }
 
@@ -78,7 +78,7 @@ TEST(IncrementalMapper, OpencvDistortionFocalUnknown) {
   const Reconstruction truth =
       RenderedTruth("opencv", "--views 30 --image-size 640x480 --seed 8 --points-per-view 300 --camera-model OPENCV "
                               "--camera-params 520,515,322,238,-0.12,0.03,0.0005,-0.0004");
-  const auto scene = NoisyVerifiedMatches(truth, kSigmaPx, kOutlierRatio, false, 4);
+  const auto scene = CachedNoisyVerifiedMatches("m4", truth, kSigmaPx, kOutlierRatio, false, 4);
   MapperInput input;
   input.features = &scene.features;
   input.geometries = &scene.geometries;
@@ -95,7 +95,7 @@ TEST(IncrementalMapper, OpencvDistortionFocalUnknown) {
 
 TEST(IncrementalMapper, FocalUnknownSimpleRadial) {
   const Reconstruction truth = RenderedTruth("orbit30", "--views 30 --image-size 640x480 --seed 5 --points-per-view 300");
-  const auto scene = NoisyVerifiedMatches(truth, kSigmaPx, kOutlierRatio, false, 5);
+  const auto scene = CachedNoisyVerifiedMatches("m5", truth, kSigmaPx, kOutlierRatio, false, 5);
   MapperInput input;
   input.features = &scene.features;
   input.geometries = &scene.geometries;
@@ -109,7 +109,7 @@ TEST(IncrementalMapper, FocalUnknownSimpleRadial) {
 
 TEST(IncrementalMapper, IdenticalForAnyThreadCount) {
   const Reconstruction truth = RenderedTruth("orbit30", "--views 30 --image-size 640x480 --seed 5 --points-per-view 300");
-  const auto scene = NoisyVerifiedMatches(truth, kSigmaPx, kOutlierRatio, true, 6);
+  const auto scene = CachedNoisyVerifiedMatches("m1", truth, kSigmaPx, kOutlierRatio, true, 1);
   const MapperResult one = Map(KnownCameras(truth, scene), 1);
   const MapperResult three = Map(KnownCameras(truth, scene), 3);
   ASSERT_EQ(one.models.size(), three.models.size());
@@ -124,8 +124,8 @@ TEST(IncrementalMapper, TwoScenesGiveTwoModels) {
   const Reconstruction orbit = RenderedTruth("orbit30", "--views 30 --image-size 640x480 --seed 5 --points-per-view 300");
   const Reconstruction duck = RenderedTruth(
       "duck", "--scene " + test::DataPath("gltf/Duck/Duck.glb") + " --trajectory orbit --views 24 --image-size 640x480 --seed 7 --points-per-view 300");
-  auto a = NoisyVerifiedMatches(orbit, kSigmaPx, kOutlierRatio, true, 7);
-  const auto b = NoisyVerifiedMatches(duck, kSigmaPx, kOutlierRatio, true, 8, 1000);
+  auto a = CachedNoisyVerifiedMatches("m1", orbit, kSigmaPx, kOutlierRatio, true, 1);
+  const auto b = CachedNoisyVerifiedMatches("m8", duck, kSigmaPx, kOutlierRatio, true, 8, 1000);
   // Both scenes' truth cameras have id 1: the duck's becomes camera 2.
   for (auto& [id, image] : b.features.images) {
     ImageKeypoints copy = image;
@@ -182,7 +182,7 @@ TEST(IncrementalMapper, FailsWithOneImage) {
 // (outliers only), verification finds no geometry.
 TEST(IncrementalMapper, FailsWithUnrelatedImages) {
   const Reconstruction truth = RenderedTruth("orbit30", "--views 30 --image-size 640x480 --seed 5 --points-per-view 300");
-  auto scene = NoisyVerifiedMatches(truth, kSigmaPx, 0, true, 9);
+  auto scene = CachedNoisyVerifiedMatches("m1", truth, kSigmaPx, kOutlierRatio, true, 1);
   std::mt19937_64 rng(3);
   for (ImagePairMatches& pair : scene.features.pairs) {
     const size_t n1 = scene.features.images.at(pair.image_id1).keypoints.size();
@@ -200,7 +200,7 @@ TEST(IncrementalMapper, FailsWithUnrelatedImages) {
 // Every pair verified DEGENERATE (no inliers): nothing to start from.
 TEST(IncrementalMapper, FailsWhenAllPairsDegenerate) {
   const Reconstruction truth = RenderedTruth("orbit30", "--views 30 --image-size 640x480 --seed 5 --points-per-view 300");
-  auto scene = NoisyVerifiedMatches(truth, kSigmaPx, 0, true, 10);
+  auto scene = CachedNoisyVerifiedMatches("m1", truth, kSigmaPx, kOutlierRatio, true, 1);
   for (TwoViewGeometry& g : scene.geometries) g.config = TwoViewConfig::kDegenerate, g.inlier_matches.clear();
   MapperResult result;
   std::string error;

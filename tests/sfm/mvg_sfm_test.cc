@@ -21,7 +21,7 @@ const SceneFiles& Files() {
   static SceneFiles files;
   if (!files.dir.empty()) return files;
   files.truth = test::RenderedTruth("tool12", "--views 12 --image-size 640x480 --seed 11 --points-per-view 300");
-  const auto scene = test::NoisyVerifiedMatches(files.truth, 0.5, 0.2, true, 12);
+  const auto scene = test::CachedNoisyVerifiedMatches("tool12", files.truth, 0.5, 0.2, true, 12);
   const char* base = std::getenv("TMPDIR");
   files.dir = std::string(base ? base : "/tmp") + "/mvg_sfm_tool_test." + std::to_string(getpid());
   test::RunCommand("rm -rf '" + files.dir + "' && mkdir -p '" + files.dir + "'");

@@ -5,6 +5,10 @@
 
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstdio>
 #include <map>
 #include <random>
 #include <string>
@@ -13,28 +17,42 @@
 #include "lib/eval/match_scoring.h"
 #include "lib/eval/model_comparison.h"
 #include "lib/io/colmap_model.h"
+#include "lib/io/features.h"
 #include "lib/sfm/jobs.h"
 #include "tests/test_util.h"
 
 namespace mvg::test {
 
-// Renders once per process (the folder lives as long as the process) and
-// returns the truth. `args` are mvg-render's scene/trajectory/camera flags.
+// The folder shared by the test processes of this build (ctest runs every
+// test case in its own process): scenes and their verified matches are
+// made once and reused, written to a temporary name and renamed into place
+// so concurrent processes never read half a scene.
+// It lives in the build tree (beside bin/), so a new build directory starts
+// afresh.
+inline std::string SceneCacheDir() {
+  const std::string render = ToolPath("render");
+  const std::string dir = render.substr(0, render.rfind('/')) + "/../tests/sfm_scene_cache";
+  RunCommand("mkdir -p '" + dir + "'");
+  return dir;
+}
+
+// mvg-render's truth (gt/) for `args` (its scene/trajectory/camera flags),
+// rendered on first use under `key`.
 inline Reconstruction RenderedTruth(const std::string& key, const std::string& args) {
-  static std::map<std::string, Reconstruction> rendered;
-  const auto it = rendered.find(key);
-  if (it != rendered.end()) return it->second;
-  const char* base = std::getenv("TMPDIR");
-  const std::string dir = std::string(base ? base : "/tmp") + "/mvg_sfm_test." + std::to_string(getpid()) + "/" + key;
-  RunCommand("rm -rf '" + dir + "' && mkdir -p '" + dir + "'");
-  const CommandResult result = RunCommand(ToolPath("render") + " " + args +
-                                          " --supersample 1 --texture-size 256 --quiet --threads 2 --out " + dir);
-  EXPECT_EQ(result.exit_code, 0) << result.err;
+  const std::string dir = SceneCacheDir() + "/" + key;
   Reconstruction truth;
   std::string error;
-  EXPECT_TRUE(ReadColmapModel(dir + "/gt", &truth, &error)) << error;
-  RunCommand("rm -rf '" + dir + "'");
-  rendered[key] = truth;
+  if (!ReadColmapModel(dir + "/gt", &truth, &error)) {
+    const std::string tmp = dir + ".tmp." + std::to_string(getpid());
+    RunCommand("rm -rf '" + tmp + "' && mkdir -p '" + tmp + "'");
+    const CommandResult result = RunCommand(ToolPath("render") + " " + args +
+                                            " --supersample 1 --texture-size 256 --quiet --threads 2 --out " + tmp);
+    EXPECT_EQ(result.exit_code, 0) << result.err;
+    RunCommand("rm -rf '" + tmp + "/images' '" + tmp + "/depth'; mv -T '" + tmp + "' '" + dir + "' 2>/dev/null || rm -rf '" +
+               tmp + "'");
+    truth = Reconstruction();
+    EXPECT_TRUE(ReadColmapModel(dir + "/gt", &truth, &error)) << error;
+  }
   return truth;
 }
 
@@ -48,9 +66,15 @@ struct SceneMatches {
 // wrong matches added to every pair, verified by VerifyPairs with the true
 // cameras (calibrated) or without cameras (F and H only) when
 // `calibrated` is false. Image ids are shifted by id_offset.
+// Pairs sharing fewer than kMinTrueMatches points are left out (a matcher's
+// verification would reject most of them; they only cost time here).
+constexpr size_t kMinTrueMatches = 30;
 inline SceneMatches NoisyVerifiedMatches(const Reconstruction& truth, double sigma_px, double outlier_ratio,
                                          bool calibrated, uint64_t seed, image_t id_offset = 0) {
   FeatureMatches exact = TrueTrackMatches(truth);
+  exact.pairs.erase(std::remove_if(exact.pairs.begin(), exact.pairs.end(),
+                                   [](const ImagePairMatches& p) { return p.matches.size() < kMinTrueMatches; }),
+                    exact.pairs.end());
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> noise(0, sigma_px);
   SceneMatches scene;
@@ -75,6 +99,29 @@ inline SceneMatches NoisyVerifiedMatches(const Reconstruction& truth, double sig
   TwoViewGeometryOptions options;
   options.ransac.random_seed = seed;
   scene.geometries = VerifyPairs(options, 2, scene.features, cameras, nullptr);
+  return scene;
+}
+
+// NoisyVerifiedMatches made once for `key` (its arguments must not vary for
+// one key) and read back from the scene cache afterwards: the binary
+// matches and geometries files round-trip bit-exactly.
+inline SceneMatches CachedNoisyVerifiedMatches(const std::string& key, const Reconstruction& truth, double sigma_px,
+                                               double outlier_ratio, bool calibrated, uint64_t seed,
+                                               image_t id_offset = 0) {
+  const std::string base = SceneCacheDir() + "/" + key;
+  SceneMatches scene;
+  std::string error;
+  if (ReadFeatureMatches(base + ".matches.bin", &scene.features, &error) &&
+      ReadTwoViewGeometries(base + ".geometries.bin", &scene.geometries, &error)) {
+    return scene;
+  }
+  scene = NoisyVerifiedMatches(truth, sigma_px, outlier_ratio, calibrated, seed, id_offset);
+  const std::string tmp = base + ".tmp." + std::to_string(getpid());
+  EXPECT_TRUE(WriteFeatureMatches(scene.features, tmp + ".matches.bin", &error)) << error;
+  EXPECT_TRUE(WriteTwoViewGeometries(scene.geometries, tmp + ".geometries.bin", &error)) << error;
+  // Geometries first: a reader that finds the matches finds both.
+  std::rename((tmp + ".geometries.bin").c_str(), (base + ".geometries.bin").c_str());
+  std::rename((tmp + ".matches.bin").c_str(), (base + ".matches.bin").c_str());
   return scene;
 }
 
