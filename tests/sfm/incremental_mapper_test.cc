@@ -60,7 +60,10 @@ TEST(IncrementalMapper, Builtin30ViewsKnownCamera) {
 
 TEST(IncrementalMapper, Builtin100Views) {
   const Reconstruction truth = RenderedTruth("orbit100", "--views 100 --image-size 480x360 --seed 6 --points-per-view 200");
-  const auto scene = CachedNoisyVerifiedMatches("m2", truth, kSigmaPx, kOutlierRatio, true, 2);
+  // Sequential pairs (each view with its 4 neighbours on either side of the
+  // closed orbit): exhaustive verification of 100 views would dominate the
+  // test's time.
+  const auto scene = CachedNoisyVerifiedMatches("m2", truth, kSigmaPx, kOutlierRatio, true, 2, 0, 4);
   ExpectAccurate(Map(KnownCameras(truth, scene)), truth, "builtin_100");
 }
 

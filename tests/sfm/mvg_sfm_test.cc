@@ -152,18 +152,20 @@ TEST(MvgSfm, AllDegenerateFailsAndKeepsEarlierOutput) {
 }
 
 // The whole chain: rendered images in, extraction and matching with
-// mvg-match's defaults inside mvg-sfm, a model out; once with the true
+// mvg-match's defaults inside mvg-sfm, a model out (20 orbit views: with 8 or 12
+// the rendered texture gives too few three-view tracks to register a third
+// view); once with the true
 // camera, once with the focal length unknown (no EXIF: 1.2 x 640 to start).
 TEST(MvgSfm, ImagesToModel) {
   const std::string dir = test::MakeTempDir();
   const auto render = test::RunCommand(test::ToolPath("render") +
-                                       " --views 8 --image-size 640x480 --seed 13 --texture-size 1024 --threads 2 -q"
+                                       " --views 20 --image-size 640x480 --seed 13 --texture-size 1024 --threads 2 -q"
                                        " --out " + dir + "/scene");
   ASSERT_EQ(render.exit_code, 0) << render.err;
   Reconstruction truth;
   std::string error;
   ASSERT_TRUE(ReadColmapModel(dir + "/scene/gt", &truth, &error)) << error;
-  for (const std::string& cameras : {" --cameras " + dir + "/scene/gt/cameras.txt", std::string(" --camera-model PINHOLE")}) {
+  for (const std::string& cameras : {" --cameras " + dir + "/scene/gt/cameras.txt", std::string(" --camera-model SIMPLE_RADIAL")}) {
     const auto r = Sfm("--images " + dir + "/scene/images" + cameras + " --out " + dir + "/sparse --threads 2 -q");
     ASSERT_EQ(r.exit_code, 0) << r.err;
     Reconstruction model;

@@ -69,11 +69,20 @@ struct SceneMatches {
 // Pairs sharing fewer than kMinTrueMatches points are left out (a matcher's
 // verification would reject most of them; they only cost time here).
 constexpr size_t kMinTrueMatches = 30;
+// max_id_gap > 0 keeps only pairs whose ids differ by at most that much
+// around the loop (a sequential matcher's pairs on a closed orbit).
 inline SceneMatches NoisyVerifiedMatches(const Reconstruction& truth, double sigma_px, double outlier_ratio,
-                                         bool calibrated, uint64_t seed, image_t id_offset = 0) {
+                                         bool calibrated, uint64_t seed, image_t id_offset = 0,
+                                         image_t max_id_gap = 0) {
   FeatureMatches exact = TrueTrackMatches(truth);
+  const image_t n = static_cast<image_t>(truth.images.size());
   exact.pairs.erase(std::remove_if(exact.pairs.begin(), exact.pairs.end(),
-                                   [](const ImagePairMatches& p) { return p.matches.size() < kMinTrueMatches; }),
+                                   [&](const ImagePairMatches& p) {
+                                     const image_t gap = p.image_id2 > p.image_id1 ? p.image_id2 - p.image_id1
+                                                                                   : p.image_id1 - p.image_id2;
+                                     const bool far = max_id_gap > 0 && std::min(gap, n - gap) > max_id_gap;
+                                     return far || p.matches.size() < kMinTrueMatches;
+                                   }),
                     exact.pairs.end());
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> noise(0, sigma_px);
@@ -107,7 +116,7 @@ inline SceneMatches NoisyVerifiedMatches(const Reconstruction& truth, double sig
 // matches and geometries files round-trip bit-exactly.
 inline SceneMatches CachedNoisyVerifiedMatches(const std::string& key, const Reconstruction& truth, double sigma_px,
                                                double outlier_ratio, bool calibrated, uint64_t seed,
-                                               image_t id_offset = 0) {
+                                               image_t id_offset = 0, image_t max_id_gap = 0) {
   const std::string base = SceneCacheDir() + "/" + key;
   SceneMatches scene;
   std::string error;
@@ -115,7 +124,7 @@ inline SceneMatches CachedNoisyVerifiedMatches(const std::string& key, const Rec
       ReadTwoViewGeometries(base + ".geometries.bin", &scene.geometries, &error)) {
     return scene;
   }
-  scene = NoisyVerifiedMatches(truth, sigma_px, outlier_ratio, calibrated, seed, id_offset);
+  scene = NoisyVerifiedMatches(truth, sigma_px, outlier_ratio, calibrated, seed, id_offset, max_id_gap);
   const std::string tmp = base + ".tmp." + std::to_string(getpid());
   EXPECT_TRUE(WriteFeatureMatches(scene.features, tmp + ".matches.bin", &error)) << error;
   EXPECT_TRUE(WriteTwoViewGeometries(scene.geometries, tmp + ".geometries.bin", &error)) << error;
