@@ -197,7 +197,11 @@ TEST(IncrementalMapper, FailsWithUnrelatedImages) {
     const size_t n2 = scene.features.images.at(pair.image_id2).keypoints.size();
     for (FeatureMatch& m : pair.matches) m = {static_cast<uint32_t>(rng() % n1), static_cast<uint32_t>(rng() % n2)};
   }
-  scene.geometries = VerifyPairs(TwoViewGeometryOptions(), 2, scene.features, truth.cameras, nullptr);
+  // Outlier-only data runs every RANSAC to its trial cap: a small cap keeps
+  // the test short (no geometry is found either way).
+  TwoViewGeometryOptions options;
+  options.ransac.max_num_trials = 200;
+  scene.geometries = VerifyPairs(options, 2, scene.features, truth.cameras, nullptr);
   MapperResult result;
   std::string error;
   EXPECT_FALSE(RunIncrementalMapper(IncrementalMapperOptions(), KnownCameras(truth, scene), &result, &error));
