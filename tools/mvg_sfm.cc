@@ -5,7 +5,6 @@
 
 #include <chrono>
 #include <cstdio>
-#include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
@@ -150,31 +149,36 @@ nlohmann::json LogJson(const MapperResult& result, const FeatureMatches& feature
           {"events", events}};
 }
 
-// Writes every model into a temporary folder inside OUT, then renames them
-// to OUT/0, OUT/1, ... (replacing earlier results of those names and
-// removing higher-numbered leftovers), so a failed write leaves no model.
+// Writes the models to OUT/0, OUT/1, ... through the run's output
+// transaction (RunTool's): their files are renamed into place together with
+// the other outputs when the run succeeds, and nothing is left when it fails.
+// What an earlier run left that a reader would take for this run's result is
+// removed on that same commit: the other format's files in OUT/m and the
+// folders OUT/k beyond the models written.
 void WriteModels(const std::vector<Reconstruction>& models, const Args& args) {
   namespace fs = std::filesystem;
   EnsureDir(args.out);
-  const fs::path tmp = fs::path(args.out) / (".mvg-sfm-tmp-" + std::to_string(::getpid()));
-  fs::remove_all(tmp);
   const ModelFormat format = args.format == "txt" ? ModelFormat::kText : ModelFormat::kBinary;
+  const char* other_extension = format == ModelFormat::kText ? ".bin" : ".txt";
   try {
     for (size_t m = 0; m < models.size(); ++m) {
-      const fs::path dir = tmp / std::to_string(m);
+      const fs::path dir = fs::path(args.out) / std::to_string(m);
       fs::create_directories(dir);
+      for (const char* name : {"cameras", "images", "points3D"}) {
+        const fs::path stale = dir / (std::string(name) + other_extension);
+        if (fs::exists(stale)) RemoveOutputOnCommit(stale.string());
+      }
       std::string error;
       if (!WriteColmapModel(models[m], dir.string(), format, &error, WrittenBy("mvg-sfm"))) throw ToolError(error);
     }
-    for (size_t m = 0;; ++m) {
-      const fs::path old = fs::path(args.out) / std::to_string(m);
-      if (m >= models.size() && !fs::exists(old)) break;
-      fs::remove_all(old);
-      if (m < models.size()) fs::rename(tmp / std::to_string(m), old);
+    for (size_t k = models.size(); fs::is_directory(fs::path(args.out) / std::to_string(k)); ++k) {
+      const fs::path stale = fs::path(args.out) / std::to_string(k);
+      for (const fs::directory_entry& entry : fs::directory_iterator(stale)) {
+        if (entry.is_regular_file()) RemoveOutputOnCommit(entry.path().string());
+      }
+      RemoveOutputOnCommit(stale.string());  // Empty by then.
     }
-    fs::remove_all(tmp);
   } catch (const fs::filesystem_error& e) {
-    fs::remove_all(tmp);
     throw ToolError(std::string("writing the models: ") + e.what());
   }
 }
