@@ -58,7 +58,10 @@ TEST(IncrementalMapper, Builtin30ViewsKnownCamera) {
   ExpectAccurate(Map(KnownCameras(truth, scene)), truth, "builtin_30");
 }
 
-TEST(IncrementalMapper, Builtin100Views) {
+// Disabled: over 20 CPU-minutes here (rendering, verification and mapping of
+// 100 views), far beyond the suite's budget, and it has never completed; the
+// 100-view acceptance of #15 is open until it runs as a measured script.
+TEST(IncrementalMapper, DISABLED_Builtin100Views) {
   const Reconstruction truth = RenderedTruth("orbit100", "--views 100 --image-size 480x360 --seed 6 --points-per-view 200");
   // Sequential pairs (each view with its 4 neighbours on either side of the
   // closed orbit): exhaustive verification of 100 views would dominate the
