@@ -1,8 +1,11 @@
 #include "bench/bundle_problem.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <random>
+
+#include "lib/geometry/rotation.h"
 
 namespace mvg::bench {
 namespace {
@@ -196,6 +199,26 @@ void PerturbBundleProblem(uint64_t seed, double extent, double rotation_deg, dou
     for (int k = 0; k < num_focal; ++k) camera.params[k] *= 1 + focal_fraction;
     for (size_t k = num_focal + 2; k < camera.params.size(); ++k) camera.params[k] = 0;
   }
+}
+
+std::vector<double> AlignedRotationErrorsDeg(const Reconstruction& truth, const Reconstruction& estimate) {
+  Eigen::Matrix3Xd from(3, truth.points3D.size()), to(3, truth.points3D.size());
+  int i = 0;
+  for (const auto& [point3D_id, point3D] : truth.points3D) {
+    from.col(i) = estimate.points3D.at(point3D_id).xyz;
+    to.col(i) = point3D.xyz;
+    ++i;
+  }
+  const Eigen::Matrix4d truth_from_estimate = Eigen::umeyama(from, to, true);
+  const Eigen::Matrix3d sR = truth_from_estimate.topLeftCorner<3, 3>();
+  const Eigen::Matrix3d R = sR / std::cbrt(sR.determinant());
+  std::vector<double> errors;
+  for (const auto& [image_id, image] : truth.images) {
+    const Eigen::Matrix3d cam_from_truth_world =
+        estimate.images.at(image_id).cam_from_world.rotation.toRotationMatrix() * R.transpose();
+    errors.push_back(RotationErrorDeg(cam_from_truth_world, image.cam_from_world.rotation.toRotationMatrix()));
+  }
+  return errors;
 }
 
 }  // namespace mvg::bench

@@ -11,6 +11,7 @@
 #pragma once
 
 #include <cstdint>
+#include <vector>
 
 #include "lib/scene/reconstruction.h"
 
@@ -47,5 +48,12 @@ BundleProblem MakeBundleProblem(const BundleProblemOptions& options);
 // (1 + focal_fraction); distortion parameters are set to zero. Seeded.
 void PerturbBundleProblem(uint64_t seed, double extent, double rotation_deg, double center_fraction,
                           double point_fraction, double focal_fraction, Reconstruction* reconstruction);
+
+// Rotation errors (degrees) of every image of `truth` after the similarity
+// that best maps the estimate's points3D onto the true ones (Umeyama; the
+// estimate has the truth's ids). The points rather than the camera centres:
+// a survey's centres lie in a plane, whose small height errors would tilt a
+// centre-based alignment by more than the poses' own errors.
+std::vector<double> AlignedRotationErrorsDeg(const Reconstruction& truth, const Reconstruction& estimate);
 
 }  // namespace mvg::bench

@@ -45,30 +45,6 @@ bench::BundleProblem PerturbedProblem(CameraModelId model_id, int num_images, Re
   return PerturbedProblem(options, start);
 }
 
-// Rotation errors (degrees) of every image after the similarity that best
-// maps the estimated points3D onto the true ones (Umeyama). The points rather
-// than the camera centres: the survey's centres lie in a plane, whose small
-// height errors would tilt a centre-based alignment by more than the poses'
-// own errors.
-std::vector<double> AlignedRotationErrorsDeg(const Reconstruction& truth, const Reconstruction& estimate) {
-  Eigen::Matrix3Xd from(3, truth.points3D.size()), to(3, truth.points3D.size());
-  int i = 0;
-  for (const auto& [point3D_id, point3D] : truth.points3D) {
-    from.col(i) = estimate.points3D.at(point3D_id).xyz;
-    to.col(i) = point3D.xyz;
-    ++i;
-  }
-  const Eigen::Matrix4d truth_from_estimate = Eigen::umeyama(from, to, true);
-  const Eigen::Matrix3d sR = truth_from_estimate.topLeftCorner<3, 3>();
-  const Eigen::Matrix3d R = sR / std::cbrt(sR.determinant());
-  std::vector<double> errors;
-  for (const auto& [image_id, image] : truth.images) {
-    const Eigen::Matrix3d cam_from_truth_world =
-        estimate.images.at(image_id).cam_from_world.rotation.toRotationMatrix() * R.transpose();
-    errors.push_back(RotationErrorDeg(cam_from_truth_world, image.cam_from_world.rotation.toRotationMatrix()));
-  }
-  return errors;
-}
 
 double MaxOf(const std::vector<double>& v) { return *std::max_element(v.begin(), v.end()); }
 
@@ -181,14 +157,14 @@ TEST_P(BundleConvergence, ConvergesToRotationErrorsBelowBar) {
   problem_options.image_size = 2000;
   problem_options.camera_model = GetParam();
   const bench::BundleProblem problem = PerturbedProblem(problem_options, &start);
-  const double start_error = MaxOf(AlignedRotationErrorsDeg(problem.truth, start));
+  const double start_error = MaxOf(bench::AlignedRotationErrorsDeg(problem.truth, start));
   BundleAdjustmentOptions options;
   options.refine_cameras = {true, false, true};  // Focal length and distortion, as COLMAP's default.
   Reconstruction estimate = start;
   const BundleAdjustmentReport report = BundleAdjust(options, &estimate);
   ASSERT_TRUE(report.success) << report.message;
   EXPECT_TRUE(report.converged) << report.message;
-  const std::vector<double> errors = AlignedRotationErrorsDeg(problem.truth, estimate);
+  const std::vector<double> errors = bench::AlignedRotationErrorsDeg(problem.truth, estimate);
   EXPECT_GT(start_error, 0.5);
   EXPECT_LT(MaxOf(errors), kMaxRotationErrorDeg) << "from " << start_error << " deg";
   // 0.5 px per coordinate: |r| has an RMS of 0.71 px at the truth, a little
@@ -341,8 +317,8 @@ TEST(BundleAdjust, RobustLossResistsOutliers) {
   options.loss = BundleLoss::kTrivial;
   Reconstruction plain = start;
   ASSERT_TRUE(BundleAdjust(options, &plain).success);
-  const double robust_error = MaxOf(AlignedRotationErrorsDeg(problem.truth, robust));
-  const double plain_error = MaxOf(AlignedRotationErrorsDeg(problem.truth, plain));
+  const double robust_error = MaxOf(bench::AlignedRotationErrorsDeg(problem.truth, robust));
+  const double plain_error = MaxOf(bench::AlignedRotationErrorsDeg(problem.truth, plain));
   EXPECT_LT(robust_error, 0.5 * plain_error) << robust_error << " vs " << plain_error;
   // Filtering at 5 px after the robust solve removes the outliers (about n/20).
   size_t points_removed = 0;

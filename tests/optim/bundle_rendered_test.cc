@@ -29,27 +29,6 @@ double Extent(const Reconstruction& reconstruction) {
   return box.diagonal().norm();
 }
 
-// Rotation errors after the similarity (Umeyama) that maps the estimated
-// points onto the true ones.
-std::vector<double> AlignedRotationErrorsDeg(const Reconstruction& truth, const Reconstruction& estimate) {
-  Eigen::Matrix3Xd from(3, truth.points3D.size()), to(3, truth.points3D.size());
-  int i = 0;
-  for (const auto& [point3D_id, point3D] : truth.points3D) {
-    from.col(i) = estimate.points3D.at(point3D_id).xyz;
-    to.col(i) = point3D.xyz;
-    ++i;
-  }
-  const Eigen::Matrix4d truth_from_estimate = Eigen::umeyama(from, to, true);
-  const Eigen::Matrix3d sR = truth_from_estimate.topLeftCorner<3, 3>();
-  const Eigen::Matrix3d R = sR / std::cbrt(sR.determinant());
-  std::vector<double> errors;
-  for (const auto& [image_id, image] : truth.images) {
-    const Eigen::Matrix3d cam_from_truth_world =
-        estimate.images.at(image_id).cam_from_world.rotation.toRotationMatrix() * R.transpose();
-    errors.push_back(RotationErrorDeg(cam_from_truth_world, image.cam_from_world.rotation.toRotationMatrix()));
-  }
-  return errors;
-}
 
 struct RenderedCase {
   const char* camera_model;
@@ -84,7 +63,7 @@ TEST_P(BundleOnRenderedTruth, ConvergesToRotationErrorsBelowBar) {
   }
   const Reconstruction noisy = start;
   bench::PerturbBundleProblem(11, Extent(truth), 1.0, 0.02, 0.01, 0.01, &start);
-  const std::vector<double> start_errors = AlignedRotationErrorsDeg(truth, start);
+  const std::vector<double> start_errors = bench::AlignedRotationErrorsDeg(truth, start);
   const double start_error = *std::max_element(start_errors.begin(), start_errors.end());
   ASSERT_GT(start_error, 0.5);
 
@@ -94,7 +73,7 @@ TEST_P(BundleOnRenderedTruth, ConvergesToRotationErrorsBelowBar) {
   const BundleAdjustmentReport report = BundleAdjust(options, &estimate);
   ASSERT_TRUE(report.success) << report.message;
   EXPECT_TRUE(report.converged) << report.message;
-  const std::vector<double> errors = AlignedRotationErrorsDeg(truth, estimate);
+  const std::vector<double> errors = bench::AlignedRotationErrorsDeg(truth, estimate);
   const double max_error = *std::max_element(errors.begin(), errors.end());
   EXPECT_LT(max_error, kMaxRotationErrorDeg) << "from " << start_error << " deg";
   // The maximum-likelihood oracle: the same adjustment started from the
@@ -107,7 +86,7 @@ TEST_P(BundleOnRenderedTruth, ConvergesToRotationErrorsBelowBar) {
   ASSERT_TRUE(oracle_report.success) << oracle_report.message;
   EXPECT_LE(oracle_report.final_cost, oracle_report.initial_cost);
   EXPECT_NEAR(report.final_cost, oracle_report.final_cost, 1e-6 * oracle_report.final_cost);
-  const std::vector<double> from_oracle = AlignedRotationErrorsDeg(oracle, estimate);
+  const std::vector<double> from_oracle = bench::AlignedRotationErrorsDeg(oracle, estimate);
   EXPECT_LT(*std::max_element(from_oracle.begin(), from_oracle.end()), 1e-4);
   std::printf("%s: max rotation error %.5f deg (from %.3f), RMS %.3f px, %d iterations\n", GetParam().camera_model,
               max_error, start_error, report.final_rms_px, report.num_iterations);
