@@ -67,17 +67,19 @@ CornerView ProjectCorners(const PlacedTarget& target, const Camera& camera,
   view.cam_from_target = cam_from_world * target.target_from_world.Inverse();
   const std::vector<Eigen::Vector3d> corners = board.CornerPoints();
   const size_t corners_per_face = static_cast<size_t>(board.CornerCols()) * board.CornerRows();
+  // Of several boards, only those seen from the front (the ray goes into the
+  // board, along its +z): each face's +z in the camera, once per view.
+  std::vector<Eigen::Vector3d> into_face_in_cam;
+  if (board.NumFaces() > 1) {
+    for (int f = 0; f < board.NumFaces(); ++f) {
+      into_face_in_cam.push_back(view.cam_from_target.rotation *
+                                 (board.TargetFromFace(f).rotation * Eigen::Vector3d::UnitZ()));
+    }
+  }
   for (size_t k = 0; k < corners.size(); ++k) {
     const Eigen::Vector3d point_in_cam = view.cam_from_target * corners[k];
     if (!(point_in_cam.z() > 0)) continue;
-    // Of several boards, only those seen from the front (the ray goes into
-    // the board, along its +z).
-    if (board.NumFaces() > 1) {
-      const Eigen::Vector3d into_board_in_cam =
-          view.cam_from_target.rotation *
-          (board.TargetFromFace(static_cast<int>(k / corners_per_face)).rotation * Eigen::Vector3d::UnitZ());
-      if (!(point_in_cam.dot(into_board_in_cam) > 0)) continue;
-    }
+    if (!into_face_in_cam.empty() && !(point_in_cam.dot(into_face_in_cam[k / corners_per_face]) > 0)) continue;
     const std::optional<Eigen::Vector2d> xy = camera.ImgFromCam(point_in_cam);
     if (!xy || xy->x() < 0 || xy->y() < 0 || xy->x() >= camera.width || xy->y() >= camera.height) continue;
     view.corners.push_back({static_cast<int>(k), *xy});

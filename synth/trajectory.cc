@@ -360,9 +360,11 @@ std::optional<std::vector<Rigid3d>> ChessboardTrajectory(const Scene& scene, con
     // Every corner inside, with a margin of one projected square (and, for
     // several boards, every board seen from its front).
     bool ok = true;
-    for (int f = 0; f < board.NumFaces() && board.NumFaces() > 1; ++f) {
-      const Rigid3d target_from_face = board.TargetFromFace(f);
-      ok = ok && (center_in_target - target_from_face.translation).dot(target_from_face.rotation * Eigen::Vector3d::UnitZ()) < 0;
+    if (board.NumFaces() > 1) {
+      for (int f = 0; f < board.NumFaces(); ++f) {
+        const Rigid3d target_from_face = board.TargetFromFace(f);
+        ok = ok && (center_in_target - target_from_face.translation).dot(target_from_face.rotation * Eigen::Vector3d::UnitZ()) < 0;
+      }
     }
     const Eigen::Vector3d square_center = cam_from_target * board_center;
     const double margin = camera.FocalLengthX() * board.Square() / std::max(square_center.z(), 1e-9);
