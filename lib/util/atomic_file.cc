@@ -280,18 +280,28 @@ bool OutputTransaction::Commit(std::string* error) {
   std::lock_guard<std::mutex> lock(mutex_);
   g_transaction.store(nullptr);
   bool ok = true;
-  WithInterruptsHeld([&] {
-    for (const std::string& path : remove_) std::remove(path.c_str());
-    for (const Staged& staged : staged_) {
-      if (ok && std::rename(staged.temp_path.c_str(), staged.path.c_str()) != 0) {
-        *error = "cannot rename " + staged.temp_path + " to " + staged.path + ": " + std::strerror(errno);
-        ok = false;
-      }
-      if (!ok) std::remove(staged.temp_path.c_str());
+  ++g_holding;
+  for (const std::string& path : remove_) std::remove(path.c_str());
+  for (const Staged& staged : staged_) {
+    if (ok && std::rename(staged.temp_path.c_str(), staged.path.c_str()) != 0) {
+      *error = "cannot rename " + staged.temp_path + " to " + staged.path + ": " + std::strerror(errno);
+      ok = false;
     }
-  });
+    if (!ok) std::remove(staged.temp_path.c_str());
+  }
   done_ = true;
-  return ok;
+  if (ok) {
+    // The outputs are all new, so the run is complete: a signal that came
+    // during the renames is dropped and later ones stay held until exit, so
+    // an exit of 128 + signal always means that nothing changed.
+    g_pending_signal.store(0);
+    return true;
+  }
+  if (--g_holding == 0) {
+    const int pending = g_pending_signal.exchange(0);
+    if (pending != 0) HandleInterrupt(pending);
+  }
+  return false;
 }
 
 bool WriteFileAtomic(const std::string& path, const std::string& content, std::string* error) {

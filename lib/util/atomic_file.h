@@ -5,9 +5,12 @@
 // Interrupts: the folders that hold temporary files are in a fixed registry;
 // a SIGINT/SIGTERM handler (InstallInterruptCleanup, called by every tool's
 // RunTool) removes this process's temporary files from them with
-// async-signal-safe calls before exiting 128 + signal (130, 143). A signal that arrives while outputs are being renamed into
-// place is held until the renames are done, so a group of outputs committed
-// together (OutputTransaction) is either all old or all new.
+// async-signal-safe calls before exiting 128 + signal (130, 143). A signal
+// that arrives while outputs are being renamed into place is held until the
+// renames are done, so a group of outputs committed together
+// (OutputTransaction) is either all old or all new; once a transaction has
+// committed, the run is complete and signals are held until the process
+// exits, so exit 130 or 143 always means that no output changed.
 #pragma once
 
 #include <fstream>
@@ -46,7 +49,8 @@ class AtomicFile {
 // While an OutputTransaction is alive, AtomicFile::Commit (and so every
 // writer in lib/) only completes its temporary file; Commit() then renames
 // them all into place with interrupts held and removes the paths given to
-// RemoveOnCommit (stale outputs of an earlier run). Destroyed without
+// RemoveOnCommit (stale outputs of an earlier run); after a successful
+// Commit() interrupts stay held for the rest of the process. Destroyed without
 // Commit(), it deletes the temporary files: nothing of the run is left.
 // One transaction at a time; AtomicFile commits from worker threads are safe.
 class OutputTransaction {

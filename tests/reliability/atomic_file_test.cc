@@ -136,5 +136,33 @@ TEST(InterruptCleanup, ASignalDuringTheCommitWaitsForIt) {
   EXPECT_EQ(ReadFile(dir + "/after-signal"), "written while held");
 }
 
+// Once a transaction has committed, the run is complete: a later signal does
+// not turn it into an interrupted one (exit 143 would claim that nothing
+// changed, but the outputs are new). The CI once caught mvg-pnp exiting 143
+// with its new outputs in place after a SIGTERM right at the end of its run.
+TEST(InterruptCleanup, ASignalAfterTheCommitLeavesTheRunComplete) {
+  const std::string dir = MakeTempDir();
+  WriteFile(dir + "/out", "earlier");
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    InstallInterruptCleanup();
+    std::string error;
+    {
+      OutputTransaction outputs;
+      WriteFileAtomic(dir + "/out", "new", &error);
+      if (!outputs.Commit(&error)) _exit(1);
+    }
+    kill(getpid(), SIGTERM);
+    kill(getpid(), SIGINT);
+    _exit(0);
+  }
+  int status = 0;
+  ASSERT_EQ(waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 0);
+  EXPECT_EQ(ReadFile(dir + "/out"), "new");
+}
+
 }  // namespace
 }  // namespace mvg
