@@ -14,8 +14,9 @@ add_library(mvg_synth
   trajectory.cc
   ray_caster.cc
   ground_truth.cc
-  dataset.cc)
+  dataset.cc
+  manifest.cc)
 target_include_directories(mvg_synth SYSTEM PRIVATE ${MVG_OSMESA_INCLUDE_DIR})
 target_link_libraries(mvg_synth
   PUBLIC mvg_io mvg_png mvg_scene mvg_camera mvg_geometry mvg_target mvg_util Threads::Threads
-  PRIVATE ${MVG_OSMESA_LIBRARY} TinyGLTF::TinyGLTF opencv_core opencv_imgproc opencv_imgcodecs opencv_aruco)
+  PRIVATE ${MVG_OSMESA_LIBRARY} TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_imgcodecs opencv_aruco)

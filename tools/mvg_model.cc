@@ -70,7 +70,7 @@ nlohmann::json StatsToJson(const ReconstructionStats& stats) {
 
 int Stats(const std::string& input, const std::string& input_format, bool json) {
   const Reconstruction reconstruction = LoadModel(input, input_format);
-  const std::vector<std::string> problems = reconstruction.Check();
+  const std::vector<std::string> problems = reconstruction.Problems();
   if (!problems.empty()) {
     throw ToolError(input + ": inconsistent model: " + problems.front(),
                     "run 'mvg-model check " + input + "' for the full list");
@@ -95,7 +95,7 @@ int Stats(const std::string& input, const std::string& input_format, bool json) 
 
 int Check(const std::string& input, const std::string& input_format) {
   const Reconstruction reconstruction = LoadModel(input, input_format);
-  const std::vector<std::string> problems = reconstruction.Check();
+  const std::vector<std::string> problems = reconstruction.Problems();
   for (const std::string& problem : problems) std::fprintf(stderr, "error: %s: %s\n", input.c_str(), problem.c_str());
   if (!problems.empty()) {
     std::fprintf(stderr, "%s: %zu problem%s found\n", input.c_str(), problems.size(),
@@ -111,7 +111,7 @@ int Check(const std::string& input, const std::string& input_format) {
 int Convert(const std::string& input, const std::string& input_format, const std::string& output,
             const std::string& format, bool ply_cameras) {
   const Reconstruction reconstruction = LoadModel(input, input_format);
-  const std::vector<std::string> problems = reconstruction.Check();
+  const std::vector<std::string> problems = reconstruction.Problems();
   if (!problems.empty()) {
     throw ToolError(input + ": inconsistent model: " + problems.front(),
                     "run 'mvg-model check " + input + "' for the full list");

@@ -1,7 +1,6 @@
 // mvg-render: synthetic views with exact ground truth, rendered on the CPU.
 #include <CLI/CLI.hpp>
 #include <cstdio>
-#include <nlohmann/json.hpp>
 
 #include "lib/calib/target.h"
 #include "lib/io/colmap_model.h"
@@ -11,6 +10,7 @@
 #include "lib/util/thread_pool.h"
 #include "synth/dataset.h"
 #include "synth/gltf_scene.h"
+#include "synth/manifest.h"
 #include "synth/procedural.h"
 #include "synth/trajectory.h"
 #include "tools/cli.h"
@@ -138,12 +138,6 @@ synth::Scene LoadScene(const Args& args) {
   return scene;
 }
 
-nlohmann::json PoseJson(const Rigid3d& b_from_a) {
-  const Eigen::Quaterniond& q = b_from_a.rotation;
-  return {{"qw", q.w()}, {"qx", q.x()}, {"qy", q.y()}, {"qz", q.z()},
-          {"tx", b_from_a.translation.x()}, {"ty", b_from_a.translation.y()}, {"tz", b_from_a.translation.z()}};
-}
-
 // The views of --model: its own cameras, poses and names ('/' in a name
 // becomes '_').
 std::vector<synth::ViewSpec> ViewsFromModel(const std::string& dir, std::map<camera_t, Camera>* cameras) {
@@ -234,81 +228,6 @@ std::vector<synth::ViewSpec> GeneratedViews(const Args& args, const synth::Scene
   return views;
 }
 
-// manifest.json: how the data set was made (docs/render.md).
-nlohmann::json ManifestJson(const Args& args, const synth::Scene& scene, const std::string& trajectory,
-                            const std::map<camera_t, Camera>& cameras, const std::vector<synth::ViewSpec>& views,
-                            const synth::DatasetOptions& options, const synth::DatasetSummary& summary) {
-  nlohmann::json manifest;
-  manifest["tool"] = "mvg-render";
-  manifest["version"] = MVG_VERSION;
-  manifest["command_line"] = CommandLine();
-  manifest["seed"] = args.seed;
-  const Eigen::AlignedBox3d bounds = scene.Bounds();
-  manifest["scene"] = {{"source", args.scene}, {"name", scene.name}, {"triangles", scene.NumTriangles()},
-                       {"vertices", scene.NumVertices()}, {"textures", scene.textures.size()},
-                       {"bounds_min", {bounds.min().x(), bounds.min().y(), bounds.min().z()}},
-                       {"bounds_max", {bounds.max().x(), bounds.max().y(), bounds.max().z()}},
-                       {"up_in_world", {scene.up_in_world.x(), scene.up_in_world.y(), scene.up_in_world.z()}}};
-  if (args.scene == "builtin" || args.scene == "builtin:courtyard") {
-    manifest["scene"]["triangle_budget"] = args.courtyard.target_triangles;
-  }
-  if (args.scene == "builtin" || args.scene == "builtin:courtyard" || args.scene == "builtin:facade") {
-    manifest["scene"]["texture_size"] = args.courtyard.texture_size;
-  }
-  if (!scene.repetition.empty()) manifest["scene"]["repetition"] = scene.repetition;
-  if (scene.target) {
-    const BoardSpec& board = scene.target->board;
-    manifest["scene"]["board"] = {{"cols", board.CornerCols()}, {"rows", board.CornerRows()},
-                                  {"square", board.Square()},
-                                  {"target_from_world", PoseJson(scene.target->target_from_world)}};
-    if (board.IsCharuco()) {
-      manifest["scene"]["board"]["squares_x"] = board.charuco.squares_x;
-      manifest["scene"]["board"]["squares_y"] = board.charuco.squares_y;
-      manifest["scene"]["board"]["marker"] = board.charuco.marker;
-      manifest["scene"]["board"]["dictionary"] = board.charuco.dictionary_name;
-    }
-    if (board.NumFaces() > 1) {
-      nlohmann::json faces = nlohmann::json::array();
-      for (int f = 0; f < board.NumFaces(); ++f) faces.push_back(PoseJson(board.TargetFromFace(f)));
-      manifest["scene"]["board"]["target_from_faces"] = faces;
-    }
-  }
-  manifest["trajectory"] = {{"type", trajectory}, {"views", views.size()}};
-  if (trajectory == "orbit") {
-    manifest["trajectory"]["elevation_deg"] = args.elevation_deg;
-    manifest["trajectory"]["radius"] = args.radius > 0 ? args.radius : scene.Hint().orbit_radius;
-  }
-  if (!args.model.empty()) manifest["trajectory"]["poses"] = args.model;
-  nlohmann::json camera_list = nlohmann::json::array();
-  for (const auto& [id, camera] : cameras) {
-    const synth::PinholeView& v = summary.virtual_views.at(id);
-    camera_list.push_back({{"camera_id", id}, {"model", camera.ModelName()}, {"width", camera.width},
-                           {"height", camera.height}, {"params", camera.params},
-                           {"virtual_pinhole", {{"width", v.width}, {"height", v.height}, {"fx", v.fx},
-                                                {"fy", v.fy}, {"cx", v.cx}, {"cy", v.cy}}}});
-  }
-  manifest["cameras"] = camera_list;
-  manifest["render"] = {{"supersample", options.render.supersample}, {"lighting", options.render.settings.lighting},
-                        {"noise_sigma", options.noise_sigma}, {"blur_sigma_px", options.blur_sigma_px},
-                        {"max_half_fov_deg", options.render.max_half_fov_deg}, {"renderer", summary.renderer},
-                        {"pixel_convention", "COLMAP: top-left image corner (0,0), first pixel centre (0.5,0.5)"}};
-  manifest["ground_truth"] = {{"points_per_view", options.tracks.points_per_view},
-                              {"visibility_tolerance", options.tracks.visibility_tolerance},
-                              {"min_track_length", 2},
-                              {"points3D", summary.num_points3D},
-                              {"observations", summary.num_observations}};
-  nlohmann::json images = nlohmann::json::array();
-  for (size_t k = 0; k < views.size(); ++k) {
-    images.push_back({{"image_id", k + 1}, {"name", views[k].name}, {"camera_id", views[k].camera_id},
-                      {"image", "images/" + views[k].name}, {"depth", "depth/" + views[k].name + ".depth"},
-                      {"cam_from_world", PoseJson(views[k].cam_from_world)}});
-  }
-  manifest["images"] = images;
-  manifest["files"] = {{"images", "images/"}, {"depth", "depth/"}, {"gt", "gt/"}};
-  if (scene.target) manifest["files"]["corners"] = "corners.txt";
-  return manifest;
-}
-
 int Run(const Args& args) {
   uint64_t width = 0, height = 0;
   ParseImageSize(args.image_size, "--image-size", &width, &height);
@@ -350,8 +269,23 @@ int Run(const Args& args) {
   if (!synth::RenderDataset(scene, cameras, views, options, args.out, &summary, &error)) throw ToolError(error);
   progress.Finish();
 
-  const nlohmann::json manifest = ManifestJson(args, scene, trajectory, cameras, views, options, summary);
-  if (!WriteFileAtomic(args.out + "/manifest.json", manifest.dump(2) + "\n", &error)) throw ToolError(error);
+  synth::ManifestRequest request;
+  request.version = MVG_VERSION;
+  request.command_line = CommandLine();
+  request.seed = args.seed;
+  request.scene_source = args.scene;
+  request.trajectory = trajectory;
+  request.elevation_deg = args.elevation_deg;
+  request.orbit_radius = args.radius > 0 ? args.radius : scene.Hint().orbit_radius;
+  request.poses_model = args.model;
+  if (args.scene == "builtin" || args.scene == "builtin:courtyard") {
+    request.triangle_budget = args.courtyard.target_triangles;
+  }
+  if (args.scene == "builtin" || args.scene == "builtin:courtyard" || args.scene == "builtin:facade") {
+    request.texture_size = args.courtyard.texture_size;
+  }
+  const std::string manifest = synth::ManifestJson(request, scene, cameras, views, options, summary);
+  if (!WriteFileAtomic(args.out + "/manifest.json", manifest, &error)) throw ToolError(error);
 
   const double n = static_cast<double>(views.size());
   Log(1, "wrote %s: %zu images %llux%llu, %zu points3D, %zu observations%s\n", args.out.c_str(), views.size(),

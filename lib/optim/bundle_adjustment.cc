@@ -485,8 +485,8 @@ CameraRefinement BundleAdjustmentOptions::RefinementOf(camera_t camera_id) const
 }
 
 std::string ValidateForBundleAdjustment(const Reconstruction& reconstruction) {
-  const std::vector<std::string> problems = reconstruction.Check();
-  if (!problems.empty()) return problems.front();
+  const std::string problem = reconstruction.Validate();
+  if (!problem.empty()) return problem;
   for (const auto& [camera_id, camera] : reconstruction.cameras) {
     if (!VisitCameraModel(camera.model_id, [](auto) {})) {
       return "camera " + std::to_string(camera_id) + ": no cost function for model " + camera.ModelName();

@@ -44,7 +44,12 @@ void Reconstruction::DeletePoint3D(point3D_t point3D_id) {
   points3D.erase(it);
 }
 
-std::vector<std::string> Reconstruction::Check() const {
+std::string Reconstruction::Validate() const {
+  const std::vector<std::string> problems = Problems();
+  return problems.empty() ? std::string() : problems.front();
+}
+
+std::vector<std::string> Reconstruction::Problems() const {
   std::vector<std::string> problems;
   auto add = [&](const std::string& s) {
     if (problems.size() < 1000) problems.push_back(s);

@@ -95,7 +95,10 @@ class Reconstruction {
   // images or 2D points or to 2D points that point elsewhere, 2D points that
   // refer to missing points3D or are missing from that point's track,
   // duplicate track entries, non-finite values.
-  std::vector<std::string> Check() const;
+  std::vector<std::string> Problems() const;
+  // The first of Problems(), empty when consistent: the Validate() of every
+  // data type (Camera, FeatureMatches, synth::Scene).
+  std::string Validate() const;
 
   // Reprojection error of one observation in pixels; +inf if behind camera.
   double ReprojectionErrorPx(const Point3D& point3D, const TrackElement& element) const;

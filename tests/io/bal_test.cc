@@ -22,12 +22,12 @@ TEST(Bal, ReadsRealProblems) {
   EXPECT_EQ(dubrovnik.images.size(), 3u);
   EXPECT_EQ(dubrovnik.points3D.size(), 7u);
   EXPECT_EQ(dubrovnik.NumObservations(), 19u);
-  EXPECT_TRUE(dubrovnik.Check().empty());
+  EXPECT_EQ(dubrovnik.Validate(), "");
   const Reconstruction ladybug = ReadBalOrDie(test::DataPath("bal/ladybug-49-1800-pre.txt"));
   EXPECT_EQ(ladybug.images.size(), 49u);
   EXPECT_EQ(ladybug.points3D.size(), 1800u);
   EXPECT_EQ(ladybug.NumObservations(), 10863u);
-  EXPECT_TRUE(ladybug.Check().empty());
+  EXPECT_EQ(ladybug.Validate(), "");
   // A real problem before optimization: the projections are close to the
   // observations, which only holds if the sign conventions are right.
   const ReconstructionStats stats = ladybug.ComputeStats();

@@ -98,7 +98,7 @@ TEST(ColmapModel, ImageWithoutPointsKeepsItsEmptyLine) {
 
 TEST(ColmapModel, LundDoorReferenceLoads) {
   const Reconstruction r = ReadOrDie(test::DataPath("lund_door/colmap_reference"));
-  EXPECT_TRUE(r.Check().empty());
+  EXPECT_EQ(r.Validate(), "");
   EXPECT_EQ(r.cameras.size(), 1u);
   EXPECT_EQ(r.images.size(), 12u);
   EXPECT_EQ(r.points3D.size(), 11384u);

@@ -325,7 +325,7 @@ TEST(BundleAdjust, RobustLossResistsOutliers) {
   const size_t removed = FilterObservations(5.0, &robust, &points_removed);
   EXPECT_GE(removed, n / 20 * 8 / 10);
   EXPECT_LE(removed, n / 20 * 3 / 2);
-  EXPECT_TRUE(robust.Check().empty());
+  EXPECT_EQ(robust.Validate(), "");
   for (const auto& [point3D_id, point3D] : robust.points3D) EXPECT_GE(point3D.track.size(), 2u);
 }
 

@@ -10,7 +10,7 @@ namespace {
 TEST(Reconstruction, RandomReconstructionIsConsistentWithZeroError) {
   auto rng = test::TestRng();
   const Reconstruction reconstruction = test::RandomReconstruction(rng, 6, 200);
-  EXPECT_TRUE(reconstruction.Check().empty());
+  EXPECT_EQ(reconstruction.Validate(), "");
   const ReconstructionStats stats = reconstruction.ComputeStats();
   EXPECT_EQ(stats.num_images, 6u);
   EXPECT_GT(stats.num_points3D, 100u);
@@ -35,7 +35,7 @@ TEST(Reconstruction, StatsOnHandMadeModel) {
   r.images[1].points2D[0].xy = Eigen::Vector2d(50, 50);
   r.images[2].points2D[1].xy = Eigen::Vector2d(41, 50);  // 1 px off.
   r.AddPoint3D(Eigen::Vector3d(0, 0, 10), {{1, 0}, {2, 1}});
-  ASSERT_TRUE(r.Check().empty());
+  ASSERT_EQ(r.Validate(), "");
   const ReconstructionStats stats = r.ComputeStats();
   EXPECT_EQ(stats.num_observations, 2u);
   EXPECT_DOUBLE_EQ(stats.mean_track_length, 2.0);
@@ -48,9 +48,9 @@ TEST(Reconstruction, StatsOnHandMadeModel) {
 TEST(Reconstruction, CheckFindsEveryKindOfDanglingReference) {
   auto rng = test::TestRng();
   const Reconstruction good = test::RandomReconstruction(rng, 4, 50);
-  ASSERT_TRUE(good.Check().empty());
+  ASSERT_EQ(good.Validate(), "");
   auto expect_problem = [](const Reconstruction& r, const std::string& fragment) {
-    const auto problems = r.Check();
+    const auto problems = r.Problems();
     ASSERT_FALSE(problems.empty()) << fragment;
     bool found = false;
     for (const auto& p : problems) found |= p.find(fragment) != std::string::npos;
@@ -103,7 +103,7 @@ TEST(Reconstruction, DeletePoint3DUnlinksObservations) {
   r.DeletePoint3D(id);
   EXPECT_FALSE(r.points3D.count(id));
   EXPECT_FALSE(r.images.at(element.image_id).points2D[element.point2D_idx].HasPoint3D());
-  EXPECT_TRUE(r.Check().empty());
+  EXPECT_EQ(r.Validate(), "");
 }
 
 TEST(Reconstruction, EqualityReportsDifferences) {
@@ -123,7 +123,7 @@ TEST(Reconstruction, UnregisteredImagesAreKeptButLeftOutOfModelFiles) {
   Reconstruction r = test::RandomReconstruction(rng, 4, 50);
   // A fifth image the mapper knows but has not posed: keypoints, no points3D.
   test::AddUnregisteredImage(&r, 99, 7);
-  EXPECT_TRUE(r.Check().empty());
+  EXPECT_EQ(r.Validate(), "");
   const ReconstructionStats stats = r.ComputeStats();
   EXPECT_EQ(stats.num_images, 5u);
   EXPECT_EQ(stats.num_registered_images, 4u);
@@ -140,7 +140,7 @@ TEST(Reconstruction, UnregisteredImagesAreKeptButLeftOutOfModelFiles) {
   const auto& [point3D_id, point3D] = *r.points3D.begin();
   const TrackElement element = point3D.track.front();
   r.images[element.image_id].registered = false;
-  const std::vector<std::string> problems = r.Check();
+  const std::vector<std::string> problems = r.Problems();
   ASSERT_FALSE(problems.empty());
   EXPECT_NE(problems.front().find("is not registered"), std::string::npos) << problems.front();
   (void)point3D_id;

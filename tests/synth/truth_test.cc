@@ -157,7 +157,7 @@ TEST(GroundTruthModel, TracksProjectOntoWhatIsDrawn) {
   ASSERT_TRUE(RenderDataset(scene, cameras, views, options, dir, &summary, &error)) << error;
   Reconstruction truth;
   ASSERT_TRUE(ReadColmapModel(dir + "/gt", &truth, &error)) << error;
-  EXPECT_TRUE(truth.Check().empty());
+  EXPECT_EQ(truth.Validate(), "");
   EXPECT_EQ(truth.images.size(), 6u);
   EXPECT_EQ(truth.points3D.size(), summary.num_points3D);
   EXPECT_GT(summary.num_points3D, 500u);

@@ -108,7 +108,7 @@ void RunChain(const synthetic::Scene& scene, const std::string& d, const char* l
                  "/triangulated --threads 2 --max-epipolar-error-px 2 --max-error-px 2");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   ASSERT_TRUE(ReadColmapModel(d + "/triangulated", &out->triangulated, &error)) << error;
-  EXPECT_TRUE(out->triangulated.Check().empty()) << label;
+  EXPECT_EQ(out->triangulated.Validate(), "") << label;
   size_t wrong = 0;
   out->points = synthetic::EvaluatePoints(scene.truth, scene.extent, out->triangulated, &wrong);
   std::printf("%s: mvg-triangulate %zu points (truth %zu), %zu mixing true points; error / extent: median %.4f%%, "
@@ -177,7 +177,7 @@ TEST(TwoViewTools, EndToEndAccuracyOnSyntheticScene) {
     Reconstruction out;
     ASSERT_TRUE(ReadColmapModel(d + "/registered_" + view, &out, &error)) << error;
     EXPECT_EQ(out.images.size(), 10u);
-    EXPECT_TRUE(out.Check().empty());
+    EXPECT_EQ(out.Validate(), "");
   }
 }
 
@@ -262,7 +262,7 @@ TEST(TwoViewTools, TriangulateKeepsAndContinuesExistingPoints) {
     ++removed;
   }
   ASSERT_GT(removed, 50u);
-  ASSERT_TRUE(partial.Check().empty());
+  ASSERT_EQ(partial.Validate(), "");
   RunCommand("mkdir -p " + d + "/partial");
   ASSERT_TRUE(WriteColmapModel(partial, d + "/partial", ModelFormat::kText, &error)) << error;
   auto r = RunCommand(ToolPath("triangulate") + " --model " + d + "/partial --matches " + d + "/matches.txt --out " +
@@ -271,7 +271,7 @@ TEST(TwoViewTools, TriangulateKeepsAndContinuesExistingPoints) {
   EXPECT_NE(r.err.find("kept " + std::to_string(partial.points3D.size()) + " points3D"), std::string::npos) << r.err;
   Reconstruction continued;
   ASSERT_TRUE(ReadColmapModel(d + "/continued", &continued, &error)) << error;
-  EXPECT_TRUE(continued.Check().empty());
+  EXPECT_EQ(continued.Validate(), "");
   size_t restored = 0;
   for (const auto& [id, point] : partial.points3D) {
     ASSERT_TRUE(continued.points3D.count(id)) << id;

@@ -324,7 +324,7 @@ TEST(TrackTriangulation, MethodsFiltersAndThreadsAgree) {
       size_t k = 0;
       for (const auto& [id, point] : r.points3D) max_error = std::max(max_error, (point.xyz - truth[k++]).norm());
       EXPECT_LT(max_error, 0.05) << int(method);
-      EXPECT_TRUE(r.Check().empty());
+      EXPECT_EQ(r.Validate(), "");
     }
   }
   // Two-view optimal triangulation without refinement is still accurate.
