@@ -8,3 +8,5 @@ set_tests_properties(Regress.MvgAgainstColmap PROPERTIES LABELS regress TIMEOUT 
 add_test(NAME Regress.DistributedBatch
   COMMAND bash ${CMAKE_SOURCE_DIR}/tests/regress/distributed_test.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/bin)
 set_tests_properties(Regress.DistributedBatch PROPERTIES LABELS "regress;distributed" TIMEOUT 900 RUN_SERIAL TRUE)
+# report.json -> report.md round trip and the report's fields (no COLMAP run).
+add_test(NAME Regress.ReportRoundTrip COMMAND bash ${CMAKE_SOURCE_DIR}/tests/regress/report_test.sh ${CMAKE_SOURCE_DIR})

@@ -5,6 +5,7 @@ times OUT/times/PIPELINE.STAGE (GNU time "%e %M": wall seconds, peak RSS KiB)
 and OUT/*/FAILED. Format: docs/formats.md ("colmap-regress report").
 
 Usage: report.py OUT SCENE THREADS
+       report.py --markdown REPORT_JSON   (report.md from report.json, on stdout)
 """
 import json
 import os
@@ -114,8 +115,18 @@ def write_atomic(path, text):
 
 
 def main():
+    if len(sys.argv) == 3 and sys.argv[1] == "--markdown":
+        # report.md is a function of report.json alone: the round trip the tests check.
+        try:
+            with open(sys.argv[2]) as f:
+                report = json.load(f)
+            sys.stdout.write(markdown(report))
+        except (OSError, ValueError, KeyError, TypeError) as e:
+            print(f"error: {sys.argv[2]}: not a colmap-regress report.json ({e!r})", file=sys.stderr)
+            return 1
+        return 0
     if len(sys.argv) != 4:
-        print(__doc__.strip().splitlines()[-1], file=sys.stderr)
+        print("\n".join(__doc__.strip().splitlines()[-2:]), file=sys.stderr)
         return 2
     out, scene, threads = sys.argv[1], sys.argv[2], int(sys.argv[3])
     cameras = [l.split() for l in open(os.path.join(scene, "gt", "cameras.txt")) if l.strip() and l[0] != "#"]
