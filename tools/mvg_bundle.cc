@@ -32,6 +32,8 @@ constexpr const char* kFooter = R"(Examples:
   mvg-bundle sparse/0 sparse/ba --loss cauchy --loss-scale-px 2 --filter-px 4
   mvg-bundle sparse/0 sparse/ba --refine poses,points --fix-images 1,2
   mvg-bundle sparse/0 sparse/local --local-images 17,18,19
+  mvg-bundle sparse/0 sparse/ba --function-tolerance 1e-16   (to the optimum in double precision)
+  mvg-bundle sparse/ba eval --max-iterations 0 --report cost.json   (only evaluates the cost)
 
 Exit status: 0 on success (also when the iteration limit stopped the solve), 1 on bad input or a failed
 solve (nothing written), 2 on bad usage.)";
@@ -165,6 +167,7 @@ struct Args {
   double function_tolerance = kDefaults.function_tolerance;
   double gradient_tolerance = kDefaults.gradient_tolerance;
   double parameter_tolerance = kDefaults.parameter_tolerance;
+  double initial_trust_region_radius = kDefaults.initial_trust_region_radius;
   std::string linear_solver = BundleLinearSolverName(kDefaults.linear_solver), preconditioner = "schur_jacobi";
   int threads = 0;
   bool nondeterministic = false;
@@ -203,6 +206,10 @@ BundleAdjustmentOptions MakeOptions(const Args& args) {
   options.function_tolerance = args.function_tolerance;
   options.gradient_tolerance = args.gradient_tolerance;
   options.parameter_tolerance = args.parameter_tolerance;
+  if (!(args.initial_trust_region_radius > 0) || !std::isfinite(args.initial_trust_region_radius)) {
+    throw UsageError("--initial-trust-region-radius must be > 0: " + std::to_string(args.initial_trust_region_radius));
+  }
+  options.initial_trust_region_radius = args.initial_trust_region_radius;
   if (args.threads < 0) throw UsageError("--threads must be >= 0: " + std::to_string(args.threads));
   options.num_threads = ResolveNumThreads(args.threads);
   options.deterministic = !args.nondeterministic;
@@ -294,7 +301,7 @@ int Run(const Args& args) {
     Log(1, "filtered %zu observations above %g px, %zu points3D\n", filtered_observations, args.filter_px,
         filtered_points);
   }
-  if (!report.converged) {
+  if (!report.converged && args.max_iterations > 0) {
     std::fprintf(stderr, "warning: not converged after %d iterations (%s); wrote the best model found to %s\n",
                  report.num_iterations, report.message.c_str(), args.out.c_str());
   }
@@ -340,12 +347,19 @@ int Main(int argc, char** argv) {
   app.add_option("--max-iterations", args.max_iterations,
                  WithDefault("Levenberg-Marquardt iteration limit; 0 only evaluates", kDefaults.max_num_iterations));
   app.add_option("--function-tolerance", args.function_tolerance,
-                 WithDefault("Stop when |cost change| / cost falls below this", kDefaults.function_tolerance));
+                 WithDefault("Stop when the cost's relative decrease (evaluated in extended precision) over a "
+                             "step, or the one predicted for the next step, falls below this; 1e-16 iterates "
+                             "to the optimum in double precision, as colmap bundle_adjuster does",
+                             kDefaults.function_tolerance));
   app.add_option("--gradient-tolerance", args.gradient_tolerance,
                  WithDefault("Stop when the max-norm of the projected gradient falls below this",
                              kDefaults.gradient_tolerance));
   app.add_option("--parameter-tolerance", args.parameter_tolerance,
                  WithDefault("Stop when |step| / |x| falls below this", kDefaults.parameter_tolerance));
+  app.add_option("--initial-trust-region-radius", args.initial_trust_region_radius,
+                 WithDefault("Levenberg-Marquardt's first trust-region radius (1 / damping); larger starts "
+                             "closer to Gauss-Newton",
+                             kDefaults.initial_trust_region_radius));
   app.add_option("--linear-solver", args.linear_solver,
                  "auto, dense_schur, sparse_schur or iterative_schur; auto picks dense up to 50 images, sparse "
                  "(SuiteSparse) up to 5000, iterative beyond (default: auto)")

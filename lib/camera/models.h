@@ -36,8 +36,10 @@ enum class CameraModelId : int {
 
 namespace camera_internal {
 
-// The plain value of a double or of a ceres::Jet (its .a), for stopping tests.
+// The plain value of a double, a long double or a ceres::Jet (its .a), for
+// stopping tests.
 inline double ScalarOf(double x) { return x; }
+inline double ScalarOf(long double x) { return static_cast<double>(x); }
 template <typename T>
 double ScalarOf(const T& x) {
   return x.a;

@@ -2,8 +2,10 @@
 
 #include <ceres/ceres.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <memory>
 #include <stdexcept>
 
@@ -329,32 +331,150 @@ bool UseImageBlocks(const BundleAdjustmentOptions& options, const Reconstruction
   return true;
 }
 
-// Sum of squared residuals (trivial loss) over the problem's observations.
-double SumSquaredResiduals(const Reconstruction& reconstruction, const BundleProblem& bundle) {
-  double sum = 0;
+// Neumaier's compensated sum in long double: the rounding error of adding
+// n terms stays at the last bit of a long double instead of growing with n,
+// so the total does not depend on the order of the terms to double precision.
+class CompensatedSum {
+ public:
+  void Add(long double value) {
+    const long double sum = sum_ + value;
+    compensation_ += std::abs(sum_) >= std::abs(value) ? (sum_ - sum) + value : (value - sum) + sum_;
+    sum_ = sum;
+  }
+  double Value() const { return static_cast<double>(sum_ + compensation_); }
+
+ private:
+  long double sum_ = 0;
+  long double compensation_ = 0;
+};
+
+// The sums of an extended-precision cost evaluation.
+struct CostSums {
+  CompensatedSum cost;     // 1/2 sum rho(|r|^2).
+  CompensatedSum squared;  // sum |r|^2.
+  size_t count = 0;
+
+  BundleCost Result() const {
+    BundleCost result;
+    result.cost = cost.Value();
+    result.rms_px = count > 0 ? std::sqrt(squared.Value() / count) : 0;
+    result.num_observations = count;
+    return result;
+  }
+};
+
+// Adds one observation's residual, computed in long double from the block
+// values (rotation x y z w, normalized here; translation; point; camera
+// params), to `sums`.
+void AddObservationCost(CameraModelId model_id, const Eigen::Vector2d& xy, const double* rotation,
+                        const double* translation, const double* point3D, const double* params,
+                        const ceres::LossFunction* loss, CostSums* sums) {
+  using Real = long double;
+  Eigen::Quaternion<Real> q(Eigen::Map<const Eigen::Quaterniond>(rotation).cast<Real>());
+  q.coeffs() /= std::sqrt(q.coeffs().squaredNorm());
+  const Real t[3] = {translation[0], translation[1], translation[2]};
+  const Real xyz[3] = {point3D[0], point3D[1], point3D[2]};
+  Real r[2] = {0, 0};
+  bool ok = false;
+  VisitCameraModel(model_id, [&](auto model) {
+    using Model = decltype(model);
+    Real camera_params[Model::kNumParams];
+    std::copy_n(params, Model::kNumParams, camera_params);
+    ok = ReprojectionErrorCost<Model, true>(xy)(q.coeffs().data(), t, xyz, camera_params, r);
+  });
+  const Real squared = ok ? r[0] * r[0] + r[1] * r[1] : std::numeric_limits<Real>::infinity();
+  sums->squared.Add(squared);
+  if (loss == nullptr) {
+    sums->cost.Add(squared / 2);
+  } else {
+    double rho[3];
+    loss->Evaluate(static_cast<double>(squared), rho);
+    sums->cost.Add(static_cast<Real>(rho[0]) / 2);
+  }
+  ++sums->count;
+}
+
+// The cost of the problem's observations at the values in its buffer.
+BundleCost ProblemCost(const Reconstruction& reconstruction, const BundleProblem& bundle,
+                       const ceres::LossFunction* loss) {
+  CostSums sums;
   for (const auto& [point3D_id, xyz] : bundle.points) {
     for (const TrackElement& element : reconstruction.points3D.at(point3D_id).track) {
       const auto pose = bundle.poses.find(element.image_id);
       if (pose == bundle.poses.end()) continue;
       const Image& image = reconstruction.images.at(element.image_id);
       const Camera& camera = reconstruction.cameras.at(image.camera_id);
-      double r[2];
-      if (BundleResidual(camera.model_id, bundle.cameras.at(image.camera_id), pose->second.rotation,
-                         pose->second.translation, xyz, image.points2D[element.point2D_idx].xy, r)) {
-        sum += r[0] * r[0] + r[1] * r[1];
-      } else {
-        sum += std::numeric_limits<double>::infinity();
-      }
+      AddObservationCost(camera.model_id, image.points2D[element.point2D_idx].xy, pose->second.rotation,
+                         pose->second.translation, xyz, bundle.cameras.at(image.camera_id), loss, &sums);
     }
   }
-  return sum;
+  return sums.Result();
 }
+
+// The stopping rule on the cost, in place of Ceres's function tolerance
+// (which compares its double sums, noisy at ~1e-14 relative, so that near
+// the optimum it stops or rejects steps on rounding): after each accepted
+// step the problem's cost is evaluated in extended precision (ProblemCost,
+// Ceres updating the buffer every iteration) and the solve stops when it
+// fell, or is predicted to fall at the next step, by at most
+// function_tolerance times its value (a rise, from a step Ceres accepted on
+// its rounding, also stops it). Keeps a copy of the lowest-cost iterate,
+// which the solve returns.
+class CostTolerance {
+ public:
+  CostTolerance(const Reconstruction& reconstruction, BundleProblem* bundle, const ceres::LossFunction* loss,
+                double function_tolerance)
+      : reconstruction_(reconstruction), bundle_(bundle), loss_(loss), function_tolerance_(function_tolerance) {}
+
+  // True when the solve should stop after this iteration.
+  bool Converged(const ceres::IterationSummary& summary) {
+    if (summary.iteration > 0 && !summary.step_is_successful) return false;
+    const double cost = ProblemCost(reconstruction_, *bundle_, loss_).cost;
+    bool converged = false;
+    if (summary.iteration > 0 && !(previous_cost_ > 0)) {
+      converged = true;  // Zero cost: nothing left to decrease.
+    } else if (summary.iteration > 0) {
+      const double previous_decrease = relative_decrease_;
+      relative_decrease_ = (previous_cost_ - cost) / previous_cost_;
+      // The next step's decrease, extrapolated from the last two (LM's tail
+      // converges linearly): stopping on it ends where Ceres's own test does,
+      // which rejects the step whose decrease falls below the tolerance.
+      const double next_decrease = previous_decrease > 0 && relative_decrease_ < previous_decrease
+                                       ? relative_decrease_ * (relative_decrease_ / previous_decrease)
+                                       : relative_decrease_;
+      converged = next_decrease <= function_tolerance_;
+    }
+    previous_cost_ = cost;
+    if (best_.empty() || cost < best_cost_) {
+      best_cost_ = cost;
+      best_ = bundle_->storage;
+    }
+    return converged;
+  }
+
+  // Puts the lowest-cost iterate seen back into the buffer.
+  void RestoreBest() {
+    if (!best_.empty()) bundle_->storage = best_;
+  }
+
+  double relative_decrease() const { return relative_decrease_; }
+
+ private:
+  const Reconstruction& reconstruction_;
+  BundleProblem* bundle_;
+  const ceres::LossFunction* loss_;
+  double function_tolerance_;
+  double previous_cost_ = 0;
+  double best_cost_ = 0;
+  double relative_decrease_ = 0;
+  std::vector<double> best_;
+};
 
 class IterationRecorder : public ceres::IterationCallback {
  public:
   IterationRecorder(Clock::time_point start, std::vector<BundleIteration>* iterations,
-                    const std::function<void(const BundleIteration&)>& callback)
-      : start_(start), iterations_(iterations), callback_(callback) {}
+                    const std::function<void(const BundleIteration&)>& callback, CostTolerance* tolerance)
+      : start_(start), iterations_(iterations), callback_(callback), tolerance_(tolerance) {}
 
   ceres::CallbackReturnType operator()(const ceres::IterationSummary& summary) override {
     BundleIteration it;
@@ -368,13 +488,14 @@ class IterationRecorder : public ceres::IterationCallback {
     it.time_s = SecondsSince(start_);
     iterations_->push_back(it);
     if (callback_) callback_(it);
-    return ceres::SOLVER_CONTINUE;
+    return tolerance_->Converged(summary) ? ceres::SOLVER_TERMINATE_SUCCESSFULLY : ceres::SOLVER_CONTINUE;
   }
 
  private:
   Clock::time_point start_;
   std::vector<BundleIteration>* iterations_;
   const std::function<void(const BundleIteration&)>& callback_;
+  CostTolerance* tolerance_;
 };
 
 BundleLinearSolver ChooseLinearSolver(const BundleAdjustmentOptions& options, size_t num_images) {
@@ -392,7 +513,12 @@ ceres::Solver::Options SolverOptions(const BundleAdjustmentOptions& options, Bun
   solver_options.minimizer_type = ceres::TRUST_REGION;
   solver_options.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
   solver_options.max_num_iterations = options.max_num_iterations;
-  solver_options.function_tolerance = options.function_tolerance;
+  // CostTolerance applies options.function_tolerance (on the buffer, which
+  // Ceres then updates every iteration); Ceres's own test would stop on a
+  // rounding-level change, so it only catches an exactly unchanged cost.
+  solver_options.function_tolerance = 0;
+  solver_options.update_state_every_iteration = true;
+  solver_options.initial_trust_region_radius = options.initial_trust_region_radius;
   solver_options.gradient_tolerance = options.gradient_tolerance;
   solver_options.parameter_tolerance = options.parameter_tolerance;
   solver_options.logging_type = ceres::SILENT;
@@ -472,6 +598,9 @@ void BundleAdjustmentOptions::Check() const {
   if (!(function_tolerance >= 0)) fail("function_tolerance must be >= 0", function_tolerance);
   if (!(gradient_tolerance >= 0)) fail("gradient_tolerance must be >= 0", gradient_tolerance);
   if (!(parameter_tolerance >= 0)) fail("parameter_tolerance must be >= 0", parameter_tolerance);
+  if (!(initial_trust_region_radius > 0) || !std::isfinite(initial_trust_region_radius)) {
+    fail("initial_trust_region_radius must be > 0", initial_trust_region_radius);
+  }
   if (max_linear_solver_iterations < 1) fail("max_linear_solver_iterations must be >= 1", max_linear_solver_iterations);
   if (linear_solver == BundleLinearSolver::kSparseSchur &&
       !ceres::IsSparseLinearAlgebraLibraryTypeAvailable(ceres::SUITE_SPARSE)) {
@@ -606,7 +735,9 @@ void CopySummary(const ceres::Solver::Summary& summary, BundleAdjustmentReport* 
   report->jacobian_time_s = summary.jacobian_evaluation_time_in_seconds;
   report->linear_solver_time_s = summary.linear_solver_time_in_seconds;
   report->success = summary.IsSolutionUsable() && summary.final_cost <= summary.initial_cost;
-  report->converged = summary.termination_type == ceres::CONVERGENCE;
+  // USER_SUCCESS: CostTolerance stopped it.
+  report->converged =
+      summary.termination_type == ceres::CONVERGENCE || summary.termination_type == ceres::USER_SUCCESS;
   report->termination = !report->success ? "failure" : report->converged ? "convergence" : "no_convergence";
 }
 
@@ -642,10 +773,6 @@ void WriteBack(BundleProblem* bundle, Reconstruction* reconstruction) {
   }
 }
 
-double RmsPx(double sum_squared, size_t num_observations) {
-  return num_observations > 0 ? std::sqrt(sum_squared / num_observations) : 0;
-}
-
 }  // namespace
 
 BundleAdjustmentReport BundleAdjust(const BundleAdjustmentOptions& options, Reconstruction* reconstruction,
@@ -668,34 +795,60 @@ BundleAdjustmentReport BundleAdjust(const BundleAdjustmentOptions& options, Reco
   ceres::Problem::Options problem_options;
   problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
   ceres::Problem problem(problem_options);
-  const std::vector<ceres::ResidualBlockId> reprojection_blocks =
-      AddReprojectionResiduals(options, *reconstruction, bundle, loss.get(), &problem, &report);
-  const bool gauge_residual = FixGauge(options, *reconstruction, &bundle, &problem) != nullptr;
+  AddReprojectionResiduals(options, *reconstruction, bundle, loss.get(), &problem, &report);
+  FixGauge(options, *reconstruction, &bundle, &problem);
   SetConstantsAndManifolds(options, *reconstruction, bundle, &problem);
 
   const BundleLinearSolver solver = ChooseLinearSolver(options, bundle.poses.size());
   report.linear_solver = BundleLinearSolverName(solver);
   ceres::Solver::Options solver_options = SolverOptions(options, solver);
   solver_options.linear_solver_ordering = SchurOrdering(bundle);
-  IterationRecorder recorder(start, &report.iterations, callback);
+  CostTolerance tolerance(*reconstruction, &bundle, loss.get(), options.function_tolerance);
+  IterationRecorder recorder(start, &report.iterations, callback, &tolerance);
   solver_options.callbacks.push_back(&recorder);
 
-  report.initial_rms_px = RmsPx(SumSquaredResiduals(*reconstruction, bundle), report.num_observations);
+  const BundleCost initial = ProblemCost(*reconstruction, bundle, loss.get());
   ceres::Solver::Summary summary;
   ceres::Solve(solver_options, &problem, &summary);
   CopySummary(summary, &report);
+  if (summary.termination_type == ceres::USER_SUCCESS) {
+    char message[160];
+    std::snprintf(message, sizeof(message),
+                  "Function tolerance reached. Relative cost decrease (extended precision): %e <= %e",
+                  tolerance.relative_decrease(), options.function_tolerance);
+    report.message = message;
+  }
+  if (report.success) tolerance.RestoreBest();
+  // The costs reported are those of the model's values (the gauge residuals
+  // left out), evaluated in extended precision rather than Ceres's double
+  // sums, whose last digits depend on the order of the terms.
+  report.initial_cost = initial.cost;
+  report.initial_rms_px = initial.rms_px;
+  report.final_cost = initial.cost;
+  report.final_rms_px = initial.rms_px;
   if (report.success) {
-    if (gauge_residual) {
-      // The final cost without the gauge residual (which is zero at the start).
-      ceres::Problem::EvaluateOptions evaluate_options;
-      evaluate_options.residual_blocks = reprojection_blocks;
-      problem.Evaluate(evaluate_options, &report.final_cost, nullptr, nullptr, nullptr);
-    }
     WriteBack(&bundle, reconstruction);
-    report.final_rms_px = RmsPx(SumSquaredResiduals(*reconstruction, bundle), report.num_observations);
+    const BundleCost final = ProblemCost(*reconstruction, bundle, loss.get());
+    report.final_cost = final.cost;
+    report.final_rms_px = final.rms_px;
   }
   report.time_s = SecondsSince(start);
   return report;
+}
+
+BundleCost EvaluateBundleCost(const Reconstruction& reconstruction, BundleLoss loss, double loss_scale_px) {
+  const std::unique_ptr<ceres::LossFunction> loss_function(CreateLoss(loss, loss_scale_px));
+  CostSums sums;
+  for (const auto& [point3D_id, point3D] : reconstruction.points3D) {
+    for (const TrackElement& element : point3D.track) {
+      const Image& image = reconstruction.images.at(element.image_id);
+      const Camera& camera = reconstruction.cameras.at(image.camera_id);
+      AddObservationCost(camera.model_id, image.points2D[element.point2D_idx].xy,
+                         image.cam_from_world.rotation.coeffs().data(), image.cam_from_world.translation.data(),
+                         point3D.xyz.data(), camera.params.data(), loss_function.get(), &sums);
+    }
+  }
+  return sums.Result();
 }
 
 size_t FilterObservations(double max_error_px, Reconstruction* reconstruction, size_t* num_points_removed) {

@@ -83,10 +83,18 @@ struct BundleAdjustmentOptions {
   int num_threads = 1;
   bool deterministic = true;
   int max_num_iterations = 100;
+  // Stop when the cost, evaluated in extended precision (EvaluateBundleCost)
+  // after each step, fell or is predicted to fall at the next step by at most
+  // this times its value. Unlike Ceres's test on its double sums, this works
+  // down to ~1e-16: COLMAP's bundle_adjuster (tolerances 0, i.e. until the
+  // cost stops changing in double) is matched at 1e-16 (docs/bundle.md).
   double function_tolerance = 1e-10;
   double gradient_tolerance = 1e-10;
   double parameter_tolerance = 1e-10;
   int max_linear_solver_iterations = 200;  // ITERATIVE_SCHUR only.
+  // Levenberg-Marquardt's first trust region (1 / damping), Ceres's and
+  // COLMAP's default.
+  double initial_trust_region_radius = 1e4;
   // BundleReprojectionAnalyticCost, or autodiff of ReprojectionErrorCost
   // (same values; for the benchmark and the tests).
   bool analytic_jacobians = true;
@@ -99,7 +107,7 @@ struct BundleAdjustmentOptions {
 
 struct BundleIteration {
   int iteration = 0;
-  double cost = 0;            // Ceres cost, 1/2 sum rho, after the step.
+  double cost = 0;            // Ceres's cost (gauge residuals included), after the step.
   double cost_change = 0;
   double gradient_max_norm = 0;
   double step_norm = 0;
@@ -114,7 +122,10 @@ struct BundleAdjustmentReport {
   std::string termination;    // "convergence", "no_convergence", "failure", "invalid_input".
   std::string message;        // Ceres's or ours.
   std::string linear_solver;  // "dense_schur", "sparse_schur", "iterative_schur".
-  double initial_cost = 0;    // Ceres cost, 1/2 sum rho(r^2).
+  // 1/2 sum rho(|r|^2) over the observations in the problem at the values
+  // read and written (the gauge residuals excluded), evaluated as
+  // EvaluateBundleCost does: comparable between models to the last digit.
+  double initial_cost = 0;
   double final_cost = 0;
   double initial_rms_px = 0;  // sqrt(mean |r|^2) over the observations in the problem.
   double final_rms_px = 0;
@@ -154,6 +165,24 @@ std::string ValidateForBundleAdjustment(const Reconstruction& reconstruction);
 // num_threads and results vary in the last bits.
 BundleAdjustmentReport BundleAdjust(const BundleAdjustmentOptions& options, Reconstruction* reconstruction,
                                     const std::function<void(const BundleIteration&)>& callback = nullptr);
+
+// The cost of a model: 1/2 sum rho(|r|^2) over every observation of every
+// point3D, and the RMS of |r| in pixels, with the residuals of
+// BundleAdjust (mirrored behind the camera) computed in long double from the
+// model's values (each rotation normalized) and summed with compensation.
+// Its rounding error is far below a double's last digit, so it does not
+// depend on the order of the terms and ranks two models at the same optimum
+// by their parameters, where Ceres's double sums of 10^4 terms are noisy at
+// about 1e-14 relative. BundleAdjustmentReport's costs are this evaluator's.
+// (Where long double is double, as on MSVC or ARM64 macOS, it is only as good
+// as the compensated double sum.)
+struct BundleCost {
+  double cost = 0;
+  double rms_px = 0;
+  size_t num_observations = 0;
+};
+BundleCost EvaluateBundleCost(const Reconstruction& reconstruction, BundleLoss loss = BundleLoss::kTrivial,
+                              double loss_scale_px = 1.0);
 
 // Removes every observation whose reprojection error exceeds max_error_px
 // or whose point is behind the camera, then every point3D left with fewer

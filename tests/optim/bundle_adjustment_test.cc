@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <ceres/ceres.h>
+#include <memory>
 
 #include "bench/bundle_problem.h"
 #include "lib/geometry/rotation.h"
@@ -412,6 +414,92 @@ TEST(BundleAdjust, ImageBlocksReachTheSameOptimumAsSeparateBlocks) {
   for (const auto& [camera_id, camera] : separate.cameras) {
     EXPECT_NEAR(blocks.cameras.at(camera_id).params[0], camera.params[0], 1e-6 * camera.params[0]);
   }
+}
+
+// The same model with its point3D ids in reverse order, so that every sum
+// over the observations runs in another order.
+Reconstruction WithPointIdsReversed(const Reconstruction& reconstruction) {
+  Reconstruction reversed = reconstruction;
+  reversed.points3D.clear();
+  const point3D_t last = reconstruction.points3D.rbegin()->first;
+  for (const auto& [point3D_id, point3D] : reconstruction.points3D) {
+    const point3D_t new_id = last + 1 - point3D_id;
+    reversed.points3D[new_id] = point3D;
+    for (const TrackElement& element : point3D.track) {
+      reversed.images.at(element.image_id).points2D[element.point2D_idx].point3D_id = new_id;
+    }
+  }
+  return reversed;
+}
+
+// 1/2 sum rho(|r|^2) in plain doubles, in point-id order.
+double NaiveCost(const Reconstruction& reconstruction, const ceres::LossFunction* loss) {
+  double sum = 0;
+  for (const auto& [point3D_id, point3D] : reconstruction.points3D) {
+    for (const TrackElement& element : point3D.track) {
+      const Image& image = reconstruction.images.at(element.image_id);
+      const Camera& camera = reconstruction.cameras.at(image.camera_id);
+      double r[2];
+      VisitCameraModel(camera.model_id, [&](auto model) {
+        ReprojectionErrorCost<decltype(model), true>(image.points2D[element.point2D_idx].xy)(
+            image.cam_from_world.rotation.coeffs().data(), image.cam_from_world.translation.data(),
+            point3D.xyz.data(), camera.params.data(), r);
+      });
+      double rho[3] = {r[0] * r[0] + r[1] * r[1], 1, 0};
+      if (loss != nullptr) loss->Evaluate(rho[0], rho);
+      sum += rho[0] / 2;
+    }
+  }
+  return sum;
+}
+
+// The extended-precision evaluator agrees with a plain double sum to its
+// rounding and, unlike it, does not change in the last digit when the terms
+// come in another order.
+TEST(EvaluateBundleCost, MatchesTheDoubleSumAndIgnoresTheOrderOfTerms) {
+  Reconstruction reconstruction;
+  std::string error;
+  ASSERT_TRUE(ReadBal(test::DataPath("bal/ladybug-49-1800-pre.txt"), &reconstruction, &error)) << error;
+  const Reconstruction reversed = WithPointIdsReversed(reconstruction);
+  for (const BundleLoss loss : {BundleLoss::kTrivial, BundleLoss::kCauchy}) {
+    SCOPED_TRACE(BundleLossName(loss));
+    std::unique_ptr<ceres::LossFunction> loss_function;
+    if (loss == BundleLoss::kCauchy) loss_function = std::make_unique<ceres::CauchyLoss>(2.0);
+    const BundleCost cost = EvaluateBundleCost(reconstruction, loss, 2.0);
+    EXPECT_EQ(cost.num_observations, 10863u);
+    EXPECT_NEAR(cost.cost, NaiveCost(reconstruction, loss_function.get()), 1e-12 * cost.cost);
+    EXPECT_EQ(EvaluateBundleCost(reversed, loss, 2.0).cost, cost.cost);
+  }
+  EXPECT_NEAR(EvaluateBundleCost(reconstruction).cost, 234519.8, 0.1);
+}
+
+// --function-tolerance 1e-16 runs to the optimum in double precision: the
+// reported costs are the evaluator's on the written model, and further
+// iterations find nothing.
+TEST(BundleAdjust, TightToleranceReachesTheOptimumInDoublePrecision) {
+  Reconstruction reconstruction;
+  std::string error;
+  ASSERT_TRUE(ReadBal(test::DataPath("bal/ladybug-49-1800-pre.txt"), &reconstruction, &error)) << error;
+  Reconstruction loose = reconstruction;
+  const BundleAdjustmentReport loose_report = BundleAdjust(BundleAdjustmentOptions(), &loose);
+  BundleAdjustmentOptions options;
+  options.function_tolerance = 1e-16;
+  const BundleAdjustmentReport report = BundleAdjust(options, &reconstruction);
+  ASSERT_TRUE(report.success) << report.message;
+  EXPECT_TRUE(report.converged) << report.message;
+  EXPECT_GT(report.num_iterations, loose_report.num_iterations);
+  EXPECT_LT(report.final_cost, loose_report.final_cost);
+  EXPECT_EQ(report.final_cost, EvaluateBundleCost(reconstruction).cost);
+  // Five more iterations with every tolerance at zero.
+  BundleAdjustmentOptions more;
+  more.function_tolerance = more.gradient_tolerance = more.parameter_tolerance = 0;
+  more.max_num_iterations = 5;
+  Reconstruction continued = reconstruction;
+  const BundleAdjustmentReport more_report = BundleAdjust(more, &continued);
+  ASSERT_TRUE(more_report.success) << more_report.message;
+  EXPECT_EQ(more_report.initial_cost, report.final_cost);
+  EXPECT_GT(more_report.final_cost, report.final_cost * (1 - 1e-15));
+  EXPECT_LE(more_report.final_cost, more_report.initial_cost);
 }
 
 TEST(BundleAdjust, LadybugReachesTheReferenceOptimum) {
