@@ -201,7 +201,7 @@ BundleAdjustmentOptions MakeOptions(const Args& args) {
   for (const auto& [flag, value] : {std::pair<const char*, double>{"--function-tolerance", args.function_tolerance},
                                     {"--gradient-tolerance", args.gradient_tolerance},
                                     {"--parameter-tolerance", args.parameter_tolerance}}) {
-    if (!(value >= 0)) throw ToolError(std::string(flag) + " must be >= 0: " + std::to_string(value));
+    if (!(value >= 0)) throw UsageError(std::string(flag) + " must be >= 0: " + std::to_string(value));
   }
   options.function_tolerance = args.function_tolerance;
   options.gradient_tolerance = args.gradient_tolerance;

@@ -194,6 +194,13 @@ TEST(MvgBundle, BadInputIsAClearErrorAndWritesNothing) {
   const auto ids = RunCommand(Bundle() + " " + model + " " + dir + "/o --fix-images 999");
   EXPECT_EQ(ids.exit_code, 1);
   EXPECT_NE(ids.err.find("no image 999"), std::string::npos) << ids.err;
+  // Bad solver options are usage errors (exit 2), checked before any work.
+  for (const std::string option : {"--initial-trust-region-radius 0", "--function-tolerance -1"}) {
+    const auto bad = RunCommand(Bundle() + " " + model + " " + dir + "/bad " + option);
+    EXPECT_EQ(bad.exit_code, 2) << option << ": " << bad.err;
+    EXPECT_NE(bad.err.find(option.substr(0, option.find(' '))), std::string::npos) << bad.err;
+    EXPECT_FALSE(Exists(dir + "/bad"));
+  }
 }
 
 }  // namespace
