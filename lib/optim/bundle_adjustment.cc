@@ -394,19 +394,38 @@ void AddObservationCost(CameraModelId model_id, const Eigen::Vector2d& xy, const
   ++sums->count;
 }
 
-// The cost of the problem's observations at the values in its buffer.
-BundleCost ProblemCost(const Reconstruction& reconstruction, const BundleProblem& bundle,
-                       const ceres::LossFunction* loss) {
-  CostSums sums;
+// One observation of the problem: where its values live in the buffer.
+struct Observation {
+  CameraModelId model_id;
+  const Eigen::Vector2d* xy;
+  const double* rotation;
+  const double* translation;
+  const double* point3D;
+  const double* params;
+};
+
+// The problem's observations in point id and track order, looked up once so
+// that evaluating the cost every iteration costs no map lookups.
+std::vector<Observation> ProblemObservations(const Reconstruction& reconstruction, const BundleProblem& bundle) {
+  std::vector<Observation> observations;
   for (const auto& [point3D_id, xyz] : bundle.points) {
     for (const TrackElement& element : reconstruction.points3D.at(point3D_id).track) {
       const auto pose = bundle.poses.find(element.image_id);
       if (pose == bundle.poses.end()) continue;
       const Image& image = reconstruction.images.at(element.image_id);
-      const Camera& camera = reconstruction.cameras.at(image.camera_id);
-      AddObservationCost(camera.model_id, image.points2D[element.point2D_idx].xy, pose->second.rotation,
-                         pose->second.translation, xyz, bundle.cameras.at(image.camera_id), loss, &sums);
+      observations.push_back({reconstruction.cameras.at(image.camera_id).model_id,
+                              &image.points2D[element.point2D_idx].xy, pose->second.rotation,
+                              pose->second.translation, xyz, bundle.cameras.at(image.camera_id)});
     }
+  }
+  return observations;
+}
+
+// The cost of the problem's observations at the values in its buffer.
+BundleCost ProblemCost(const std::vector<Observation>& observations, const ceres::LossFunction* loss) {
+  CostSums sums;
+  for (const Observation& o : observations) {
+    AddObservationCost(o.model_id, *o.xy, o.rotation, o.translation, o.point3D, o.params, loss, &sums);
   }
   return sums.Result();
 }
@@ -422,14 +441,14 @@ BundleCost ProblemCost(const Reconstruction& reconstruction, const BundleProblem
 // which the solve returns.
 class CostTolerance {
  public:
-  CostTolerance(const Reconstruction& reconstruction, BundleProblem* bundle, const ceres::LossFunction* loss,
-                double function_tolerance)
-      : reconstruction_(reconstruction), bundle_(bundle), loss_(loss), function_tolerance_(function_tolerance) {}
+  CostTolerance(const std::vector<Observation>& observations, BundleProblem* bundle,
+                const ceres::LossFunction* loss, double function_tolerance)
+      : observations_(observations), bundle_(bundle), loss_(loss), function_tolerance_(function_tolerance) {}
 
   // True when the solve should stop after this iteration.
   bool Converged(const ceres::IterationSummary& summary) {
     if (summary.iteration > 0 && !summary.step_is_successful) return false;
-    const double cost = ProblemCost(reconstruction_, *bundle_, loss_).cost;
+    const double cost = ProblemCost(observations_, loss_).cost;
     bool converged = false;
     if (summary.iteration > 0 && !(previous_cost_ > 0)) {
       converged = true;  // Zero cost: nothing left to decrease.
@@ -460,7 +479,7 @@ class CostTolerance {
   double relative_decrease() const { return relative_decrease_; }
 
  private:
-  const Reconstruction& reconstruction_;
+  const std::vector<Observation>& observations_;
   BundleProblem* bundle_;
   const ceres::LossFunction* loss_;
   double function_tolerance_;
@@ -803,11 +822,12 @@ BundleAdjustmentReport BundleAdjust(const BundleAdjustmentOptions& options, Reco
   report.linear_solver = BundleLinearSolverName(solver);
   ceres::Solver::Options solver_options = SolverOptions(options, solver);
   solver_options.linear_solver_ordering = SchurOrdering(bundle);
-  CostTolerance tolerance(*reconstruction, &bundle, loss.get(), options.function_tolerance);
+  const std::vector<Observation> observations = ProblemObservations(*reconstruction, bundle);
+  CostTolerance tolerance(observations, &bundle, loss.get(), options.function_tolerance);
   IterationRecorder recorder(start, &report.iterations, callback, &tolerance);
   solver_options.callbacks.push_back(&recorder);
 
-  const BundleCost initial = ProblemCost(*reconstruction, bundle, loss.get());
+  const BundleCost initial = ProblemCost(observations, loss.get());
   ceres::Solver::Summary summary;
   ceres::Solve(solver_options, &problem, &summary);
   CopySummary(summary, &report);
@@ -828,7 +848,7 @@ BundleAdjustmentReport BundleAdjust(const BundleAdjustmentOptions& options, Reco
   report.final_rms_px = initial.rms_px;
   if (report.success) {
     WriteBack(&bundle, reconstruction);
-    const BundleCost final = ProblemCost(*reconstruction, bundle, loss.get());
+    const BundleCost final = ProblemCost(observations, loss.get());
     report.final_cost = final.cost;
     report.final_rms_px = final.rms_px;
   }
