@@ -458,10 +458,10 @@ class CostTolerance {
       // The next step's decrease, extrapolated from the last two (LM's tail
       // converges linearly): stopping on it ends where Ceres's own test does,
       // which rejects the step whose decrease falls below the tolerance.
-      const double next_decrease = previous_decrease > 0 && relative_decrease_ < previous_decrease
-                                       ? relative_decrease_ * (relative_decrease_ / previous_decrease)
-                                       : relative_decrease_;
-      converged = next_decrease <= function_tolerance_;
+      next_decrease_ = previous_decrease > 0 && relative_decrease_ < previous_decrease
+                           ? relative_decrease_ * (relative_decrease_ / previous_decrease)
+                           : relative_decrease_;
+      converged = next_decrease_ <= function_tolerance_;
     }
     previous_cost_ = cost;
     if (best_.empty() || cost < best_cost_) {
@@ -476,7 +476,9 @@ class CostTolerance {
     if (!best_.empty()) bundle_->storage = best_;
   }
 
+  // The last step's relative decrease, and the one predicted for the next.
   double relative_decrease() const { return relative_decrease_; }
+  double next_decrease() const { return next_decrease_; }
 
  private:
   const std::vector<Observation>& observations_;
@@ -486,6 +488,7 @@ class CostTolerance {
   double previous_cost_ = 0;
   double best_cost_ = 0;
   double relative_decrease_ = 0;
+  double next_decrease_ = 0;
   std::vector<double> best_;
 };
 
@@ -832,10 +835,11 @@ BundleAdjustmentReport BundleAdjust(const BundleAdjustmentOptions& options, Reco
   ceres::Solve(solver_options, &problem, &summary);
   CopySummary(summary, &report);
   if (summary.termination_type == ceres::USER_SUCCESS) {
-    char message[160];
+    char message[200];
     std::snprintf(message, sizeof(message),
-                  "Function tolerance reached. Relative cost decrease (extended precision): %e <= %e",
-                  tolerance.relative_decrease(), options.function_tolerance);
+                  "Function tolerance reached. Relative cost decrease (extended precision): last step %e, "
+                  "predicted for the next %e <= %e",
+                  tolerance.relative_decrease(), tolerance.next_decrease(), options.function_tolerance);
     report.message = message;
   }
   if (report.success) tolerance.RestoreBest();
