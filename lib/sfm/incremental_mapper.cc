@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <numeric>
+#include <optional>
 #include <stdexcept>
 
 #include "lib/robust/sampler.h"
@@ -90,6 +91,7 @@ class Mapper {
     while (static_cast<int>(result_->models.size()) < options_.max_num_models) {
       model_ = Reconstruction();
       failed_trials_.clear();
+      tried_from_pair_.clear();
       if (!InitializeModel(model_index)) break;
       Grow(model_index);
       FinishModel();
@@ -280,7 +282,17 @@ class Mapper {
         ++failed_trials_[id];
         Emit(MapperEvent::Kind::kRegistrationFailed, model_index, id, kInvalidImageId, num_inliers);
       }
+      if (registered == kInvalidImageId && options_.two_view_registration) {
+        ScopedTimer timer(&result_->timings.registration_s);
+        image_t neighbour = kInvalidImageId;
+        size_t num_inliers = 0;
+        registered = RegisterImageFromPair(&neighbour, &num_inliers);
+        if (registered != kInvalidImageId) {
+          Emit(MapperEvent::Kind::kRegistered, model_index, registered, neighbour, num_inliers);
+        }
+      }
       if (registered == kInvalidImageId) break;
+      tried_from_pair_.clear();
       {
         ScopedTimer timer(&result_->timings.triangulation_s);
         TriangulateImage(registered);
@@ -354,7 +366,12 @@ class Mapper {
     });
     std::vector<size_t> order;
     for (size_t i = 0; i < ids.size(); ++i) {
-      if (counts[i] >= static_cast<size_t>(options_.abs_pose.min_num_inliers)) order.push_back(i);
+      if (counts[i] >= static_cast<size_t>(options_.abs_pose.min_num_inliers)) {
+        order.push_back(i);
+      } else if (counts[i] > 0) {
+        Log(2, "image %u sees %zu points3D (fewer than %d): not tried\n", ids[i], counts[i],
+            options_.abs_pose.min_num_inliers);
+      }
     }
     std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
       return scores[a] != scores[b] ? scores[a] > scores[b] : counts[a] > counts[b];
@@ -428,6 +445,146 @@ class Mapper {
       AddObservation(point3D_of[i], {image_id, point2D_of[i]});
     }
     return true;
+  }
+
+  // Registration through the verified geometry with one registered image,
+  // for images that see too few points3D for PnP (wide baselines, where few
+  // tracks reach a third view): the relative pose re-estimated with the
+  // current cameras gives the rotation and the direction of the centre, the
+  // points3D the image does see give the one unknown left, the baseline's
+  // length. Candidates: unregistered images with a camera already known
+  // (used by a registered image, or a prior focal length), whose pair with a
+  // registered image has at least two_view_registration_min_inliers, most
+  // inliers first; the first whose scale is supported by at least
+  // two_view_registration_min_points of its 2D-3D correspondences (within the
+  // PnP threshold, and half of them) is added. Returns it, or kInvalidImageId.
+  image_t RegisterImageFromPair(image_t* neighbour, size_t* num_inliers) {
+    struct Candidate {
+      size_t num_inliers;
+      image_t image_id, registered_id;
+      const TwoViewGeometry* geometry;
+    };
+    std::vector<Candidate> candidates;
+    for (const auto& [key, g] : geometry_of_) {
+      const bool reg1 = model_.images.count(g->image_id1) > 0, reg2 = model_.images.count(g->image_id2) > 0;
+      if (reg1 == reg2) continue;
+      const image_t new_id = reg1 ? g->image_id2 : g->image_id1;
+      if (used_in_model_.count(new_id) || tried_from_pair_.count(key)) continue;
+      if (g->inlier_matches.size() < static_cast<size_t>(options_.two_view_registration_min_inliers)) continue;
+      if (g->config == TwoViewConfig::kPanoramic || g->config == TwoViewConfig::kWatermark ||
+          g->config == TwoViewConfig::kDegenerate) {
+        continue;
+      }
+      const camera_t camera_id = input_.features->images.at(new_id).camera_id;
+      if (NumRegisteredWithCamera(camera_id) == 0 && !input_.cameras_with_prior_focal_length.count(camera_id)) continue;
+      candidates.push_back({g->inlier_matches.size(), new_id, reg1 ? g->image_id1 : g->image_id2, g});
+    }
+    std::stable_sort(candidates.begin(), candidates.end(),
+                     [](const Candidate& a, const Candidate& b) { return a.num_inliers > b.num_inliers; });
+    for (const Candidate& c : candidates) {
+      const image_t key_a = std::min(c.image_id, c.registered_id), key_b = std::max(c.image_id, c.registered_id);
+      // Tried once per model size: the model it failed against may grow.
+      tried_from_pair_.insert(PairKey(key_a, key_b));
+      std::optional<Rigid3d> cam_from_world;
+      std::vector<std::pair<point2D_t, point3D_t>> links;
+      if (PoseFromPair(c.image_id, c.registered_id, *c.geometry, &cam_from_world, &links)) {
+        AddImageToModel(c.image_id, *cam_from_world);
+        for (const auto& [k, id] : links) {
+          if (!model_.images.at(c.image_id).points2D[k].HasPoint3D() && !SeesPoint(c.image_id, id)) {
+            AddObservation(id, {c.image_id, k});
+          }
+        }
+        *neighbour = c.registered_id;
+        *num_inliers = links.size();
+        return c.image_id;
+      }
+    }
+    return kInvalidImageId;
+  }
+
+  // cam_from_world of unregistered `image_id` from the geometry of its pair
+  // with registered `registered_id`: new_from_registered = [R | s t], |t| = 1,
+  // with s from the image's 2D-3D correspondences. For a point X (a =
+  // R * registered_from_world * X, b = t) the ray r of its keypoint is
+  // parallel to a + s b, so s = -((r x a).(r x b)) / |r x b|^2; the median
+  // over the correspondences, then the mean over those reprojecting within
+  // the PnP threshold. `links`: those inliers (keypoint, point3D).
+  bool PoseFromPair(image_t image_id, image_t registered_id, const TwoViewGeometry& stored,
+                    std::optional<Rigid3d>* cam_from_world, std::vector<std::pair<point2D_t, point3D_t>>* links) {
+    const ImageKeypoints& k1 = input_.features->images.at(stored.image_id1);
+    const ImageKeypoints& k2 = input_.features->images.at(stored.image_id2);
+    std::vector<Eigen::Vector2d> xy1, xy2;
+    for (const Keypoint& kp : k1.keypoints) xy1.push_back(kp.xy);
+    for (const Keypoint& kp : k2.keypoints) xy2.push_back(kp.xy);
+    TwoViewGeometryOptions two_view = options_.two_view;
+    two_view.ransac.random_seed = MixSeed(options_.seed, PairKey(stored.image_id1, stored.image_id2));
+    two_view.min_num_inliers = options_.two_view_registration_min_inliers;
+    const TwoViewGeometry g = EstimateTwoViewGeometry(two_view, &cameras_.at(k1.camera_id), xy1,
+                                                      &cameras_.at(k2.camera_id), xy2, stored.inlier_matches);
+    if ((g.config != TwoViewConfig::kCalibrated && g.config != TwoViewConfig::kPlanar) ||
+        g.inlier_matches.size() < static_cast<size_t>(options_.two_view_registration_min_inliers)) {
+      Log(2, "image %u from pair with %u: re-estimated as %s with %zu inliers\n", image_id, registered_id,
+          TwoViewConfigName(g.config), g.inlier_matches.size());
+      return false;
+    }
+    const Rigid3d new_from_registered = stored.image_id1 == registered_id ? g.cam2_from_cam1 : g.cam2_from_cam1.Inverse();
+    const Eigen::Vector3d direction = new_from_registered.translation.normalized();
+    const Rigid3d& registered_from_world = model_.images.at(registered_id).cam_from_world;
+    const ImageKeypoints& keypoints = input_.features->images.at(image_id);
+    const Camera& camera = cameras_.at(keypoints.camera_id);
+    struct Correspondence {
+      point2D_t point2D_idx;
+      point3D_t point3D_id;
+      double scale;
+    };
+    std::vector<Correspondence> correspondences;
+    for (point2D_t k = 0; k < keypoints.keypoints.size(); ++k) {
+      for (const TrackElement& c : graph_.FindCorrespondences(image_id, k)) {
+        const point3D_t id = ObservedPoint(c);
+        if (id == kInvalidPoint3DId) continue;
+        const Eigen::Vector3d ray = camera.CamFromImg(keypoints.keypoints[k].xy).normalized();
+        const Eigen::Vector3d a = new_from_registered.rotation * (registered_from_world * model_.points3D.at(id).xyz);
+        const Eigen::Vector3d rxb = ray.cross(direction);
+        if (rxb.squaredNorm() < 1e-12) continue;
+        correspondences.push_back({k, id, -ray.cross(a).dot(rxb) / rxb.squaredNorm()});
+        break;
+      }
+    }
+    if (correspondences.size() < static_cast<size_t>(options_.two_view_registration_min_points)) {
+      Log(2, "image %u from pair with %u: %zu 2D-3D correspondences (fewer than %d)\n", image_id, registered_id,
+          correspondences.size(), options_.two_view_registration_min_points);
+      return false;
+    }
+    std::vector<double> scales;
+    for (const Correspondence& c : correspondences) scales.push_back(c.scale);
+    std::nth_element(scales.begin(), scales.begin() + scales.size() / 2, scales.end());
+    double scale = scales[scales.size() / 2];
+    // Twice: inliers of the median, then of their mean.
+    for (int round = 0; round < 2 && scale > 0; ++round) {
+      const Rigid3d candidate = Rigid3d(new_from_registered.rotation, scale * direction) * registered_from_world;
+      links->clear();
+      double sum = 0;
+      for (const Correspondence& c : correspondences) {
+        const Eigen::Vector3d point_in_cam = candidate * model_.points3D.at(c.point3D_id).xyz;
+        const std::optional<Eigen::Vector2d> xy = camera.ImgFromCam(point_in_cam);
+        if (point_in_cam.z() <= 0 || !xy ||
+            (*xy - keypoints.keypoints[c.point2D_idx].xy).norm() > options_.abs_pose.max_error_px) {
+          continue;
+        }
+        links->push_back({c.point2D_idx, c.point3D_id});
+        sum += c.scale;
+      }
+      *cam_from_world = candidate;
+      if (links->empty()) break;
+      scale = sum / links->size();
+    }
+    const bool ok = scale > 0 && links->size() >= static_cast<size_t>(options_.two_view_registration_min_points) &&
+                    2 * links->size() >= correspondences.size();
+    Log(2, "image %u from pair with %u (%zu inliers): scale %.4g, %zu of %zu 2D-3D correspondences agree%s\n",
+        image_id, registered_id, g.inlier_matches.size(), scale, links->size(), correspondences.size(),
+        ok ? "" : ": not registered");
+    if (ok) *cam_from_world = Rigid3d(new_from_registered.rotation, scale * direction) * registered_from_world;
+    return ok;
   }
 
   bool SeesPoint(image_t image_id, point3D_t point3D_id) const {
@@ -712,6 +869,7 @@ class Mapper {
   std::map<camera_t, Camera> cameras_;                       // Current estimates.
   std::set<image_t> used_in_model_;
   std::set<uint64_t> tried_pairs_;
+  std::set<uint64_t> tried_from_pair_;  // Pairs tried by RegisterImageFromPair since the model last grew.
   bool tried_any_pair_ = false;
   size_t num_pairs_tried_ = 0;
 
@@ -750,6 +908,10 @@ void IncrementalMapperOptions::Check() const {
   if (init_num_relaxations < 0 || init_num_relaxations > 8)
     fail("init_num_relaxations must be in [0, 8]", init_num_relaxations);
   if (max_reg_trials < 1) fail("max_reg_trials must be >= 1", max_reg_trials);
+  if (two_view_registration_min_inliers < 8)
+    fail("two_view_registration_min_inliers must be >= 8", two_view_registration_min_inliers);
+  if (two_view_registration_min_points < 1)
+    fail("two_view_registration_min_points must be >= 1", two_view_registration_min_points);
   if (!(max_reprojection_error_px > 0) || !std::isfinite(max_reprojection_error_px))
     fail("max_reprojection_error_px must be > 0", max_reprojection_error_px);
   if (!(min_tri_angle_deg >= 0 && min_tri_angle_deg < 90)) fail("min_tri_angle_deg must be in [0, 90)", min_tri_angle_deg);

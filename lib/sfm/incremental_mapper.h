@@ -62,6 +62,15 @@ struct IncrementalMapperOptions {
   // abs_pose_min_num_inliers 30, min inlier ratio 0.25).
   AbsolutePoseOptions abs_pose = DefaultAbsolutePoseOptions();
   int max_reg_trials = 3;
+  // When no image registers by PnP: an image whose verified pair with a
+  // registered image has this many inliers is registered from that pair's
+  // relative pose, the baseline's length from the points3D it sees (at
+  // least two_view_registration_min_points agreeing). COLMAP has no such
+  // step; it keeps wide-baseline sequences with few three-view tracks in one
+  // model.
+  bool two_view_registration = true;
+  int two_view_registration_min_inliers = 50;
+  int two_view_registration_min_points = 6;
 
   // Triangulation of new tracks and the filters of the model.
   TrackTriangulationOptions triangulation = DefaultTriangulationOptions();
