@@ -411,6 +411,12 @@ int Main(int argc, char** argv) {
                  "Initial pair: median triangulation angle at least, degrees (halved when no pair qualifies)");
   app.add_option("--pnp-max-error-px", options.abs_pose.max_error_px, "Registration: PnP inlier threshold, pixels");
   app.add_option("--pnp-min-inliers", options.abs_pose.min_num_inliers, "Registration: PnP inliers at least");
+  bool no_pair_registration = false;
+  app.add_flag("--no-pair-registration", no_pair_registration,
+               "Register images by PnP only (COLMAP's way), not also from a verified pair with a registered image "
+               "when they see too few points3D for PnP (docs/sfm.md)");
+  app.add_option("--pair-registration-min-inliers", options.two_view_registration_min_inliers,
+                 "Registration from a pair: its verified inliers at least, >= 8");
   app.add_option("--max-error-px", options.max_reprojection_error_px,
                  "Observations reprojecting farther are removed (and not triangulated), pixels");
   app.add_option("--min-tri-angle-deg", options.min_tri_angle_deg, "Points seen under a smaller largest angle are "
@@ -424,10 +430,12 @@ int Main(int argc, char** argv) {
   AddVerbosityFlags(app, &quiet, &verbose, "Print every failed registration, camera and global adjustment");
   return ParseAndRun(app, argc, argv, quiet, verbose, [&] {
     options.triangulation.max_reprojection_error_px = options.max_reprojection_error_px;
+    options.two_view_registration = !no_pair_registration;
     CheckOptions([&] { options.Check(); }, {{"init_min_num_inliers", "--init-min-inliers"},
                                             {"init_min_tri_angle_deg", "--init-min-tri-angle-deg"},
                                             {"max_error_px", "--pnp-max-error-px"},
                                             {"min_num_inliers", "--pnp-min-inliers"},
+                                            {"two_view_registration_min_inliers", "--pair-registration-min-inliers"},
                                             {"max_reprojection_error_px", "--max-error-px"},
                                             {"min_tri_angle_deg", "--min-tri-angle-deg"},
                                             {"local_ba_num_images", "--local-ba-images"},

@@ -3,9 +3,8 @@
 # small rendered scene (12 orbit views of the builtin courtyard at 320x240),
 # checked against the rig's truth. Fails when COLMAP's result is not what this
 # scene gives (the expectations below), or when mvg is worse than COLMAP by
-# more than the stated margins. Which mvg chain ran (report.json mvg.chain:
-# mvg-match/mvg-sfm when built, else COLMAP's matches and poses re-verified,
-# re-triangulated and re-adjusted by mvg) is printed with the table.
+# more than the stated margins, or when the mvg column is not its own chain
+# (mvg-match, mvg-sfm, mvg-bundle: report.json mvg.chain).
 #
 # Usage: tests/regress/colmap_regress_test.sh SOURCE_DIR BIN_DIR
 set -euo pipefail
@@ -14,12 +13,12 @@ bin=$(cd "$2" && pwd)
 work=$(mktemp -d /tmp/mvg-regress-test.XXXXXX)
 trap 'rm -rf "$work"' EXIT
 "$bin/mvg-render" -q --trajectory orbit --views 12 --image-size 320x240 --seed 22 --threads 2 --out "$work/rig"
-# The full mvg chain (mvg-match + mvg-sfm) does not pass this regression yet:
-# on this orbit it registered 4 of 12 views (9 of 12 at 640x480) where COLMAP
-# registers all 12 (issue #15, open). Until it does, the suite checks the chain
-# that holds: COLMAP's matches through mvg-essential, mvg-triangulate and
-# mvg-bundle; `make regress` reports the full chain.
-CHAIN=colmap-matches QUIET=1 BIN=$bin THREADS=2 "$root/scripts/colmap-regress" "$work/rig" "$work/regress"
+# The full mvg chain: mvg-match --verify, mvg-sfm, mvg-bundle (CHAIN=auto
+# with every tool built). On this orbit (30 degrees between views) some new
+# images see fewer points3D than PnP needs; mvg-sfm registers them from their
+# verified pair (docs/sfm.md), where PnP alone splits the orbit into 4 + 3
+# views.
+CHAIN=auto QUIET=1 BIN=$bin THREADS=2 "$root/scripts/colmap-regress" "$work/rig" "$work/regress"
 cat "$work/regress/report.md"
 python3 - "$work/regress/report.json" <<'PY'
 import json, sys
@@ -31,6 +30,11 @@ colmap, mvg = report["colmap"], report["mvg"]
 # not fail the test.
 kColmapMinAuc5 = 0.80
 kColmapMaxMedianRotationDeg = 0.3
+# mvg's own bounds against the truth (#15's acceptance is 0.05 deg and 0.1% at
+# 640x480 and more views; this scene, 320x240 with 12 views, gave 0.0645 deg
+# and 0.041% with SIMPLE_PINHOLE, focal length unknown).
+kMvgMaxMedianRotationDeg = 0.1
+kMvgMaxMedianCenter = 0.001
 # mvg may be worse than COLMAP by at most these margins.
 kAucMargin = 0.02                 # AUC at 1, 2, 5, 10 degrees: 2 percentage points
 kMedianRotationMarginDeg = 0.02   # median rotation error
@@ -48,6 +52,11 @@ if not failures:
     check(colmap["auc"]["5"] >= kColmapMinAuc5, f"COLMAP AUC@5 {colmap['auc']['5']:.4f} >= {kColmapMinAuc5}")
     check(colmap["median_rotation_error_deg"] <= kColmapMaxMedianRotationDeg,
           f"COLMAP median rotation error {colmap['median_rotation_error_deg']:.4f} <= {kColmapMaxMedianRotationDeg} deg")
+    check(mvg["registered"] == views, f"mvg registered every view: {mvg['registered']} / {views}")
+    check(mvg["median_rotation_error_deg"] <= kMvgMaxMedianRotationDeg,
+          f"mvg median rotation error {mvg['median_rotation_error_deg']:.4f} <= {kMvgMaxMedianRotationDeg} deg")
+    check(mvg["median_center_error_relative"] <= kMvgMaxMedianCenter,
+          f"mvg median centre error {mvg['median_center_error_relative']:.6f} <= {kMvgMaxMedianCenter} (of the extent)")
     check(mvg["registered"] >= colmap["registered"], f"mvg registered {mvg['registered']} >= COLMAP's {colmap['registered']}")
     for t in ("1", "2", "5", "10"):
         check(mvg["auc"][t] >= colmap["auc"][t] - kAucMargin,
@@ -58,6 +67,7 @@ if not failures:
     check(mvg["median_center_error_relative"] <= colmap["median_center_error_relative"] + kMedianCenterMargin,
           f"mvg median centre error {mvg['median_center_error_relative']:.6f} <= COLMAP's "
           f"{colmap['median_center_error_relative']:.6f} + {kMedianCenterMargin} (of the extent)")
+    check(mvg["chain"].startswith("matches: mvg-match, poses: mvg-sfm"), "mvg ran its own chain: " + mvg["chain"])
 print("mvg chain: " + mvg["chain"])
 sys.exit(1 if failures else 0)
 PY

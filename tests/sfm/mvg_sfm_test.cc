@@ -152,14 +152,17 @@ TEST(MvgSfm, AllDegenerateFailsAndKeepsEarlierOutput) {
 }
 
 // The whole chain: rendered images in, extraction and matching with
-// mvg-match's defaults inside mvg-sfm, a model out (20 orbit views: with 8 or 12
-// the rendered texture gives too few three-view tracks to register a third
-// view); once with the true
-// camera, once with the focal length unknown (no EXIF: 1.2 x 640 to start).
+// mvg-match's defaults inside mvg-sfm, a model out: the 12-view orbit of
+// Regress.MvgAgainstColmap (30 degrees between views: few tracks reach a third
+// view, 6 to 21 points3D for some new images), once with the true camera,
+// once with the focal length unknown (no EXIF: 1.2 x 640 to start). Every
+// view in one model needs the registration from a pair: PnP alone (COLMAP's
+// way, --no-pair-registration) splits the orbit when the focal length is
+// unknown.
 TEST(MvgSfm, ImagesToModel) {
   const std::string dir = test::MakeTempDir();
   const auto render = test::RunCommand(test::ToolPath("render") +
-                                       " --views 20 --image-size 640x480 --seed 13 --texture-size 1024 --threads 2 -q"
+                                       " --trajectory orbit --views 12 --image-size 640x480 --seed 22 --threads 2 -q"
                                        " --out " + dir + "/scene");
   ASSERT_EQ(render.exit_code, 0) << render.err;
   Reconstruction truth;
@@ -171,12 +174,23 @@ TEST(MvgSfm, ImagesToModel) {
     Reconstruction model;
     ASSERT_TRUE(ReadColmapModel(dir + "/sparse/0", &model, &error)) << error;
     EXPECT_EQ(model.images.size(), truth.images.size()) << cameras;
+    EXPECT_NE(test::RunCommand("test -d " + dir + "/sparse/1").exit_code, 0) << cameras << ": more than one model";
     const ModelComparison c = test::CompareWithTruth(model, truth);
-    EXPECT_LT(c.median_rotation_error_deg, 0.1) << cameras;
+    EXPECT_LT(c.median_rotation_error_deg, 0.05) << cameras;
+    EXPECT_LT(c.median_center_error_relative, 0.001) << cameras;
     std::printf("images -> model (%s): %zu/%zu registered, median rotation %.4f deg, centre %.5f of extent\n",
                 cameras.c_str(), c.num_common_images, truth.images.size(), c.median_rotation_error_deg,
                 c.median_center_error_relative);
   }
+  // (With the true camera PnP alone gets there on this scene: E-verified
+  // pairs keep more inliers than F at 1 px.)
+  const auto pnp_only = Sfm("--images " + dir + "/scene/images --camera-model SIMPLE_RADIAL --out " + dir +
+                            "/pnp_only --threads 2 -q --no-pair-registration");
+  ASSERT_EQ(pnp_only.exit_code, 0) << pnp_only.err;
+  Reconstruction largest;
+  ASSERT_TRUE(ReadColmapModel(dir + "/pnp_only/0", &largest, &error)) << error;
+  EXPECT_LT(largest.images.size(), truth.images.size()) << "PnP alone registered every view: the test no longer "
+                                                           "shows what registration from a pair adds";
 }
 
 TEST(MvgSfm, BadUsage) {
