@@ -330,6 +330,13 @@ int Run(const Args& args, IncrementalMapperOptions& options) {
             features.images.at(e.image_id2).name.c_str(), e.num_inliers, e.num_points3D, e.time_s);
         break;
       case MapperEvent::Kind::kRegistered:
+        if (e.image_id2 != kInvalidImageId) {
+          Log(1, "[model %d] [%zu/%zu] registered %s from its pair with %s: %zu points3D agree, %zu points3D, "
+              "mean error %.3f px (%.2f s)\n", e.model_index, e.num_registered, features.images.size(), name,
+              features.images.at(e.image_id2).name.c_str(), e.num_inliers, e.num_points3D,
+              e.mean_reprojection_error_px, e.time_s);
+          break;
+        }
         Log(1, "[model %d] [%zu/%zu] registered %s: %zu inliers, %zu points3D, mean error %.3f px (%.2f s)\n",
             e.model_index, e.num_registered, features.images.size(), name, e.num_inliers, e.num_points3D,
             e.mean_reprojection_error_px, e.time_s);

@@ -131,7 +131,9 @@ struct MapperEvent {
   Kind kind = Kind::kRegistered;
   int model_index = 0;
   image_t image_id = kInvalidImageId;  // Registered or failed image; first of the pair.
-  image_t image_id2 = kInvalidImageId;  // Second image of the initial pair.
+  // Second image of the initial pair; for kRegistered, the registered image
+  // of the pair it was registered from (kInvalidImageId: by PnP).
+  image_t image_id2 = kInvalidImageId;
   size_t num_inliers = 0;               // PnP inliers or pair inliers.
   size_t num_registered = 0;            // Model size afterwards.
   size_t num_points3D = 0;
