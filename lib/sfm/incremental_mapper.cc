@@ -150,13 +150,18 @@ class Mapper {
       std::stable_sort(candidates.begin(), candidates.end(), [](const TwoViewGeometry* a, const TwoViewGeometry* b) {
         return a->inlier_matches.size() > b->inlier_matches.size();
       });
-      if (candidates.size() > static_cast<size_t>(options_.init_max_pairs_tried)) {
-        candidates.resize(options_.init_max_pairs_tried);
-      }
+      // Pairs whose sampled triangulation angle is too small are skipped
+      // without counting against init_max_pairs_tried (a dense sequence has
+      // hundreds of close pairs with the most inliers).
+      int num_tried = 0;
       for (const TwoViewGeometry* g : candidates) {
+        if (num_tried >= options_.init_max_pairs_tried) break;
         tried_any_pair_ = true;
         ++num_pairs_tried_;
-        if (TryInitialPair(*g, min_inliers, min_angle_deg)) {
+        bool too_close = false;
+        const bool ok = TryInitialPair(*g, min_inliers, min_angle_deg, &too_close);
+        if (!too_close) ++num_tried;
+        if (ok) {
           tried_pairs_.insert(PairKey(std::min(g->image_id1, g->image_id2), std::max(g->image_id1, g->image_id2)));
           Emit(MapperEvent::Kind::kInitialPair, model_index, g->image_id1, g->image_id2, g->inlier_matches.size());
           return true;
@@ -183,12 +188,60 @@ class Mapper {
     model_.images[image_id] = std::move(image);
   }
 
-  bool TryInitialPair(const TwoViewGeometry& stored, size_t min_inliers, double min_angle_deg) {
+  // Median triangulation angle (degrees) of up to kAngleSamples inliers of
+  // `g` spread over its list, for g.cam2_from_cam1 and the cameras: the rays'
+  // midpoint, then the angle between the rays from both centres to it; those
+  // under the triangulation's minimum angle left out. 0 when none is left.
+  static constexpr size_t kAngleSamples = 200;
+  double SampledMedianTriAngleDeg(const TwoViewGeometry& g, const Camera& camera1, const Camera& camera2,
+                                  const ImageKeypoints& k1, const ImageKeypoints& k2) const {
+    const Eigen::Matrix3d cam1_from_cam2 = g.cam2_from_cam1.rotation.inverse().toRotationMatrix();
+    const Eigen::Vector3d center2_in_cam1 = g.cam2_from_cam1.OriginOfBInA();
+    const size_t n = g.inlier_matches.size();
+    const size_t step = std::max<size_t>(1, n / kAngleSamples);
+    std::vector<double> angles;
+    for (size_t i = 0; i < n; i += step) {
+      const FeatureMatch& m = g.inlier_matches[i];
+      const Eigen::Vector3d ray1 = camera1.CamFromImg(k1.keypoints[m.point2D_idx1].xy).normalized();
+      const Eigen::Vector3d ray2 = (cam1_from_cam2 * camera2.CamFromImg(k2.keypoints[m.point2D_idx2].xy)).normalized();
+      // Closest points c1 + a ray1 and c2 + b ray2 (c1 = 0).
+      const double d = ray1.dot(ray2), denom = 1 - d * d;
+      if (denom < 1e-12) continue;
+      const double e1 = ray1.dot(center2_in_cam1), e2 = ray2.dot(center2_in_cam1);
+      const double a = (e1 - d * e2) / denom, b = (d * e1 - e2) / denom;
+      const Eigen::Vector3d point = 0.5 * (a * ray1 + center2_in_cam1 + b * ray2);
+      const Eigen::Vector3d to1 = point.normalized(), to2 = (point - center2_in_cam1).normalized();
+      const double angle_deg = std::acos(std::clamp(to1.dot(to2), -1.0, 1.0)) * 180.0 / M_PI;
+      // As TriangulateTracks drops those, before the full median is taken.
+      if (angle_deg >= options_.triangulation.min_tri_angle_deg) angles.push_back(angle_deg);
+    }
+    if (angles.empty()) return 0;
+    std::nth_element(angles.begin(), angles.begin() + angles.size() / 2, angles.end());
+    return angles[angles.size() / 2];
+  }
+
+  // `too_close`: rejected by the sampled angle alone (cheap), before any
+  // re-estimation or triangulation of all inliers.
+  bool TryInitialPair(const TwoViewGeometry& stored, size_t min_inliers, double min_angle_deg, bool* too_close) {
+    *too_close = false;
     const image_t id1 = stored.image_id1, id2 = stored.image_id2;
     const ImageKeypoints& k1 = input_.features->images.at(id1);
     const ImageKeypoints& k2 = input_.features->images.at(id2);
     const Camera& camera1 = cameras_.at(k1.camera_id);
     const Camera& camera2 = cameras_.at(k2.camera_id);
+    const bool stored_has_pose = (stored.config == TwoViewConfig::kCalibrated || stored.config == TwoViewConfig::kPlanar) &&
+                                 stored.cam2_from_cam1.translation.norm() > 0.5;
+    // The stored pose may come from other intrinsics (the angle scales about
+    // as 1 / focal length): only a pair far below the minimum is skipped here.
+    if (stored_has_pose) {
+      const double angle_deg = SampledMedianTriAngleDeg(stored, camera1, camera2, k1, k2);
+      if (angle_deg < 0.5 * min_angle_deg) {
+        Log(2, "initial pair (%u, %u): sampled median triangulation angle %.2f deg (need %.2f)\n", id1, id2, angle_deg,
+            min_angle_deg);
+        *too_close = true;
+        return false;
+      }
+    }
     std::vector<Eigen::Vector2d> xy1, xy2;
     for (const Keypoint& kp : k1.keypoints) xy1.push_back(kp.xy);
     for (const Keypoint& kp : k2.keypoints) xy2.push_back(kp.xy);
@@ -200,7 +253,7 @@ class Mapper {
                        input_.cameras_with_prior_focal_length.count(k1.camera_id) &&
                        input_.cameras_with_prior_focal_length.count(k2.camera_id) &&
                        NumRegisteredWithCamera(k1.camera_id) == 0 && NumRegisteredWithCamera(k2.camera_id) == 0 &&
-                       stored.cam2_from_cam1.translation.norm() > 0.5;
+                       stored_has_pose;
     TwoViewGeometryOptions two_view = options_.two_view;
     two_view.ransac.random_seed = MixSeed(options_.seed, PairKey(id1, id2));
     two_view.min_num_inliers = static_cast<int>(std::min<size_t>(min_inliers, 1u << 30));
@@ -210,6 +263,15 @@ class Mapper {
         g.inlier_matches.size() < min_inliers) {
       Log(2, "initial pair (%u, %u): re-estimated as %s with %zu inliers\n", id1, id2, TwoViewConfigName(g.config),
           g.inlier_matches.size());
+      return false;
+    }
+    // A sample's median: rejected only well below the minimum (the full
+    // check below decides near it).
+    const double sampled_angle_deg = SampledMedianTriAngleDeg(g, camera1, camera2, k1, k2);
+    if (sampled_angle_deg < 0.8 * min_angle_deg) {
+      Log(2, "initial pair (%u, %u): sampled median triangulation angle %.2f deg (need %.2f)\n", id1, id2,
+          sampled_angle_deg, min_angle_deg);
+      *too_close = reuse;  // Cheap only when nothing was re-estimated.
       return false;
     }
 
@@ -313,10 +375,29 @@ class Mapper {
     }
   }
 
+  // COLMAP's iterative global refinement: retriangulation, completion and
+  // merge of every track, a global adjustment to convergence and the
+  // filters, repeated while a round changes more than
+  // final_refinement_min_change of the observations (at most
+  // final_max_refinements rounds).
   void FinishModel() {
     if (model_.images.size() < 2) return;
-    Retriangulate();
-    GlobalBundleAdjustment(true);
+    for (int round = 0; round < options_.final_max_refinements; ++round) {
+      const size_t before = model_.NumObservations();
+      Retriangulate();
+      {
+        ScopedTimer timer(&result_->timings.filtering_s);
+        std::set<point3D_t> all;
+        for (const auto& [id, point] : model_.points3D) all.insert(id);
+        CompleteTracks(all);
+      }
+      const size_t added = model_.NumObservations() - std::min(before, model_.NumObservations());
+      const size_t removed = GlobalBundleAdjustment(true);
+      const double change = static_cast<double>(added + removed) / std::max<size_t>(1, before);
+      Log(2, "final refinement %d: %zu observations added, %zu removed (%.4f%% of %zu)\n", round + 1, added, removed,
+          100 * change, before);
+      if (change < options_.final_refinement_min_change) break;
+    }
   }
 
   std::set<point3D_t> PointsOf(const std::set<image_t>& image_ids) const {
@@ -746,15 +827,21 @@ class Mapper {
     std::stable_sort(ranked.begin(), ranked.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
     BundleAdjustmentOptions ba = BaseBundleOptions(options_.local_ba_max_iterations);
     ba.local_image_ids.insert(image_id);
+    local_order_.clear();
     for (size_t i = 0; i < ranked.size() && static_cast<int>(i) < options_.local_ba_num_images; ++i) {
       ba.local_image_ids.insert(ranked[i].second);
+      local_order_.push_back(ranked[i].second);
     }
     // With every image local the gauge would be free: a plain global
     // adjustment then (its own gauge fixing).
     if (ba.local_image_ids.size() == model_.images.size()) ba.local_image_ids.clear();
     {
       ScopedTimer timer(&result_->timings.local_ba_s);
-      LogBundle("local", BundleAdjust(ba, &model_));
+      if (ba.local_image_ids.empty() || options_.local_ba_max_track_length <= 0) {
+        LogBundle("local", BundleAdjust(ba, &model_));
+      } else {
+        AdjustLocalProblem(ba);
+      }
       SyncCameras();
     }
     const std::set<point3D_t> local_points = PointsOf(ba.local_image_ids);
@@ -763,9 +850,80 @@ class Mapper {
     FilterModel(ba.local_image_ids.empty() ? nullptr : &local_points);
   }
 
+  // The local adjustment after COLMAP's: a point of the local images with
+  // a short track (at most local_ba_max_track_length observations) is free
+  // and enters with all of them, the other images holding their poses; a
+  // long-tracked point, stable already, enters with its observations in the
+  // local images only (COLMAP: "adding them would slow down the local bundle
+  // adjustment significantly"; on a 100-view orbit whose points are seen by
+  // 50 views, most of the problem), and held constant (COLMAP lets it move
+  // with the local images alone, which on that orbit doubled the model's
+  // error until the next global adjustment). Solved on a
+  // copy of just that part of the model (lib/optim adds every observation of
+  // a point), the gauge held by the constant images, or by the two local
+  // images sharing most points with the new one when fewer than two are
+  // constant; poses, points and cameras are copied back.
+  void AdjustLocalProblem(BundleAdjustmentOptions ba) {
+    const std::set<image_t> local = ba.local_image_ids;
+    ba.local_image_ids.clear();
+    Reconstruction sub;
+    std::set<image_t> constant;
+    auto add_image = [&](image_t id) {
+      if (sub.images.count(id)) return;
+      Image image = model_.images.at(id);
+      for (Point2D& p : image.points2D) p.point3D_id = kInvalidPoint3DId;
+      sub.cameras[image.camera_id] = model_.cameras.at(image.camera_id);
+      sub.images[id] = std::move(image);
+    };
+    for (image_t id : local) add_image(id);
+    for (point3D_t point3D_id : PointsOf(local)) {
+      const Point3D& point = model_.points3D.at(point3D_id);
+      Point3D copy;
+      copy.xyz = point.xyz;
+      const bool all = point.track.size() <= static_cast<size_t>(options_.local_ba_max_track_length);
+      for (const TrackElement& e : point.track) {
+        if (!all && !local.count(e.image_id)) continue;
+        copy.track.push_back(e);
+      }
+      if (copy.track.size() < 2) continue;
+      if (!all) ba.fixed_point3D_ids.insert(point3D_id);
+      for (const TrackElement& e : copy.track) {
+        if (!local.count(e.image_id)) {
+          add_image(e.image_id);
+          constant.insert(e.image_id);
+        }
+        sub.images.at(e.image_id).points2D[e.point2D_idx].point3D_id = point3D_id;
+      }
+      sub.points3D[point3D_id] = std::move(copy);
+    }
+    // Fewer than two constant images leave the similarity gauge free: the
+    // local images other than the new one that share most points with it
+    // hold it then (COLMAP holds two local images as well).
+    for (image_t id : ba.fixed_image_ids) constant.insert(id);
+    if (constant.size() < 2) {
+      for (image_t id : local_order_) {
+        if (constant.size() >= 2) break;
+        constant.insert(id);
+      }
+    }
+    ba.fixed_image_ids = constant;
+    // As in lib/optim's local mode: a camera no local image uses stays.
+    std::set<camera_t> local_cameras;
+    for (image_t id : local) local_cameras.insert(model_.images.at(id).camera_id);
+    for (const auto& [camera_id, camera] : sub.cameras) {
+      if (!local_cameras.count(camera_id)) ba.per_camera[camera_id] = CameraRefinement{false, false, false};
+    }
+    LogBundle("local", BundleAdjust(ba, &sub));
+    for (image_t id : local) model_.images.at(id).cam_from_world = sub.images.at(id).cam_from_world;
+    for (const auto& [point3D_id, point] : sub.points3D) model_.points3D.at(point3D_id).xyz = point.xyz;
+    for (const auto& [camera_id, camera] : sub.cameras) model_.cameras[camera_id] = camera;
+  }
+
   // Intermediate adjustments stop early (the next one continues); the final
   // one runs to the tolerances of BundleAdjustmentOptions.
-  void GlobalBundleAdjustment(bool final) {
+  // Returns the observations the filters removed.
+  size_t GlobalBundleAdjustment(bool final) {
+    size_t total_removed = 0;
     for (int round = 0; round < 2; ++round) {
       BundleAdjustmentOptions ba =
           BaseBundleOptions(final ? options_.global_ba_max_iterations : options_.intermediate_ba_max_iterations);
@@ -783,10 +941,12 @@ class Mapper {
       ScopedTimer timer(&result_->timings.filtering_s);
       const size_t before = model_.NumObservations();
       const size_t removed = FilterModel(nullptr);
+      total_removed += removed;
       // COLMAP repeats the global adjustment while filtering changes the
       // model; an intermediate one is continued by the next anyway.
       if (!final || removed < 0.001 * before) break;
     }
+    return total_removed;
   }
 
   static void LogBundle(const char* what, const BundleAdjustmentReport& r) {
@@ -875,6 +1035,7 @@ class Mapper {
 
   Reconstruction model_;
   std::map<image_t, int> failed_trials_;
+  std::vector<image_t> local_order_;  // The last local adjustment's other images, most shared points first.
 };
 
 }  // namespace
@@ -917,8 +1078,11 @@ void IncrementalMapperOptions::Check() const {
   if (!(min_tri_angle_deg >= 0 && min_tri_angle_deg < 90)) fail("min_tri_angle_deg must be in [0, 90)", min_tri_angle_deg);
   if (local_ba_num_images < 0) fail("local_ba_num_images must be >= 0", local_ba_num_images);
   if (local_ba_max_iterations < 1) fail("local_ba_max_iterations must be >= 1", local_ba_max_iterations);
+  if (local_ba_max_track_length < 0) fail("local_ba_max_track_length must be >= 0", local_ba_max_track_length);
   if (!(global_ba_images_ratio >= 1)) fail("global_ba_images_ratio must be >= 1", global_ba_images_ratio);
   if (global_ba_max_iterations < 1) fail("global_ba_max_iterations must be >= 1", global_ba_max_iterations);
+  if (final_max_refinements < 1) fail("final_max_refinements must be >= 1", final_max_refinements);
+  if (!(final_refinement_min_change >= 0)) fail("final_refinement_min_change must be >= 0", final_refinement_min_change);
   if (intermediate_ba_max_iterations < 1)
     fail("intermediate_ba_max_iterations must be >= 1", intermediate_ba_max_iterations);
   if (min_images_for_camera_refinement < 1)

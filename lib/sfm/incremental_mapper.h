@@ -85,6 +85,10 @@ struct IncrementalMapperOptions {
   // the model grew by global_ba_images_ratio since the last global one.
   int local_ba_num_images = 6;
   int local_ba_max_iterations = 25;
+  // Points seen more often enter the local adjustment with their
+  // observations in the local images only (COLMAP's 15); 0: every
+  // observation of every local point.
+  int local_ba_max_track_length = 15;
   double global_ba_images_ratio = 1.1;
   // Global adjustments while the model grows (and the initial pair's) stop
   // after this many iterations or at a relative cost change of 1e-5; the
@@ -92,6 +96,11 @@ struct IncrementalMapperOptions {
   // tolerances.
   int intermediate_ba_max_iterations = 10;
   int global_ba_max_iterations = 50;
+  // When a model closes: retriangulation, track completion and merge, the
+  // final global adjustment and the filters, repeated while a round changes
+  // at least this fraction of the observations (COLMAP: 5 rounds, 0.0005).
+  int final_max_refinements = 5;
+  double final_refinement_min_change = 0.0005;
   // Intrinsics refined in bundle adjustment for the cameras not in
   // MapperInput::fixed_cameras (focal length and distortion; COLMAP's default).
   CameraRefinement refine_cameras;
