@@ -58,15 +58,17 @@ TEST(IncrementalMapper, Builtin30ViewsKnownCamera) {
   ExpectAccurate(Map(KnownCameras(truth, scene)), truth, "builtin_30");
 }
 
-// Disabled: over 20 CPU-minutes here (rendering, verification and mapping of
-// 100 views), far beyond the suite's budget, and it has never completed; the
-// 100-view acceptance of #15 is open until it runs as a measured script.
-TEST(IncrementalMapper, DISABLED_Builtin100Views) {
-  const Reconstruction truth = RenderedTruth("orbit100", "--views 100 --image-size 480x360 --seed 6 --points-per-view 200");
+// 100 views with 30 surface points drawn per view (about 3000 points, each
+// seen by a third of the orbit): 28 CPU-s with the scene cached, 48 CPU-s
+// with its rendering and verification (57 s / 102 s wall at load 13-14).
+// The dense scene of 200 per view (23000 points, 970000 observations) is a
+// measured script instead (scripts/sfm-scale; docs/sfm.md).
+TEST(IncrementalMapper, Builtin100Views) {
+  const Reconstruction truth = RenderedTruth("orbit100t", "--views 100 --image-size 480x360 --seed 6 --points-per-view 30");
   // Sequential pairs (each view with its 4 neighbours on either side of the
   // closed orbit): exhaustive verification of 100 views would dominate the
   // test's time.
-  const auto scene = CachedNoisyVerifiedMatches("m2", truth, kSigmaPx, kOutlierRatio, true, 2, 0, 4);
+  const auto scene = CachedNoisyVerifiedMatches("m2t", truth, kSigmaPx, kOutlierRatio, true, 2, 0, 4);
   ExpectAccurate(Map(KnownCameras(truth, scene)), truth, "builtin_100");
 }
 
