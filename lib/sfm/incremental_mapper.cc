@@ -150,6 +150,16 @@ class Mapper {
       std::stable_sort(candidates.begin(), candidates.end(), [](const TwoViewGeometry* a, const TwoViewGeometry* b) {
         return a->inlier_matches.size() > b->inlier_matches.size();
       });
+      // Pairs whose stored pose already gives the angle first (most inliers
+      // first within each part): the close pairs with the most inliers would
+      // use up the pairs tried otherwise.
+      std::stable_partition(candidates.begin(), candidates.end(), [&](const TwoViewGeometry* g) {
+        if (!StoredPoseUsable(*g)) return false;
+        const ImageKeypoints& k1 = input_.features->images.at(g->image_id1);
+        const ImageKeypoints& k2 = input_.features->images.at(g->image_id2);
+        return SampledMedianTriAngleDeg(*g, cameras_.at(k1.camera_id), cameras_.at(k2.camera_id), k1, k2) >=
+               min_angle_deg;
+      });
       // Pairs whose sampled triangulation angle is too small are skipped
       // without counting against init_max_pairs_tried (a dense sequence has
       // hundreds of close pairs with the most inliers).
@@ -220,17 +230,24 @@ class Mapper {
     return angles[angles.size() / 2];
   }
 
+  static bool StoredPoseUsable(const TwoViewGeometry& g) {
+    return (g.config == TwoViewConfig::kCalibrated || g.config == TwoViewConfig::kPlanar) &&
+           g.cam2_from_cam1.translation.norm() > 0.5;
+  }
+
   // `too_close`: rejected by the sampled angle alone (cheap), before any
   // re-estimation or triangulation of all inliers.
   bool TryInitialPair(const TwoViewGeometry& stored, size_t min_inliers, double min_angle_deg, bool* too_close) {
     *too_close = false;
+    // An earlier pair's failed model would count as registered images below
+    // (and stop the stored geometry from being reused).
+    model_ = Reconstruction();
     const image_t id1 = stored.image_id1, id2 = stored.image_id2;
     const ImageKeypoints& k1 = input_.features->images.at(id1);
     const ImageKeypoints& k2 = input_.features->images.at(id2);
     const Camera& camera1 = cameras_.at(k1.camera_id);
     const Camera& camera2 = cameras_.at(k2.camera_id);
-    const bool stored_has_pose = (stored.config == TwoViewConfig::kCalibrated || stored.config == TwoViewConfig::kPlanar) &&
-                                 stored.cam2_from_cam1.translation.norm() > 0.5;
+    const bool stored_has_pose = StoredPoseUsable(stored);
     // The stored pose may come from other intrinsics (the angle scales about
     // as 1 / focal length): only a pair far below the minimum is skipped here.
     if (stored_has_pose) {
