@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <numeric>
+#include <optional>
 #include <stdexcept>
 
 #include "lib/robust/sampler.h"
@@ -90,6 +91,7 @@ class Mapper {
     while (static_cast<int>(result_->models.size()) < options_.max_num_models) {
       model_ = Reconstruction();
       failed_trials_.clear();
+      tried_from_pair_.clear();
       if (!InitializeModel(model_index)) break;
       Grow(model_index);
       FinishModel();
@@ -148,13 +150,28 @@ class Mapper {
       std::stable_sort(candidates.begin(), candidates.end(), [](const TwoViewGeometry* a, const TwoViewGeometry* b) {
         return a->inlier_matches.size() > b->inlier_matches.size();
       });
-      if (candidates.size() > static_cast<size_t>(options_.init_max_pairs_tried)) {
-        candidates.resize(options_.init_max_pairs_tried);
-      }
+      // Pairs whose stored pose already gives the angle first (most inliers
+      // first within each part): the close pairs with the most inliers would
+      // use up the pairs tried otherwise.
+      std::stable_partition(candidates.begin(), candidates.end(), [&](const TwoViewGeometry* g) {
+        if (!StoredPoseUsable(*g)) return false;
+        const ImageKeypoints& k1 = input_.features->images.at(g->image_id1);
+        const ImageKeypoints& k2 = input_.features->images.at(g->image_id2);
+        return SampledMedianTriAngleDeg(*g, cameras_.at(k1.camera_id), cameras_.at(k2.camera_id), k1, k2) >=
+               min_angle_deg;
+      });
+      // Pairs whose sampled triangulation angle is too small are skipped
+      // without counting against init_max_pairs_tried (a dense sequence has
+      // hundreds of close pairs with the most inliers).
+      int num_tried = 0;
       for (const TwoViewGeometry* g : candidates) {
+        if (num_tried >= options_.init_max_pairs_tried) break;
         tried_any_pair_ = true;
         ++num_pairs_tried_;
-        if (TryInitialPair(*g, min_inliers, min_angle_deg)) {
+        bool too_close = false;
+        const bool ok = TryInitialPair(*g, min_inliers, min_angle_deg, &too_close);
+        if (!too_close) ++num_tried;
+        if (ok) {
           tried_pairs_.insert(PairKey(std::min(g->image_id1, g->image_id2), std::max(g->image_id1, g->image_id2)));
           Emit(MapperEvent::Kind::kInitialPair, model_index, g->image_id1, g->image_id2, g->inlier_matches.size());
           return true;
@@ -181,12 +198,67 @@ class Mapper {
     model_.images[image_id] = std::move(image);
   }
 
-  bool TryInitialPair(const TwoViewGeometry& stored, size_t min_inliers, double min_angle_deg) {
+  // Median triangulation angle (degrees) of up to kAngleSamples inliers of
+  // `g` spread over its list, for g.cam2_from_cam1 and the cameras: the rays'
+  // midpoint, then the angle between the rays from both centres to it; those
+  // under the triangulation's minimum angle left out. 0 when none is left.
+  static constexpr size_t kAngleSamples = 200;
+  double SampledMedianTriAngleDeg(const TwoViewGeometry& g, const Camera& camera1, const Camera& camera2,
+                                  const ImageKeypoints& k1, const ImageKeypoints& k2) const {
+    const Eigen::Matrix3d cam1_from_cam2 = g.cam2_from_cam1.rotation.inverse().toRotationMatrix();
+    const Eigen::Vector3d center2_in_cam1 = g.cam2_from_cam1.OriginOfBInA();
+    const size_t n = g.inlier_matches.size();
+    const size_t step = std::max<size_t>(1, n / kAngleSamples);
+    std::vector<double> angles;
+    for (size_t i = 0; i < n; i += step) {
+      const FeatureMatch& m = g.inlier_matches[i];
+      const Eigen::Vector3d ray1 = camera1.CamFromImg(k1.keypoints[m.point2D_idx1].xy).normalized();
+      const Eigen::Vector3d ray2 = (cam1_from_cam2 * camera2.CamFromImg(k2.keypoints[m.point2D_idx2].xy)).normalized();
+      // Closest points c1 + a ray1 and c2 + b ray2 (c1 = 0).
+      const double d = ray1.dot(ray2), denom = 1 - d * d;
+      if (denom < 1e-12) continue;
+      const double e1 = ray1.dot(center2_in_cam1), e2 = ray2.dot(center2_in_cam1);
+      const double a = (e1 - d * e2) / denom, b = (d * e1 - e2) / denom;
+      const Eigen::Vector3d point = 0.5 * (a * ray1 + center2_in_cam1 + b * ray2);
+      const Eigen::Vector3d to1 = point.normalized(), to2 = (point - center2_in_cam1).normalized();
+      const double angle_deg = std::acos(std::clamp(to1.dot(to2), -1.0, 1.0)) * 180.0 / M_PI;
+      // As TriangulateTracks drops those, before the full median is taken.
+      if (angle_deg >= options_.triangulation.min_tri_angle_deg) angles.push_back(angle_deg);
+    }
+    if (angles.empty()) return 0;
+    std::nth_element(angles.begin(), angles.begin() + angles.size() / 2, angles.end());
+    return angles[angles.size() / 2];
+  }
+
+  static bool StoredPoseUsable(const TwoViewGeometry& g) {
+    return (g.config == TwoViewConfig::kCalibrated || g.config == TwoViewConfig::kPlanar) &&
+           g.cam2_from_cam1.translation.norm() > 0.5;
+  }
+
+  // `too_close`: rejected by the sampled angle alone (cheap), before any
+  // re-estimation or triangulation of all inliers.
+  bool TryInitialPair(const TwoViewGeometry& stored, size_t min_inliers, double min_angle_deg, bool* too_close) {
+    *too_close = false;
+    // An earlier pair's failed model would count as registered images below
+    // (and stop the stored geometry from being reused).
+    model_ = Reconstruction();
     const image_t id1 = stored.image_id1, id2 = stored.image_id2;
     const ImageKeypoints& k1 = input_.features->images.at(id1);
     const ImageKeypoints& k2 = input_.features->images.at(id2);
     const Camera& camera1 = cameras_.at(k1.camera_id);
     const Camera& camera2 = cameras_.at(k2.camera_id);
+    const bool stored_has_pose = StoredPoseUsable(stored);
+    // The stored pose may come from other intrinsics (the angle scales about
+    // as 1 / focal length): only a pair far below the minimum is skipped here.
+    if (stored_has_pose) {
+      const double angle_deg = SampledMedianTriAngleDeg(stored, camera1, camera2, k1, k2);
+      if (angle_deg < 0.5 * min_angle_deg) {
+        Log(2, "initial pair (%u, %u): sampled median triangulation angle %.2f deg (need %.2f)\n", id1, id2, angle_deg,
+            min_angle_deg);
+        *too_close = true;
+        return false;
+      }
+    }
     std::vector<Eigen::Vector2d> xy1, xy2;
     for (const Keypoint& kp : k1.keypoints) xy1.push_back(kp.xy);
     for (const Keypoint& kp : k2.keypoints) xy2.push_back(kp.xy);
@@ -198,7 +270,7 @@ class Mapper {
                        input_.cameras_with_prior_focal_length.count(k1.camera_id) &&
                        input_.cameras_with_prior_focal_length.count(k2.camera_id) &&
                        NumRegisteredWithCamera(k1.camera_id) == 0 && NumRegisteredWithCamera(k2.camera_id) == 0 &&
-                       stored.cam2_from_cam1.translation.norm() > 0.5;
+                       stored_has_pose;
     TwoViewGeometryOptions two_view = options_.two_view;
     two_view.ransac.random_seed = MixSeed(options_.seed, PairKey(id1, id2));
     two_view.min_num_inliers = static_cast<int>(std::min<size_t>(min_inliers, 1u << 30));
@@ -208,6 +280,15 @@ class Mapper {
         g.inlier_matches.size() < min_inliers) {
       Log(2, "initial pair (%u, %u): re-estimated as %s with %zu inliers\n", id1, id2, TwoViewConfigName(g.config),
           g.inlier_matches.size());
+      return false;
+    }
+    // A sample's median: rejected only well below the minimum (the full
+    // check below decides near it).
+    const double sampled_angle_deg = SampledMedianTriAngleDeg(g, camera1, camera2, k1, k2);
+    if (sampled_angle_deg < 0.8 * min_angle_deg) {
+      Log(2, "initial pair (%u, %u): sampled median triangulation angle %.2f deg (need %.2f)\n", id1, id2,
+          sampled_angle_deg, min_angle_deg);
+      *too_close = reuse;  // Cheap only when nothing was re-estimated.
       return false;
     }
 
@@ -280,7 +361,17 @@ class Mapper {
         ++failed_trials_[id];
         Emit(MapperEvent::Kind::kRegistrationFailed, model_index, id, kInvalidImageId, num_inliers);
       }
+      if (registered == kInvalidImageId && options_.two_view_registration) {
+        ScopedTimer timer(&result_->timings.registration_s);
+        image_t neighbour = kInvalidImageId;
+        size_t num_inliers = 0;
+        registered = RegisterImageFromPair(&neighbour, &num_inliers);
+        if (registered != kInvalidImageId) {
+          Emit(MapperEvent::Kind::kRegistered, model_index, registered, neighbour, num_inliers);
+        }
+      }
       if (registered == kInvalidImageId) break;
+      tried_from_pair_.clear();
       {
         ScopedTimer timer(&result_->timings.triangulation_s);
         TriangulateImage(registered);
@@ -301,10 +392,29 @@ class Mapper {
     }
   }
 
+  // COLMAP's iterative global refinement: retriangulation, completion and
+  // merge of every track, a global adjustment to convergence and the
+  // filters, repeated while a round changes more than
+  // final_refinement_min_change of the observations (at most
+  // final_max_refinements rounds).
   void FinishModel() {
     if (model_.images.size() < 2) return;
-    Retriangulate();
-    GlobalBundleAdjustment(true);
+    for (int round = 0; round < options_.final_max_refinements; ++round) {
+      const size_t before = model_.NumObservations();
+      Retriangulate();
+      {
+        ScopedTimer timer(&result_->timings.filtering_s);
+        std::set<point3D_t> all;
+        for (const auto& [id, point] : model_.points3D) all.insert(id);
+        CompleteTracks(all);
+      }
+      const size_t added = model_.NumObservations() - std::min(before, model_.NumObservations());
+      const size_t removed = GlobalBundleAdjustment(true);
+      const double change = static_cast<double>(added + removed) / std::max<size_t>(1, before);
+      Log(2, "final refinement %d: %zu observations added, %zu removed (%.4f%% of %zu)\n", round + 1, added, removed,
+          100 * change, before);
+      if (change < options_.final_refinement_min_change) break;
+    }
   }
 
   std::set<point3D_t> PointsOf(const std::set<image_t>& image_ids) const {
@@ -354,7 +464,12 @@ class Mapper {
     });
     std::vector<size_t> order;
     for (size_t i = 0; i < ids.size(); ++i) {
-      if (counts[i] >= static_cast<size_t>(options_.abs_pose.min_num_inliers)) order.push_back(i);
+      if (counts[i] >= static_cast<size_t>(options_.abs_pose.min_num_inliers)) {
+        order.push_back(i);
+      } else if (counts[i] > 0) {
+        Log(2, "image %u sees %zu points3D (fewer than %d): not tried\n", ids[i], counts[i],
+            options_.abs_pose.min_num_inliers);
+      }
     }
     std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
       return scores[a] != scores[b] ? scores[a] > scores[b] : counts[a] > counts[b];
@@ -428,6 +543,146 @@ class Mapper {
       AddObservation(point3D_of[i], {image_id, point2D_of[i]});
     }
     return true;
+  }
+
+  // Registration through the verified geometry with one registered image,
+  // for images that see too few points3D for PnP (wide baselines, where few
+  // tracks reach a third view): the relative pose re-estimated with the
+  // current cameras gives the rotation and the direction of the centre, the
+  // points3D the image does see give the one unknown left, the baseline's
+  // length. Candidates: unregistered images with a camera already known
+  // (used by a registered image, or a prior focal length), whose pair with a
+  // registered image has at least two_view_registration_min_inliers, most
+  // inliers first; the first whose scale is supported by at least
+  // two_view_registration_min_points of its 2D-3D correspondences (within the
+  // PnP threshold, and half of them) is added. Returns it, or kInvalidImageId.
+  image_t RegisterImageFromPair(image_t* neighbour, size_t* num_inliers) {
+    struct Candidate {
+      size_t num_inliers;
+      image_t image_id, registered_id;
+      const TwoViewGeometry* geometry;
+    };
+    std::vector<Candidate> candidates;
+    for (const auto& [key, g] : geometry_of_) {
+      const bool reg1 = model_.images.count(g->image_id1) > 0, reg2 = model_.images.count(g->image_id2) > 0;
+      if (reg1 == reg2) continue;
+      const image_t new_id = reg1 ? g->image_id2 : g->image_id1;
+      if (used_in_model_.count(new_id) || tried_from_pair_.count(key)) continue;
+      if (g->inlier_matches.size() < static_cast<size_t>(options_.two_view_registration_min_inliers)) continue;
+      if (g->config == TwoViewConfig::kPanoramic || g->config == TwoViewConfig::kWatermark ||
+          g->config == TwoViewConfig::kDegenerate) {
+        continue;
+      }
+      const camera_t camera_id = input_.features->images.at(new_id).camera_id;
+      if (NumRegisteredWithCamera(camera_id) == 0 && !input_.cameras_with_prior_focal_length.count(camera_id)) continue;
+      candidates.push_back({g->inlier_matches.size(), new_id, reg1 ? g->image_id1 : g->image_id2, g});
+    }
+    std::stable_sort(candidates.begin(), candidates.end(),
+                     [](const Candidate& a, const Candidate& b) { return a.num_inliers > b.num_inliers; });
+    for (const Candidate& c : candidates) {
+      const image_t key_a = std::min(c.image_id, c.registered_id), key_b = std::max(c.image_id, c.registered_id);
+      // Tried once per model size: the model it failed against may grow.
+      tried_from_pair_.insert(PairKey(key_a, key_b));
+      std::optional<Rigid3d> cam_from_world;
+      std::vector<std::pair<point2D_t, point3D_t>> links;
+      if (PoseFromPair(c.image_id, c.registered_id, *c.geometry, &cam_from_world, &links)) {
+        AddImageToModel(c.image_id, *cam_from_world);
+        for (const auto& [k, id] : links) {
+          if (!model_.images.at(c.image_id).points2D[k].HasPoint3D() && !SeesPoint(c.image_id, id)) {
+            AddObservation(id, {c.image_id, k});
+          }
+        }
+        *neighbour = c.registered_id;
+        *num_inliers = links.size();
+        return c.image_id;
+      }
+    }
+    return kInvalidImageId;
+  }
+
+  // cam_from_world of unregistered `image_id` from the geometry of its pair
+  // with registered `registered_id`: new_from_registered = [R | s t], |t| = 1,
+  // with s from the image's 2D-3D correspondences. For a point X (a =
+  // R * registered_from_world * X, b = t) the ray r of its keypoint is
+  // parallel to a + s b, so s = -((r x a).(r x b)) / |r x b|^2; the median
+  // over the correspondences, then the mean over those reprojecting within
+  // the PnP threshold. `links`: those inliers (keypoint, point3D).
+  bool PoseFromPair(image_t image_id, image_t registered_id, const TwoViewGeometry& stored,
+                    std::optional<Rigid3d>* cam_from_world, std::vector<std::pair<point2D_t, point3D_t>>* links) {
+    const ImageKeypoints& k1 = input_.features->images.at(stored.image_id1);
+    const ImageKeypoints& k2 = input_.features->images.at(stored.image_id2);
+    std::vector<Eigen::Vector2d> xy1, xy2;
+    for (const Keypoint& kp : k1.keypoints) xy1.push_back(kp.xy);
+    for (const Keypoint& kp : k2.keypoints) xy2.push_back(kp.xy);
+    TwoViewGeometryOptions two_view = options_.two_view;
+    two_view.ransac.random_seed = MixSeed(options_.seed, PairKey(stored.image_id1, stored.image_id2));
+    two_view.min_num_inliers = options_.two_view_registration_min_inliers;
+    const TwoViewGeometry g = EstimateTwoViewGeometry(two_view, &cameras_.at(k1.camera_id), xy1,
+                                                      &cameras_.at(k2.camera_id), xy2, stored.inlier_matches);
+    if ((g.config != TwoViewConfig::kCalibrated && g.config != TwoViewConfig::kPlanar) ||
+        g.inlier_matches.size() < static_cast<size_t>(options_.two_view_registration_min_inliers)) {
+      Log(2, "image %u from pair with %u: re-estimated as %s with %zu inliers\n", image_id, registered_id,
+          TwoViewConfigName(g.config), g.inlier_matches.size());
+      return false;
+    }
+    const Rigid3d new_from_registered = stored.image_id1 == registered_id ? g.cam2_from_cam1 : g.cam2_from_cam1.Inverse();
+    const Eigen::Vector3d direction = new_from_registered.translation.normalized();
+    const Rigid3d& registered_from_world = model_.images.at(registered_id).cam_from_world;
+    const ImageKeypoints& keypoints = input_.features->images.at(image_id);
+    const Camera& camera = cameras_.at(keypoints.camera_id);
+    struct Correspondence {
+      point2D_t point2D_idx;
+      point3D_t point3D_id;
+      double scale;
+    };
+    std::vector<Correspondence> correspondences;
+    for (point2D_t k = 0; k < keypoints.keypoints.size(); ++k) {
+      for (const TrackElement& c : graph_.FindCorrespondences(image_id, k)) {
+        const point3D_t id = ObservedPoint(c);
+        if (id == kInvalidPoint3DId) continue;
+        const Eigen::Vector3d ray = camera.CamFromImg(keypoints.keypoints[k].xy).normalized();
+        const Eigen::Vector3d a = new_from_registered.rotation * (registered_from_world * model_.points3D.at(id).xyz);
+        const Eigen::Vector3d rxb = ray.cross(direction);
+        if (rxb.squaredNorm() < 1e-12) continue;
+        correspondences.push_back({k, id, -ray.cross(a).dot(rxb) / rxb.squaredNorm()});
+        break;
+      }
+    }
+    if (correspondences.size() < static_cast<size_t>(options_.two_view_registration_min_points)) {
+      Log(2, "image %u from pair with %u: %zu 2D-3D correspondences (fewer than %d)\n", image_id, registered_id,
+          correspondences.size(), options_.two_view_registration_min_points);
+      return false;
+    }
+    std::vector<double> scales;
+    for (const Correspondence& c : correspondences) scales.push_back(c.scale);
+    std::nth_element(scales.begin(), scales.begin() + scales.size() / 2, scales.end());
+    double scale = scales[scales.size() / 2];
+    // Twice: inliers of the median, then of their mean.
+    for (int round = 0; round < 2 && scale > 0; ++round) {
+      const Rigid3d candidate = Rigid3d(new_from_registered.rotation, scale * direction) * registered_from_world;
+      links->clear();
+      double sum = 0;
+      for (const Correspondence& c : correspondences) {
+        const Eigen::Vector3d point_in_cam = candidate * model_.points3D.at(c.point3D_id).xyz;
+        const std::optional<Eigen::Vector2d> xy = camera.ImgFromCam(point_in_cam);
+        if (point_in_cam.z() <= 0 || !xy ||
+            (*xy - keypoints.keypoints[c.point2D_idx].xy).norm() > options_.abs_pose.max_error_px) {
+          continue;
+        }
+        links->push_back({c.point2D_idx, c.point3D_id});
+        sum += c.scale;
+      }
+      *cam_from_world = candidate;
+      if (links->empty()) break;
+      scale = sum / links->size();
+    }
+    const bool ok = scale > 0 && links->size() >= static_cast<size_t>(options_.two_view_registration_min_points) &&
+                    2 * links->size() >= correspondences.size();
+    Log(2, "image %u from pair with %u (%zu inliers): scale %.4g, %zu of %zu 2D-3D correspondences agree%s\n",
+        image_id, registered_id, g.inlier_matches.size(), scale, links->size(), correspondences.size(),
+        ok ? "" : ": not registered");
+    if (ok) *cam_from_world = Rigid3d(new_from_registered.rotation, scale * direction) * registered_from_world;
+    return ok;
   }
 
   bool SeesPoint(image_t image_id, point3D_t point3D_id) const {
@@ -589,15 +844,21 @@ class Mapper {
     std::stable_sort(ranked.begin(), ranked.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
     BundleAdjustmentOptions ba = BaseBundleOptions(options_.local_ba_max_iterations);
     ba.local_image_ids.insert(image_id);
+    local_order_.clear();
     for (size_t i = 0; i < ranked.size() && static_cast<int>(i) < options_.local_ba_num_images; ++i) {
       ba.local_image_ids.insert(ranked[i].second);
+      local_order_.push_back(ranked[i].second);
     }
     // With every image local the gauge would be free: a plain global
     // adjustment then (its own gauge fixing).
     if (ba.local_image_ids.size() == model_.images.size()) ba.local_image_ids.clear();
     {
       ScopedTimer timer(&result_->timings.local_ba_s);
-      LogBundle("local", BundleAdjust(ba, &model_));
+      if (ba.local_image_ids.empty() || options_.local_ba_max_track_length <= 0) {
+        LogBundle("local", BundleAdjust(ba, &model_));
+      } else {
+        AdjustLocalProblem(ba);
+      }
       SyncCameras();
     }
     const std::set<point3D_t> local_points = PointsOf(ba.local_image_ids);
@@ -606,9 +867,80 @@ class Mapper {
     FilterModel(ba.local_image_ids.empty() ? nullptr : &local_points);
   }
 
+  // The local adjustment after COLMAP's: a point of the local images with
+  // a short track (at most local_ba_max_track_length observations) is free
+  // and enters with all of them, the other images holding their poses; a
+  // long-tracked point, stable already, enters with its observations in the
+  // local images only (COLMAP: "adding them would slow down the local bundle
+  // adjustment significantly"; on a 100-view orbit whose points are seen by
+  // 50 views, most of the problem), and held constant (COLMAP lets it move
+  // with the local images alone, which on that orbit doubled the model's
+  // error until the next global adjustment). Solved on a
+  // copy of just that part of the model (lib/optim adds every observation of
+  // a point), the gauge held by the constant images, or by the two local
+  // images sharing most points with the new one when fewer than two are
+  // constant; poses, points and cameras are copied back.
+  void AdjustLocalProblem(BundleAdjustmentOptions ba) {
+    const std::set<image_t> local = ba.local_image_ids;
+    ba.local_image_ids.clear();
+    Reconstruction sub;
+    std::set<image_t> constant;
+    auto add_image = [&](image_t id) {
+      if (sub.images.count(id)) return;
+      Image image = model_.images.at(id);
+      for (Point2D& p : image.points2D) p.point3D_id = kInvalidPoint3DId;
+      sub.cameras[image.camera_id] = model_.cameras.at(image.camera_id);
+      sub.images[id] = std::move(image);
+    };
+    for (image_t id : local) add_image(id);
+    for (point3D_t point3D_id : PointsOf(local)) {
+      const Point3D& point = model_.points3D.at(point3D_id);
+      Point3D copy;
+      copy.xyz = point.xyz;
+      const bool all = point.track.size() <= static_cast<size_t>(options_.local_ba_max_track_length);
+      for (const TrackElement& e : point.track) {
+        if (!all && !local.count(e.image_id)) continue;
+        copy.track.push_back(e);
+      }
+      if (copy.track.size() < 2) continue;
+      if (!all) ba.fixed_point3D_ids.insert(point3D_id);
+      for (const TrackElement& e : copy.track) {
+        if (!local.count(e.image_id)) {
+          add_image(e.image_id);
+          constant.insert(e.image_id);
+        }
+        sub.images.at(e.image_id).points2D[e.point2D_idx].point3D_id = point3D_id;
+      }
+      sub.points3D[point3D_id] = std::move(copy);
+    }
+    // Fewer than two constant images leave the similarity gauge free: the
+    // local images other than the new one that share most points with it
+    // hold it then (COLMAP holds two local images as well).
+    for (image_t id : ba.fixed_image_ids) constant.insert(id);
+    if (constant.size() < 2) {
+      for (image_t id : local_order_) {
+        if (constant.size() >= 2) break;
+        constant.insert(id);
+      }
+    }
+    ba.fixed_image_ids = constant;
+    // As in lib/optim's local mode: a camera no local image uses stays.
+    std::set<camera_t> local_cameras;
+    for (image_t id : local) local_cameras.insert(model_.images.at(id).camera_id);
+    for (const auto& [camera_id, camera] : sub.cameras) {
+      if (!local_cameras.count(camera_id)) ba.per_camera[camera_id] = CameraRefinement{false, false, false};
+    }
+    LogBundle("local", BundleAdjust(ba, &sub));
+    for (image_t id : local) model_.images.at(id).cam_from_world = sub.images.at(id).cam_from_world;
+    for (const auto& [point3D_id, point] : sub.points3D) model_.points3D.at(point3D_id).xyz = point.xyz;
+    for (const auto& [camera_id, camera] : sub.cameras) model_.cameras[camera_id] = camera;
+  }
+
   // Intermediate adjustments stop early (the next one continues); the final
   // one runs to the tolerances of BundleAdjustmentOptions.
-  void GlobalBundleAdjustment(bool final) {
+  // Returns the observations the filters removed.
+  size_t GlobalBundleAdjustment(bool final) {
+    size_t total_removed = 0;
     for (int round = 0; round < 2; ++round) {
       BundleAdjustmentOptions ba =
           BaseBundleOptions(final ? options_.global_ba_max_iterations : options_.intermediate_ba_max_iterations);
@@ -626,10 +958,12 @@ class Mapper {
       ScopedTimer timer(&result_->timings.filtering_s);
       const size_t before = model_.NumObservations();
       const size_t removed = FilterModel(nullptr);
+      total_removed += removed;
       // COLMAP repeats the global adjustment while filtering changes the
       // model; an intermediate one is continued by the next anyway.
       if (!final || removed < 0.001 * before) break;
     }
+    return total_removed;
   }
 
   static void LogBundle(const char* what, const BundleAdjustmentReport& r) {
@@ -712,11 +1046,13 @@ class Mapper {
   std::map<camera_t, Camera> cameras_;                       // Current estimates.
   std::set<image_t> used_in_model_;
   std::set<uint64_t> tried_pairs_;
+  std::set<uint64_t> tried_from_pair_;  // Pairs tried by RegisterImageFromPair since the model last grew.
   bool tried_any_pair_ = false;
   size_t num_pairs_tried_ = 0;
 
   Reconstruction model_;
   std::map<image_t, int> failed_trials_;
+  std::vector<image_t> local_order_;  // The last local adjustment's other images, most shared points first.
 };
 
 }  // namespace
@@ -750,13 +1086,20 @@ void IncrementalMapperOptions::Check() const {
   if (init_num_relaxations < 0 || init_num_relaxations > 8)
     fail("init_num_relaxations must be in [0, 8]", init_num_relaxations);
   if (max_reg_trials < 1) fail("max_reg_trials must be >= 1", max_reg_trials);
+  if (two_view_registration_min_inliers < 8)
+    fail("two_view_registration_min_inliers must be >= 8", two_view_registration_min_inliers);
+  if (two_view_registration_min_points < 1)
+    fail("two_view_registration_min_points must be >= 1", two_view_registration_min_points);
   if (!(max_reprojection_error_px > 0) || !std::isfinite(max_reprojection_error_px))
     fail("max_reprojection_error_px must be > 0", max_reprojection_error_px);
   if (!(min_tri_angle_deg >= 0 && min_tri_angle_deg < 90)) fail("min_tri_angle_deg must be in [0, 90)", min_tri_angle_deg);
   if (local_ba_num_images < 0) fail("local_ba_num_images must be >= 0", local_ba_num_images);
   if (local_ba_max_iterations < 1) fail("local_ba_max_iterations must be >= 1", local_ba_max_iterations);
+  if (local_ba_max_track_length < 0) fail("local_ba_max_track_length must be >= 0", local_ba_max_track_length);
   if (!(global_ba_images_ratio >= 1)) fail("global_ba_images_ratio must be >= 1", global_ba_images_ratio);
   if (global_ba_max_iterations < 1) fail("global_ba_max_iterations must be >= 1", global_ba_max_iterations);
+  if (final_max_refinements < 1) fail("final_max_refinements must be >= 1", final_max_refinements);
+  if (!(final_refinement_min_change >= 0)) fail("final_refinement_min_change must be >= 0", final_refinement_min_change);
   if (intermediate_ba_max_iterations < 1)
     fail("intermediate_ba_max_iterations must be >= 1", intermediate_ba_max_iterations);
   if (min_images_for_camera_refinement < 1)

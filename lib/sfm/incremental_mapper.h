@@ -62,6 +62,15 @@ struct IncrementalMapperOptions {
   // abs_pose_min_num_inliers 30, min inlier ratio 0.25).
   AbsolutePoseOptions abs_pose = DefaultAbsolutePoseOptions();
   int max_reg_trials = 3;
+  // When no image registers by PnP: an image whose verified pair with a
+  // registered image has this many inliers is registered from that pair's
+  // relative pose, the baseline's length from the points3D it sees (at
+  // least two_view_registration_min_points agreeing). COLMAP has no such
+  // step; it keeps wide-baseline sequences with few three-view tracks in one
+  // model.
+  bool two_view_registration = true;
+  int two_view_registration_min_inliers = 50;
+  int two_view_registration_min_points = 6;
 
   // Triangulation of new tracks and the filters of the model.
   TrackTriangulationOptions triangulation = DefaultTriangulationOptions();
@@ -76,6 +85,10 @@ struct IncrementalMapperOptions {
   // the model grew by global_ba_images_ratio since the last global one.
   int local_ba_num_images = 6;
   int local_ba_max_iterations = 25;
+  // Points seen more often enter the local adjustment with their
+  // observations in the local images only (COLMAP's 15); 0: every
+  // observation of every local point.
+  int local_ba_max_track_length = 15;
   double global_ba_images_ratio = 1.1;
   // Global adjustments while the model grows (and the initial pair's) stop
   // after this many iterations or at a relative cost change of 1e-5; the
@@ -83,6 +96,11 @@ struct IncrementalMapperOptions {
   // tolerances.
   int intermediate_ba_max_iterations = 10;
   int global_ba_max_iterations = 50;
+  // When a model closes: retriangulation, track completion and merge, the
+  // final global adjustment and the filters, repeated while a round changes
+  // at least this fraction of the observations (COLMAP: 5 rounds, 0.0005).
+  int final_max_refinements = 5;
+  double final_refinement_min_change = 0.0005;
   // Intrinsics refined in bundle adjustment for the cameras not in
   // MapperInput::fixed_cameras (focal length and distortion; COLMAP's default).
   CameraRefinement refine_cameras;
@@ -122,7 +140,9 @@ struct MapperEvent {
   Kind kind = Kind::kRegistered;
   int model_index = 0;
   image_t image_id = kInvalidImageId;  // Registered or failed image; first of the pair.
-  image_t image_id2 = kInvalidImageId;  // Second image of the initial pair.
+  // Second image of the initial pair; for kRegistered, the registered image
+  // of the pair it was registered from (kInvalidImageId: by PnP).
+  image_t image_id2 = kInvalidImageId;
   size_t num_inliers = 0;               // PnP inliers or pair inliers.
   size_t num_registered = 0;            // Model size afterwards.
   size_t num_points3D = 0;
