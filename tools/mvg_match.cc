@@ -364,6 +364,7 @@ void CheckSettings(Settings& s) {
   s.verification.refine = !s.no_refine;
   s.verification.ransac.random_seed = s.seed;
   CheckOptions([&] { s.sift.Check(); }, {{"max_num_features", "--max-features"},
+                                         {"max_num_orientations", "--max-orientations"},
                                          {"max_image_size", "--max-image-size"},
                                          {"num_octaves", "--octaves"},
                                          {"octave_resolution", "--octave-resolution"},
@@ -533,7 +534,11 @@ int Main(int argc, char** argv) {
                  "two_view_geometries, --out-cameras its cameras, --colmap-db a copy written by us");
   app.add_option("--out-cameras", s.out_cameras, "With --from-colmap-db: cameras.txt to write");
   // Extraction.
-  app.add_option("--max-features", s.sift.max_num_features, "SIFT: strongest keypoints kept per image, >= 1");
+  app.add_option("--max-features", s.sift.max_num_features,
+                 "SIFT: keypoint locations kept per image, >= 1: whole scale levels from the coarsest down until "
+                 "more than this many (COLMAP's rule)");
+  app.add_option("--max-orientations", s.sift.max_num_orientations,
+                 "SIFT: orientations kept per keypoint location (COLMAP's max_num_orientations), >= 1");
   app.add_option("--max-image-size", s.sift.max_image_size, "SIFT: larger images are downsized first, >= 16");
   app.add_option("--octaves", s.sift.num_octaves, "SIFT: octaves kept from the upsampled first, >= 1");
   app.add_option("--octave-resolution", s.sift.octave_resolution, "SIFT: levels per octave, in [1, 20]");

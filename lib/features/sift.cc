@@ -2,6 +2,10 @@
 
 #include <algorithm>
 #include <array>
+#include <functional>
+#include <limits>
+#include <map>
+#include <tuple>
 #include <cmath>
 #include <dirent.h>
 #include <numeric>
@@ -26,6 +30,52 @@ int KeypointOctave(const cv::KeyPoint& keypoint) {
   return octave < 128 ? octave : octave - 256;
 }
 
+// COLMAP 3.8's choice of keypoints (sift.cc, ExtractSiftFeaturesCPU): a
+// location (position, scale, octave; OpenCV repeats it for each orientation
+// peak) counts once; DoG levels are kept whole from the coarsest down until
+// more than max_num_features locations are kept (the level that crosses the
+// limit is kept whole, so a few more than the limit are usual), and each
+// location keeps its first max_num_orientations orientations (one, at angle 0,
+// when upright). Keeping the largest scales, not OpenCV's strongest
+// responses, is what makes the features repeatable across wide baselines:
+// OpenCV's retainBest keeps mostly the upsampled first octave (73% of the
+// Lund door's keypoints against COLMAP's 22%). Octaves from num_octaves on
+// are dropped first. Returns indices into `detected` in detection order.
+std::vector<int> SelectLikeColmap(const std::vector<cv::KeyPoint>& detected, const SiftOptions& options) {
+  struct Location {
+    int level = 0;  // octave * 256 + layer: larger is coarser.
+    std::vector<int> keypoints;
+  };
+  std::vector<Location> locations;
+  std::map<std::tuple<float, float, float, int>, size_t> location_of;
+  for (int i = 0; i < static_cast<int>(detected.size()); ++i) {
+    const cv::KeyPoint& k = detected[i];
+    const int octave = KeypointOctave(k);
+    if (octave >= -1 + options.num_octaves) continue;
+    const auto key = std::make_tuple(k.pt.x, k.pt.y, k.size, k.octave & 0xffff);
+    const auto [it, inserted] = location_of.emplace(key, locations.size());
+    if (inserted) locations.push_back({octave * 256 + ((k.octave >> 8) & 255), {}});
+    locations[it->second].keypoints.push_back(i);
+  }
+  std::map<int, size_t, std::greater<int>> locations_per_level;
+  for (const Location& location : locations) ++locations_per_level[location.level];
+  int finest_level_kept = std::numeric_limits<int>::min();
+  size_t total = 0;
+  for (const auto& [level, count] : locations_per_level) {
+    total += count;
+    finest_level_kept = level;
+    if (total > static_cast<size_t>(options.max_num_features)) break;
+  }
+  const size_t orientations = options.upright ? 1 : static_cast<size_t>(options.max_num_orientations);
+  std::vector<int> kept;
+  for (const Location& location : locations) {
+    if (location.level < finest_level_kept) continue;
+    for (size_t o = 0; o < location.keypoints.size() && o < orientations; ++o) kept.push_back(location.keypoints[o]);
+  }
+  std::sort(kept.begin(), kept.end());
+  return kept;
+}
+
 bool IsImageExtension(std::string name) {
   const size_t dot = name.rfind('.');
   if (dot == std::string::npos) return false;
@@ -48,6 +98,7 @@ void SiftOptions::Check() const {
   if (max_num_features < 1) fail("max_num_features must be >= 1", max_num_features);
   if (max_image_size < 16) fail("max_image_size must be >= 16", max_image_size);
   if (num_octaves < 1) fail("num_octaves must be >= 1", num_octaves);
+  if (max_num_orientations < 1) fail("max_num_orientations must be >= 1", max_num_orientations);
   if (octave_resolution < 1 || octave_resolution > 20) fail("octave_resolution must be in [1, 20]", octave_resolution);
   if (!(peak_threshold > 0) || !std::isfinite(peak_threshold)) fail("peak_threshold must be > 0", peak_threshold);
   if (!(edge_threshold > 1) || !std::isfinite(edge_threshold)) fail("edge_threshold must be > 1", edge_threshold);
@@ -117,72 +168,39 @@ void ExtractSift(const GreyImage& image, const SiftOptions& options, ImageKeypoi
   }
 
   const double contrast_threshold = 2 * options.peak_threshold * options.octave_resolution;
-  // OpenCV keeps the strongest max_num_features (by response) before it
-  // computes descriptors, which saves describing the rest; the octave filter
-  // below runs on those.
-  cv::Ptr<cv::SIFT> sift = cv::SIFT::create(options.max_num_features, options.octave_resolution, contrast_threshold,
-                                            options.edge_threshold);
+  // Every keypoint is detected (nfeatures 0) and chosen below as COLMAP does;
+  // descriptors are computed for the chosen ones only.
+  cv::Ptr<cv::SIFT> sift =
+      cv::SIFT::create(0, options.octave_resolution, contrast_threshold, options.edge_threshold);
   std::vector<cv::KeyPoint> detected;
+  sift->detect(input, detected);
+  const std::vector<int> kept = SelectLikeColmap(detected, options);
+  std::vector<cv::KeyPoint> chosen;
+  chosen.reserve(kept.size());
+  for (int i : kept) {
+    chosen.push_back(detected[i]);
+    if (options.upright) chosen.back().angle = 0;
+  }
   cv::Mat descriptors;
-  if (options.upright) {
-    sift->detect(input, detected);
-  } else {
-    sift->detectAndCompute(input, cv::noArray(), detected, descriptors);
-  }
-
-  // Keep the first num_octaves octaves, then at most max_num_features (OpenCV
-  // may keep more on a tie in response; ties by detection order, which OpenCV
-  // sorts by position).
-  std::vector<int> kept;
-  for (int i = 0; i < static_cast<int>(detected.size()); ++i) {
-    if (KeypointOctave(detected[i]) < -1 + options.num_octaves) kept.push_back(i);
-  }
-  if (options.upright) {
-    // One keypoint per location: OpenCV repeats a location for each
-    // orientation peak.
-    for (int i : kept) detected[i].angle = 0;
-    std::vector<int> unique;
-    for (int i : kept) {
-      if (!unique.empty()) {
-        const cv::KeyPoint& a = detected[unique.back()];
-        const cv::KeyPoint& b = detected[i];
-        if (a.pt == b.pt && a.size == b.size && a.octave == b.octave) {
-          if (b.response > a.response) unique.back() = i;
-          continue;
-        }
-      }
-      unique.push_back(i);
-    }
-    kept.swap(unique);
-  }
-  if (static_cast<int>(kept.size()) > options.max_num_features) {
-    std::stable_sort(kept.begin(), kept.end(),
-                     [&](int a, int b) { return detected[a].response > detected[b].response; });
-    kept.resize(options.max_num_features);
-  }
-  if (options.upright) {
-    std::vector<cv::KeyPoint> chosen;
-    for (int i : kept) chosen.push_back(detected[i]);
-    // compute() may drop keypoints it cannot describe; it keeps the order.
-    sift->compute(input, chosen, descriptors);
-    detected.swap(chosen);
-    kept.resize(detected.size());
-    std::iota(kept.begin(), kept.end(), 0);
-  }
+  // compute() may drop keypoints it cannot describe; it keeps the order.
+  if (!chosen.empty()) sift->compute(input, chosen, descriptors);
+  detected.swap(chosen);
+  std::vector<int> order(detected.size());
+  std::iota(order.begin(), order.end(), 0);
 
   // Sorted by position (y, x), then scale and orientation: an order that does
   // not depend on OpenCV internals.
   auto xy_of = [&](int i) {
     return std::array<double, 4>{detected[i].pt.y, detected[i].pt.x, detected[i].size, detected[i].angle};
   };
-  std::stable_sort(kept.begin(), kept.end(), [&](int a, int b) { return xy_of(a) < xy_of(b); });
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return xy_of(a) < xy_of(b); });
 
   keypoints->has_shape = true;
   keypoints->descriptor_dim = 128;
-  keypoints->keypoints.resize(kept.size());
-  std::vector<float> rows(kept.size() * 128);
-  for (size_t k = 0; k < kept.size(); ++k) {
-    const cv::KeyPoint& cv_keypoint = detected[kept[k]];
+  keypoints->keypoints.resize(order.size());
+  std::vector<float> rows(order.size() * 128);
+  for (size_t k = 0; k < order.size(); ++k) {
+    const cv::KeyPoint& cv_keypoint = detected[order[k]];
     Keypoint& keypoint = keypoints->keypoints[k];
     // OpenCV's first pixel centre is (0, 0); ours is (0.5, 0.5). OpenCV 4.6
     // also reports positions as the index in its 2x-upsampled first octave
@@ -196,10 +214,10 @@ void ExtractSift(const GreyImage& image, const SiftOptions& options, ImageKeypoi
     double angle = options.upright ? 0.0 : cv_keypoint.angle * kPi / 180.0;
     if (angle >= 2 * kPi) angle -= 2 * kPi;
     keypoint.orientation = angle;
-    const float* row = descriptors.ptr<float>(kept[k]);
+    const float* row = descriptors.ptr<float>(order[k]);
     std::copy(row, row + 128, rows.data() + k * 128);
   }
-  keypoints->descriptors = RootSiftToUint8(rows.data(), kept.size());
+  keypoints->descriptors = RootSiftToUint8(rows.data(), order.size());
 }
 
 std::vector<std::string> ListImageFiles(const std::string& dir) {

@@ -29,8 +29,11 @@
 namespace mvg {
 
 struct SiftOptions {
-  // Keep the strongest (OpenCV's response) this many keypoints, >= 1.
+  // Keypoint locations kept, >= 1: whole DoG levels from the coarsest down
+  // until more than this many (COLMAP's rule; see ExtractSift).
   int max_num_features = 8192;
+  // Orientations kept per location (COLMAP max_num_orientations), >= 1.
+  int max_num_orientations = 2;
   // Images larger than this (either side) are downsized with area averaging
   // before extraction and keypoints scaled back (COLMAP 3200), >= 16.
   int max_image_size = 3200;

@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <map>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -62,6 +64,115 @@ TEST(Sift, PixelConventionIsColmaps) {
   EXPECT_TRUE(keypoints.has_shape);
   EXPECT_EQ(keypoints.descriptor_dim, 128u);
   EXPECT_EQ(keypoints.descriptors.size(), keypoints.keypoints.size() * 128);
+}
+
+// The nearest keypoint to xy of `keypoints`, or null.
+const Keypoint* NearestKeypoint(const ImageKeypoints& keypoints, const Eigen::Vector2d& xy) {
+  const Keypoint* nearest = nullptr;
+  for (const Keypoint& k : keypoints.keypoints) {
+    if (nearest == nullptr || (k.xy - xy).squaredNorm() < (nearest->xy - xy).squaredNorm()) nearest = &k;
+  }
+  return nearest;
+}
+
+// The pixel convention holds at every octave, the upsampled first included,
+// on odd and non-square images, and for images downsized for max_image_size:
+// over blobs at 16 sub-pixel positions the mean offset is within 0.03 px (a
+// convention bug is 0.25 px or more; one that grows with the octave, as a
+// decimation that is not exactly 2x would, shows at the coarse blobs).
+TEST(Sift, PixelConventionAtEveryOctaveOddAndNonSquareSizes) {
+  struct Case {
+    int width, height;
+    double sigma;
+    int max_image_size;
+  };
+  const Case cases[] = {{161, 97, 1.2, 3200}, {97, 161, 2.5, 3200}, {161, 97, 5.0, 3200},
+                        {163, 161, 10.0, 3200}, {323, 195, 5.0, 162}};
+  for (const Case& c : cases) {
+    double sum_dx = 0, sum_dy = 0, max_error = 0;
+    int found = 0;
+    // Positions a quarter of the blob's octave's sample spacing apart (the
+    // sub-pixel fit's own error then averages out); octave -1 samples every
+    // half pixel.
+    const double downsizing = std::max(1.0, static_cast<double>(std::max(c.width, c.height)) / c.max_image_size);
+    const double spacing = downsizing * std::pow(2.0, std::floor(std::log2(c.sigma / downsizing / 1.6)));
+    for (int i = 0; i < 16; ++i) {
+      const double x0 = c.width / 2.0 + 0.25 * spacing * (i % 4) + 0.1;
+      const double y0 = c.height / 2.0 + 0.25 * spacing * (i / 4) - 0.2;
+      ImageKeypoints keypoints;
+      SiftOptions options;
+      options.max_image_size = c.max_image_size;
+      ExtractSift(FromMat(BlobImage(c.width, c.height, x0, y0, c.sigma)), options, &keypoints);
+      const Keypoint* nearest = NearestKeypoint(keypoints, Eigen::Vector2d(x0, y0));
+      if (nearest == nullptr || (nearest->xy - Eigen::Vector2d(x0, y0)).norm() > 1.0) continue;
+      // The blob's own keypoint: its scale is the blob's sigma within a factor 1.5.
+      if (nearest->scale < c.sigma / 1.5 || nearest->scale > c.sigma * 1.5) continue;
+      ++found;
+      sum_dx += nearest->xy.x() - x0;
+      sum_dy += nearest->xy.y() - y0;
+      max_error = std::max(max_error, (nearest->xy - Eigen::Vector2d(x0, y0)).norm());
+    }
+    const std::string what = std::to_string(c.width) + "x" + std::to_string(c.height) + " sigma " +
+                             std::to_string(c.sigma) + " max size " + std::to_string(c.max_image_size);
+    ASSERT_GE(found, 12) << what;
+    EXPECT_LT(std::abs(sum_dx / found), 0.03) << what;
+    EXPECT_LT(std::abs(sum_dy / found), 0.03) << what;
+    EXPECT_LT(max_error, 0.1 * c.sigma) << what;
+  }
+}
+
+// COLMAP's choice of keypoints: whole scale levels from the coarsest down
+// until more than max_num_features locations, at most max_num_orientations
+// orientations each. OpenCV's own limit (the strongest responses) keeps
+// mostly the finest, upsampled octave instead, which COLMAP drops first
+// (what made our Lund door model 0.17 degrees off, against 0.012 on COLMAP's
+// features).
+TEST(Sift, KeepsTheCoarsestLevelsLikeColmap) {
+  const std::string scene = test::RenderedScene("forward", 6, "320x240");
+  GreyImage image;
+  std::string error;
+  ASSERT_TRUE(ReadGreyImage(scene + "/images/" + ListImageFiles(scene + "/images")[1], &image, &error)) << error;
+  ImageKeypoints all, few;
+  SiftOptions options;
+  ExtractSift(image, options, &all);
+  options.max_num_features = 150;
+  ExtractSift(image, options, &few);
+  const auto locations = [](const ImageKeypoints& k, std::map<std::pair<double, double>, int>* orientations) {
+    for (const Keypoint& p : k.keypoints) ++(*orientations)[{p.xy.x(), p.xy.y()}];
+    return orientations->size();
+  };
+  std::map<std::pair<double, double>, int> all_orientations, few_orientations;
+  const size_t num_all = locations(all, &all_orientations), num_few = locations(few, &few_orientations);
+  std::printf("%zu keypoints at %zu locations; max 150: %zu at %zu locations\n", all.keypoints.size(), num_all,
+              few.keypoints.size(), num_few);
+  ASSERT_GT(num_all, 300u);
+  EXPECT_GT(num_few, 150u);  // The level that crosses the limit is kept whole.
+  EXPECT_LT(num_few, 300u);
+  // Some locations have two orientations, none more.
+  int max_orientations = 0;
+  for (const auto& [xy, n] : all_orientations) max_orientations = std::max(max_orientations, n);
+  EXPECT_EQ(max_orientations, 2);
+  // The few are the coarsest: every keypoint of `all` more than a level
+  // (2^(1/3), and half a level of interpolation) coarser than the finest of
+  // the few is among them.
+  double finest = 1e9;
+  for (const Keypoint& k : few.keypoints) finest = std::min(finest, k.scale);
+  EXPECT_GT(finest, 1.3) << "the finest levels should be dropped first";
+  size_t coarse = 0, coarse_kept = 0;
+  for (const Keypoint& k : all.keypoints) {
+    if (k.scale < finest * std::pow(2.0, 1.5 / 3)) continue;
+    ++coarse;
+    coarse_kept += few_orientations.count({k.xy.x(), k.xy.y()});
+  }
+  std::printf("finest kept scale %.3f; %zu keypoints coarser than a level above it\n", finest, coarse);
+  EXPECT_GT(coarse, 30u);
+  EXPECT_EQ(coarse_kept, coarse);
+  options = SiftOptions();
+  options.max_num_orientations = 1;
+  ImageKeypoints single;
+  ExtractSift(image, options, &single);
+  std::map<std::pair<double, double>, int> single_orientations;
+  EXPECT_EQ(locations(single, &single_orientations), single.keypoints.size());
 }
 
 // Orientation turns +x towards +y (image y down): an image rotated by 90
@@ -133,9 +244,9 @@ TEST(Sift, MaxFeaturesOctavesAndUpright) {
   ASSERT_GT(all.keypoints.size(), 200u);
   options.max_num_features = 100;
   ExtractSift(image, options, &few);
-  // The strongest 100, less those of octaves beyond the fourth.
-  EXPECT_LE(few.keypoints.size(), 100u);
-  EXPECT_GE(few.keypoints.size(), 80u);
+  // Whole levels until more than 100 locations (KeepsTheCoarsestLevelsLikeColmap).
+  EXPECT_GT(few.keypoints.size(), 100u);
+  EXPECT_LT(few.keypoints.size(), all.keypoints.size());
   options = SiftOptions();
   options.num_octaves = 1;  // Only the upsampled octave: scales below 2 sigma_0.
   ExtractSift(image, options, &coarse);
