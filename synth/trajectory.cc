@@ -4,6 +4,7 @@
 #include <functional>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <stdexcept>
 
 #include "synth/procedural.h"
@@ -91,6 +92,81 @@ Rigid3d RandomPose(const Scene& scene, SceneRng& rng) {
 
 constexpr uint64_t kRandomSeedSalt = 0x72616e646f6dull;
 
+// The street loop of a scene: a rounded rectangle inside the bounds' extent in
+// the plane orthogonal to up (axes e1, e2), `distance` in from its sides, with
+// corner arcs of radius 2/3 distance; at the height of the hint's walk.
+struct StreetLoop {
+  Eigen::Vector3d e1, e2, up;
+  double a0 = 0, a1 = 0, b0 = 0, b1 = 0;  // Arc centres' rectangle (e1, e2 coordinates).
+  double radius = 0;                      // Corner arcs.
+  double height = 0;                      // Along up.
+  double Length() const { return 2 * (a1 - a0) + 2 * (b1 - b0) + 2 * M_PI * radius; }
+};
+
+std::optional<StreetLoop> MakeStreetLoop(const Scene& scene, double distance) {
+  StreetLoop loop;
+  PlaneAxes(scene.up_in_world, &loop.e1, &loop.e2);
+  loop.up = scene.up_in_world.normalized();
+  const Eigen::AlignedBox3d bounds = scene.Bounds();
+  if (bounds.isEmpty()) return std::nullopt;
+  double lo[3] = {1e300, 1e300, 1e300}, hi[3] = {-1e300, -1e300, -1e300};
+  for (int c = 0; c < 8; ++c) {
+    const Eigen::Vector3d corner = bounds.corner(static_cast<Eigen::AlignedBox3d::CornerType>(c));
+    const double v[3] = {corner.dot(loop.e1), corner.dot(loop.e2), corner.dot(loop.up)};
+    for (int i = 0; i < 3; ++i) {
+      lo[i] = std::min(lo[i], v[i]);
+      hi[i] = std::max(hi[i], v[i]);
+    }
+  }
+  if (distance <= 0) distance = 0.125 * std::min(hi[0] - lo[0], hi[1] - lo[1]);
+  loop.radius = 2.0 / 3 * distance;
+  const double inset = distance + loop.radius;
+  loop.a0 = lo[0] + inset;
+  loop.a1 = hi[0] - inset;
+  loop.b0 = lo[1] + inset;
+  loop.b1 = hi[1] - inset;
+  if (!(loop.a1 >= loop.a0) || !(loop.b1 >= loop.b0)) return std::nullopt;
+  // Above the walk by `distance`, looking down over what stands by the walls.
+  loop.height = scene.Hint().walk_start.dot(loop.up) + distance;
+  return loop;
+}
+
+// The street view at arc length u along the loop (counter-clockwise from the
+// middle of the side at e2 = b0), `inward` metres further from the walls and
+// `up_offset` higher, looking out of the loop along its normal, pitched down
+// by 10 degrees.
+Rigid3d StreetPose(const StreetLoop& loop, double u, double inward, double up_offset) {
+  const double la = loop.a1 - loop.a0, lb = loop.b1 - loop.b0, quarter = 0.5 * M_PI * loop.radius;
+  u = std::fmod(u, loop.Length());
+  if (u < 0) u += loop.Length();
+  // Segments in order: half side b0 (+e1), arc, side a1 (+e2), arc, side b1
+  // (-e1), arc, side a0 (-e2), arc, half side b0.
+  double a = 0, b = 0, normal_angle = 0;  // Outward normal angle in (e1, e2): -pi/2 at side b0.
+  const double lengths[9] = {la / 2, quarter, lb, quarter, la, quarter, lb, quarter, la / 2};
+  int segment = 0;
+  while (segment < 8 && u > lengths[segment]) u -= lengths[segment++];
+  const double mid_a = 0.5 * (loop.a0 + loop.a1);
+  switch (segment) {
+    case 0: a = mid_a + u, b = loop.b0, normal_angle = -M_PI / 2; break;
+    case 1: a = loop.a1, b = loop.b0, normal_angle = -M_PI / 2 + u / loop.radius; break;
+    case 2: a = loop.a1, b = loop.b0 + u, normal_angle = 0; break;
+    case 3: a = loop.a1, b = loop.b1, normal_angle = u / loop.radius; break;
+    case 4: a = loop.a1 - u, b = loop.b1, normal_angle = M_PI / 2; break;
+    case 5: a = loop.a0, b = loop.b1, normal_angle = M_PI / 2 + u / loop.radius; break;
+    case 6: a = loop.a0, b = loop.b1 - u, normal_angle = M_PI; break;
+    case 7: a = loop.a0, b = loop.b0, normal_angle = M_PI + u / loop.radius; break;
+    default: a = loop.a0 + u, b = loop.b0, normal_angle = -M_PI / 2; break;
+  }
+  const Eigen::Vector3d normal = std::cos(normal_angle) * loop.e1 + std::sin(normal_angle) * loop.e2;
+  // On a side the arc centre is the foot of the normal: the point is radius out.
+  const Eigen::Vector3d center = a * loop.e1 + b * loop.e2 + (loop.radius - inward) * normal +
+                                 (loop.height + up_offset) * loop.up;
+  const double pitch = 30 * M_PI / 180;
+  const Eigen::Vector3d look = std::cos(pitch) * normal - std::sin(pitch) * loop.up;
+  return LookAt(center, center + look, loop.up);
+}
+
+
 }  // namespace
 
 std::vector<Rigid3d> OrbitTrajectory(const Scene& scene, int n, double elevation_deg, double radius) {
@@ -110,6 +186,14 @@ std::vector<Rigid3d> RandomTrajectory(const Scene& scene, int n, uint64_t seed) 
   SceneRng rng(seed ^ kRandomSeedSalt);
   std::vector<Rigid3d> poses;
   for (int k = 0; k < n; ++k) poses.push_back(RandomPose(scene, rng));
+  return poses;
+}
+
+std::vector<Rigid3d> StreetTrajectory(const Scene& scene, int n, double distance) {
+  const std::optional<StreetLoop> loop = MakeStreetLoop(scene, distance);
+  if (!loop) throw std::invalid_argument("StreetTrajectory: the scene's bounds leave no loop " + std::to_string(distance) + " m inside them");
+  std::vector<Rigid3d> poses;
+  for (int k = 0; k < n; ++k) poses.push_back(StreetPose(*loop, loop->Length() * k / n, 0, 0));
   return poses;
 }
 
@@ -258,6 +342,29 @@ std::optional<std::vector<Rigid3d>> PlaceTrajectory(const Scene& scene, const Ca
       const double t = n == 1 ? 0.0 : static_cast<double>(k) / (n - 1);
       const auto candidate = [&](int c) { return ForwardPose(scene, t, sides[c % 5] * length, (c / 5) * 0.05 * length); };
       if (!place(k, 10, candidate, overlaps_previous, "use more --views or a smaller --min-depth")) return std::nullopt;
+    }
+  } else if (request.type == "street") {
+    const std::optional<StreetLoop> loop = MakeStreetLoop(scene, request.street_distance);
+    if (!loop) {
+      *error = what + "the scene's bounds leave no loop " + Metres(request.street_distance) + " inside them; use a smaller --street-distance";
+      return std::nullopt;
+    }
+    // Fractions of the corner radius away from the walls (negative: towards).
+    constexpr int kInwards = 7, kHeights = 4, kShifts = 4;
+    const double inwards[kInwards] = {0, 0.5, -0.25, 1, 1.5, 2, 2.5};
+    const double shifts[kShifts] = {0, -0.25, 0.25, -0.5};  // Fractions of the spacing.
+    const double spacing = loop->Length() / n;
+    for (int k = 0; k < n; ++k) {
+      // Then up by 0.5 to 1.5 radii, then along the loop by a quarter or half
+      // of the spacing.
+      const auto candidate = [&](int c) {
+        const double u = spacing * (k + shifts[c / (kInwards * kHeights)]);
+        return StreetPose(*loop, u, inwards[c % kInwards] * loop->radius,
+                          ((c / kInwards) % kHeights) * 0.5 * loop->radius);
+      };
+      if (!place(k, kInwards * kHeights * kShifts, candidate, overlaps_previous, "use more --views, a larger --street-distance or a smaller --min-depth")) {
+        return std::nullopt;
+      }
     }
   } else if (request.type == "random") {
     SceneRng rng(request.seed ^ kRandomSeedSalt);

@@ -36,6 +36,18 @@ std::vector<Rigid3d> ForwardTrajectory(const Scene& scene, int n);
 // +-10 degrees. Deterministic from seed.
 std::vector<Rigid3d> RandomTrajectory(const Scene& scene, int n, uint64_t seed);
 
+// n views along a closed loop `distance` metres (<= 0: an eighth of the
+// smaller horizontal side of the scene's bounds) inside the bounds in the
+// plane orthogonal to up, a rounded rectangle (corner arcs of 2/3 distance),
+// at the height of the hint's walk, each looking out of the loop along its
+// normal and pitched 10 degrees down: a walk along the facades of a street or
+// the walls of a courtyard, so that each view overlaps only its neighbours
+// along the loop (unlike orbit, forward and random views, which all look at
+// one place). View k is at arc length L k / n from the middle of the side at
+// the lowest e2 (PlaneAxes of up). Throws std::invalid_argument when the
+// bounds are smaller than the loop needs.
+std::vector<Rigid3d> StreetTrajectory(const Scene& scene, int n, double distance);
+
 // For a chessboard scene: n random views (cam_from_world) that each see every
 // inner corner inside the image with a margin of one projected square, from
 // the board's front (z < 0 in the target frame), tilted up to 50 degrees
@@ -109,20 +121,24 @@ class ViewChecker {
 };
 
 struct TrajectoryRequest {
-  std::string type = "orbit";  // orbit, forward or random.
+  std::string type = "orbit";  // orbit, forward, random or street.
   int views = 20;
   double elevation_deg = 20;   // Orbit.
   double radius = 0;           // Orbit; <= 0: the scene's.
   uint64_t seed = 0;           // Random.
+  double street_distance = 0;  // Street; <= 0: StreetTrajectory's default.
   PlacementOptions placement;
 };
 
-// The trajectory of OrbitTrajectory, ForwardTrajectory or RandomTrajectory
-// with every view clear and each view overlapping its predecessor (orbit,
-// forward) or some earlier view (random) by placement.min_overlap. A view that
-// is not is moved: an orbit view up by 5-20 degrees of elevation and along the
-// circle by up to 0.4 of the spacing (at most 12 degrees), a walk view sideways
-// by up to 6% of the walk and up by 5%; random views are drawn again. nullopt
+// The trajectory of OrbitTrajectory, ForwardTrajectory, RandomTrajectory or
+// StreetTrajectory with every view clear and each view overlapping its
+// predecessor (orbit, forward, street) or some earlier view (random) by
+// placement.min_overlap. A view that is not is moved: an orbit view up by 5-20
+// degrees of elevation and along the circle by up to 0.4 of the spacing (at
+// most 12 degrees), a walk view sideways by up to 6% of the walk and up by 5%,
+// a street view away from the walls by up to 2.5 corner radii (or 0.25 towards
+// them), up by up to 1.5 radii and along the loop by up to half the
+// spacing; random views are drawn again. nullopt
 // and `error` (which view, what failed, the best value found) when no
 // candidate works. Deterministic.
 std::optional<std::vector<Rigid3d>> PlaceTrajectory(const Scene& scene, const Camera& camera,

@@ -71,6 +71,7 @@ struct Args {
   std::string board;  // Default: kDefaultBoards' for the scene.
   double elevation_deg = 20;
   double radius = 0;
+  double street_distance = 0;  // --trajectory street; 0: an eighth of the scene's smaller side.
   int threads = 0;
   // The renderer's and the courtyard's own options, bound to their flags;
   // mvg-render anti-aliases by default (ViewRenderOptions: 1 sample).
@@ -188,6 +189,7 @@ std::vector<synth::ViewSpec> GeneratedViews(const Args& args, const synth::Scene
     request.views = args.views;
     request.elevation_deg = args.elevation_deg;
     request.radius = args.radius;
+    request.street_distance = args.street_distance;
     request.seed = args.seed;
     request.placement = placement;
     std::string error;
@@ -309,10 +311,11 @@ int Main(int argc, char** argv) {
                  "FILE.gltf or FILE.glb");
   app.add_option("--trajectory", args.trajectory,
                  "orbit (around the scene centre), forward (a walk through), random (look-at views in a shell; "
-                 "for the chessboard: random views that keep the board in view), cover (board scenes: partly visible "
+                 "for the chessboard: random views that keep the board in view), street (a loop along the walls, "
+                 "each view looking at the wall beside it, so that it overlaps only its neighbours), cover (board scenes: partly visible "
                  "boards anchored at the image corners, edge midpoints and anywhere, so that the views cover the "
                  "whole image; for ChArUco) (default: orbit; random for the board scenes)")
-      ->check(CLI::IsMember({"orbit", "forward", "random", "cover"}));
+      ->check(CLI::IsMember({"orbit", "forward", "random", "street", "cover"}));
   app.add_option("--views", args.views, "Number of views")->check(Within(1, 1000000));
   app.add_option("--image-size,--size", args.image_size, "Image size WxH, 8x8 to 8192x8192 (--size: an alias)");
   app.add_option("--camera-model", args.camera_model, "COLMAP camera model: " + AllCameraModelNames());
@@ -334,6 +337,9 @@ int Main(int argc, char** argv) {
   app.add_option("--elevation-deg", args.elevation_deg, "Orbit elevation above the horizontal in degrees")
       ->check(Within(-89, 89));
   app.add_option("--radius", args.radius, "Orbit radius in metres, 0 = the scene's")->check(Within(0, 1e6));
+  app.add_option("--street-distance", args.street_distance,
+                 "Street loop's distance from the walls in metres, 0 = an eighth of the scene's smaller side")
+      ->check(Within(0, 1e6));
   app.add_option("--supersample", args.dataset.render.supersample,
                  "Anti-aliasing: samples per pixel along each axis")
       ->check(Within(1, 8));

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 
 #include "synth/dataset.h"
@@ -128,6 +129,78 @@ TEST(PlaceTrajectory, ViewsAreClearAndOverlapOnTheRenderedDepth) {
                   static_cast<int>(seed), type.c_str(), worst_near, min_depth, worst_overlap);
     }
   }
+}
+
+// The street loop: views 3 m (an eighth of the 24 m courtyard) from the walls
+// on the straight parts, 3 m above the walk, each looking at its wall, evenly
+// spaced along the loop.
+TEST(StreetTrajectory, WalksAlongTheWallsLookingAtThem) {
+  const Scene scene = MakeCourtyardScene(1, {24, 6, 256, 20000});
+  const int n = 40;
+  const std::vector<Rigid3d> poses = StreetTrajectory(scene, n, 0);
+  ASSERT_EQ(poses.size(), static_cast<size_t>(n));
+  int on_sides = 0;
+  for (const Rigid3d& cam_from_world : poses) {
+    const Eigen::Vector3d center = cam_from_world.OriginOfBInA();
+    const Eigen::Vector3d look = cam_from_world.rotation.inverse() * Eigen::Vector3d::UnitZ();
+    EXPECT_NEAR(center.y(), 1.6 + 3, 1e-9);
+    EXPECT_NEAR(std::asin(-look.y()), 30 * M_PI / 180, 1e-9);  // Pitched down 30 degrees.
+    const double wall_distance = 12 - std::max(std::abs(center.x()), std::abs(center.z()));
+    EXPECT_GE(wall_distance, 3 - 1e-9);
+    if (std::abs(std::abs(center.x()) - 9) < 1e-9 && std::abs(center.z()) < 7) {
+      ++on_sides;
+      EXPECT_NEAR(look.x() / std::hypot(look.x(), look.z()), center.x() > 0 ? 1 : -1, 1e-9);  // At its wall.
+    }
+  }
+  EXPECT_GT(on_sides, n / 4);
+  for (int k = 0; k + 1 < n; ++k) {
+    const double step = (poses[k + 1].OriginOfBInA() - poses[k].OriginOfBInA()).norm();
+    EXPECT_GT(step, 0.9 * (4 * 14 + 2 * M_PI * 2) / n);  // Chords of the corner arcs are a little shorter.
+    EXPECT_LT(step, 1.0 * (4 * 14 + 2 * M_PI * 2) / n + 1e-9);
+  }
+}
+
+// Placed street views are clear and overlap their predecessor on the rendered
+// depth, and a view a quarter of the loop away sees nothing of them: each
+// view overlaps only its neighbours (what retrieval with K neighbours needs).
+// An object standing where the loop turns a corner can make a seed
+// unplaceable (PlaceTrajectory says which view; another --street-distance
+// may help): most seeds place.
+TEST(PlaceTrajectory, StreetViewsOverlapOnlyTheirNeighbours) {
+  const Camera camera = Camera::Create(1, CameraModelId::kPinhole, 160, 120, {144, 144, 80, 60});
+  int placed = 0;
+  for (uint64_t seed = 1; seed <= 6; ++seed) {
+    const Scene scene = MakeCourtyardScene(seed, {24, 6, 256, 20000});
+    TrajectoryRequest request;
+    request.type = "street";
+    request.views = 100;
+    std::string error;
+    const auto poses = PlaceTrajectory(scene, camera, request, &error);
+    if (!poses) {
+      std::printf("seed %d street: %s\n", static_cast<int>(seed), error.c_str());
+      EXPECT_NE(error.find("--trajectory street: view "), std::string::npos) << error;
+      continue;
+    }
+    ++placed;
+    const double min_depth = ViewChecker(scene, camera, request.placement).options().min_depth;
+    const std::vector<ViewTruth> views = RenderTruth(scene, camera, *poses);
+    double worst_overlap = 1, worst_far = 0;
+    for (size_t k = 0; k < views.size(); ++k) {
+      EXPECT_LE(NearFraction(views[k].depth, min_depth), request.placement.max_near_fraction + kNearSamplingSlack)
+          << "seed " << seed << " view " << k + 1;
+      if (k > 0) {
+        const double overlap = std::min(SeenFraction(views[k], views[k - 1]), SeenFraction(views[k - 1], views[k]));
+        worst_overlap = std::min(worst_overlap, overlap);
+        EXPECT_GE(overlap, request.placement.min_overlap - kOverlapSamplingSlack) << "seed " << seed << " view " << k + 1;
+      }
+      const double far = SeenFraction(views[k], views[(k + views.size() / 4) % views.size()]);
+      worst_far = std::max(worst_far, far);
+      EXPECT_LT(far, 0.02) << "seed " << seed << " view " << k + 1;
+    }
+    std::printf("seed %d street: worst neighbour overlap %.2f, most seen a quarter loop away %.3f\n",
+                static_cast<int>(seed), worst_overlap, worst_far);
+  }
+  EXPECT_GE(placed, 4);
 }
 
 // The facade (no objects, windows 2 cm off the walls) places every trajectory too.
