@@ -167,7 +167,12 @@ void ExtractSift(const GreyImage& image, const SiftOptions& options, ImageKeypoi
     scale_y = static_cast<double>(image.height) / h;
   }
 
-  const double contrast_threshold = 2 * options.peak_threshold * options.octave_resolution;
+  // OpenCV rejects an interpolated DoG extremum when |D| x nOctaveLayers <
+  // contrastThreshold (D on [0, 1] intensities); VLFeat, which COLMAP calls
+  // with peak_threshold, when |D| < peak_threshold. So contrastThreshold =
+  // peak x octave_resolution. (The factor 2 used before halved the keypoints
+  // of textured renders against COLMAP's: 3848 against 6576 per 640x480 view.)
+  const double contrast_threshold = options.peak_threshold * options.octave_resolution;
   // Every keypoint is detected (nfeatures 0) and chosen below as COLMAP does;
   // descriptors are computed for the chosen ones only.
   cv::Ptr<cv::SIFT> sift =

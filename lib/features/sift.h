@@ -43,7 +43,8 @@ struct SiftOptions {
   // Scale levels per octave (COLMAP octave_resolution, OpenCV nOctaveLayers).
   int octave_resolution = 3;
   // DoG peak threshold on [0, 1] intensities (COLMAP 0.02 / octave_resolution;
-  // OpenCV's contrastThreshold = 2 x this x octave_resolution), > 0.
+  // OpenCV's contrastThreshold = this x octave_resolution: the same test of
+  // the interpolated DoG value as VLFeat's), > 0.
   double peak_threshold = 0.02 / 3;
   // Edge rejection: ratio of principal curvatures (COLMAP, OpenCV 10), > 1.
   double edge_threshold = 10;
