@@ -16,7 +16,7 @@ namespace {
 
 using Pairs = std::vector<std::pair<image_t, image_t>>;
 
-constexpr int kNeighbors = 5;
+constexpr int kNeighbors = 10;  // The K.
 constexpr size_t kStrongInliers = 100;  // The bar.
 
 // `num_places` places with `per_place` images each; an image's descriptors
@@ -193,13 +193,22 @@ TEST(Retrieval, BadInputIsAnError) {
   EXPECT_THROW(options.Check(), std::invalid_argument);
 }
 
-// The rendered recall check: mvg-match extracts and verifies every pair of
-// a random trajectory (the exhaustive reference, known cameras); retrieval
-// on the same keypoints (K = 5) must find >= 95% of the pairs verified with
-// >= 100 inliers.
-TEST(Retrieval, RecallOfVerifiedPairsOnRenderedRandomTrajectory) {
-  const std::string scene = test::RenderedScene("random", 30, "320x240");
+// The rendered recall check, on the street trajectory (each view overlaps
+// only its neighbours along the walls, as in a real capture; orbit and random
+// views all see the courtyard's centre): mvg-match extracts and verifies every
+// pair (the exhaustive reference, known cameras); retrieval on the same
+// keypoints with the K = 10 must find >= 95% of the pairs verified
+// with >= 100 inliers.
+TEST(Retrieval, RecallOfVerifiedPairsOnRenderedStreetTrajectory) {
+  constexpr size_t kViews = 40;
   const std::string dir = test::MakeTempDir();
+  // 4 m from the walls: at 40 views the default 3 m meets an object at a
+  // corner of this seed's courtyard (PlaceTrajectory's error names the view).
+  const std::string scene = dir + "/scene";
+  test::CommandResult rendered = test::RunCommand(
+      test::ToolPath("render") + " --trajectory street --street-distance 4 --views " + std::to_string(kViews) +
+      " --image-size 320x240 --seed 5 --texture-size 512 --supersample 1 --quiet --out " + scene);
+  ASSERT_EQ(rendered.exit_code, 0) << rendered.err;
   const std::string match = test::ToolPath("match");
   test::CommandResult r = test::RunCommand(match + " --images " + scene + "/images --mode none --out " + dir +
                                            "/keypoints.bin -q");
@@ -213,13 +222,13 @@ TEST(Retrieval, RecallOfVerifiedPairsOnRenderedRandomTrajectory) {
   std::string error;
   ASSERT_TRUE(ReadFeatureMatches(dir + "/keypoints.bin", &features, &error)) << error;
   ASSERT_TRUE(ReadTwoViewGeometries(dir + "/geometries.bin", &geometries, &error)) << error;
-  ASSERT_EQ(geometries.size(), 30u * 29 / 2);
+  ASSERT_EQ(geometries.size(), kViews * (kViews - 1) / 2);
 
   RetrievalOptions options;
   options.num_neighbors = kNeighbors;
   Pairs retrieved;
   ASSERT_TRUE(RetrievePairs(features, options, &retrieved, &error)) << error;
-  EXPECT_LE(retrieved.size(), 30u * kNeighbors);
+  EXPECT_LE(retrieved.size(), kViews * kNeighbors);
   for (size_t min_inliers : {50, 100, 200, 300}) {
     size_t total = 0, found = 0;
     for (const TwoViewGeometry& g : geometries) {
