@@ -29,8 +29,11 @@
 namespace mvg {
 
 struct SiftOptions {
-  // Keep the strongest (OpenCV's response) this many keypoints, >= 1.
+  // Keypoint locations kept, >= 1: whole DoG levels from the coarsest down
+  // until more than this many (COLMAP's rule; see ExtractSift).
   int max_num_features = 8192;
+  // Orientations kept per location (COLMAP max_num_orientations), >= 1.
+  int max_num_orientations = 2;
   // Images larger than this (either side) are downsized with area averaging
   // before extraction and keypoints scaled back (COLMAP 3200), >= 16.
   int max_image_size = 3200;
@@ -40,7 +43,8 @@ struct SiftOptions {
   // Scale levels per octave (COLMAP octave_resolution, OpenCV nOctaveLayers).
   int octave_resolution = 3;
   // DoG peak threshold on [0, 1] intensities (COLMAP 0.02 / octave_resolution;
-  // OpenCV's contrastThreshold = 2 x this x octave_resolution), > 0.
+  // OpenCV's contrastThreshold = this x octave_resolution: the same test of
+  // the interpolated DoG value as VLFeat's), > 0.
   double peak_threshold = 0.02 / 3;
   // Edge rejection: ratio of principal curvatures (COLMAP, OpenCV 10), > 1.
   double edge_threshold = 10;
