@@ -9,6 +9,7 @@
 #include <cstring>
 #include <exception>
 #include <filesystem>
+#include <regex>
 #include <sstream>
 
 #include "lib/util/atomic_file.h"
@@ -33,6 +34,13 @@ int RunTool(const std::function<int()>& body) {
     // one's earlier version, and an interrupt leaves all of them, as before).
     OutputTransaction outputs;
     const int status = body();
+    // An output given an input's path, or two outputs given one path: a
+    // usage error, and nothing is written (the run's other outputs stay
+    // temporary and are removed).
+    if (status == 0) {
+      const std::string conflict = outputs.Conflict();
+      if (!conflict.empty()) throw UsageError(conflict);
+    }
     std::string error;
     if (status == 0 && !outputs.Commit(&error)) throw ToolError(error);
     return status;
@@ -105,6 +113,20 @@ void EnsureDir(const std::string& path) {
   }
 }
 
+void PrepareOutputFile(const std::string& flag, const std::string& path) {
+  if (path.empty()) return;
+  if (IsDir(path)) throw ToolError(flag + " is a folder, not a file: " + path);
+  const size_t slash = path.find_last_of('/');
+  if (slash == std::string::npos || slash == 0) return;
+  const std::string folder = path.substr(0, slash);
+  try {
+    EnsureDir(folder);
+  } catch (const ToolError& e) {
+    throw ToolError(flag + " " + path + ": " + e.what());
+  }
+  if (!IsDir(folder)) throw ToolError(flag + " " + path + ": " + folder + " is not a folder");
+}
+
 void ParseImageSize(const std::string& text, const std::string& flag, uint64_t* width, uint64_t* height) {
   unsigned long long w = 0, h = 0;
   char x = 0, extra = 0;
@@ -156,12 +178,32 @@ Camera CameraFromFlags(const std::string& model_name, const std::string& params,
   return camera;
 }
 
+namespace {
+// The options structs of lib/ format values with std::to_string, which
+// prints 1e308 as a 309-digit number and 0.001 as 0.001000; the message
+// names them as %g does ("got 1e+308", "got -1").
+std::string ReadableNumbers(const std::string& what) {
+  static const std::regex kToStringDouble("-?[0-9]+\\.[0-9]{6}(?![0-9])");
+  std::string out;
+  auto last = what.cbegin();
+  for (std::sregex_iterator it(what.begin(), what.end(), kToStringDouble), end; it != end; ++it) {
+    out.append(last, what.cbegin() + it->position());
+    char buffer[32];
+    std::snprintf(buffer, sizeof(buffer), "%g", std::strtod(it->str().c_str(), nullptr));
+    out += buffer;
+    last = what.cbegin() + it->position() + it->length();
+  }
+  out.append(last, what.cend());
+  return out;
+}
+}  // namespace
+
 void CheckOptions(const std::function<void()>& check, const std::map<std::string, std::string>& flag_of_field) {
   try {
     check();
   } catch (const std::invalid_argument& e) {
     // "SomeOptions: field must ...": the field is the word after the colon.
-    const std::string what = e.what();
+    const std::string what = ReadableNumbers(e.what());
     const size_t colon = what.find(": ");
     const std::string rest = colon == std::string::npos ? what : what.substr(colon + 2);
     const auto it = flag_of_field.find(rest.substr(0, rest.find(' ')));

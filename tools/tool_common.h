@@ -57,6 +57,11 @@ bool IsFile(const std::string& path);
 void RequireDistinctFiles(const std::vector<std::pair<std::string, std::string>>& flag_and_path);
 // Creates the folder (and its parents) if missing.
 void EnsureDir(const std::string& path);
+// Before the work: the folder of the output file `path` exists or is created
+// now, and `path` is not a folder; else a ToolError naming the flag (an
+// unwritable output used to surface only after minutes of work). Empty
+// paths are skipped.
+void PrepareOutputFile(const std::string& flag, const std::string& path);
 
 // The value parsers of the shared vocabulary (docs/cli.md); each fails with a
 // ToolError that starts with the flag and quotes the value.

@@ -9,6 +9,8 @@
 #include <memory>
 #include <stdexcept>
 
+#include "lib/util/atomic_file.h"
+
 namespace mvg {
 namespace {
 
@@ -466,6 +468,7 @@ bool ReadColmapDatabase(const std::string& path, ColmapDatabase* database, std::
   ColmapDatabase result;
   try {
     if (access(path.c_str(), R_OK) != 0) throw DbError(path + ": cannot read file");
+    NoteInputFile(path);
     Database db(path, SQLITE_OPEN_READONLY);
     ReadCameras(db, &result);
     ReadImages(db, &result);
@@ -501,18 +504,20 @@ bool WriteColmapDatabase(const ColmapDatabase& database, const std::string& path
     *error = path + ": " + problem;
     return false;
   }
-  const std::string temp_path = path + ".tmp." + std::to_string(getpid());
-  std::remove(temp_path.c_str());
+  // Written by SQLite into an AtomicFile's temporary file (PATH.tmp.PID.N,
+  // removed on interrupt, its journal too), committed like every other output:
+  // inside the tool's OutputTransaction the database appears with the run's
+  // other outputs or not at all.
   try {
+    AtomicFile file(path);
+    if (!file.ok()) throw DbError("cannot create " + file.temp_path() + ": " + std::strerror(errno));
     {
-      Database db(temp_path, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE);
+      Database db(file.temp_path(), SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE);
       WriteTables(db, database);
     }
-    if (std::rename(temp_path.c_str(), path.c_str()) != 0) {
-      throw DbError("cannot rename " + temp_path + " to " + path + ": " + std::strerror(errno));
-    }
+    std::string commit_error;
+    if (!file.Commit(&commit_error)) throw DbError(commit_error);
   } catch (const std::exception& e) {
-    std::remove(temp_path.c_str());
     *error = e.what();
     return false;
   }

@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <limits.h>
 #include <signal.h>
+#include <sys/stat.h>
 #include <sys/syscall.h>
 #include <unistd.h>
 
@@ -10,6 +11,7 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <sstream>
 #include <stdexcept>
 
@@ -244,10 +246,61 @@ OutputTransaction::~OutputTransaction() {
   for (const Staged& staged : staged_) std::remove(staged.temp_path.c_str());
 }
 
+namespace {
+// The same file for two spellings of a path ("a/x", "./a/../a/x").
+std::string CanonicalPath(const std::string& path) {
+  std::error_code error;
+  const std::filesystem::path canonical = std::filesystem::weakly_canonical(path, error);
+  return error ? path : canonical.string();
+}
+}  // namespace
+
 void OutputTransaction::Add(std::string temp_path, std::string path) {
   std::lock_guard<std::mutex> lock(mutex_);
+  // One run writing one file twice is two outputs given the same path
+  // (mvg-eval --json X --csv X): the second would silently replace the first.
+  if (!staged_canonical_.insert(CanonicalPath(path)).second && conflict_.empty()) {
+    conflict_ = "two outputs of this run are the same file: " + path + " (give each output its own path)";
+  }
   staged_index_[path] = staged_.size();
   staged_.push_back({std::move(temp_path), std::move(path)});
+}
+
+void OutputTransaction::AddInput(const std::string& path) {
+  struct stat st;
+  if (stat(path.c_str(), &st) != 0 || !S_ISREG(st.st_mode)) return;
+  std::lock_guard<std::mutex> lock(mutex_);
+  for (const Input& input : inputs_) {
+    if (input.device == st.st_dev && input.inode == st.st_ino) return;
+  }
+  inputs_.push_back({static_cast<unsigned long long>(st.st_dev), static_cast<unsigned long long>(st.st_ino), path});
+}
+
+void NoteInputFile(const std::string& path) {
+  if (OutputTransaction* transaction = g_transaction.load()) transaction->AddInput(path);
+}
+
+std::string OutputTransaction::Conflict() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return ConflictLocked();
+}
+
+std::string OutputTransaction::ConflictLocked() {
+  if (!conflict_.empty()) return conflict_;
+  // An output replacing a file this run read: the same device and inode
+  // (whatever the spelling, links included).
+  for (const Staged& staged : staged_) {
+    struct stat st;
+    if (stat(staged.path.c_str(), &st) != 0) continue;
+    for (const Input& input : inputs_) {
+      if (input.device == static_cast<unsigned long long>(st.st_dev) &&
+          input.inode == static_cast<unsigned long long>(st.st_ino)) {
+        return "the output " + staged.path + " is an input of this run (" + input.path +
+               "): it would be replaced (give the output another path)";
+      }
+    }
+  }
+  return "";
 }
 
 OutputTransaction* OutputTransaction::Current() { return g_transaction.load(); }
@@ -279,6 +332,11 @@ void OutputTransaction::RemoveOnCommit(const std::string& path) {
 bool OutputTransaction::Commit(std::string* error) {
   std::lock_guard<std::mutex> lock(mutex_);
   g_transaction.store(nullptr);
+  const std::string conflict = ConflictLocked();
+  if (!conflict.empty()) {
+    *error = conflict;
+    return false;  // the destructor removes the temporary files
+  }
   bool ok = true;
   ++g_holding;
   for (const std::string& path : remove_) std::remove(path.c_str());
@@ -315,6 +373,7 @@ bool WriteFileAtomic(const std::string& path, const std::string& content, std::s
 }
 
 bool ReadFileToString(const std::string& path, std::string* content, std::string* error) {
+  NoteInputFile(path);
   std::ifstream file(path, std::ios::in | std::ios::binary);
   if (!file) {
     *error = "cannot open " + path + ": " + std::strerror(errno);

@@ -18,6 +18,7 @@
 #include <mutex>
 #include <string>
 #include <unordered_map>
+#include <unordered_set>
 #include <utility>
 #include <vector>
 
@@ -34,6 +35,9 @@ class AtomicFile {
   bool ok() const { return stream_.good(); }
   std::ostream& stream() { return stream_; }
   const std::string& path() const { return path_; }
+  // The temporary file, for writers that cannot use stream() (SQLite writes
+  // the database file itself); they must have closed it before Commit().
+  const std::string& temp_path() const { return temp_path_; }
   // Flushes, closes and renames into place (or, inside an OutputTransaction,
   // hands the complete temporary file to it). False (with the reason) if any
   // write failed; the target is then untouched.
@@ -71,17 +75,38 @@ class OutputTransaction {
   // Called by AtomicFile::Commit: the complete temporary file, renamed onto
   // `path` by Commit().
   void Add(std::string temp_path, std::string path);
+  // Called by NoteInputFile: a file this run read.
+  void AddInput(const std::string& path);
+  // Empty, or why Commit() must not run (#16): an output would replace a file
+  // this run read (an output flag given an input's path), or two outputs are
+  // the same file. Commit() checks it too; RunTool asks first so that it can
+  // report a usage error (exit 2).
+  std::string Conflict();
 
  private:
   struct Staged {
     std::string temp_path, path;
   };
+  struct Input {
+    unsigned long long device, inode;
+    std::string path;
+  };
+  std::string ConflictLocked();
   std::mutex mutex_;
   std::vector<Staged> staged_;
   std::unordered_map<std::string, size_t> staged_index_;
+  std::unordered_set<std::string> staged_canonical_;
   std::vector<std::string> remove_;
+  std::vector<Input> inputs_;
+  std::string conflict_;  // two outputs on one file, found by Add
   bool done_ = false;
 };
+
+// Notes that the running tool read `path` (the readers of lib/ call it: the
+// TextReader and ReadFileToString of lib/util, the features, image-header and
+// database readers of lib/io), so that the open OutputTransaction refuses to
+// replace it with an output. Without a transaction it does nothing.
+void NoteInputFile(const std::string& path);
 
 // SIGINT and SIGTERM remove this process's temporary files (PATH.tmp.PID.N
 // of every AtomicFile, in the folders they were created in) and every

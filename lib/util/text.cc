@@ -6,9 +6,12 @@
 #include <cstdlib>
 #include <cstring>
 
+#include "lib/util/atomic_file.h"
+
 namespace mvg {
 
 TextReader::TextReader(const std::string& path) : path_(path), stream_(path) {
+  NoteInputFile(path);
   if (!stream_) throw ParseError("cannot open " + path + ": " + std::strerror(errno));
   stream_.seekg(0, std::ios::end);
   const std::streamoff size = stream_.tellg();

@@ -70,6 +70,50 @@ TEST(OutputTransaction, WithoutCommitNothingChanges) {
   EXPECT_EQ(ReadFile(dir + "/b"), "b");
 }
 
+// An output given an input's path (#16: mvg-eval --json gt/images.txt, mvg-sfm
+// --log matches.bin replaced the input) or two outputs given one path: the
+// transaction refuses to commit, and nothing changes.
+TEST(OutputTransaction, RefusesToReplaceAnInputOrWriteOneFileTwice) {
+  const std::string dir = MakeTempDir();
+  WriteFile(dir + "/input", "input");
+  WriteFile(dir + "/other", "other");
+  std::string error, content;
+  {
+    OutputTransaction outputs;
+    ASSERT_TRUE(ReadFileToString(dir + "/input", &content, &error)) << error;
+    ASSERT_TRUE(WriteFileAtomic(dir + "/new", "new", &error)) << error;
+    EXPECT_EQ(outputs.Conflict(), "");
+    // Another spelling of the input's path, through a symbolic link.
+    std::filesystem::create_symlink(dir + "/input", dir + "/link");
+    ASSERT_TRUE(WriteFileAtomic(dir + "/link", "replaced", &error)) << error;
+    EXPECT_NE(outputs.Conflict().find("is an input of this run (" + dir + "/input)"), std::string::npos)
+        << outputs.Conflict();
+    EXPECT_FALSE(outputs.Commit(&error));
+    EXPECT_NE(error.find(dir + "/link"), std::string::npos) << error;
+  }
+  EXPECT_EQ(ReadFile(dir + "/input"), "input");
+  EXPECT_FALSE(Exists(dir + "/new"));
+  std::filesystem::remove(dir + "/link");
+  EXPECT_EQ(NumFilesIn(dir), 2u);  // input and other: no temporary file left
+  {
+    OutputTransaction outputs;
+    ASSERT_TRUE(WriteFileAtomic(dir + "/out", "first", &error)) << error;
+    ASSERT_TRUE(WriteFileAtomic(dir + "/./out", "second", &error)) << error;
+    EXPECT_NE(outputs.Conflict().find("two outputs of this run are the same file: " + dir + "/./out"),
+              std::string::npos) << outputs.Conflict();
+    EXPECT_FALSE(outputs.Commit(&error));
+  }
+  EXPECT_FALSE(Exists(dir + "/out"));
+  // Reading without a transaction notes nothing: a later one may write it.
+  ASSERT_TRUE(ReadFileToString(dir + "/other", &content, &error)) << error;
+  {
+    OutputTransaction outputs;
+    ASSERT_TRUE(WriteFileAtomic(dir + "/other", "new other", &error)) << error;
+    ASSERT_TRUE(outputs.Commit(&error)) << error;
+  }
+  EXPECT_EQ(ReadFile(dir + "/other"), "new other");
+}
+
 TEST(OutputTransaction, AFailedWriteNamesTheFile) {
   const std::string dir = MakeTempDir();
   WriteFile(dir + "/file", "");
