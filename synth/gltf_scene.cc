@@ -3,11 +3,32 @@
 #include <tiny_gltf.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <functional>
 #include <map>
 
+#include "lib/io/image_header.h"
+
 namespace mvg::synth {
 namespace {
+
+// Textures over 2^26 pixels (8192x8192) are refused before they are decoded.
+constexpr uint64_t kMaxTexturePixels = uint64_t(1) << 26;
+
+// tinygltf's own image loader (stb_image), once the image's header says that
+// it is a PNG or a JPEG (the formats of glTF 2.0) of at most
+// kMaxTexturePixels: a 25 KB .glb whose embedded image claimed a huge size
+// made stb_image allocate 2 GB (found by fuzz_gltf, #16).
+bool LoadBoundedImage(tinygltf::Image* image, const int image_index, std::string* err, std::string* warn,
+                      int req_width, int req_height, const unsigned char* bytes, int size, void* user_data) {
+  const std::string problem = CheckImageInMemory(bytes, static_cast<size_t>(std::max(size, 0)),
+                                                 "image " + std::to_string(image_index), kMaxTexturePixels);
+  if (!problem.empty()) {
+    if (err) *err += problem + "\n";
+    return false;
+  }
+  return tinygltf::LoadImageData(image, image_index, err, warn, req_width, req_height, bytes, size, user_data);
+}
 
 bool EndsWith(const std::string& s, const std::string& suffix) {
   return s.size() >= suffix.size() &&
@@ -292,6 +313,7 @@ std::vector<int> SceneRoots(const tinygltf::Model& model) {
 
 bool LoadGltfScene(const std::string& path, Scene* scene, std::string* error) {
   tinygltf::TinyGLTF loader;
+  loader.SetImageLoader(LoadBoundedImage, nullptr);
   tinygltf::Model model;
   std::string err, warn;
   const bool binary = EndsWith(path, ".glb");

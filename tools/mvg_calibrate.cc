@@ -17,6 +17,7 @@
 #include "lib/calib/board_view.h"
 #include "lib/calib/target.h"
 #include "lib/io/colmap_model.h"
+#include "lib/io/image_header.h"
 #include "lib/util/atomic_file.h"
 #include "lib/util/progress.h"
 #include "lib/util/text.h"
@@ -98,6 +99,7 @@ std::vector<std::string> ListImages(const std::string& dir) {
 Input DetectInImages(const std::string& dir, const BoardSpec& board, int num_threads) {
   const std::vector<std::string> names = ListImages(dir);
   struct Slot {
+    std::string too_large;  // why the image is not decoded (CheckImagePixels)
     bool read = false;
     int width = 0, height = 0;
     BoardView view;
@@ -113,8 +115,10 @@ Input DetectInImages(const std::string& dir, const BoardSpec& board, int num_thr
   ParallelFor(
       names.size(), num_threads,
       [&](size_t i) {
-        const cv::Mat image = cv::imread(dir + "/" + names[i], cv::IMREAD_GRAYSCALE);
         Slot& slot = slots[i];
+        slot.too_large = CheckImagePixels(dir + "/" + names[i]);
+        if (!slot.too_large.empty()) return;
+        const cv::Mat image = cv::imread(dir + "/" + names[i], cv::IMREAD_GRAYSCALE);
         if (image.empty()) return;
         slot.read = true;
         slot.width = image.cols;
@@ -125,6 +129,7 @@ Input DetectInImages(const std::string& dir, const BoardSpec& board, int num_thr
   Input input;
   for (size_t i = 0; i < names.size(); ++i) {
     const Slot& slot = slots[i];
+    if (!slot.too_large.empty()) throw ToolError(slot.too_large);
     if (!slot.read) throw ToolError("cannot read image " + dir + "/" + names[i]);
     if (input.width == 0) {
       input.width = slot.width;

@@ -11,6 +11,8 @@
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 
+#include "lib/io/image_header.h"
+
 namespace mvg {
 namespace {
 
@@ -56,6 +58,8 @@ void SiftOptions::Check() const {
 void SetOpenCvSingleThreaded() { cv::setNumThreads(1); }
 
 bool ReadGreyImage(const std::string& path, GreyImage* image, std::string* error) {
+  *error = CheckImagePixels(path);
+  if (!error->empty()) return false;
   cv::Mat grey;
   try {
     grey = cv::imread(path, cv::IMREAD_GRAYSCALE | cv::IMREAD_IGNORE_ORIENTATION);

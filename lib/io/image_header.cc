@@ -3,7 +3,10 @@
 #include <algorithm>
 #include <fstream>
 #include <iterator>
+#include <sstream>
 #include <vector>
+
+#include "lib/util/atomic_file.h"
 
 namespace mvg {
 namespace {
@@ -73,10 +76,9 @@ double ExifFocalLengthPx(const std::vector<uint8_t>& tiff_bytes, uint64_t width,
 
 }  // namespace
 
-bool ReadImageHeader(const std::string& path, ImageHeader* header, std::string* error) {
+namespace {
+bool ReadImageHeaderFrom(std::istream& in, const std::string& path, ImageHeader* header, std::string* error) {
   *header = ImageHeader();
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return *error = path + ": cannot open", false;
   auto byte = [&](size_t n) {
     std::vector<uint8_t> v(n);
     in.read(reinterpret_cast<char*>(v.data()), static_cast<std::streamsize>(n));
@@ -121,6 +123,53 @@ bool ReadImageHeader(const std::string& path, ImageHeader* header, std::string* 
   if (header->width == 0 || header->height == 0) return *error = path + ": image size 0", false;
   if (!exif.empty()) header->exif_focal_length_px = ExifFocalLengthPx(exif, header->width, header->height);
   return true;
+}
+
+std::string TooManyPixels(const ImageHeader& header, const std::string& name, uint64_t max_pixels) {
+  // Overflow-free: width and height are 32-bit in PNG and 16-bit in JPEG.
+  if (header.width > max_pixels || header.height > max_pixels || header.width * header.height > max_pixels) {
+    return name + ": " + std::to_string(header.width) + "x" + std::to_string(header.height) + " pixels, more than the " +
+           std::to_string(max_pixels / 1000000) + " megapixels an image may have";
+  }
+  return "";
+}
+}  // namespace
+
+bool ReadImageHeader(const std::string& path, ImageHeader* header, std::string* error) {
+  NoteInputFile(path);
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return *header = ImageHeader(), *error = path + ": cannot open", false;
+  return ReadImageHeaderFrom(in, path, header, error);
+}
+
+std::string CheckImagePixels(const std::string& path) {
+  ImageHeader header;
+  std::string error;
+  if (!ReadImageHeader(path, &header, &error)) return "";
+  return TooManyPixels(header, path, kMaxImagePixels);
+}
+
+std::string CheckImageInMemory(const unsigned char* bytes, size_t size, const std::string& name, uint64_t max_pixels) {
+  std::istringstream in(std::string(reinterpret_cast<const char*>(bytes), size));
+  ImageHeader header;
+  std::string error;
+  if (!ReadImageHeaderFrom(in, name, &header, &error)) return error;
+  if (bytes[0] == 0x89) {
+    // Every PNG chunk within the image: stb_image grows its buffer to a
+    // chunk's claimed length before reading it (fuzz_gltf: a 256x256 texture
+    // whose chunk claimed 2^31 bytes allocated 2 GB).
+    for (size_t at = 8; at + 12 <= size;) {
+      const uint64_t length = uint64_t(bytes[at]) << 24 | bytes[at + 1] << 16 | bytes[at + 2] << 8 | bytes[at + 3];
+      const std::string type(reinterpret_cast<const char*>(bytes + at + 4), 4);
+      if (length > size - at - 12) {
+        return name + ": PNG chunk " + type + " at byte " + std::to_string(at) + " claims " + std::to_string(length) +
+               " bytes, past the end of the image (" + std::to_string(size) + " bytes)";
+      }
+      if (type == "IEND") break;
+      at += 12 + length;
+    }
+  }
+  return TooManyPixels(header, name, max_pixels);
 }
 
 }  // namespace mvg

@@ -23,4 +23,17 @@ struct ImageHeader {
 // header is truncated. Broken EXIF data is ignored (no focal length).
 bool ReadImageHeader(const std::string& path, ImageHeader* header, std::string* error);
 
+// Images over this many pixels (134 megapixels) are refused before they are
+// decoded: a PNG of zeros under 1 MB can claim 30000x30000 pixels, and
+// decoding it took mvg-match 3.3 GB and over a minute (#16).
+constexpr uint64_t kMaxImagePixels = uint64_t(1) << 27;
+// Empty when the PNG or JPEG header of `path` claims at most kMaxImagePixels
+// pixels (or is not readable: the decoder then says why), else
+// "FILE: WxH pixels, more than ...". Call it before decoding.
+std::string CheckImagePixels(const std::string& path);
+// The same for an image in memory (a glTF's embedded texture), named `name`
+// in the message; here an image that is neither PNG nor JPEG is refused too
+// ("NAME: neither a PNG nor a JPEG file").
+std::string CheckImageInMemory(const unsigned char* bytes, size_t size, const std::string& name, uint64_t max_pixels);
+
 }  // namespace mvg

@@ -6,6 +6,7 @@
 #include "synth/trajectory.h"
 #include "synth/dataset.h"
 #include "synth/view_renderer.h"
+#include "tests/reliability/bad_files.h"
 #include "tests/synth/synth_test_util.h"
 #include "tests/test_util.h"
 
@@ -195,6 +196,24 @@ TEST(GltfScene, BadFilesFailWithTheCause) {
   ASSERT_EQ(mvg::test::RunCommand("cp '" + box + "BoxTextured.gltf' '" + box + "BoxTextured0.bin' '" + dir + "/'").exit_code, 0);
   EXPECT_FALSE(LoadGltfScene(dir + "/BoxTextured.gltf", &scene, &error));
   EXPECT_NE(error.find("CesiumLogoFlat.png"), std::string::npos) << error;
+
+  // Its texture claiming 30000x30000 pixels, and one that is a BMP: refused
+  // before stb_image decodes them (fuzz_gltf: a 25 KB .glb whose image
+  // claimed a huge size allocated 2 GB).
+  WriteFile(dir + "/CesiumLogoFlat.png", mvg::test::PngHeaderOnly(30000, 30000));
+  EXPECT_FALSE(LoadGltfScene(dir + "/BoxTextured.gltf", &scene, &error));
+  EXPECT_NE(error.find("30000x30000 pixels, more than the 67 megapixels"), std::string::npos) << error;
+  WriteFile(dir + "/CesiumLogoFlat.png", std::string("BM\x36\x00\x00\x00\x00\x00\x00\x00\x36\x00\x00\x00", 14));
+  EXPECT_FALSE(LoadGltfScene(dir + "/BoxTextured.gltf", &scene, &error));
+  EXPECT_NE(error.find("neither a PNG nor a JPEG"), std::string::npos) << error;
+  // The real texture with its second chunk claiming 2^31 bytes (stb_image
+  // grew its buffer to that before reading: 2 GB, found by fuzz_gltf).
+  std::string png = ReadFile(box + "CesiumLogoFlat.png");
+  ASSERT_GT(png.size(), 40u);
+  png.replace(33, 4, std::string("\x80\x00\x00\x00", 4));
+  WriteFile(dir + "/CesiumLogoFlat.png", png);
+  EXPECT_FALSE(LoadGltfScene(dir + "/BoxTextured.gltf", &scene, &error));
+  EXPECT_NE(error.find("claims 2147483648 bytes, past the end of the image"), std::string::npos) << error;
 
   EXPECT_FALSE(LoadGltfScene(dir + "/does_not_exist.glb", &scene, &error));
   EXPECT_NE(error.find("does_not_exist.glb"), std::string::npos) << error;
