@@ -184,6 +184,11 @@ void PrintComparison(const ModelComparison& c) {
 }
 
 int Models(const ModelsArgs& args) {
+  // An output over an input or over another output (#16: --json
+  // gt/images.txt replaced the reference): the models' files are inputs too.
+  RequireDistinctFiles({{"--json", args.json}, {"--csv", args.csv}});
+  PrepareOutputFile("--json", args.json);
+  PrepareOutputFile("--csv", args.csv);
   const std::optional<AlignmentMode> mode = AlignmentModeFromName(args.align);
   const Reconstruction model = LoadModel(args.model, "--model");
   const Reconstruction reference = LoadModel(args.reference, "--reference");
@@ -272,8 +277,11 @@ void PrintScore(const char* label, const MatchScore& score) {
 
 int Matches(const MatchesArgs& args) {
   if (args.matches.empty() == args.colmap_db.empty()) {
-    throw ToolError("give exactly one of --matches FILE and --colmap-db DB");
+    throw UsageError("give exactly one of --matches FILE and --colmap-db DB");
   }
+  RequireDistinctFiles({{"--json", args.json}, {"--matches", args.matches}, {"--geometries", args.geometries},
+                        {"--colmap-db", args.colmap_db}});
+  PrepareOutputFile("--json", args.json);
   RequireDir(args.gt, "--gt");
   RequireDir(args.gt + "/gt", "--gt's gt/ model folder");
   std::string error;
@@ -349,7 +357,7 @@ int Main(int argc, char** argv) {
       ->check(CLI::IsMember({"sim3", "se3", "none"}));
   models->add_option("--max-center-error", models_args.max_center_error,
                      "RANSAC inlier threshold on aligned camera centres, as a fraction of the extent (default: 0.05)")
-      ->check(Positive());
+      ->check(Within(1e-9, 1000));  // 1e308 extents overflowed to an infinite threshold (#16)
   models->add_option("--gt", models_args.gt,
                      "Rig folder (mvg-render --out) for point accuracy against the true depth (default: the "
                      "reference's parent when the reference is its gt/ and depth/ is beside it)");

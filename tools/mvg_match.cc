@@ -378,31 +378,41 @@ void CheckSettings(Settings& s) {
                                                  {"max_num_trials", "--max-trials"}});
   CheckOptions([&] { s.consistency.Check(); }, {{"min_inlier_ratio", "--min-inlier-ratio"},
                                                 {"max_cycle_error_deg", "--max-cycle-error-deg"}});
-  if (s.overlap < 1) throw ToolError("--overlap must be >= 1 (got " + std::to_string(s.overlap) + ")");
+  if (s.overlap < 1) throw UsageError("--overlap must be >= 1 (got " + std::to_string(s.overlap) + ")");
   CheckOptions([&] { s.retrieval.Check(); }, {{"num_neighbors", "--neighbors"}});
-  if (s.shards < 1) throw ToolError("--shards must be >= 1 (got " + std::to_string(s.shards) + ")");
-  if (s.shards > 1 && s.out_pairs.empty()) throw ToolError("--shards N goes with --out-pairs FILE");
-  if (s.out_path.empty() && s.out_pairs.empty()) throw ToolError("--out FILE is required (or --out-pairs FILE)");
+  if (s.shards < 1) throw UsageError("--shards must be >= 1 (got " + std::to_string(s.shards) + ")");
+  if (s.shards > 1 && s.out_pairs.empty()) throw UsageError("--shards N goes with --out-pairs FILE");
+  if (s.out_path.empty() && s.out_pairs.empty()) throw UsageError("--out FILE is required (or --out-pairs FILE)");
   if (!CameraModelIdFromName(s.camera_model)) {
-    throw ToolError("--camera-model: unknown model '" + s.camera_model + "'", "one of " + AllCameraModelNames());
+    throw UsageError("--camera-model: unknown model '" + s.camera_model + "'", "one of " + AllCameraModelNames());
+  }
+  // An output over an input, or two outputs on one file (#16: --features K
+  // --out K replaced the keypoints), and unwritable outputs: before any work.
+  RequireDistinctFiles({{"--out", s.out_path}, {"--geometries", s.geometries_path}, {"--colmap-db", s.colmap_db_path},
+                        {"--out-pairs", s.out_pairs}, {"--out-cameras", s.out_cameras}, {"--features", s.features_path},
+                        {"--pairs", s.pairs_path}, {"--cameras", s.cameras_path}, {"--from-colmap-db", s.from_colmap_db}});
+  for (const auto& [flag, path] : std::vector<std::pair<std::string, std::string>>{
+           {"--out", s.out_path}, {"--geometries", s.geometries_path}, {"--colmap-db", s.colmap_db_path},
+           {"--out-pairs", s.out_pairs}, {"--out-cameras", s.out_cameras}}) {
+    PrepareOutputFile(flag, path);
   }
   if (!s.from_colmap_db.empty()) {
     if (!s.images_dir.empty() || !s.features_path.empty() || s.verify) {
-      throw ToolError("--from-colmap-db converts a database; it takes no --images, --features or --verify");
+      throw UsageError("--from-colmap-db converts a database; it takes no --images, --features or --verify");
     }
     return;
   }
-  if (s.images_dir.empty() == s.features_path.empty()) throw ToolError("give exactly one of --images and --features");
+  if (s.images_dir.empty() == s.features_path.empty()) throw UsageError("give exactly one of --images and --features");
   if (!s.images_dir.empty()) RequireDir(s.images_dir, "images folder");
-  if (!s.out_cameras.empty()) throw ToolError("--out-cameras goes with --from-colmap-db");
+  if (!s.out_cameras.empty()) throw UsageError("--out-cameras goes with --from-colmap-db");
   if ((s.mode == PairMode::kPairs) != !s.pairs_path.empty()) {
-    throw ToolError("--pairs FILE goes with --mode pairs, and --mode pairs needs it");
+    throw UsageError("--pairs FILE goes with --mode pairs, and --mode pairs needs it");
   }
   if (!s.pairs_path.empty()) RequireFile(s.pairs_path, "pairs file");
   if (!s.cameras_path.empty()) RequireFile(s.cameras_path, "cameras file");
-  if (s.verify != !s.geometries_path.empty()) throw ToolError("--verify and --geometries FILE go together");
+  if (s.verify != !s.geometries_path.empty()) throw UsageError("--verify and --geometries FILE go together");
   if (!s.colmap_db_path.empty() && !s.features_path.empty() && s.cameras_path.empty()) {
-    throw ToolError("--colmap-db with --features needs --cameras (the image sizes are not in a features file)");
+    throw UsageError("--colmap-db with --features needs --cameras (the image sizes are not in a features file)");
   }
 }
 

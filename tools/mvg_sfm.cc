@@ -222,11 +222,19 @@ void ExtractAndMatch(const Args& args, int threads, FeatureMatches* features, Fr
 
 int Run(const Args& args, IncrementalMapperOptions& options) {
   if (!args.colmap_db.empty() && !args.matches.empty()) {
-    throw ToolError("give one of --colmap-db, --matches and --images alone, not --colmap-db and --matches");
+    throw UsageError("give one of --colmap-db, --matches and --images alone, not --colmap-db and --matches");
   }
   if (args.colmap_db.empty() && args.matches.empty() && args.images.empty()) {
-    throw ToolError("nothing to map: give --images DIR (extraction and matching here), --matches FILE or --colmap-db DB");
+    throw UsageError("nothing to map: give --images DIR (extraction and matching here), --matches FILE or --colmap-db DB");
   }
+  // Checked up front even when --cameras makes it unused (#16: -640x480 ran).
+  if (!args.image_size.empty()) {
+    uint64_t width = 0, height = 0;
+    ParseImageSize(args.image_size, "--image-size", &width, &height);
+  }
+  // The log over an input (#16: --log matches.bin replaced the matches).
+  RequireDistinctFiles({{"--log", args.log}, {"--matches", args.matches}, {"--geometries", args.geometries},
+                        {"--cameras", args.cameras}, {"--colmap-db", args.colmap_db}});
   const bool front_end = args.colmap_db.empty() && args.matches.empty();
   FrontEndTimes times;
   if (!args.images.empty()) RequireDir(args.images, "images folder");

@@ -56,6 +56,10 @@ bool ReadImagePairs(const std::string& path, const std::map<std::string, image_t
       if (ids[0] == ids[1]) reader.Fail("image '" + tokens[0] + "' paired with itself");
       pairs->emplace_back(ids[0], ids[1]);
     }
+    // 0 bytes is a failed or interrupted write, not "no pairs" (#16: it
+    // matched nothing and exited 0); a list with its header comment and no
+    // pairs (an empty shard) stays valid.
+    if (reader.line_number() == 0) throw ParseError(path + ": empty file (0 bytes)");
   } catch (const ParseError& e) {
     *error = e.what();
     return false;
