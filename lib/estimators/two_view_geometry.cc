@@ -1,5 +1,6 @@
 #include "lib/estimators/two_view_geometry.h"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <optional>
@@ -479,6 +480,34 @@ void EstimateRelativePose(const TwoViewGeometryOptions& options, const Camera& c
 
 // One geometry from the matches: points, the three robust models, the
 // configuration, the watermark test, the relative pose, the inliers.
+// Inliers spread across an image line less than this fraction of their
+// spread along it are collinear.
+constexpr double kMaxCollinearWidthRatio = 0.01;
+
+// True when the masked keypoints (of the first or second image of each
+// match) lie on one image line: their 3D points are on a line, or on a plane
+// through both centres, and a whole family of E, F and H fits them, so the
+// pose found is arbitrary (#16: points on a 3D line gave CALIBRATED pairs
+// 179 degrees off, and mvg-sfm a model from them).
+bool NearlyCollinear(const std::vector<Eigen::Vector2d>& keypoints, const std::vector<FeatureMatch>& matches,
+                     const std::vector<char>& mask, bool first) {
+  Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+  Eigen::Matrix2d sum_outer = Eigen::Matrix2d::Zero();
+  double n = 0;
+  for (size_t i = 0; i < matches.size(); ++i) {
+    if (!mask[i]) continue;
+    const Eigen::Vector2d& xy = keypoints[first ? matches[i].point2D_idx1 : matches[i].point2D_idx2];
+    sum += xy;
+    sum_outer += xy * xy.transpose();
+    ++n;
+  }
+  if (n < 3) return true;
+  const Eigen::Vector2d mean = sum / n;
+  const Eigen::Matrix2d covariance = sum_outer / n - mean * mean.transpose();
+  const Eigen::Vector2d variances = Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(covariance).eigenvalues();
+  return std::sqrt(std::max(variances(0), 0.0)) < kMaxCollinearWidthRatio * std::sqrt(std::max(variances(1), 0.0));
+}
+
 TwoViewGeometry EstimateSingleTwoViewGeometry(const TwoViewGeometryOptions& options,
                                               const Camera* camera1, const std::vector<Eigen::Vector2d>& keypoints1,
                                               const Camera* camera2, const std::vector<Eigen::Vector2d>& keypoints2,
@@ -503,6 +532,10 @@ TwoViewGeometry EstimateSingleTwoViewGeometry(const TwoViewGeometryOptions& opti
   const ModelReports reports = EstimateModels(options, calibrated, points, max_error_normalized, camera1, camera2, &st);
   const std::vector<char>* mask = Classify(options, calibrated, reports, &geometry.config);
   if (mask == nullptr) return geometry;  // Degenerate.
+  if (NearlyCollinear(keypoints1, matches, *mask, true) || NearlyCollinear(keypoints2, matches, *mask, false)) {
+    geometry.config = TwoViewConfig::kDegenerate;
+    return geometry;
+  }
   if (reports.E.success) geometry.E = reports.E.model;
   if (reports.F.success) geometry.F = reports.F.model;
   if (reports.H.success) geometry.H = reports.H.model;
