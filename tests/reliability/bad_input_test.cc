@@ -1,5 +1,6 @@
 // The bad-input matrix of #16 over the tools (mvg-model, mvg-render,
-// mvg-calibrate, mvg-essential, mvg-pnp, mvg-triangulate, mvg-bundle):
+// mvg-calibrate, mvg-essential, mvg-pnp, mvg-triangulate, mvg-bundle,
+// mvg-match, mvg-sfm, mvg-eval):
 // missing, empty, truncated and random files, NaN/inf/negative/zero/huge flag
 // values, unknown and duplicate ids, unwritable outputs, outputs colliding
 // with inputs and with earlier runs. Every case must exit with its status (1
@@ -8,12 +9,14 @@
 // sit in the output places, and are compared byte for byte afterwards).
 #include <gtest/gtest.h>
 
+#include <cstdint>
 #include <filesystem>
 #include <map>
 #include <regex>
 #include <string>
 #include <vector>
 
+#include "tests/reliability/bad_files.h"
 #include "tests/reliability/snapshot.h"
 #include "tests/test_util.h"
 
@@ -68,6 +71,14 @@ class BadInput : public ::testing::Test {
     // The scene's model without one image, for mvg-pnp --model.
     ASSERT_EQ(RunCommand(std::string(MVG_BIN_DIR) + "/twoview-synth drop " + d + "/scene/truth view_0.png " + d +
                          "/partial").exit_code, 0);
+    // An image claiming 30000x30000 pixels (a PNG of zeros that size is
+    // under 1 MB; decoding it took mvg-match 3.3 GB and over a minute).
+    ASSERT_EQ(RunCommand("mkdir -p " + d + "/bomb").exit_code, 0);
+    WriteFile(d + "/bomb/huge.png", test::PngHeaderOnly(30000, 30000));
+    // Keypoints and matches of the rendered board (mvg-match, mvg-eval).
+    ASSERT_EQ(RunCommand(ToolPath("match") + " -q --threads 2 --images " + d + "/board/images --out " + d +
+                         "/board/matches.bin").exit_code, 0);
+    ASSERT_EQ(RunCommand("mkdir -p " + d + "/out/sfm/0 && echo earlier > " + d + "/out/sfm/0/cameras.txt").exit_code, 0);
   }
   static void TearDownTestSuite() { delete dir_; }
 
@@ -85,8 +96,9 @@ class BadInput : public ::testing::Test {
       fragment = std::regex_replace(fragment, std::regex("DIR"), *dir_);
       EXPECT_NE(r.err.find(fragment), std::string::npos) << "'" << fragment << "' not in: " << r.err;
     }
-    // A readable message: no 309-digit bounds, no bare exception names.
+    // A readable message: no 309-digit bounds or values, no bare exception names.
     EXPECT_EQ(r.err.find("17976931348623157"), std::string::npos) << r.err;
+    EXPECT_FALSE(std::regex_search(r.err, std::regex("[0-9]{25}"))) << r.err;
     for (const char* raw : {"error: stoi", "error: std::bad_alloc", "error: vector", "Check failed", "terminate called"}) {
       EXPECT_EQ(r.err.find(raw), std::string::npos) << r.err;
     }
@@ -158,6 +170,8 @@ TEST_F(BadInput, Calibrate) {
   Expect("calibrate", "--images DIR/board/images --board chessboard:4294967297x2:0.05 " + outs, 1,
          {"--board", "4294967297"});
   Expect("calibrate", "--images DIR/out/plots --board chessboard:6x4:0.05 " + outs, 1, {"DIR/out/plots"});
+  Expect("calibrate", "--images DIR/bomb --board chessboard:6x4:0.05 " + outs, 1,
+         {"DIR/bomb/huge.png", "30000x30000 pixels"});
   // An unwritable --out: neither the report nor the plots may appear.
   Expect("calibrate", images + "--out DIR/file/cameras.txt --report DIR/out/new_report.json --plots DIR/out/plots",
          1, {"DIR/file/cameras.txt"});
@@ -210,6 +224,117 @@ TEST_F(BadInput, Bundle) {
   }
   Expect("bundle", bal + " DIR/out/problem.txt --threads -1", 2, {"--threads"});
   Expect("bundle", bal + " DIR/out/problem.txt --report DIR/out/problem.txt", 2, {"same file"});
+}
+
+TEST_F(BadInput, Match) {
+  const std::string features = "--features DIR/board/matches.bin ";
+  Expect("match", "--images DIR/missing --out DIR/out/g.txt", 1, {"DIR/missing"});
+  // Every "image" unreadable (the earlier plots are text): named, and no output.
+  Expect("match", "--images DIR/out/plots --out DIR/out/g.txt", 1, {"DIR/out/plots"});
+  // Refused before decoding, by the size its header claims.
+  Expect("match", "--images DIR/bomb --out DIR/out/g.txt", 1, {"DIR/bomb/huge.png", "30000x30000 pixels"});
+  for (const char* file : {"empty", "random", "truncated_matches.txt", "missing"}) {
+    Expect("match", std::string("--features DIR/") + file + " --out DIR/out/g.txt", 1, {file});
+  }
+  // Outputs over an input or over each other.
+  Expect("match", features + "--out DIR/board/matches.bin", 2, {"same file", "DIR/board/matches.bin"});
+  Expect("match", features + "--out DIR/out/g.txt --verify --geometries DIR/out/g.txt", 2, {"same file"});
+  Expect("match", features + "--out DIR/out/g.txt --mode pairs --pairs DIR/out/g.txt", 2, {"same file"});
+  // An unwritable output stops the run before any work.
+  Expect("match", "--images DIR/board/images --out DIR/file/m.bin", 1, {"--out", "DIR/file/m.bin"});
+  for (const auto& [flag, bad] : std::vector<std::pair<std::string, std::string>>{
+           {"--max-ratio", "nan"}, {"--max-ratio", "0"}, {"--max-distance", "inf"}, {"--max-features", "-1"},
+           {"--max-features", "99999999999999"}, {"--max-error-px", "0"}, {"--confidence", "1"},
+           {"--min-inliers", "7"}, {"--threads", "-1"}, {"--octave-resolution", "21"}, {"--edge-threshold", "1"},
+           {"--max-cycle-error-deg", "-inf"}, {"--min-inlier-ratio", "1.5"}}) {
+    const bool verify = flag == "--max-error-px" || flag == "--confidence" || flag == "--min-inliers";
+    Expect("match", features + "--out DIR/out/g.txt " + flag + " " + bad +
+                        (verify ? " --verify --geometries DIR/out/poses.txt" : ""), 2, {flag});
+  }
+  // Contradictory flags: usage errors.
+  Expect("match", features + "--out DIR/out/g.txt --verify", 2, {"--verify"});
+  Expect("match", features + "--images DIR/board/images --out DIR/out/g.txt", 2, {"--images", "--features"});
+  Expect("match", features + "--out DIR/out/g.txt --mode pairs", 2, {"--pairs"});
+  Expect("match", features + "--out DIR/out/g.txt --mode sequential --overlap 0", 2, {"--overlap"});
+  Expect("match", features + "--out DIR/out/g.txt --mode pairs --pairs DIR/empty", 1, {"DIR/empty", "empty file"});
+  Expect("match", features + "--out DIR/out/g.txt --mode pairs --pairs DIR/random", 1, {"DIR/random:1"});
+  Expect("match", "--from-colmap-db DIR/random --out DIR/out/g.txt", 1, {"DIR/random"});
+  Expect("match", "--from-colmap-db DIR/empty --out DIR/out/g.txt", 1, {"DIR/empty"});
+}
+
+TEST_F(BadInput, Sfm) {
+  const std::string scene = "--matches DIR/scene/matches.txt --cameras DIR/scene/cameras.txt ";
+  const std::string out = "--out DIR/out/sfm ";
+  for (const char* file : {"empty", "random", "truncated_matches.txt", "missing"}) {
+    Expect("sfm", std::string("--matches DIR/") + file + " --cameras DIR/scene/cameras.txt " + out, 1, {file});
+    Expect("sfm", scene + "--geometries DIR/" + file + " " + out, 1, {file});
+  }
+  Expect("sfm", "--matches DIR/scene/matches.txt --cameras DIR/random " + out, 1, {"DIR/random"});
+  Expect("sfm", "--colmap-db DIR/random " + out, 1, {"DIR/random"});
+  // The log over an input, the models over a file.
+  Expect("sfm", scene + out + "--log DIR/scene/matches.txt", 2, {"same file", "DIR/scene/matches.txt"});
+  Expect("sfm", scene + "--out DIR/file", 1, {"DIR/file"});
+  Expect("sfm", scene + "--out DIR/file/sparse", 1, {"DIR/file/sparse"});
+  // --image-size is checked even when --cameras makes it unused.
+  Expect("sfm", scene + out + "--image-size -640x480", 1, {"--image-size", "-640x480"});
+  Expect("sfm", "--matches DIR/scene/matches.txt " + out + "--image-size 4294967297x2", 1, {"--image-size"});
+  for (const auto& [flag, bad] : std::vector<std::pair<std::string, std::string>>{
+           {"--max-error-px", "nan"}, {"--max-error-px", "-1"}, {"--pnp-max-error-px", "0"},
+           {"--init-min-tri-angle-deg", "1e308"}, {"--min-tri-angle-deg", "-5"}, {"--global-ba-ratio", "0.5"},
+           {"--min-model-size", "1"}, {"--init-min-inliers", "2"}, {"--threads", "-1"}, {"--local-ba-images", "-1"}}) {
+    Expect("sfm", scene + out + flag + " " + bad, 2, {flag});
+  }
+  Expect("sfm", "--matches DIR/scene/matches.txt " + out + "--camera-model NOPE --image-size 640x480", 1,
+         {"--camera-model", "NOPE"});
+  Expect("sfm", "--colmap-db DIR/random " + scene + out, 2, {"--colmap-db", "--matches"});
+  Expect("sfm", "--images DIR/bomb " + out, 1, {"DIR/bomb/huge.png", "30000x30000 pixels"});
+  Expect("sfm", out, 2, {"nothing to map"});
+}
+
+// Outputs over an earlier run's: a run with fewer models or the other
+// format leaves nothing a reader would take for its result.
+TEST_F(BadInput, SfmLeavesNoStaleModel) {
+  const std::string d = *dir_ + "/stale";
+  ASSERT_EQ(RunCommand("mkdir -p " + d + "/5 && cp -r " + *dir_ + "/scene/truth " + d + "/0 && cp -r " + *dir_ +
+                       "/scene/truth " + d + "/1 && cp -r " + *dir_ + "/scene/truth " + d + "/2").exit_code, 0);
+  const auto r = RunCommand(ToolPath("sfm") + " -q --matches " + *dir_ + "/scene/matches.txt --cameras " + *dir_ +
+                            "/scene/cameras.txt --format bin --out " + d);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(fs::exists(d + "/0/images.bin"));
+  EXPECT_FALSE(fs::exists(d + "/0/images.txt")) << "the earlier text model survived beside the new binary one";
+  for (int k = 1; k <= 2; ++k) {
+    // A second model only if this run made one, and then in its format.
+    EXPECT_FALSE(fs::exists(d + "/" + std::to_string(k) + "/images.txt")) << "an earlier model " << k << " survived";
+  }
+}
+
+TEST_F(BadInput, Eval) {
+  const std::string models = "-q models --model DIR/scene/truth --reference DIR/scene/truth ";
+  Expect("eval", "models --model DIR/missing --reference DIR/scene/truth", 1, {"DIR/missing"});
+  Expect("eval", "models --model DIR/empty --reference DIR/scene/truth", 1, {"DIR/empty"});
+  Expect("eval", "models --model DIR/scene/truth --reference DIR/out/plots", 1, {"DIR/out/plots"});
+  Expect("eval", "models --model DIR/other --reference DIR/scene/truth", 1, {"no image names in common"});
+  // Outputs over an input (a file of the reference model) or over each other.
+  Expect("eval", models + "--json DIR/scene/truth/images.txt", 2, {"DIR/scene/truth/images.txt", "input"});
+  Expect("eval", models + "--json DIR/out/report.json --csv DIR/out/report.json", 2, {"same file"});
+  Expect("eval", models + "--json DIR/file/eval.json", 1, {"--json", "DIR/file/eval.json"});
+  Expect("eval", models + "--plots DIR/file", 1, {"DIR/file"});
+  for (const char* bad : {"nan", "-1", "0", "1e308"}) Expect("eval", models + "--max-center-error " + bad, 2, {"--max-center-error"});
+  Expect("eval", models + "--align nope", 2, {"--align"});
+  const std::string matches = "-q matches --matches DIR/board/matches.bin --gt DIR/board ";
+  for (const char* file : {"empty", "random", "truncated_matches.txt", "missing"}) {
+    Expect("eval", std::string("matches --matches DIR/") + file + " --gt DIR/board", 1, {file});
+    Expect("eval", matches + "--geometries DIR/" + file, 1, {file});
+  }
+  Expect("eval", matches + "--json DIR/board/matches.bin", 2, {"same file"});
+  Expect("eval", matches + "--json DIR/board/gt/images.txt", 2, {"DIR/board/gt/images.txt", "input"});
+  Expect("eval", "matches --matches DIR/board/matches.bin --gt DIR/missing", 1, {"DIR/missing"});
+  Expect("eval", "matches --matches DIR/board/matches.bin --gt DIR/scene", 1, {"DIR/scene"});
+  Expect("eval", matches + "--colmap-db DIR/random", 2, {"--matches", "--colmap-db"});
+  for (const auto& [flag, bad] : std::vector<std::pair<std::string, std::string>>{
+           {"--max-error-px", "nan"}, {"--max-error-px", "0"}, {"--visibility-tolerance", "1"}, {"--threads", "-1"}}) {
+    Expect("eval", matches + flag + " " + bad, 2, {flag});
+  }
 }
 
 }  // namespace

@@ -189,5 +189,27 @@ TEST(Interrupts, TwoViewToolsAndModelLeaveTheirEarlierOutputs) {
                                       "convert " + scene + "/truth " + dir + "/out/m --format bin -q", 4);
 }
 
+// mvg-match (its COLMAP database too), mvg-sfm and mvg-eval on a small
+// rendered rig and the two-view rig's scene.
+TEST(Interrupts, MatchSfmAndEvalLeaveTheirEarlierOutputs) {
+  const std::string dir = MakeTempDir();
+  ASSERT_EQ(RunCommand(ToolPath("render") + " -q --scene builtin --views 5 --min-overlap 0 --image-size 320x240 "
+                       "--triangles 20000 --texture-size 256 --threads 1 --out " + dir + "/rig").exit_code, 0);
+  const std::string match = "-q --threads 1 --images " + dir + "/rig/images --cameras " + dir +
+                            "/rig/gt/cameras.txt --verify --geometries " + dir + "/out/g.bin --colmap-db " + dir +
+                            "/out/database.db --out " + dir + "/out/m.bin";
+  ExpectInterruptsLeaveEarlierOutputs("match", dir, match + " --max-features 100", match + " --max-features 2000", 3);
+  ASSERT_EQ(RunCommand("cp " + dir + "/out/m.bin " + dir + "/m.bin").exit_code, 0);
+  const std::string eval = "matches -q --threads 1 --matches " + dir + "/m.bin --gt " + dir + "/rig --json " + dir +
+                           "/out/eval.json";
+  ExpectInterruptsLeaveEarlierOutputs("eval", dir, eval + " --max-error-px 2", eval + " --max-error-px 1", 3);
+  const std::string scene = dir + "/scene";
+  ASSERT_EQ(RunCommand(std::string(MVG_BIN_DIR) + "/twoview-synth generate " + scene + " --images 8 --points 400")
+                .exit_code, 0);
+  const std::string sfm = "-q --threads 1 --matches " + scene + "/matches.txt --cameras " + scene +
+                          "/cameras.txt --log " + dir + "/out/log.json --out " + dir + "/out/sparse";
+  ExpectInterruptsLeaveEarlierOutputs("sfm", dir, sfm + " --format txt", sfm + " --format bin", 4);
+}
+
 }  // namespace
 }  // namespace mvg
