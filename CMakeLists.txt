@@ -19,7 +19,10 @@ add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 # (`make test-asan`, build dir build-asan); UBSan findings are errors.
 set(MVG_SANITIZE "" CACHE STRING "Comma-separated -fsanitize= list (e.g. address,undefined); empty = none")
 if(MVG_SANITIZE)
-  add_compile_options(-fsanitize=${MVG_SANITIZE} -fno-sanitize-recover=all -fno-omit-frame-pointer -g)
+  # -O1 (after the build type's -O3, so it wins): the level ASan's authors
+  # advise, and about half the compile time of -O3 on the Eigen and Ceres code;
+  # -g1: line tables for the reports' stack traces, at a fraction of -g's cost.
+  add_compile_options(-fsanitize=${MVG_SANITIZE} -fno-sanitize-recover=all -fno-omit-frame-pointer -O1 -g1)
   add_link_options(-fsanitize=${MVG_SANITIZE})
   add_compile_definitions(MVG_SANITIZED=1)
 endif()
@@ -31,7 +34,7 @@ if(MVG_FUZZ)
     message(FATAL_ERROR "MVG_FUZZ needs clang (e.g. -DCMAKE_CXX_COMPILER=clang++-15)")
   endif()
   add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
-                      -fno-omit-frame-pointer -g)
+                      -fno-omit-frame-pointer -g1)
   add_link_options(-fsanitize=address,undefined)
 endif()
 if(MVG_NATIVE)
