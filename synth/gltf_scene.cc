@@ -19,15 +19,33 @@ constexpr uint64_t kMaxTexturePixels = uint64_t(1) << 26;
 // it is a PNG or a JPEG (the formats of glTF 2.0) of at most
 // kMaxTexturePixels: a 25 KB .glb whose embedded image claimed a huge size
 // made stb_image allocate 2 GB (found by fuzz_gltf, #16).
+// `model` is the model being loaded (its buffers and buffer views are read by
+// then): tinygltf hands an image in a buffer view to this loader without
+// checking the view against its buffer (fuzz_gltf: a view of 23516 bytes at
+// the end of a 12180-byte buffer was read past its end).
 bool LoadBoundedImage(tinygltf::Image* image, const int image_index, std::string* err, std::string* warn,
-                      int req_width, int req_height, const unsigned char* bytes, int size, void* user_data) {
+                      int req_width, int req_height, const unsigned char* bytes, int size, void* model) {
+  const auto& views = static_cast<const tinygltf::Model*>(model)->bufferViews;
+  const auto& buffers = static_cast<const tinygltf::Model*>(model)->buffers;
+  for (size_t v = 0; v < views.size(); ++v) {
+    if (views[v].buffer < 0 || static_cast<size_t>(views[v].buffer) >= buffers.size()) continue;
+    const size_t buffer_size = buffers[views[v].buffer].data.size();
+    if (views[v].byteOffset > buffer_size || views[v].byteLength > buffer_size - views[v].byteOffset) {
+      if (err) {
+        *err += "buffer view " + std::to_string(v) + " (offset " + std::to_string(views[v].byteOffset) + ", length " +
+                std::to_string(views[v].byteLength) + ") reaches past the end of buffer " +
+                std::to_string(views[v].buffer) + " (" + std::to_string(buffer_size) + " bytes)\n";
+      }
+      return false;
+    }
+  }
   const std::string problem = CheckImageInMemory(bytes, static_cast<size_t>(std::max(size, 0)),
                                                  "image " + std::to_string(image_index), kMaxTexturePixels);
   if (!problem.empty()) {
     if (err) *err += problem + "\n";
     return false;
   }
-  return tinygltf::LoadImageData(image, image_index, err, warn, req_width, req_height, bytes, size, user_data);
+  return tinygltf::LoadImageData(image, image_index, err, warn, req_width, req_height, bytes, size, nullptr);
 }
 
 bool EndsWith(const std::string& s, const std::string& suffix) {
@@ -313,8 +331,8 @@ std::vector<int> SceneRoots(const tinygltf::Model& model) {
 
 bool LoadGltfScene(const std::string& path, Scene* scene, std::string* error) {
   tinygltf::TinyGLTF loader;
-  loader.SetImageLoader(LoadBoundedImage, nullptr);
   tinygltf::Model model;
+  loader.SetImageLoader(LoadBoundedImage, &model);
   std::string err, warn;
   const bool binary = EndsWith(path, ".glb");
   const bool ok = binary ? loader.LoadBinaryFromFile(&model, &err, &warn, path)

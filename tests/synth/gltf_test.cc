@@ -214,6 +214,17 @@ TEST(GltfScene, BadFilesFailWithTheCause) {
   WriteFile(dir + "/CesiumLogoFlat.png", png);
   EXPECT_FALSE(LoadGltfScene(dir + "/BoxTextured.gltf", &scene, &error));
   EXPECT_NE(error.find("claims 2147483648 bytes, past the end of the image"), std::string::npos) << error;
+  // The .glb with its image's buffer view moved to reach 155 bytes past its
+  // buffer (tinygltf hands such a view to the image loader unchecked:
+  // fuzz_gltf found it read past the buffer).
+  std::string glb = ReadFile(box + "BoxTextured.glb");
+  const size_t view = glb.find(R"("byteLength":23516,"byteOffset":840)");
+  ASSERT_NE(view, std::string::npos);
+  glb.replace(view, 35, R"("byteLength":23516,"byteOffset":999)");
+  WriteFile(dir + "/past.glb", glb);
+  EXPECT_FALSE(LoadGltfScene(dir + "/past.glb", &scene, &error));
+  EXPECT_NE(error.find("buffer view 3 (offset 999, length 23516) reaches past the end of buffer 0 (24360 bytes)"),
+            std::string::npos) << error;
 
   EXPECT_FALSE(LoadGltfScene(dir + "/does_not_exist.glb", &scene, &error));
   EXPECT_NE(error.find("does_not_exist.glb"), std::string::npos) << error;
