@@ -2,6 +2,8 @@
 
 #include <sys/stat.h>
 
+#include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -9,7 +11,6 @@
 #include <cstring>
 #include <exception>
 #include <filesystem>
-#include <regex>
 #include <sstream>
 
 #include "lib/util/atomic_file.h"
@@ -183,17 +184,32 @@ namespace {
 // prints 1e308 as a 309-digit number and 0.001 as 0.001000; the message
 // names them as %g does ("got 1e+308", "got -1").
 std::string ReadableNumbers(const std::string& what) {
-  static const std::regex kToStringDouble("-?[0-9]+\\.[0-9]{6}(?![0-9])");
   std::string out;
-  auto last = what.cbegin();
-  for (std::sregex_iterator it(what.begin(), what.end(), kToStringDouble), end; it != end; ++it) {
-    out.append(last, what.cbegin() + it->position());
-    char buffer[32];
-    std::snprintf(buffer, sizeof(buffer), "%g", std::strtod(it->str().c_str(), nullptr));
-    out += buffer;
-    last = what.cbegin() + it->position() + it->length();
+  size_t i = 0;
+  while (i < what.size()) {
+    // A run of digits, a '.', exactly six digits: std::to_string's double.
+    size_t start = i, j = i;
+    if (what[j] == '-') ++j;
+    const size_t digits = j;
+    while (j < what.size() && std::isdigit(static_cast<unsigned char>(what[j]))) ++j;
+    size_t k = j;
+    if (j > digits && k < what.size() && what[k] == '.') {
+      ++k;
+      const size_t decimals = k;
+      while (k < what.size() && std::isdigit(static_cast<unsigned char>(what[k]))) ++k;
+      if (k - decimals == 6) {
+        char buffer[32];
+        std::snprintf(buffer, sizeof(buffer), "%g", std::strtod(what.substr(start, k - start).c_str(), nullptr));
+        out += buffer;
+        i = k;
+        continue;
+      }
+    }
+    // Not one: copy this character (and the digits after it) as they are.
+    const size_t next = std::max(j, start + 1);
+    out.append(what, start, next - start);
+    i = next;
   }
-  out.append(last, what.cend());
   return out;
 }
 }  // namespace
