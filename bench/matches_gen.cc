@@ -9,13 +9,14 @@
 //   OUT/geometries.bin the pairs' true relative poses, all matches inliers;
 //   OUT/cameras.txt    the model's cameras: mvg-sfm --matches input.
 #include <algorithm>
+#include <cstdint>
 #include <cstdio>
-#include <map>
 #include <random>
 #include <string>
 
 #include "lib/io/colmap_model.h"
 #include "lib/io/features.h"
+#include "bench/true_matches.h"
 
 namespace mvg {
 namespace {
@@ -52,33 +53,9 @@ int Main(int argc, char** argv) {
       }
     }
   }
-  std::map<std::pair<image_t, image_t>, std::vector<FeatureMatch>> pairs;
-  for (const auto& [point3D_id, point3D] : model.points3D) {
-    for (size_t a = 0; a < point3D.track.size(); ++a) {
-      for (size_t b = a + 1; b < point3D.track.size(); ++b) {
-        TrackElement e1 = point3D.track[a], e2 = point3D.track[b];
-        if (e1.image_id == e2.image_id) continue;
-        if (e1.image_id > e2.image_id) std::swap(e1, e2);
-        pairs[{e1.image_id, e2.image_id}].push_back({e1.point2D_idx, e2.point2D_idx});
-      }
-    }
-  }
   if (!WriteFeatureMatches(features, out + "/keypoints.bin", &error)) return Fail(error);
   std::vector<TwoViewGeometry> geometries;
-  for (const auto& [ids, matches] : pairs) {
-    features.pairs.push_back({ids.first, ids.second, matches});
-    TwoViewGeometry& geometry = geometries.emplace_back();
-    geometry.image_id1 = ids.first;
-    geometry.image_id2 = ids.second;
-    geometry.config = TwoViewConfig::kCalibrated;
-    geometry.cam2_from_cam1 =
-        model.images.at(ids.second).cam_from_world * model.images.at(ids.first).cam_from_world.Inverse();
-    geometry.E = Eigen::Matrix3d::Identity();
-    geometry.F = Eigen::Matrix3d::Identity();
-    geometry.H = Eigen::Matrix3d::Identity();
-    geometry.inlier_matches = matches;
-    geometry.num_in_front = static_cast<uint32_t>(matches.size());
-  }
+  AddTrueMatches(model, SIZE_MAX, &features, &geometries);
   const std::string problem = features.Validate();
   if (!problem.empty()) return Fail(problem);
   if (!WriteFeatureMatches(features, out + "/matches.bin", &error) ||
