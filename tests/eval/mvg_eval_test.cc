@@ -106,7 +106,7 @@ TEST(MvgEval, BadInput) {
   expect_error("models --model " + WriteModel(none, dir + "/none") + " --reference " + gt, 1, "no images");
   expect_error("models --model " + gt, 2, "--reference");
   expect_error("models --model " + gt + " --reference " + gt + " --align affine", 2, "affine");
-  expect_error("matches --gt " + scene, 1, "exactly one of");
+  expect_error("matches --gt " + scene, 2, "exactly one of");  // usage: exit 2
   expect_error("matches --matches " + dir + "/none.txt --gt " + scene, 1, "none.txt");
   EXPECT_EQ(test::RunCommand("ls " + dir + " | grep -c json").out, "0\n");
 }

@@ -183,9 +183,9 @@ TEST(MvgMatch, BadInput) {
   // Out-of-range options.
   expect_error(run("--images " + scene + "/images --max-ratio 1.5"), 2, "--max-ratio");  // Check(): usage.
   expect_error(run("--images " + scene + "/images --max-features 0"), 2, "--max-features");
-  expect_error(run("--images " + scene + "/images --overlap 0 --mode sequential"), 1, "--overlap");
+  expect_error(run("--images " + scene + "/images --overlap 0 --mode sequential"), 2, "--overlap");
   expect_error(run("--images " + scene + "/images --mode nonsense"), 2, "--mode");
-  expect_error(run("--images " + scene + "/images --verify"), 1, "--geometries");
+  expect_error(run("--images " + scene + "/images --verify"), 2, "--geometries");
   // A truncated features file.
   const std::string keypoints = dir + "/keypoints.bin";
   ASSERT_EQ(test::RunCommand(Match() + " --images " + scene + "/images --mode none -q --out " + keypoints).exit_code, 0);
