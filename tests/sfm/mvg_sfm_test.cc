@@ -182,7 +182,7 @@ TEST(MvgSfm, ImagesToModel) {
 TEST(MvgSfm, BadUsage) {
   EXPECT_EQ(Sfm("--out /tmp/x --format png").exit_code, 2);
   const auto r = Sfm("--out " + test::MakeTempDir() + "/out");
-  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_EQ(r.exit_code, 2);  // nothing to map: a usage error
   EXPECT_NE(r.err.find("--colmap-db"), std::string::npos) << r.err;
   const auto missing = Sfm("--matches /nonexistent/m.bin --out " + test::MakeTempDir() + "/out");
   EXPECT_EQ(missing.exit_code, 1);
