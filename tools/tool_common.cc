@@ -2,6 +2,8 @@
 
 #include <sys/stat.h>
 
+#include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -33,6 +35,13 @@ int RunTool(const std::function<int()>& body) {
     // one's earlier version, and an interrupt leaves all of them, as before).
     OutputTransaction outputs;
     const int status = body();
+    // An output given an input's path, or two outputs given one path: a
+    // usage error, and nothing is written (the run's other outputs stay
+    // temporary and are removed).
+    if (status == 0) {
+      const std::string conflict = outputs.Conflict();
+      if (!conflict.empty()) throw UsageError(conflict);
+    }
     std::string error;
     if (status == 0 && !outputs.Commit(&error)) throw ToolError(error);
     return status;
@@ -105,6 +114,20 @@ void EnsureDir(const std::string& path) {
   }
 }
 
+void PrepareOutputFile(const std::string& flag, const std::string& path) {
+  if (path.empty()) return;
+  if (IsDir(path)) throw ToolError(flag + " is a folder, not a file: " + path);
+  const size_t slash = path.find_last_of('/');
+  if (slash == std::string::npos || slash == 0) return;
+  const std::string folder = path.substr(0, slash);
+  try {
+    EnsureDir(folder);
+  } catch (const ToolError& e) {
+    throw ToolError(flag + " " + path + ": " + e.what());
+  }
+  if (!IsDir(folder)) throw ToolError(flag + " " + path + ": " + folder + " is not a folder");
+}
+
 void ParseImageSize(const std::string& text, const std::string& flag, uint64_t* width, uint64_t* height) {
   unsigned long long w = 0, h = 0;
   char x = 0, extra = 0;
@@ -156,12 +179,47 @@ Camera CameraFromFlags(const std::string& model_name, const std::string& params,
   return camera;
 }
 
+namespace {
+// The options structs of lib/ format values with std::to_string, which
+// prints 1e308 as a 309-digit number and 0.001 as 0.001000; the message
+// names them as %g does ("got 1e+308", "got -1").
+std::string ReadableNumbers(const std::string& what) {
+  std::string out;
+  size_t i = 0;
+  while (i < what.size()) {
+    // A run of digits, a '.', exactly six digits: std::to_string's double.
+    size_t start = i, j = i;
+    if (what[j] == '-') ++j;
+    const size_t digits = j;
+    while (j < what.size() && std::isdigit(static_cast<unsigned char>(what[j]))) ++j;
+    size_t k = j;
+    if (j > digits && k < what.size() && what[k] == '.') {
+      ++k;
+      const size_t decimals = k;
+      while (k < what.size() && std::isdigit(static_cast<unsigned char>(what[k]))) ++k;
+      if (k - decimals == 6) {
+        char buffer[32];
+        std::snprintf(buffer, sizeof(buffer), "%g", std::strtod(what.substr(start, k - start).c_str(), nullptr));
+        out += buffer;
+        i = k;
+        continue;
+      }
+    }
+    // Not one: copy this character (and the digits after it) as they are.
+    const size_t next = std::max(j, start + 1);
+    out.append(what, start, next - start);
+    i = next;
+  }
+  return out;
+}
+}  // namespace
+
 void CheckOptions(const std::function<void()>& check, const std::map<std::string, std::string>& flag_of_field) {
   try {
     check();
   } catch (const std::invalid_argument& e) {
     // "SomeOptions: field must ...": the field is the word after the colon.
-    const std::string what = e.what();
+    const std::string what = ReadableNumbers(e.what());
     const size_t colon = what.find(": ");
     const std::string rest = colon == std::string::npos ? what : what.substr(colon + 2);
     const auto it = flag_of_field.find(rest.substr(0, rest.find(' ')));
