@@ -4,5 +4,5 @@ mvg_add_bench(features_bench SOURCES features_bench.cc LIBS mvg_features ${OpenC
 target_compile_definitions(features_bench PRIVATE MVG_DATA_DIR="${CMAKE_SOURCE_DIR}/../shared/data")
 # Keypoint accuracy beside COLMAP's (scripts/sift-accuracy): a plain program.
 add_executable(sift_accuracy sift_accuracy.cc)
-target_link_libraries(sift_accuracy PRIVATE mvg_features mvg_io)
+target_link_libraries(sift_accuracy PRIVATE mvg_eval mvg_features mvg_io)
 set_target_properties(sift_accuracy PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)

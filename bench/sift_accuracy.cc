@@ -11,7 +11,7 @@
 #include <map>
 #include <string>
 
-#include "lib/features/keypoint_accuracy.h"
+#include "lib/eval/keypoint_accuracy.h"
 #include "lib/io/colmap_database.h"
 #include "lib/io/colmap_model.h"
 #include "lib/io/features.h"

@@ -1,5 +1,5 @@
 # lib/eval (match scoring, model comparison), lib/io/colmap_database and mvg-eval.
-mvg_add_test(eval_test SOURCES eval/match_scoring_test.cc eval/model_comparison_test.cc
+mvg_add_test(eval_test SOURCES eval/match_scoring_test.cc eval/model_comparison_test.cc eval/keypoint_accuracy_test.cc
   LIBS mvg_eval mvg_test_util)
 add_dependencies(eval_test mvg-render)
 find_package(SQLite3 REQUIRED)

@@ -1,6 +1,5 @@
 # lib/features (SIFT, matching, pair selection, verification rules) and mvg-match.
 mvg_add_test(features_test SOURCES features/sift_test.cc features/matching_test.cc features/verification_filter_test.cc
-  features/keypoint_accuracy_test.cc
   LIBS mvg_features mvg_test_util ${OpenCV_LIBS})
 add_dependencies(features_test mvg-render)
 find_package(SQLite3 REQUIRED)

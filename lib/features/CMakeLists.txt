@@ -7,9 +7,8 @@ add_library(mvg_features
   pair_selection.cc
   verification_filter.cc
   retrieval.cc
-  pair_shards.cc
-  keypoint_accuracy.cc)
-target_link_libraries(mvg_features PUBLIC mvg_io mvg_scene mvg_util PRIVATE mvg_solvers opencv_core opencv_imgproc opencv_imgcodecs
+  pair_shards.cc)
+target_link_libraries(mvg_features PUBLIC mvg_io mvg_scene mvg_util PRIVATE opencv_core opencv_imgproc opencv_imgcodecs
   opencv_features2d)
 # The Hamming distances of cascade hashing: one POPCNT instruction per word
 # (every x86-64 CPU since 2008 has it) instead of the generic bit trick.

@@ -3,6 +3,8 @@
 // models for any --threads; bad input exits 1 without a model.
 #include <gtest/gtest.h>
 
+#include <map>
+
 #include <nlohmann/json.hpp>
 
 #include "lib/io/colmap_model.h"
@@ -155,10 +157,9 @@ TEST(MvgSfm, AllDegenerateFailsAndKeepsEarlierOutput) {
 // mvg-match's defaults inside mvg-sfm, a model out: the 12-view orbit of
 // Regress.MvgAgainstColmap (30 degrees between views: few tracks reach a third
 // view, 6 to 21 points3D for some new images), once with the true camera,
-// once with the focal length unknown (no EXIF: 1.2 x 640 to start). Every
-// view in one model needs the registration from a pair: PnP alone (COLMAP's
-// way, --no-pair-registration) splits the orbit when the focal length is
-// unknown.
+// once with the focal length unknown (no EXIF: 1.2 x 640 to start). At
+// 320x240 the registration from a pair is what keeps one model: PnP alone
+// (COLMAP's way, --no-pair-registration) splits that orbit.
 TEST(MvgSfm, ImagesToModel) {
   const std::string dir = test::MakeTempDir();
   const auto render = test::RunCommand(test::ToolPath("render") +
@@ -182,15 +183,26 @@ TEST(MvgSfm, ImagesToModel) {
                 cameras.c_str(), c.num_common_images, truth.images.size(), c.median_rotation_error_deg,
                 c.median_center_error_relative);
   }
-  // (With the true camera PnP alone gets there on this scene: E-verified
-  // pairs keep more inliers than F at 1 px.)
-  const auto pnp_only = Sfm("--images " + dir + "/scene/images --camera-model SIMPLE_RADIAL --out " + dir +
-                            "/pnp_only --threads 2 -q --no-pair-registration");
-  ASSERT_EQ(pnp_only.exit_code, 0) << pnp_only.err;
-  Reconstruction largest;
-  ASSERT_TRUE(ReadColmapModel(dir + "/pnp_only/0", &largest, &error)) << error;
-  EXPECT_LT(largest.images.size(), truth.images.size()) << "PnP alone registered every view: the test no longer "
-                                                           "shows what registration from a pair adds";
+  // With COLMAP's keypoint choice PnP alone registers this 640x480 orbit too;
+  // at 320x240 its views share too few points3D for PnP (4 + 3 + 3 views in
+  // three models), and registration from a verified pair keeps one model.
+  const auto small = test::RunCommand(test::ToolPath("render") +
+                                      " --trajectory orbit --views 12 --image-size 320x240 --seed 22 --threads 2 -q"
+                                      " --out " + dir + "/small");
+  ASSERT_EQ(small.exit_code, 0) << small.err;
+  std::map<std::string, size_t> registered;
+  for (const std::string& how : {"", " --no-pair-registration"}) {
+    const std::string out = dir + "/small_sparse" + (how.empty() ? "" : "_pnp_only");
+    const auto r = Sfm("--images " + dir + "/small/images --camera-model SIMPLE_RADIAL --out " + out +
+                       " --threads 2 -q" + how);
+    ASSERT_EQ(r.exit_code, 0) << how << r.err;
+    Reconstruction largest;
+    ASSERT_TRUE(ReadColmapModel(out + "/0", &largest, &error)) << error;
+    registered[how] = largest.images.size();
+  }
+  EXPECT_EQ(registered[""], truth.images.size());
+  EXPECT_LT(registered[" --no-pair-registration"], truth.images.size())
+      << "PnP alone registered every view at 320x240: the test no longer shows what registration from a pair adds";
 }
 
 TEST(MvgSfm, BadUsage) {

@@ -1,4 +1,4 @@
-#include "lib/features/keypoint_accuracy.h"
+#include "lib/eval/keypoint_accuracy.h"
 
 #include <gtest/gtest.h>
 
