@@ -43,7 +43,9 @@ int RunTool(const std::function<int()>& body) {
       if (!conflict.empty()) throw UsageError(conflict);
     }
     std::string error;
-    if (status == 0 && !outputs.Commit(&error)) throw ToolError(error);
+    if (status == 0 && !outputs.Commit(&error, OutputTransaction::AfterCommit::kHoldInterruptsUntilExit)) {
+      throw ToolError(error);
+    }
     return status;
   } catch (const UsageError& e) {
     std::fprintf(stderr, "error: %s\n", e.what());

@@ -329,7 +329,7 @@ void OutputTransaction::RemoveOnCommit(const std::string& path) {
   remove_.push_back(path);
 }
 
-bool OutputTransaction::Commit(std::string* error) {
+bool OutputTransaction::Commit(std::string* error, AfterCommit after) {
   std::lock_guard<std::mutex> lock(mutex_);
   g_transaction.store(nullptr);
   const std::string conflict = ConflictLocked();
@@ -348,7 +348,7 @@ bool OutputTransaction::Commit(std::string* error) {
     if (!ok) std::remove(staged.temp_path.c_str());
   }
   done_ = true;
-  if (ok) {
+  if (ok && after == AfterCommit::kHoldInterruptsUntilExit) {
     // The outputs are all new, so the run is complete: a signal that came
     // during the renames is dropped and later ones stay held until exit, so
     // an exit of 128 + signal always means that nothing changed.
@@ -359,7 +359,7 @@ bool OutputTransaction::Commit(std::string* error) {
     const int pending = g_pending_signal.exchange(0);
     if (pending != 0) HandleInterrupt(pending);
   }
-  return false;
+  return ok;
 }
 
 bool WriteFileAtomic(const std::string& path, const std::string& content, std::string* error) {

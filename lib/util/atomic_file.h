@@ -8,9 +8,10 @@
 // async-signal-safe calls before exiting 128 + signal (130, 143). A signal
 // that arrives while outputs are being renamed into place is held until the
 // renames are done, so a group of outputs committed together
-// (OutputTransaction) is either all old or all new; once a transaction has
-// committed, the run is complete and signals are held until the process
-// exits, so exit 130 or 143 always means that no output changed.
+// (OutputTransaction) is either all old or all new; once a tool's transaction
+// has committed (RunTool: AfterCommit::kHoldInterruptsUntilExit), the run is
+// complete and signals are held until the process exits, so a tool's exit
+// 130 or 143 always means that no output changed.
 #pragma once
 
 #include <fstream>
@@ -53,8 +54,7 @@ class AtomicFile {
 // While an OutputTransaction is alive, AtomicFile::Commit (and so every
 // writer in lib/) only completes its temporary file; Commit() then renames
 // them all into place with interrupts held and removes the paths given to
-// RemoveOnCommit (stale outputs of an earlier run); after a successful
-// Commit() interrupts stay held for the rest of the process. Destroyed without
+// RemoveOnCommit (stale outputs of an earlier run). Destroyed without
 // Commit(), it deletes the temporary files: nothing of the run is left.
 // One transaction at a time; AtomicFile commits from worker threads are safe.
 class OutputTransaction {
@@ -67,7 +67,12 @@ class OutputTransaction {
   // The transaction alive, or null.
   static OutputTransaction* Current();
   void RemoveOnCommit(const std::string& path);
-  bool Commit(std::string* error);
+  // What a signal that arrives during or after the renames does.
+  enum class AfterCommit {
+    kDeliverInterrupts,        // held only during the renames, then handled
+    kHoldInterruptsUntilExit,  // on success, dropped: the run is complete (RunTool)
+  };
+  bool Commit(std::string* error, AfterCommit after = AfterCommit::kDeliverInterrupts);
   // Where a file written in this transaction can be read back before the
   // commit: its temporary file if staged here, else `path` itself.
   std::string PathToRead(const std::string& path);

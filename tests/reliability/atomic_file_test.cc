@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include <filesystem>
+#include <functional>
 
 #include "tests/test_util.h"
 
@@ -123,15 +124,27 @@ TEST(OutputTransaction, AFailedWriteNamesTheFile) {
   EXPECT_NE(error.find(dir + "/file/sub"), std::string::npos) << error;
 }
 
+// Runs `child` in a forked process (which then exits 0 unless `child` ended
+// it) and returns that process's exit status; -1 if it died by a signal.
+int ExitStatusOfChild(const std::function<void()>& child) {
+  const pid_t pid = fork();
+  if (pid < 0) return -2;
+  if (pid == 0) {
+    child();
+    _exit(0);
+  }
+  int status = 0;
+  if (waitpid(pid, &status, 0) != pid) return -2;
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
 // A child process with a half-written file, a staged transaction and a
 // registered temporary folder is sent `signal_number`: it must exit 128 +
 // signal and leave only the earlier file.
 void ExpectSignalCleansUp(int signal_number) {
   const std::string dir = MakeTempDir();
   WriteFile(dir + "/out", "earlier");
-  const pid_t pid = fork();
-  ASSERT_GE(pid, 0);
-  if (pid == 0) {
+  const int status = ExitStatusOfChild([&] {
     InstallInterruptCleanup();
     std::string error;
     OutputTransaction outputs;
@@ -145,12 +158,8 @@ void ExpectSignalCleansUp(int signal_number) {
     WriteFile(folder + "/sub/x", "x");
     RegisterTempFolder(folder);
     kill(getpid(), signal_number);
-    _exit(0);  // not reached
-  }
-  int status = 0;
-  ASSERT_EQ(waitpid(pid, &status, 0), pid);
-  ASSERT_TRUE(WIFEXITED(status)) << "killed by signal " << WTERMSIG(status);
-  EXPECT_EQ(WEXITSTATUS(status), 128 + signal_number);
+  });
+  EXPECT_EQ(status, 128 + signal_number);
   EXPECT_EQ(ReadFile(dir + "/out"), "earlier");
   EXPECT_FALSE(Exists(dir + "/folder.tmp"));
   EXPECT_EQ(NumFilesIn(dir), 1u);
@@ -163,48 +172,37 @@ TEST(InterruptCleanup, SigintRemovesTemporariesAndExits130) { ExpectSignalCleans
 // outputs are all new, and the process then exits 128 + signal.
 TEST(InterruptCleanup, ASignalDuringTheCommitWaitsForIt) {
   const std::string dir = MakeTempDir();
-  const pid_t pid = fork();
-  ASSERT_GE(pid, 0);
-  if (pid == 0) {
+  const int status = ExitStatusOfChild([&] {
     InstallInterruptCleanup();
     WithInterruptsHeld([&] {
       kill(getpid(), SIGTERM);
       WriteFile(dir + "/after-signal", "written while held");
     });
     _exit(0);  // not reached: the held signal exits right after
-  }
-  int status = 0;
-  ASSERT_EQ(waitpid(pid, &status, 0), pid);
-  ASSERT_TRUE(WIFEXITED(status));
-  EXPECT_EQ(WEXITSTATUS(status), 143);
+  });
+  EXPECT_EQ(status, 143);
   EXPECT_EQ(ReadFile(dir + "/after-signal"), "written while held");
 }
 
-// Once a transaction has committed, the run is complete: a later signal does
+// Once a tool's transaction has committed, the run is complete: a later signal does
 // not turn it into an interrupted one (exit 143 would claim that nothing
 // changed, but the outputs are new). The CI once caught mvg-pnp exiting 143
 // with its new outputs in place after a SIGTERM right at the end of its run.
 TEST(InterruptCleanup, ASignalAfterTheCommitLeavesTheRunComplete) {
   const std::string dir = MakeTempDir();
   WriteFile(dir + "/out", "earlier");
-  const pid_t pid = fork();
-  ASSERT_GE(pid, 0);
-  if (pid == 0) {
+  const int status = ExitStatusOfChild([&] {
     InstallInterruptCleanup();
     std::string error;
     {
       OutputTransaction outputs;
       WriteFileAtomic(dir + "/out", "new", &error);
-      if (!outputs.Commit(&error)) _exit(1);
+      if (!outputs.Commit(&error, OutputTransaction::AfterCommit::kHoldInterruptsUntilExit)) _exit(1);
     }
     kill(getpid(), SIGTERM);
     kill(getpid(), SIGINT);
-    _exit(0);
-  }
-  int status = 0;
-  ASSERT_EQ(waitpid(pid, &status, 0), pid);
-  ASSERT_TRUE(WIFEXITED(status));
-  EXPECT_EQ(WEXITSTATUS(status), 0);
+  });
+  EXPECT_EQ(status, 0);
   EXPECT_EQ(ReadFile(dir + "/out"), "new");
 }
 
