@@ -61,6 +61,11 @@ int Run(const std::string& matches_path, const std::string& cameras_path, const 
   std::string error;
   FeatureMatches features;
   if (!ReadFeatureMatches(matches_path, &features, &error)) throw ToolError(error);
+  if (features.pairs.empty()) {
+    throw ToolError(matches_path + ": no image pairs to verify (" + std::to_string(features.images.size()) +
+                    " image" + (features.images.size() == 1 ? "" : "s") + ")",
+                    "mvg-match pairs images only when there are at least two");
+  }
   std::map<camera_t, Camera> cameras;
   if (!cameras_path.empty() && !ReadColmapCameras(cameras_path, &cameras, &error)) throw ToolError(error);
   if (flag_camera) {

@@ -190,6 +190,11 @@ TEST_F(BadInput, TwoViewTools) {
   }
   Expect("essential", "--matches DIR/scene/matches.txt" + cams + " --out DIR/out/g.txt --threads -1", 2,
          {"--threads"});
+  // A valid matches file of one image has no pair to verify: an error, not
+  // an empty geometries file with exit 0.
+  WriteFile(*dir_ + "/one_image.txt", "IMAGE 1 1 a.png 1 0 0\n10 20\n");
+  Expect("essential", "--matches DIR/one_image.txt" + cams + " --out DIR/out/g.txt", 1,
+         {"DIR/one_image.txt", "no image pairs to verify (1 image)"});
   // Outputs colliding with an input or with each other (a copy of the
   // matches, so that a failure here cannot spoil the other cases).
   ASSERT_EQ(RunCommand("cp " + *dir_ + "/scene/matches.txt " + *dir_ + "/collide.txt").exit_code, 0);
