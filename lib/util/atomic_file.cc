@@ -338,27 +338,24 @@ bool OutputTransaction::Commit(std::string* error, AfterCommit after) {
     return false;  // the destructor removes the temporary files
   }
   bool ok = true;
-  ++g_holding;
-  for (const std::string& path : remove_) std::remove(path.c_str());
-  for (const Staged& staged : staged_) {
-    if (ok && std::rename(staged.temp_path.c_str(), staged.path.c_str()) != 0) {
-      *error = "cannot rename " + staged.temp_path + " to " + staged.path + ": " + std::strerror(errno);
-      ok = false;
+  WithInterruptsHeld([&] {
+    for (const std::string& path : remove_) std::remove(path.c_str());
+    for (const Staged& staged : staged_) {
+      if (ok && std::rename(staged.temp_path.c_str(), staged.path.c_str()) != 0) {
+        *error = "cannot rename " + staged.temp_path + " to " + staged.path + ": " + std::strerror(errno);
+        ok = false;
+      }
+      if (!ok) std::remove(staged.temp_path.c_str());
     }
-    if (!ok) std::remove(staged.temp_path.c_str());
-  }
+    if (ok && after == AfterCommit::kHoldInterruptsUntilExit) {
+      // The outputs are all new, so the run is complete: one more hold that
+      // is never released, so a signal that came during the renames, or
+      // comes later, is never handled, and an exit of 128 + signal always
+      // means that nothing changed.
+      ++g_holding;
+    }
+  });
   done_ = true;
-  if (ok && after == AfterCommit::kHoldInterruptsUntilExit) {
-    // The outputs are all new, so the run is complete: a signal that came
-    // during the renames is dropped and later ones stay held until exit, so
-    // an exit of 128 + signal always means that nothing changed.
-    g_pending_signal.store(0);
-    return true;
-  }
-  if (--g_holding == 0) {
-    const int pending = g_pending_signal.exchange(0);
-    if (pending != 0) HandleInterrupt(pending);
-  }
   return ok;
 }
 
