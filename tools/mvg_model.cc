@@ -68,13 +68,18 @@ nlohmann::json StatsToJson(const ReconstructionStats& stats) {
           {"mean_stored_error_px", stats.mean_stored_error_px}};
 }
 
+// Stats and Convert refuse an inconsistent model with its first problem;
+// Check lists them all.
+void RequireConsistent(const Reconstruction& reconstruction, const std::string& input) {
+  const std::string problem = reconstruction.Validate();
+  if (!problem.empty()) {
+    throw ToolError(input + ": inconsistent model: " + problem, "run 'mvg-model check " + input + "' for the full list");
+  }
+}
+
 int Stats(const std::string& input, const std::string& input_format, bool json) {
   const Reconstruction reconstruction = LoadModel(input, input_format);
-  const std::vector<std::string> problems = reconstruction.Problems();
-  if (!problems.empty()) {
-    throw ToolError(input + ": inconsistent model: " + problems.front(),
-                    "run 'mvg-model check " + input + "' for the full list");
-  }
+  RequireConsistent(reconstruction, input);
   const ReconstructionStats stats = reconstruction.ComputeStats();
   if (json) {
     std::printf("%s\n", StatsToJson(stats).dump(2).c_str());
@@ -111,11 +116,7 @@ int Check(const std::string& input, const std::string& input_format) {
 int Convert(const std::string& input, const std::string& input_format, const std::string& output,
             const std::string& format, bool ply_cameras) {
   const Reconstruction reconstruction = LoadModel(input, input_format);
-  const std::vector<std::string> problems = reconstruction.Problems();
-  if (!problems.empty()) {
-    throw ToolError(input + ": inconsistent model: " + problems.front(),
-                    "run 'mvg-model check " + input + "' for the full list");
-  }
+  RequireConsistent(reconstruction, input);
   std::string error;
   bool ok = false;
   if (format == "txt" || format == "bin") {
