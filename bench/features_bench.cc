@@ -8,13 +8,24 @@
 //   builds it once per image; the build is its own row), our brute force
 //   (float GEMM), cv::BFMatcher knnMatch k=2 both ways, and OpenCV FLANN
 //   (4 randomized kd-trees, 32 checks, index per image built outside the loop)
-//   knnSearch k=2 both ways. Counters: matches found.
+//   knnSearch k=2 both ways; FAISS (libfaiss-dev 1.7.3): the exact flat L2
+//   index (BLAS), HNSW (M = 32, efSearch 64) and IVF-flat (64 lists, 8
+//   probed), each index per image built outside the loop (the HNSW build is its
+//   own row), one OpenMP thread. Counters: matches found.
 #include <benchmark/benchmark.h>
+
+#include <cmath>
+#include <memory>
 
 #include <opencv2/core.hpp>
 #include <opencv2/features2d.hpp>
 #include <opencv2/flann.hpp>
 #include <opencv2/imgcodecs.hpp>
+
+#include <faiss/IndexFlat.h>
+#include <faiss/IndexHNSW.h>
+#include <faiss/IndexIVFFlat.h>
+#include <omp.h>
 
 #include "lib/features/matching.h"
 #include "lib/features/sift.h"
@@ -143,6 +154,80 @@ void BM_OpenCvFlannKdTrees(benchmark::State& state) {
   state.counters["matches"] = num_matches;
 }
 BENCHMARK(BM_OpenCvFlannKdTrees)->Unit(benchmark::kMillisecond);
+
+// The two nearest neighbours in `index` of every row of `queries`, as the
+// k = 2 lists MutualRatioMatches takes (FAISS gives squared L2 distances).
+std::vector<std::vector<cv::DMatch>> FaissKnn(const faiss::Index& index, const cv::Mat& queries) {
+  const int n = queries.rows;
+  std::vector<float> distances(2 * n);
+  std::vector<faiss::Index::idx_t> labels(2 * n);
+  index.search(n, queries.ptr<float>(), 2, distances.data(), labels.data());
+  std::vector<std::vector<cv::DMatch>> out(n);
+  for (int i = 0; i < n; ++i) {
+    for (int k = 0; k < 2; ++k) {
+      if (labels[2 * i + k] >= 0) {
+        out[i].emplace_back(i, static_cast<int>(labels[2 * i + k]), std::sqrt(distances[2 * i + k]));
+      }
+    }
+  }
+  return out;
+}
+
+// One FAISS index per image, built by `make_index` outside the timed loop.
+template <typename MakeIndex>
+void RunFaiss(benchmark::State& state, MakeIndex make_index) {
+  const Data& data = GetData();
+  omp_set_num_threads(1);
+  const auto index1 = make_index(data.float1);
+  const auto index2 = make_index(data.float2);
+  size_t num_matches = 0;
+  for (auto _ : state) {
+    num_matches = MutualRatioMatches(FaissKnn(*index2, data.float1), FaissKnn(*index1, data.float2));
+  }
+  state.counters["matches"] = num_matches;
+}
+
+std::unique_ptr<faiss::Index> FaissFlat(const cv::Mat& rows) {
+  auto index = std::make_unique<faiss::IndexFlatL2>(128);
+  index->add(rows.rows, rows.ptr<float>());
+  return index;
+}
+
+std::unique_ptr<faiss::Index> FaissHnsw(const cv::Mat& rows) {
+  auto index = std::make_unique<faiss::IndexHNSWFlat>(128, 32);
+  index->hnsw.efSearch = 64;
+  index->add(rows.rows, rows.ptr<float>());
+  return index;
+}
+
+// IVF-flat with its coarse quantizer (owned by the index).
+std::unique_ptr<faiss::Index> FaissIvf(const cv::Mat& rows) {
+  auto index = std::make_unique<faiss::IndexIVFFlat>(new faiss::IndexFlatL2(128), 128, 64);
+  index->own_fields = true;
+  index->train(rows.rows, rows.ptr<float>());
+  index->add(rows.rows, rows.ptr<float>());
+  index->nprobe = 8;
+  return index;
+}
+
+void BM_FaissFlatL2(benchmark::State& state) { RunFaiss(state, FaissFlat); }
+void BM_FaissHnswFlat(benchmark::State& state) { RunFaiss(state, FaissHnsw); }
+void BM_FaissIvfFlat(benchmark::State& state) { RunFaiss(state, FaissIvf); }
+BENCHMARK(BM_FaissFlatL2)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_FaissHnswFlat)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_FaissIvfFlat)->Unit(benchmark::kMillisecond);
+
+void BM_FaissHnswIndexOfTwoImages(benchmark::State& state) {
+  const Data& data = GetData();
+  omp_set_num_threads(1);
+  for (auto _ : state) {
+    auto index1 = FaissHnsw(data.float1);
+    auto index2 = FaissHnsw(data.float2);
+    benchmark::DoNotOptimize(index1.get());
+    benchmark::DoNotOptimize(index2.get());
+  }
+}
+BENCHMARK(BM_FaissHnswIndexOfTwoImages)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace mvg
