@@ -16,6 +16,8 @@
 #include <string>
 #include <vector>
 
+#include <unistd.h>
+
 #include "tests/reliability/bad_files.h"
 #include "tests/reliability/snapshot.h"
 #include "tests/test_util.h"
@@ -85,10 +87,13 @@ class BadInput : public ::testing::Test {
   // Runs `tool args` (DIR in args replaced by the suite's folder) and checks
   // the exit status, that stderr has "error:" and every fragment, and that
   // OUT/ is unchanged and holds no temporary file.
-  void Expect(const std::string& tool, std::string args, int exit_code, const std::vector<std::string>& fragments) {
+  // `runner` prefixes the command (ReadOnlyOutputFolder runs the tools as
+  // an unprivileged user), and `watched` is the folder that must not change.
+  void Expect(const std::string& tool, std::string args, int exit_code, const std::vector<std::string>& fragments,
+              const std::string& runner = "", const std::string& watched = "out") {
     args = std::regex_replace(args, std::regex("DIR"), *dir_);
-    const auto before = Snapshot(*dir_ + "/out");
-    const auto r = RunCommand(ToolPath(tool) + " " + args);
+    const auto before = Snapshot(*dir_ + "/" + watched);
+    const auto r = RunCommand(runner + ToolPath(tool) + " " + args);
     SCOPED_TRACE("mvg-" + tool + " " + args);
     EXPECT_EQ(r.exit_code, exit_code) << r.err;
     EXPECT_NE(r.err.find("error: "), std::string::npos) << r.err;
@@ -102,7 +107,7 @@ class BadInput : public ::testing::Test {
     for (const char* raw : {"error: stoi", "error: std::bad_alloc", "error: vector", "Check failed", "terminate called"}) {
       EXPECT_EQ(r.err.find(raw), std::string::npos) << r.err;
     }
-    EXPECT_TRUE(Snapshot(*dir_ + "/out") == before) << "an existing output changed";
+    EXPECT_TRUE(Snapshot(*dir_ + "/" + watched) == before) << "an existing output changed";
   }
 
   static std::string* dir_;
@@ -340,6 +345,36 @@ TEST_F(BadInput, Eval) {
            {"--max-error-px", "nan"}, {"--max-error-px", "0"}, {"--visibility-tolerance", "1"}, {"--threads", "-1"}}) {
     Expect("eval", matches + flag + " " + bad, 2, {flag});
   }
+}
+
+// Outputs into a read-only folder holding an earlier run's files: refused
+// with the path named, the earlier files untouched, no temporary file. Root
+// writes into a folder of mode 555 anyway, so as root the tools run as
+// nobody (setpriv), for whom the folder is read-only; the suite's folder is
+// 755 and its files 644, so they can read their inputs.
+TEST_F(BadInput, ReadOnlyOutputFolder) {
+  const std::string& d = *dir_;
+  ASSERT_EQ(RunCommand("mkdir -p " + d + "/ro/model && cp " + d + "/scene/truth/* " + d + "/ro/model/ && echo earlier > " +
+                       d + "/ro/g.txt && echo earlier > " + d + "/ro/problem.txt && chmod -R a+rX " + d +
+                       " && chmod 555 " + d + "/ro " + d + "/ro/model").exit_code, 0);
+  const std::string runner = geteuid() == 0 ? "setpriv --reuid=65534 --regid=65534 --clear-groups " : "";
+  // The folder really is read-only for whoever runs the tools.
+  ASSERT_NE(RunCommand(runner + "touch " + d + "/ro/probe").exit_code, 0);
+  const std::string cams = " --cameras DIR/scene/cameras.txt";
+  Expect("essential", "--matches DIR/scene/matches.txt" + cams + " --out DIR/ro/g.txt", 1, {"DIR/ro/g.txt"}, runner,
+         "ro");
+  Expect("triangulate", "--model DIR/scene/poses_only --matches DIR/scene/matches.txt --out DIR/ro/model", 1,
+         {"DIR/ro/model"}, runner, "ro");
+  Expect("pnp", "--correspondences DIR/scene/correspondences.txt" + cams + " --out DIR/ro/poses.txt", 1,
+         {"DIR/ro/poses.txt"}, runner, "ro");
+  Expect("bundle", DataPath("bal/dubrovnik-3-7-pre.txt") + " DIR/ro/problem.txt", 1, {"DIR/ro/problem.txt"}, runner,
+         "ro");
+  Expect("match", "--features DIR/board/matches.bin --out DIR/ro/m.bin", 1, {"DIR/ro/m.bin"}, runner, "ro");
+  Expect("eval", "-q models --model DIR/scene/truth --reference DIR/scene/truth --json DIR/ro/e.json", 1,
+         {"DIR/ro/e.json"}, runner, "ro");
+  Expect("model", "convert DIR/scene/truth DIR/ro/model --format bin", 1, {"DIR/ro/model"}, runner,
+         "ro");
+  ASSERT_EQ(RunCommand("chmod 755 " + d + "/ro " + d + "/ro/model").exit_code, 0);
 }
 
 }  // namespace
