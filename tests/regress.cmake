@@ -10,3 +10,7 @@ add_test(NAME Regress.DistributedBatch
 set_tests_properties(Regress.DistributedBatch PROPERTIES LABELS "regress;distributed" TIMEOUT 900 RUN_SERIAL TRUE)
 # report.json -> report.md round trip and the report's fields (no COLMAP run).
 add_test(NAME Regress.ReportRoundTrip COMMAND bash ${CMAKE_SOURCE_DIR}/tests/regress/report_test.sh ${CMAKE_SOURCE_DIR})
+# The batch Makefile redoes only what changed (its rendering targets; no COLMAP).
+add_test(NAME Regress.BatchIncremental
+  COMMAND bash ${CMAKE_SOURCE_DIR}/tests/regress/batch_incremental_test.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/bin)
+set_tests_properties(Regress.BatchIncremental PROPERTIES LABELS regress TIMEOUT 300)

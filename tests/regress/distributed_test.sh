@@ -6,6 +6,7 @@
 # `--sshlogin :`; their merged summaries must agree on every reproducible
 # column (summary.py --reproducible: COLMAP's figures vary from run to run),
 # every row must be ok, and the three renderings must be byte-identical.
+# make -j run a second time with nothing changed must redo and rewrite nothing.
 # Needs root and slurm-wlm, munge, parallel (scripts/install-deps); without
 # them it fails, never skips.
 #
@@ -33,6 +34,13 @@ batch="make -s -f $root/scripts/batch/Makefile SCENES=$SCENES BIN=$bin THREADS=1
 
 echo "[1/4] make -j2" >&2
 $batch -j2 OUT="$work/make" > /dev/null
+# Run again with nothing changed: no scene is redone, no file rewritten.
+stamps() { (cd "$work/make" && find . -type f -printf '%p %T@\n' | sort); }
+before=$(stamps)
+sleep 1.1
+again=$($batch -j2 OUT="$work/make" 2>&1) || fail "make -j2 run again failed: $again"
+! grep -q 'batch: .* done\|mvg-render\|colmap-regress' <<< "$again" || fail "nothing changed but make redid: $again"
+[ "$(stamps)" = "$before" ] || fail "nothing changed but make rewrote: $(diff <(echo "$before") <(stamps))"
 
 echo "[2/4] Slurm: munged, slurmctld, slurmd on $(hostname -s); sbatch --array" >&2
 dd if=/dev/urandom of="$work/munge.key" bs=1024 count=1 2> /dev/null
