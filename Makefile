@@ -27,13 +27,15 @@ test: deps build
 demo: deps build
 	bash scripts/demo.sh $(BUILD)
 
-# The regression against COLMAP on the default scene (README): report in
-# $(BUILD)/regress/report/report.md and .json, plots beside them.
+# The regression against COLMAP on the default scene (README), the full mvg
+# chain when built: report printed, and in $(BUILD)/regress/report/report.md
+# and .json, plots beside them.
 REGRESS_SCENE ?= --trajectory orbit --views 16 --image-size 640x480 --seed 1
 regress: deps build
 	rm -rf $(BUILD)/regress/scene
 	$(BUILD)/bin/mvg-render -q $(REGRESS_SCENE) --out $(BUILD)/regress/scene
 	bash scripts/colmap-regress $(BUILD)/regress/scene $(BUILD)/regress/report
+	@cat $(BUILD)/regress/report/report.md
 
 # Both pipelines over the scenes of scripts/batch/scenes.txt, $(JOBS) at a time.
 batch: deps build
