@@ -363,6 +363,9 @@ int Run(const Args& args, IncrementalMapperOptions& options) {
       case MapperEvent::Kind::kModelDropped:
         Log(2, "model dropped: %zu images (< %d)\n", e.num_registered, options.min_model_size);
         break;
+      case MapperEvent::Kind::kModelSetAside:
+        Log(2, "model set aside: %zu images; its images stay free for the initial pairs left\n", e.num_registered);
+        break;
     }
   };
   if (front_end) {
@@ -440,6 +443,9 @@ int Main(int argc, char** argv) {
   app.add_option("--global-ba-ratio", options.global_ba_images_ratio,
                  "Global adjustment when the model grew by this factor, >= 1");
   app.add_option("--min-model-size", options.min_model_size, "Models with fewer images are dropped, >= 2");
+  app.add_option("--provisional-model-size", options.provisional_model_size,
+                 "A model that stops below this many images (or 0.8 of the images left) is set aside while other "
+                 "initial pairs are tried, and kept only if no larger model takes its images; >= 2");
   app.add_option("--seed", options.seed, "Random seed (each RANSAC's seed is mixed from it and the image ids)");
   AddThreadsOption(app, &options.num_threads, "candidate scoring and triangulation");
   AddVerbosityFlags(app, &quiet, &verbose, "Print every failed registration, camera and global adjustment");
@@ -456,6 +462,7 @@ int Main(int argc, char** argv) {
                                             {"local_ba_num_images", "--local-ba-images"},
                                             {"global_ba_images_ratio", "--global-ba-ratio"},
                                             {"min_model_size", "--min-model-size"},
+                                            {"provisional_model_size", "--provisional-model-size"},
                                             {"num_threads", "--threads"}});
     options.num_threads = ResolveNumThreads(options.num_threads);
     return Run(args, options);

@@ -86,8 +86,15 @@ class Mapper {
   size_t NumPairsWithInliers() const { return geometry_of_.size(); }
 
   // Builds models until no initial pair is left. False when none was kept.
+  // A model that stops short (below options_.provisional_model_size images,
+  // or 0.8 of the images no kept model has, whichever is fewer) is set aside:
+  // its images stay free, so a later initial pair elsewhere can grow a model
+  // that takes them in too, and it is kept at the end only if no kept model
+  // has any of its images. (An early pair of the wrong images can stop at 3:
+  // on a 16-view orbit it used to keep 3 of the 16 away from the model of 13.)
   bool Run(std::string* error) {
     int model_index = 0;
+    std::vector<Reconstruction> set_aside;
     while (static_cast<int>(result_->models.size()) < options_.max_num_models) {
       model_ = Reconstruction();
       failed_trials_.clear();
@@ -96,18 +103,33 @@ class Mapper {
       Grow(model_index);
       FinishModel();
       const size_t size = model_.images.size();
-      if (static_cast<int>(size) >= options_.min_model_size) {
-        for (const auto& [id, image] : model_.images) used_in_model_.insert(id);
-        Emit(MapperEvent::Kind::kModelClosed, model_index, kInvalidImageId, kInvalidImageId, 0);
-        result_->models.push_back(std::move(model_));
-        ++model_index;
-        if (!options_.multiple_models) break;
-      } else {
+      const size_t free_images = input_.features->images.size() - used_in_model_.size();
+      const size_t short_below = std::min(static_cast<size_t>(options_.provisional_model_size), free_images * 4 / 5);
+      if (static_cast<int>(size) < options_.min_model_size) {
         Emit(MapperEvent::Kind::kModelDropped, model_index, kInvalidImageId, kInvalidImageId, 0);
+      } else if (size < short_below) {
+        Emit(MapperEvent::Kind::kModelSetAside, model_index, kInvalidImageId, kInvalidImageId, 0);
+        for (const auto& [id, image] : model_.images) in_set_aside_model_.insert(id);
+        set_aside.push_back(std::move(model_));
+      } else {
+        KeepModel(model_index++);
+        if (!options_.multiple_models) break;
       }
-      // Camera estimates made for a dropped or closed model start over for the
-      // images left (cameras are shared only within a model).
+      // Camera estimates made for a model start over for the images left
+      // (cameras are shared only within a model).
       cameras_ = input_.cameras;
+    }
+    // The set-aside models no kept model overlaps, largest first.
+    std::stable_sort(set_aside.begin(), set_aside.end(),
+                     [](const Reconstruction& a, const Reconstruction& b) { return a.images.size() > b.images.size(); });
+    for (Reconstruction& model : set_aside) {
+      if (static_cast<int>(result_->models.size()) >= options_.max_num_models) break;
+      if (!options_.multiple_models && !result_->models.empty()) break;
+      const bool overlaps = std::any_of(model.images.begin(), model.images.end(),
+                                        [&](const auto& entry) { return used_in_model_.count(entry.first) > 0; });
+      if (overlaps) continue;
+      model_ = std::move(model);
+      KeepModel(model_index++);
     }
     std::stable_sort(result_->models.begin(), result_->models.end(),
                      [](const Reconstruction& a, const Reconstruction& b) { return a.images.size() > b.images.size(); });
@@ -125,6 +147,12 @@ class Mapper {
   }
 
  private:
+  void KeepModel(int model_index) {
+    for (const auto& [id, image] : model_.images) used_in_model_.insert(id);
+    Emit(MapperEvent::Kind::kModelClosed, model_index, kInvalidImageId, kInvalidImageId, 0);
+    result_->models.push_back(std::move(model_));
+  }
+
   int MinInitInliers(int relaxation) const {
     return std::max(options_.abs_pose.min_num_inliers, options_.init_min_num_inliers >> relaxation);
   }
@@ -139,6 +167,8 @@ class Mapper {
       std::vector<const TwoViewGeometry*> candidates;
       for (const auto& [key, g] : geometry_of_) {
         if (used_in_model_.count(g->image_id1) || used_in_model_.count(g->image_id2)) continue;
+        // Both in a set-aside model: that model again, at best.
+        if (in_set_aside_model_.count(g->image_id1) && in_set_aside_model_.count(g->image_id2)) continue;
         if (tried_pairs_.count(key)) continue;
         if (g->inlier_matches.size() < min_inliers) continue;
         if (g->config == TwoViewConfig::kPanoramic || g->config == TwoViewConfig::kWatermark ||
@@ -1045,6 +1075,7 @@ class Mapper {
   std::map<uint64_t, const TwoViewGeometry*> geometry_of_;  // (smaller id, larger id) -> geometry with inliers.
   std::map<camera_t, Camera> cameras_;                       // Current estimates.
   std::set<image_t> used_in_model_;
+  std::set<image_t> in_set_aside_model_;  // Images of the models Run set aside.
   std::set<uint64_t> tried_pairs_;
   std::set<uint64_t> tried_from_pair_;  // Pairs tried by RegisterImageFromPair since the model last grew.
   bool tried_any_pair_ = false;
@@ -1105,6 +1136,7 @@ void IncrementalMapperOptions::Check() const {
   if (min_images_for_camera_refinement < 1)
     fail("min_images_for_camera_refinement must be >= 1", min_images_for_camera_refinement);
   if (min_model_size < 2) fail("min_model_size must be >= 2", min_model_size);
+  if (provisional_model_size < 2) fail("provisional_model_size must be >= 2", provisional_model_size);
   if (max_num_models < 1) fail("max_num_models must be >= 1", max_num_models);
   if (num_threads < 0) fail("num_threads must be >= 0", num_threads);
   two_view.Check();
@@ -1120,6 +1152,7 @@ const char* MapperEventName(MapperEvent::Kind kind) {
     case MapperEvent::Kind::kGlobalBundle: return "global_bundle";
     case MapperEvent::Kind::kModelClosed: return "model_closed";
     case MapperEvent::Kind::kModelDropped: return "model_dropped";
+    case MapperEvent::Kind::kModelSetAside: return "model_set_aside";
   }
   return "?";
 }

@@ -111,6 +111,11 @@ struct IncrementalMapperOptions {
   // Models with fewer registered images are dropped (their images stay
   // available for later models).
   int min_model_size = 3;
+  // A model that stops below this many images (or 0.8 of the images no kept
+  // model has, if fewer) is set aside while other initial pairs are tried,
+  // its images free for them, and kept at the end only if no kept model took
+  // any of its images (COLMAP's min_model_size of 10, and its 0.8 rule).
+  int provisional_model_size = 10;
   bool multiple_models = true;
   int max_num_models = 50;
 
@@ -136,7 +141,9 @@ struct MapperInput {
 
 // One event of the run, for progress and the JSON log.
 struct MapperEvent {
-  enum class Kind { kInitialPair, kRegistered, kRegistrationFailed, kGlobalBundle, kModelClosed, kModelDropped };
+  enum class Kind {
+    kInitialPair, kRegistered, kRegistrationFailed, kGlobalBundle, kModelClosed, kModelDropped, kModelSetAside
+  };
   Kind kind = Kind::kRegistered;
   int model_index = 0;
   image_t image_id = kInvalidImageId;  // Registered or failed image; first of the pair.

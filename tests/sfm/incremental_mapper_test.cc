@@ -6,6 +6,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <set>
+
 #include "tests/sfm/sfm_scenes.h"
 
 namespace mvg {
@@ -171,6 +174,53 @@ TEST(IncrementalMapper, TwoScenesGiveTwoModels) {
     EXPECT_LT(c.median_rotation_error_deg, kMaxMedianRotationErrorDeg);
     EXPECT_LT(c.median_center_error_relative, kMaxMedianCenterErrorRelative);
   }
+}
+
+// A first model that cannot grow must not keep its images from a later,
+// larger one. Three neighbouring views of the 30-view orbit become an island
+// whose model is stuck at 3 images: their pairs keep every inlier (and are
+// tried first: every other pair loses half of its inliers), while their
+// pairs with the other views keep only the matches of points that one island
+// view alone sees, so no point the island triangulates is seen outside it.
+// Kept as it was, that model held its 3 views away from the model of the
+// other 27; set aside, the larger model takes the island's outer views in
+// (by the points they share with the rest).
+TEST(IncrementalMapper, AStuckSmallModelLeavesItsImagesToALargerOne) {
+  const Reconstruction truth = RenderedTruth("orbit30", "--views 30 --image-size 640x480 --seed 5 --points-per-view 300");
+  auto scene = CachedNoisyVerifiedMatches("m1", truth, kSigmaPx, kOutlierRatio, true, 1);
+  std::vector<image_t> ids;
+  for (const auto& [id, image] : truth.images) ids.push_back(id);
+  const std::set<image_t> island = {ids[10], ids[11], ids[12]};
+  auto island_views = [&](image_t image_id, uint32_t point2D_idx) {
+    const point3D_t point_id = truth.images.at(image_id).points2D.at(point2D_idx).point3D_id;
+    size_t n = 0;
+    for (const TrackElement& e : truth.points3D.at(point_id).track) n += island.count(e.image_id);
+    return n;
+  };
+  for (TwoViewGeometry& g : scene.geometries) {
+    const bool in1 = island.count(g.image_id1) > 0, in2 = island.count(g.image_id2) > 0;
+    if (in1 && in2) continue;
+    std::vector<FeatureMatch> kept;
+    for (size_t k = 0; k < g.inlier_matches.size(); ++k) {
+      const FeatureMatch& m = g.inlier_matches[k];
+      const bool keep = in1   ? island_views(g.image_id1, m.point2D_idx1) == 1
+                        : in2 ? island_views(g.image_id2, m.point2D_idx2) == 1
+                              : k % 2 == 0;
+      if (keep) kept.push_back(m);
+    }
+    g.inlier_matches = std::move(kept);
+  }
+  const MapperResult result = Map(KnownCameras(truth, scene));
+  ASSERT_FALSE(result.models.empty());
+  const Reconstruction& largest = result.models[0];
+  const auto set_aside = std::count_if(result.events.begin(), result.events.end(), [](const MapperEvent& e) {
+    return e.kind == MapperEvent::Kind::kModelSetAside && e.num_registered == 3;
+  });
+  EXPECT_GE(set_aside, 1) << "the island's model was not the stuck first one: the test no longer tests the rule";
+  EXPECT_TRUE(largest.images.count(ids[10]) && largest.images.count(ids[12])) << largest.images.size() << " images";
+  EXPECT_GE(largest.images.size(), 29u);
+  const ModelComparison c = CompareWithTruth(largest, truth);
+  EXPECT_LT(c.median_rotation_error_deg, kMaxMedianRotationErrorDeg);
 }
 
 TEST(IncrementalMapper, FailsWithOneImage) {
