@@ -42,7 +42,11 @@ class KeypointGrid {
 
  private:
   int64_t Cell(double v) const { return static_cast<int64_t>(std::floor(v / cell_)); }
-  static int64_t Pack(int64_t x, int64_t y) { return (x << 32) ^ (y & 0xffffffff); }
+  // In unsigned arithmetic: a negative cell (a keypoint left of or above the
+  // image) shifted as int64_t is undefined behaviour (UBSan found it).
+  static int64_t Pack(int64_t x, int64_t y) {
+    return static_cast<int64_t>((static_cast<uint64_t>(x) << 32) ^ (static_cast<uint64_t>(y) & 0xffffffffu));
+  }
   int64_t Key(const Eigen::Vector2d& xy) const { return Pack(Cell(xy.x()), Cell(xy.y())); }
   const ImageKeypoints& keypoints_;
   double cell_;
