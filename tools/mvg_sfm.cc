@@ -436,6 +436,9 @@ int Main(int argc, char** argv) {
                  "Observations reprojecting farther are removed (and not triangulated), pixels");
   app.add_option("--min-tri-angle-deg", options.min_tri_angle_deg, "Points seen under a smaller largest angle are "
                                                                    "removed, degrees");
+  app.add_flag("--ignore-two-view-tracks", options.ignore_two_view_tracks,
+               "Start no point from a keypoint matched in one other image only, whose match has no other (COLMAP's "
+               "ignore_two_view_tracks)");
   app.add_option("--local-ba-images", options.local_ba_num_images, "Registered images adjusted with each new one");
   app.add_option("--global-ba-ratio", options.global_ba_images_ratio,
                  "Global adjustment when the model grew by this factor, >= 1");

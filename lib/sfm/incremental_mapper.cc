@@ -728,7 +728,7 @@ class Mapper {
       if (best != kInvalidPoint3DId) {
         AddObservation(best, self);
         touched.insert(best);
-      } else if (track.size() >= 2) {
+      } else if (track.size() >= 2 && !(options_.ignore_two_view_tracks && IsTwoViewObservation(self))) {
         std::sort(track.begin(), track.end(), [](const TrackElement& a, const TrackElement& b) {
           return a.image_id != b.image_id ? a.image_id < b.image_id : a.point2D_idx < b.point2D_idx;
         });
@@ -742,6 +742,12 @@ class Mapper {
     for (auto it = model_.points3D.lower_bound(first_new); it != model_.points3D.end(); ++it) touched.insert(it->first);
     CompleteTracks(touched);
     return touched;
+  }
+
+  // Whether the keypoint and its one correspondence see only each other.
+  bool IsTwoViewObservation(const TrackElement& e) const {
+    const std::vector<TrackElement>& corrs = graph_.FindCorrespondences(e.image_id, e.point2D_idx);
+    return corrs.size() == 1 && graph_.FindCorrespondences(corrs[0].image_id, corrs[0].point2D_idx).size() == 1;
   }
 
   // Extends the given points along the correspondence graph: every

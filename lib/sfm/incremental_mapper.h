@@ -76,6 +76,13 @@ struct IncrementalMapperOptions {
   TrackTriangulationOptions triangulation = DefaultTriangulationOptions();
   double max_reprojection_error_px = 4;  // Observation filter (COLMAP filter_max_reproj_error).
   double min_tri_angle_deg = 1.5;        // Point filter (COLMAP filter_min_tri_angle).
+  // Keypoints whose only correspondence is one keypoint that has no other
+  // (a track of two views in the whole correspondence graph) start no point
+  // (COLMAP's ignore_two_view_tracks); they still join points by completion
+  // and merge. The initial pair triangulates all its inliers. Off: on the
+  // Lund door it made the model 30% faster to build but no closer to the
+  // reference (docs/sfm.md), and sparse orbits need their two-view points.
+  bool ignore_two_view_tracks = false;
   // Track completion also merges two points joined by a correspondence when
   // the merged point reprojects within max_reprojection_error_px everywhere.
   bool merge_tracks = true;

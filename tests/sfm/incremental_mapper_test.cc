@@ -6,6 +6,9 @@
 
 #include <gtest/gtest.h>
 
+#include <set>
+
+#include "lib/scene/correspondence_graph.h"
 #include "tests/sfm/sfm_scenes.h"
 
 namespace mvg {
@@ -118,6 +121,37 @@ TEST(IncrementalMapper, FocalUnknownSimpleRadial) {
   const MapperResult result = Map(input);
   ExpectAccurate(result, truth, "focal_unknown");
   EXPECT_NEAR(result.models.at(0).cameras.begin()->second.params[0], truth.cameras.begin()->second.params[0], 5.0);
+}
+
+// COLMAP's ignore_two_view_tracks: no point starts from a keypoint whose one
+// correspondence has no other, except the initial pair's (triangulated
+// whole); without the option such points exist (the test can fail).
+TEST(IncrementalMapper, IgnoresTwoViewTracks) {
+  const Reconstruction truth = RenderedTruth("orbit30", "--views 30 --image-size 640x480 --seed 5 --points-per-view 300");
+  const auto scene = CachedNoisyVerifiedMatches("m1", truth, kSigmaPx, kOutlierRatio, true, 1);
+  const CorrespondenceGraph graph = BuildCorrespondenceGraph(scene.features, scene.geometries);
+  auto count_two_view_points = [&](const MapperResult& result) {
+    std::set<image_t> initial;
+    for (const MapperEvent& e : result.events) {
+      if (e.kind == MapperEvent::Kind::kInitialPair) initial = {e.image_id, e.image_id2};
+    }
+    size_t n = 0;
+    for (const auto& [id, point] : result.models.at(0).points3D) {
+      if (point.track.size() != 2 || (initial.count(point.track[0].image_id) && initial.count(point.track[1].image_id))) {
+        continue;
+      }
+      const auto& corrs = graph.FindCorrespondences(point.track[0].image_id, point.track[0].point2D_idx);
+      n += corrs.size() == 1 && graph.FindCorrespondences(corrs[0].image_id, corrs[0].point2D_idx).size() == 1;
+    }
+    return n;
+  };
+  IncrementalMapperOptions options;
+  const MapperResult kept = Map(KnownCameras(truth, scene), 2, options);
+  options.ignore_two_view_tracks = true;
+  const MapperResult ignored = Map(KnownCameras(truth, scene), 2, options);
+  ExpectAccurate(ignored, truth, "ignore_two_view_tracks");
+  EXPECT_GT(count_two_view_points(kept), 0u);
+  EXPECT_EQ(count_two_view_points(ignored), 0u);
 }
 
 TEST(IncrementalMapper, IdenticalForAnyThreadCount) {
