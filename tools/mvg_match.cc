@@ -59,17 +59,6 @@ const EnumNames<PairMode> kModes = {{"exhaustive", PairMode::kExhaustive},
 const EnumNames<MatcherType> kMatchers = {{"cascade", MatcherType::kCascadeHash},
                                           {"brute", MatcherType::kBruteForce}};
 
-// mvg-essential's options with a 1 px threshold instead of COLMAP's 4: SIFT
-// positions on the pixels are accurate to a fraction of a pixel, and at 4 px
-// wrong matches along the epipolar lines pass (repeated windows, T-junctions):
-// 98.0-98.7% correct verified matches at 4 px, 99.2-99.3% at 1 px on the
-// rendered scenes of docs/match.md.
-TwoViewGeometryOptions MatchVerificationOptions() {
-  TwoViewGeometryOptions options;
-  options.max_error_px = 1.0;
-  return options;
-}
-
 struct Settings {
   std::string images_dir, features_path, out_path, pairs_path, geometries_path, cameras_path, colmap_db_path;
   std::string from_colmap_db, out_cameras;
@@ -82,7 +71,7 @@ struct Settings {
   bool no_ratio_test = false, no_cross_check = false, no_refine = false, no_consistency = false;
   SiftOptions sift;
   MatchingOptions matching;
-  TwoViewGeometryOptions verification = MatchVerificationOptions();
+  TwoViewGeometryOptions verification;  // max_error_px: VerificationMaxErrorPx unless given.
   PairConsistencyOptions consistency;
   RetrievalOptions retrieval;
   std::string out_pairs;  // --out-pairs: the selected pair list (and --shards files).
@@ -372,7 +361,8 @@ void CheckSettings(Settings& s) {
                                          {"edge_threshold", "--edge-threshold"}});
   CheckOptions([&] { s.matching.Check(); }, {{"max_ratio", "--max-ratio"},
                                              {"max_distance", "--max-distance"},
-                                             {"max_num_matches", "--max-matches"}});
+                                             {"max_num_matches", "--max-matches"},
+                                             {"cascade_num_candidates", "--cascade-candidates"}});
   CheckOptions([&] { s.verification.Check(); }, {{"max_error_px", "--max-error-px"},
                                                  {"min_num_inliers", "--min-inliers"},
                                                  {"confidence", "--confidence"},
@@ -563,8 +553,15 @@ int Main(int argc, char** argv) {
   app.add_option("--max-distance", s.matching.max_distance, "Largest match distance acos(dot / 512^2), (0, pi/2]");
   app.add_flag("--no-cross-check", s.no_cross_check, "Keep one-way best matches (no mutual check)");
   app.add_option("--max-matches", s.matching.max_num_matches, "Matches kept per pair, >= 1");
+  app.add_option("--cascade-candidates", s.matching.cascade_num_candidates,
+                 "Cascade hashing: candidates of each query (nearest by Hamming distance) ranked by the exact "
+                 "distance, >= 1");
   // Verification.
-  app.add_option("--max-error-px", s.verification.max_error_px, "Verification: inlier threshold in pixels, > 0");
+  CLI::Option* max_error = app.add_option(
+      "--max-error-px", s.verification.max_error_px,
+      "Verification: inlier threshold in pixels, > 0 (1 with --cameras; without, COLMAP's 4: the guessed cameras have "
+      "no distortion, which moves correct matches pixels off their epipolar lines; docs/match.md)");
+  max_error->default_str("1 with --cameras, else 4");
   app.add_option("--min-inliers", s.verification.min_num_inliers, "Verification: fewer inliers: no geometry; >= 8");
   app.add_option("--confidence", s.verification.ransac.confidence, "Verification: RANSAC confidence, in (0, 1)");
   app.add_option("--max-trials", s.verification.ransac.max_num_trials, "Verification: RANSAC trial cap, >= 1");
@@ -597,6 +594,7 @@ int Main(int argc, char** argv) {
                                                     {"max_cycle_error_deg", "--max-cycle-error-deg"}});
       return MergeShards(s, merge_out, merge_matches, merge_shards);
     }
+    if (max_error->count() == 0) s.verification.max_error_px = VerificationMaxErrorPx(!s.cameras_path.empty());
     return Run(s);
   });
 }

@@ -292,7 +292,8 @@ int Run(const Args& args, IncrementalMapperOptions& options) {
     } else {
       // As mvg-match --verify: E for cameras with a known focal length, F and
       // H otherwise (the mapper re-estimates its initial pair), then the
-      // pair consistency rules; 1 px when the features were extracted here.
+      // pair consistency rules; mvg-match's threshold when the features were
+      // extracted here (1 px with --cameras, 4 px for guessed cameras).
       const auto verify_start = std::chrono::steady_clock::now();
       std::map<camera_t, Camera> calibrated;
       for (camera_t id : input.cameras_with_prior_focal_length) calibrated[id] = input.cameras.at(id);
@@ -301,7 +302,7 @@ int Run(const Args& args, IncrementalMapperOptions& options) {
       Progress progress("pairs verified", features.pairs.size());
       TwoViewGeometryOptions two_view = options.two_view;
       two_view.ransac.random_seed = options.seed;
-      if (front_end) two_view.max_error_px = 1.0;
+      if (front_end) two_view.max_error_px = VerificationMaxErrorPx(!args.cameras.empty());
       geometries = VerifyPairs(two_view, options.num_threads, features, calibrated, nullptr,
                                [&](size_t done) { progress.Update(done); });
       progress.Finish();

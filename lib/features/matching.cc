@@ -14,14 +14,19 @@ namespace {
 constexpr int kDim = 128;
 // COLMAP's kDistNorm: a RootSIFT uint8 descriptor has norm ~512.
 constexpr double kDotNorm = 1.0 / (512.0 * 512.0);
-// Cascade hashing (Cheng et al. 2014; OpenMVG's values): 6 bucket tables of
-// 8 bits, a 128-bit code for the Hamming ranking, and at least 10 candidates
-// (whole Hamming rings) re-ranked by the exact distance.
-constexpr int kNumBucketTables = 6;
+// Cascade hashing (Cheng et al. 2014): bucket tables of 8 bits and a 128-bit
+// code for the Hamming ranking (OpenMVG's values); the candidates re-ranked
+// by the exact distance are MatchingOptions::cascade_num_candidates. 12
+// tables, not OpenMVG's 6: a query's true nearest neighbour shares no bucket
+// with it in any of 6 tables often enough that on the Lund door 6 tables find
+// 286286 matches where brute force finds about 298000 (mostly the harder,
+// wide-baseline ones) and the model is 0.031 deg from the reference instead
+// of 0.010 with 12 tables (298795 matches); matching takes 1.6x as long
+// (docs/match.md).
+constexpr int kNumBucketTables = 12;
 constexpr int kBucketBits = 8;
 constexpr int kNumBuckets = 1 << kBucketBits;
 constexpr int kCodeWords = 2;  // 128 bits.
-constexpr size_t kNumTopCandidates = 10;
 
 using RowMatrixXf = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
@@ -217,15 +222,16 @@ int QueryOne(const CascadeHashIndex& from, size_t i, const CascadeHashIndex& to,
     }
   }
   if (scratch->candidates.empty()) return -1;
-  // The nearest rings of Hamming distance holding kNumTopCandidates.
+  // The nearest rings of Hamming distance holding cascade_num_candidates.
+  const size_t num_top = static_cast<size_t>(options.cascade_num_candidates);
   int max_hamming = kCodeWords * 64;
-  if (scratch->candidates.size() > kNumTopCandidates) {
+  if (scratch->candidates.size() > num_top) {
     scratch->ring_count.fill(0);
     for (const auto& c : scratch->candidates) ++scratch->ring_count[c.first];
     size_t total = 0;
     for (int h = 0; h <= kCodeWords * 64; ++h) {
       total += scratch->ring_count[h];
-      if (total >= kNumTopCandidates) {
+      if (total >= num_top) {
         max_hamming = h;
         break;
       }
@@ -284,6 +290,7 @@ void MatchingOptions::Check() const {
   if (!(max_ratio > 0 && max_ratio <= 1)) fail("max_ratio must be in (0, 1]", max_ratio);
   if (!(max_distance > 0 && max_distance <= 1.5707963267948966)) fail("max_distance must be in (0, pi/2]", max_distance);
   if (max_num_matches < 1) fail("max_num_matches must be >= 1", max_num_matches);
+  if (cascade_num_candidates < 1) fail("cascade_num_candidates must be >= 1", cascade_num_candidates);
 }
 
 Matcher::Matcher(const MatchingOptions& options, const std::vector<const ImageKeypoints*>& images, int threads)

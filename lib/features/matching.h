@@ -10,10 +10,10 @@
 //   Accurate Image Matching with Cascade Hashing for 3D Reconstruction",
 //   CVPR 2014; as OpenMVG's CascadeHasher): per image, once, a 128-bit
 //   binary code (signs of random projections of the mean-free descriptor)
-//   and 6 bucket tables of 8-bit codes; a query takes the other image's
+//   and 12 bucket tables of 8-bit codes; a query takes the other image's
 //   descriptors sharing a bucket, keeps the nearest by Hamming distance
-//   (at least 10, whole Hamming rings) and ranks those by the exact dot
-//   product. The default: about 20x faster than brute force at 8192
+//   (at least cascade_num_candidates, whole Hamming rings) and ranks those
+//   by the exact dot product. The default: about 20x faster than brute force at 8192
 //   features (docs/match.md), and finds nearly all of its matches.
 //
 // Every function is deterministic: per pair work depends on the two images
@@ -46,6 +46,9 @@ struct MatchingOptions {
   // More matches than this: the first ones by index in image 1 (COLMAP
   // 32768), >= 1.
   int max_num_matches = 32768;
+  // Cascade hashing: candidates of a query ranked by the exact distance (the
+  // nearest whole Hamming rings holding at least this many), >= 1.
+  int cascade_num_candidates = 10;
   // Seed of the cascade hashing projections.
   uint64_t seed = 0;
 

@@ -29,6 +29,21 @@
 
 namespace mvg {
 
+// The inlier threshold of the verification in mvg-match --verify and
+// mvg-sfm --images. 1 px when every image's camera is known (--cameras): at
+// 4 px wrong matches near their epipolar lines pass (98.0-98.7% correct
+// verified matches at 4 px, 99.2-99.3% at 1 px on the rendered scenes of
+// docs/match.md). COLMAP's 4 px when the cameras are guesses (the photos'
+// case): the matches between 1 and 4 px are mostly of coarse keypoints
+// (Lund door: 1.5% more inliers at 4 px, 65% of them of scale > 4 px against
+// 16% of all inliers), whose positions are less precise, and without them
+// the mapper's model is twice as far from COLMAP's reference (docs/sfm.md).
+constexpr double kVerificationMaxErrorKnownCamerasPx = 1.0;
+constexpr double kVerificationMaxErrorGuessedCamerasPx = 4.0;
+inline double VerificationMaxErrorPx(bool cameras_known) {
+  return cameras_known ? kVerificationMaxErrorKnownCamerasPx : kVerificationMaxErrorGuessedCamerasPx;
+}
+
 struct PairConsistencyOptions {
   bool reject_uncalibrated = true;  // The known-cameras rule.
   double min_inlier_ratio = 0.0;  // In [0, 1]; 0 disables.

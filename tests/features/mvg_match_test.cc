@@ -162,6 +162,32 @@ TEST(MvgMatch, ColmapImportExportKeepsEverything) {
 
 // Bad input: a clear error naming the culprit, exit 1 (2 for usage), and no
 // output file.
+// The verification threshold follows the cameras: 1 px with --cameras
+// (distortion known), COLMAP's 4 px for the guessed cameras, whose
+// unmodelled distortion moves correct matches pixels off their epipolar
+// lines (docs/match.md); --max-error-px overrides both.
+TEST(MvgMatch, VerificationThresholdFollowsTheCameras) {
+  const std::string scene = test::RenderedScene("forward", 6, "320x240");
+  const std::string dir = test::MakeTempDir();
+  const std::string keypoints = dir + "/keypoints.bin";
+  ASSERT_EQ(test::RunCommand(Match() + " --images " + scene + "/images --mode none -q --out " + keypoints).exit_code, 0);
+  auto geometries = [&](const std::string& tag, const std::string& args) {
+    const test::CommandResult r = test::RunCommand(Match() + " --features " + keypoints + " --verify -q --out " + dir +
+                                                   "/m" + tag + ".bin --geometries " + dir + "/g" + tag + ".bin " + args);
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    return test::ReadFile(dir + "/g" + tag + ".bin");
+  };
+  const std::string cameras = "--cameras " + scene + "/gt/cameras.txt";
+  const std::string guessed = geometries("guessed", ""), guessed4 = geometries("guessed4", "--max-error-px 4"),
+                    guessed1 = geometries("guessed1", "--max-error-px 1");
+  EXPECT_EQ(guessed, guessed4);
+  EXPECT_NE(guessed, guessed1);
+  const std::string known = geometries("known", cameras), known1 = geometries("known1", cameras + " --max-error-px 1"),
+                    known4 = geometries("known4", cameras + " --max-error-px 4");
+  EXPECT_EQ(known, known1);
+  EXPECT_NE(known, known4);
+}
+
 TEST(MvgMatch, BadInput) {
   const std::string scene = test::RenderedScene("forward", 6, "320x240");
   const std::string dir = test::MakeTempDir();
