@@ -69,6 +69,9 @@ size_t PyramidScore(const std::vector<Eigen::Vector2d>& xy, double width, double
   return score;
 }
 
+// Orders models largest first (stable sorts keep ties in order).
+bool MoreImages(const Reconstruction& a, const Reconstruction& b) { return a.images.size() > b.images.size(); }
+
 class Mapper {
  public:
   Mapper(const IncrementalMapperOptions& options, const MapperInput& input, MapperResult* result,
@@ -120,8 +123,7 @@ class Mapper {
       cameras_ = input_.cameras;
     }
     // The set-aside models no kept model overlaps, largest first.
-    std::stable_sort(set_aside.begin(), set_aside.end(),
-                     [](const Reconstruction& a, const Reconstruction& b) { return a.images.size() > b.images.size(); });
+    std::stable_sort(set_aside.begin(), set_aside.end(), MoreImages);
     for (Reconstruction& model : set_aside) {
       if (static_cast<int>(result_->models.size()) >= options_.max_num_models) break;
       if (!options_.multiple_models && !result_->models.empty()) break;
@@ -131,8 +133,7 @@ class Mapper {
       model_ = std::move(model);
       KeepModel(model_index++);
     }
-    std::stable_sort(result_->models.begin(), result_->models.end(),
-                     [](const Reconstruction& a, const Reconstruction& b) { return a.images.size() > b.images.size(); });
+    std::stable_sort(result_->models.begin(), result_->models.end(), MoreImages);
     if (result_->models.empty()) {
       *error = tried_any_pair_
                    ? "no initial pair survived (" + std::to_string(num_pairs_tried_) +
