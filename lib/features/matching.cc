@@ -8,6 +8,10 @@
 #include <map>
 #include <stdexcept>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 namespace mvg {
 namespace {
 
@@ -30,10 +34,27 @@ constexpr int kCodeWords = 2;  // 128 bits.
 
 using RowMatrixXf = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
+// The exact integer dot product of two descriptors. SSE2 (every x86-64):
+// bytes widened to 16 bits, and pmaddwd sums adjacent products into 32 bits
+// (255 x 255 x 2 fits), about twice as fast as what gcc makes of the loop.
 int DotU8(const uint8_t* a, const uint8_t* b) {
+#if defined(__SSE2__)
+  const __m128i zero = _mm_setzero_si128();
+  __m128i sum = _mm_setzero_si128();
+  for (int k = 0; k < kDim; k += 16) {
+    const __m128i va = _mm_loadu_si128(reinterpret_cast<const __m128i*>(a + k));
+    const __m128i vb = _mm_loadu_si128(reinterpret_cast<const __m128i*>(b + k));
+    sum = _mm_add_epi32(sum, _mm_madd_epi16(_mm_unpacklo_epi8(va, zero), _mm_unpacklo_epi8(vb, zero)));
+    sum = _mm_add_epi32(sum, _mm_madd_epi16(_mm_unpackhi_epi8(va, zero), _mm_unpackhi_epi8(vb, zero)));
+  }
+  sum = _mm_add_epi32(sum, _mm_shuffle_epi32(sum, _MM_SHUFFLE(1, 0, 3, 2)));
+  sum = _mm_add_epi32(sum, _mm_shuffle_epi32(sum, _MM_SHUFFLE(2, 3, 0, 1)));
+  return _mm_cvtsi128_si32(sum);
+#else
   int sum = 0;
   for (int k = 0; k < kDim; ++k) sum += static_cast<int>(a[k]) * static_cast<int>(b[k]);
   return sum;
+#endif
 }
 
 // The best and second best dot products of one query, whatever the order
@@ -196,53 +217,124 @@ std::unique_ptr<CascadeHashIndex> BuildIndex(const ImageKeypoints& image, const 
   return index;
 }
 
+// The codes of `index`'s descriptors in the order of its bucket members,
+// table after table (the members of one bucket side by side): a query then
+// reads the codes of its buckets' members in sequence, not from all over
+// the image's codes. 12 x 16 bytes a descriptor, gathered once per pair
+// (about 1% of the pair's work).
+std::vector<uint64_t> CodesInBucketOrder(const CascadeHashIndex& index) {
+  const size_t n = index.image->keypoints.size();
+  std::vector<uint64_t> out(kNumBucketTables * n * kCodeWords);
+  uint64_t* next = out.data();
+  for (int t = 0; t < kNumBucketTables; ++t) {
+    for (uint32_t j : index.bucket_members[t]) {
+      for (int w = 0; w < kCodeWords; ++w) *next++ = index.codes[static_cast<size_t>(j) * kCodeWords + w];
+    }
+  }
+  return out;
+}
+
 // Scratch space of one query direction, reused over its queries.
 struct QueryScratch {
   std::vector<uint32_t> seen_stamp;  // Per target descriptor: last query + 1.
-  std::vector<std::pair<int, uint32_t>> candidates;  // (Hamming distance, index).
+  uint32_t stamp = 0;
+  explicit QueryScratch(size_t num_targets) : seen_stamp(num_targets, 0) {}
+  // Per member of the query's buckets: its ring (Hamming distance; + 256
+  // when an earlier table already gave it) and its index.
+  std::vector<uint16_t> ring;
+  std::vector<uint32_t> index;
   std::array<uint32_t, kCodeWords * 64 + 1> ring_count{};
+  std::vector<uint32_t> chosen;
 };
 
-int QueryOne(const CascadeHashIndex& from, size_t i, const CascadeHashIndex& to, uint32_t stamp,
+// The cost is the ~900 members of a query's 12 buckets (Lund door: 74 a
+// bucket, the buckets being uneven). Each is handled without a branch, its
+// code read in sequence (CodesInBucketOrder), and the ~12 chosen among them
+// found 8 at a time. A loop over the members with a branch each for a
+// repeat and a chosen one, reading codes from all over the image, took 86
+// ms per pair of bench/features_bench where this takes 60.
+int QueryOne(const CascadeHashIndex& from, size_t i, const CascadeHashIndex& to, const uint64_t* to_codes,
              const MatchingOptions& options, QueryScratch* scratch) {
   const uint64_t* code = &from.codes[i * kCodeWords];
-  scratch->candidates.clear();
+  const uint8_t* buckets = &from.bucket_of[i * kNumBucketTables];
+  size_t num_members = 0;
   for (int t = 0; t < kNumBucketTables; ++t) {
-    const int bucket = from.bucket_of[i * kNumBucketTables + t];
-    const std::vector<uint32_t>& start = to.bucket_start[t];
+    num_members += to.bucket_start[t][buckets[t] + 1] - to.bucket_start[t][buckets[t]];
+  }
+  if (num_members == 0) return -1;
+  // Room for whole blocks of 8 (the padding is beyond every ring).
+  const size_t padded = (num_members + 7) / 8 * 8;
+  if (scratch->ring.size() < padded) {
+    scratch->ring.resize(padded);
+    scratch->index.resize(padded);
+  }
+  uint16_t* ring = scratch->ring.data();
+  uint32_t* index = scratch->index.data();
+  const uint32_t stamp = ++scratch->stamp;
+  uint32_t* seen = scratch->seen_stamp.data();
+  uint32_t* ring_count = scratch->ring_count.data();
+  std::fill(ring_count, ring_count + scratch->ring_count.size(), 0);
+  const size_t n = to.image->keypoints.size();
+  size_t k = 0;
+  for (int t = 0; t < kNumBucketTables; ++t) {
     const uint32_t* members = to.bucket_members[t].data();
-    for (uint32_t m = start[bucket]; m < start[bucket + 1]; ++m) {
+    const uint64_t* table_codes = to_codes + t * n * kCodeWords;
+    const uint32_t end = to.bucket_start[t][buckets[t] + 1];
+    for (uint32_t m = to.bucket_start[t][buckets[t]]; m < end; ++m, ++k) {
       const uint32_t j = members[m];
-      if (scratch->seen_stamp[j] == stamp) continue;
-      scratch->seen_stamp[j] = stamp;
-      const uint64_t* other = &to.codes[j * kCodeWords];
-      int hamming = 0;
+      const uint64_t* other = &table_codes[static_cast<size_t>(m) * kCodeWords];
+      uint32_t hamming = 0;
       for (int w = 0; w < kCodeWords; ++w) hamming += __builtin_popcountll(code[w] ^ other[w]);
-      scratch->candidates.emplace_back(hamming, j);
+      // Arithmetic, not a branch: a repeat is counted in no ring and is
+      // marked beyond every ring.
+      const uint32_t repeat = seen[j] == stamp;
+      seen[j] = stamp;
+      ring[k] = static_cast<uint16_t>(hamming | repeat << 8);
+      index[k] = j;
+      ring_count[hamming] += 1 - repeat;
     }
   }
-  if (scratch->candidates.empty()) return -1;
-  // The nearest rings of Hamming distance holding cascade_num_candidates.
+  for (; k < padded; ++k) ring[k] = 0xffff;
+  // The nearest rings of Hamming distance holding cascade_num_candidates
+  // (all of them when there are fewer).
   const size_t num_top = static_cast<size_t>(options.cascade_num_candidates);
-  int max_hamming = kCodeWords * 64;
-  if (scratch->candidates.size() > num_top) {
-    scratch->ring_count.fill(0);
-    for (const auto& c : scratch->candidates) ++scratch->ring_count[c.first];
-    size_t total = 0;
-    for (int h = 0; h <= kCodeWords * 64; ++h) {
-      total += scratch->ring_count[h];
-      if (total >= num_top) {
-        max_hamming = h;
-        break;
-      }
+  uint32_t max_ring = kCodeWords * 64;
+  size_t total = 0;
+  for (uint32_t h = 0; h <= kCodeWords * 64; ++h) {
+    total += ring_count[h];
+    if (total >= num_top) {
+      max_ring = h;
+      break;
     }
   }
+  if (scratch->chosen.size() < num_members) scratch->chosen.resize(num_members);
+  uint32_t* chosen = scratch->chosen.data();
+  size_t num_chosen = 0;
+#if defined(__SSE2__)
+  // Rings are below 2^15 or 0xffff: signed 16-bit compares see the padding
+  // as -1, so it is compared as unsigned by flipping the sign bit.
+  const __m128i flip = _mm_set1_epi16(static_cast<int16_t>(0x8000));
+  const __m128i limit = _mm_xor_si128(_mm_set1_epi16(static_cast<int16_t>(max_ring + 1)), flip);
+  for (size_t m = 0; m < padded; m += 8) {
+    const __m128i rings = _mm_xor_si128(_mm_loadu_si128(reinterpret_cast<const __m128i*>(ring + m)), flip);
+    // Two mask bits per 16-bit lane.
+    int mask = _mm_movemask_epi8(_mm_cmplt_epi16(rings, limit));
+    while (mask != 0) {
+      const int lane = __builtin_ctz(mask) / 2;
+      chosen[num_chosen++] = index[m + lane];
+      mask &= ~(3 << (2 * lane));
+    }
+  }
+#else
+  for (size_t m = 0; m < num_members; ++m) {
+    if (ring[m] <= max_ring) chosen[num_chosen++] = index[m];
+  }
+#endif
   // Exact ranking (BestTwo does not depend on the candidates' order).
   BestTwo two;
   const uint8_t* query = &from.image->descriptors[i * kDim];
-  for (const auto& c : scratch->candidates) {
-    if (c.first > max_hamming) continue;
-    two.Add(static_cast<int>(c.second), DotU8(query, &to.image->descriptors[static_cast<size_t>(c.second) * kDim]));
+  for (size_t c = 0; c < num_chosen; ++c) {
+    two.Add(static_cast<int>(chosen[c]), DotU8(query, &to.image->descriptors[static_cast<size_t>(chosen[c]) * kDim]));
   }
   return Accept(two, options);
 }
@@ -251,11 +343,12 @@ std::vector<FeatureMatch> MatchCascade(const CascadeHashIndex& index1, const Cas
                                        const MatchingOptions& options) {
   const size_t n1 = index1.image->keypoints.size(), n2 = index2.image->keypoints.size();
   if (n1 == 0 || n2 == 0) return {};
-  QueryScratch scratch12, scratch21;
-  scratch12.seen_stamp.assign(n2, 0);
-  scratch21.seen_stamp.assign(n1, 0);
+  QueryScratch scratch12(n2), scratch21(n1);
   std::vector<int> best12(n1, -1), best21(n2, -1);
-  for (size_t i = 0; i < n1; ++i) best12[i] = QueryOne(index1, i, index2, static_cast<uint32_t>(i + 1), options, &scratch12);
+  const std::vector<uint64_t> codes2 = CodesInBucketOrder(index2);
+  for (size_t i = 0; i < n1; ++i) {
+    best12[i] = QueryOne(index1, i, index2, codes2.data(), options, &scratch12);
+  }
   if (options.cross_check) {
     // Only the keypoints of image 2 that some keypoint of image 1 chose can
     // pass the cross check: the reverse queries are asked for those alone.
@@ -263,8 +356,9 @@ std::vector<FeatureMatch> MatchCascade(const CascadeHashIndex& index1, const Cas
     for (int j : best12) {
       if (j >= 0) needed[j] = 1;
     }
+    const std::vector<uint64_t> codes1 = CodesInBucketOrder(index1);
     for (size_t j = 0; j < n2; ++j) {
-      if (needed[j]) best21[j] = QueryOne(index2, j, index1, static_cast<uint32_t>(j + 1), options, &scratch21);
+      if (needed[j]) best21[j] = QueryOne(index2, j, index1, codes1.data(), options, &scratch21);
     }
   }
   return Combine(best12, best21, options);
