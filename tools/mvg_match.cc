@@ -97,9 +97,9 @@ ImagePairs RetrievalPairs(const Settings& s, const FeatureMatches& features) {
     throw ToolError(error);
   }
   progress.Finish();
-  Log(1, "mvg-match: retrieval: %zu pairs for %zu images (K = %d; %d words from %zu of %zu descriptors, %d k-means "
+  Log(1, "mvg-match: retrieval: %zu pairs for %zu images (K = %d, query expansion %d; %d words from %zu of %zu descriptors, %d k-means "
       "iterations); training %.2f s, encoding %.2f s, ranking %.2f s\n", pairs.size(), stats.num_images,
-      options.num_neighbors, options.num_words, stats.num_training_descriptors, stats.num_descriptors,
+      options.num_neighbors, options.query_expansion, options.num_words, stats.num_training_descriptors, stats.num_descriptors,
       stats.kmeans_iterations_run, stats.train_time_s, stats.encode_time_s, stats.rank_time_s);
   return pairs;
 }
@@ -370,7 +370,8 @@ void CheckSettings(Settings& s) {
   CheckOptions([&] { s.consistency.Check(); }, {{"min_inlier_ratio", "--min-inlier-ratio"},
                                                 {"max_cycle_error_deg", "--max-cycle-error-deg"}});
   if (s.overlap < 1) throw UsageError("--overlap must be >= 1 (got " + std::to_string(s.overlap) + ")");
-  CheckOptions([&] { s.retrieval.Check(); }, {{"num_neighbors", "--neighbors"}});
+  CheckOptions([&] { s.retrieval.Check(); },
+               {{"num_neighbors", "--neighbors"}, {"query_expansion", "--query-expansion"}});
   if (s.shards < 1) throw UsageError("--shards must be >= 1 (got " + std::to_string(s.shards) + ")");
   if (s.shards > 1 && s.out_pairs.empty()) throw UsageError("--shards N goes with --out-pairs FILE");
   if (s.out_path.empty() && s.out_pairs.empty()) throw UsageError("--out FILE is required (or --out-pairs FILE)");
@@ -513,6 +514,9 @@ int Main(int argc, char** argv) {
   app.add_option("--neighbors", s.retrieval.num_neighbors,
                  "--mode retrieval: most similar images matched with each (VLAD over the images' own RootSIFT; "
                  "about N x K pairs), >= 1");
+  app.add_option("--query-expansion", s.retrieval.query_expansion,
+                 "--mode retrieval: rank by each image's vector averaged with its M most similar others' "
+                 "(average query expansion; 0: its own), >= 0");
   app.add_option("--out-pairs", s.out_pairs,
                  "Also write the selected pair list (NAME1 NAME2 a line, --pairs reads it); without --out, "
                  "only the list");

@@ -186,6 +186,7 @@ void RetrievalOptions::Check() const {
     throw std::invalid_argument("RetrievalOptions: " + what + " (got " + std::to_string(value) + ")");
   };
   if (num_neighbors < 1) fail("num_neighbors must be >= 1", num_neighbors);
+  if (query_expansion < 0) fail("query_expansion must be >= 0", query_expansion);
   if (num_words < 1 || num_words > 4096) fail("num_words must be in [1, 4096]", num_words);
   if (max_training_descriptors < 1) fail("max_training_descriptors must be >= 1", max_training_descriptors);
   if (max_training_descriptors < num_words) {
@@ -288,23 +289,42 @@ bool RetrievePairs(const FeatureMatches& features, const RetrievalOptions& optio
   local_stats.num_images = n;
   local_stats.encode_time_s = SecondsSince(start);
 
-  // Top K of each image by cosine similarity (ties to the lower id).
+  // Top K of each image by cosine similarity (ties to the lower id), after
+  // the query expansion.
   start = std::chrono::steady_clock::now();
   const size_t k = std::min<size_t>(options.num_neighbors, n > 0 ? n - 1 : 0);
-  std::vector<std::vector<size_t>> neighbors(n);
-  ParallelFor(n, options.num_threads, [&](size_t i) {
-    const Eigen::VectorXf similarity = vectors * vectors.row(i).transpose();
+  const size_t m = std::min<size_t>(options.query_expansion, n > 0 ? n - 1 : 0);
+  auto most_similar = [&](const RowMatrixXf& by, size_t i, size_t count) {
+    const Eigen::VectorXf similarity = by * by.row(i).transpose();
     std::vector<size_t> others;
     others.reserve(n - 1);
     for (size_t j = 0; j < n; ++j) {
       if (j != i) others.push_back(j);
     }
-    std::partial_sort(others.begin(), others.begin() + k, others.end(), [&](size_t a, size_t b) {
+    std::partial_sort(others.begin(), others.begin() + count, others.end(), [&](size_t a, size_t b) {
       return similarity[a] != similarity[b] ? similarity[a] > similarity[b] : a < b;
     });
-    others.resize(k);
-    neighbors[i] = std::move(others);
-  });
+    others.resize(count);
+    return others;
+  };
+  if (m > 0) {
+    std::vector<std::vector<size_t>> top(n);
+    ParallelFor(n, options.num_threads, [&](size_t i) { top[i] = most_similar(vectors, i, m); });
+    RowMatrixXf expanded = vectors;
+    ParallelFor(n, options.num_threads, [&](size_t i) {
+      for (size_t j : top[i]) {
+        // Only a reciprocal neighbour (i is in j's top m too), weighted by
+        // its similarity: an unrelated image that happens to rank high
+        // rarely ranks i high as well.
+        if (std::find(top[j].begin(), top[j].end(), i) == top[j].end()) continue;
+        expanded.row(i) += std::max(0.0f, vectors.row(i).dot(vectors.row(j))) * vectors.row(j);
+      }
+      expanded.row(i).normalize();
+    });
+    vectors.swap(expanded);
+  }
+  std::vector<std::vector<size_t>> neighbors(n);
+  ParallelFor(n, options.num_threads, [&](size_t i) { neighbors[i] = most_similar(vectors, i, k); });
   for (size_t i = 0; i < n; ++i) {
     for (size_t j : neighbors[i]) {
       const image_t a = images[i]->image_id, b = images[j]->image_id;

@@ -33,6 +33,15 @@ namespace mvg {
 struct RetrievalOptions {
   // K: each image keeps its K most similar others; the pairs are the union.
   int num_neighbors = 10;
+  // Query expansion (Chum et al., "Total Recall", ICCV 2007, weighted by
+  // similarity as in Radenovic et al.'s alpha-QE with alpha = 1, over
+  // reciprocal neighbours as in Qin et al., CVPR 2011): each image is ranked
+  // by its vector plus those of the images among its query_expansion most
+  // similar that also have it among theirs, each weighted by its cosine
+  // similarity, normalized; 0 ranks by its own vector. Views along a path
+  // then reach neighbours that share only part of their view
+  // (docs/retrieval.md: recall 0.847 -> 0.976 on the street).
+  int query_expansion = 5;
   // Vocabulary size (VLAD centres); the global vector has num_words x
   // descriptor_dim entries.
   int num_words = 64;
