@@ -248,10 +248,28 @@ ModelReports EstimateModels(const TwoViewGeometryOptions& options, bool calibrat
   ModelReports reports;
   const bool run_E = calibrated && options.method != TwoViewMethod::kSevenPoint;
   reports.ran_F = !calibrated || options.method == TwoViewMethod::kSevenPoint || options.method == TwoViewMethod::kAuto;
+  // A model matters only with at least a number of inliers known before
+  // its RANSAC: min_num_inliers for any model (fewer give no geometry), F
+  // (auto) at least E's, H (planar/panoramic) more than max_H_inlier_ratio
+  // of E's (or F's) once those give a geometry. The stopping rule at that
+  // inlier ratio caps the trials with the same confidence, instead of
+  // running to max_num_trials when (as usual for H, and for all three on
+  // a pair of unrelated views) the model does not exist: on the 30 views
+  // of docs/match.md, the 60 pairs that verify nothing ran 30000 trials
+  // each.
+  const size_t min_inliers = static_cast<size_t>(options.min_num_inliers);
+  const auto cap_trials = [&](RansacOptions* o, size_t min_inliers_that_matter, size_t sample_size) {
+    if (min_inliers_that_matter == 0) return;
+    o->max_num_trials = static_cast<int>(std::max<size_t>(
+        static_cast<size_t>(o->min_num_trials),
+        RansacNumTrials(min_inliers_that_matter, n, sample_size, o->confidence, 1,
+                        static_cast<size_t>(o->max_num_trials))));
+  };
   if (run_E) {
     RansacOptions e_options = ransac;
     e_options.max_error = max_error_normalized;
     e_options.random_seed = options.ransac.random_seed;
+    cap_trials(&e_options, min_inliers, options.method == TwoViewMethod::kEightPoint ? 8 : 5);
     if (options.method == TwoViewMethod::kEightPoint) {
       reports.E = LoRansac<EssentialMatrix8PointEstimator>(e_options).Estimate(points.r1, points.r2);
     } else {
@@ -260,23 +278,12 @@ ModelReports EstimateModels(const TwoViewGeometryOptions& options, bool calibrat
     }
     stats->num_trials += reports.E.num_trials;
   }
-  // A model that matters has at least as many inliers as a bound known
-  // from E: F (auto) at least E's, H (for planar/panoramic) more than
-  // max_H_inlier_ratio of E's. The stopping rule at that ratio caps the
-  // trials with the same confidence, instead of running to max_num_trials
-  // when (as usual for H) the model does not exist.
-  const auto cap_trials = [&](RansacOptions* o, size_t min_inliers_that_matter, size_t sample_size) {
-    if (min_inliers_that_matter == 0) return;
-    o->max_num_trials = static_cast<int>(std::max<size_t>(
-        static_cast<size_t>(o->min_num_trials),
-        RansacNumTrials(min_inliers_that_matter, n, sample_size, o->confidence, 1,
-                        static_cast<size_t>(o->max_num_trials))));
-  };
   const size_t num_E_ransac = reports.E.success ? reports.E.support.num_inliers : 0;
   if (reports.ran_F) {
     RansacOptions f_options = ransac;
     f_options.random_seed = MixSeed(options.ransac.random_seed, 1);
-    if (options.method == TwoViewMethod::kAuto) cap_trials(&f_options, num_E_ransac, 7);
+    cap_trials(&f_options, options.method == TwoViewMethod::kAuto ? std::max(num_E_ransac, min_inliers) : min_inliers,
+               7);
     reports.F = LoRansac<FundamentalMatrix7PointEstimator, FundamentalMatrix8PointEstimator>(f_options)
                     .Estimate(points.p1, points.p2);
     stats->num_trials += reports.F.num_trials;
@@ -285,7 +292,10 @@ ModelReports EstimateModels(const TwoViewGeometryOptions& options, bool calibrat
     RansacOptions h_options = ransac;
     h_options.random_seed = MixSeed(options.ransac.random_seed, 2);
     const size_t num_EF = num_E_ransac > 0 ? num_E_ransac : (reports.F.success ? reports.F.support.num_inliers : 0);
-    cap_trials(&h_options, static_cast<size_t>(options.max_H_inlier_ratio * static_cast<double>(num_EF)), 4);
+    cap_trials(&h_options,
+               num_EF >= min_inliers ? static_cast<size_t>(options.max_H_inlier_ratio * static_cast<double>(num_EF))
+                                     : min_inliers,
+               4);
     reports.H = LoRansac<HomographyEstimator>(h_options).Estimate(points.p1, points.p2);
     stats->num_trials += reports.H.num_trials;
   }
