@@ -18,11 +18,14 @@ add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 # -DMVG_SANITIZE=address,undefined builds everything with those sanitizers
 # (`make test-asan`, build dir build-asan); UBSan findings are errors.
 set(MVG_SANITIZE "" CACHE STRING "Comma-separated -fsanitize= list (e.g. address,undefined); empty = none")
+# MVG_SANITIZE_FLAGS come after the build type's -O3, so they win. -O1: the
+# level ASan's authors advise, and about half the compile time of -O3 on the
+# Eigen and Ceres code; -g1: line tables for the reports' stack traces, at a
+# fraction of -g's cost (docs/reliability.md weighs the alternatives).
+set(MVG_SANITIZE_FLAGS "-O1 -g1" CACHE STRING "Optimization and debug flags of the -DMVG_SANITIZE build")
 if(MVG_SANITIZE)
-  # -O1 (after the build type's -O3, so it wins): the level ASan's authors
-  # advise, and about half the compile time of -O3 on the Eigen and Ceres code;
-  # -g1: line tables for the reports' stack traces, at a fraction of -g's cost.
-  add_compile_options(-fsanitize=${MVG_SANITIZE} -fno-sanitize-recover=all -fno-omit-frame-pointer -O1 -g1)
+  separate_arguments(mvg_sanitize_flags UNIX_COMMAND "${MVG_SANITIZE_FLAGS}")
+  add_compile_options(-fsanitize=${MVG_SANITIZE} -fno-sanitize-recover=all -fno-omit-frame-pointer ${mvg_sanitize_flags})
   add_link_options(-fsanitize=${MVG_SANITIZE})
   add_compile_definitions(MVG_SANITIZED=1)
 endif()
