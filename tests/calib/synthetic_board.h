@@ -262,18 +262,27 @@ class BoardRasterizer {
     const Eigen::Matrix3d R = target_from_cam.rotation.toRotationMatrix();
     const Eigen::Vector3d origin = target_from_cam.translation;
     cv::Mat image(camera_.height, camera_.width, CV_8UC1);
-    size_t i = 0;
+    // R * ray and origin + lambda * direction written out in scalars, in
+    // the order Eigen 3.4 evaluates them (rows 0 and 1 as packets, left to
+    // right; row 2 as a reduction, a0 + (a1 + a2)): the same images to the
+    // bit, checked over 10^7 random rays at -O3 and under ASan. Under ASan
+    // at -O1 Eigen's small calls are not inlined, and made this loop most of
+    // a calibration test's time.
+    const double r00 = R(0, 0), r01 = R(0, 1), r02 = R(0, 2), r10 = R(1, 0), r11 = R(1, 1), r12 = R(1, 2),
+                 r20 = R(2, 0), r21 = R(2, 1), r22 = R(2, 2);
+    const Eigen::Vector3f* ray = rays_.data();
     for (uint64_t y = 0; y < camera_.height; ++y) {
       for (uint64_t x = 0; x < camera_.width; ++x) {
         int sum = 0;
-        for (int s = 0; s < ss_ * ss_; ++s) {
-          const Eigen::Vector3d direction = R * rays_[i++].cast<double>();
+        for (int s = 0; s < ss_ * ss_; ++s, ++ray) {
+          const double rx = (*ray)[0], ry = (*ray)[1], rz = (*ray)[2];
+          const double dz = r20 * rx + (r21 * ry + r22 * rz);
           int sample = 90;  // Background: mid grey.
-          if (std::abs(direction.z()) > 1e-12) {
-            const double lambda = -origin.z() / direction.z();
+          if (std::abs(dz) > 1e-12) {
+            const double lambda = -origin.z() / dz;
             if (lambda > 0) {
-              const Eigen::Vector3d X = origin + lambda * direction;
-              sample = value(X.x(), X.y());
+              sample = value(origin.x() + lambda * (r00 * rx + r01 * ry + r02 * rz),
+                             origin.y() + lambda * (r10 * rx + r11 * ry + r12 * rz));
             }
           }
           sum += sample;
