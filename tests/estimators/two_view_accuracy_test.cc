@@ -20,6 +20,7 @@
 #include "lib/geometry/rotation.h"
 #include "lib/io/colmap_model.h"
 #include "lib/optim/refine.h"
+#include "tests/small_run.h"
 #include "tests/test_util.h"
 #include "tests/twoview/synthetic_scene.h"
 
@@ -69,12 +70,17 @@ TEST(TwoViewAccuracy, EveryPairWithinNoiseFloorOfGoldStandardOnRenderedCourtyard
   scene_options.seed = 1;
   const synthetic::Scene scene = synthetic::SceneFromTruth(rendered, scene_options);
   ASSERT_GE(scene.features.pairs.size(), 30u);
+  // Under MVG_TEST_SMALL every third pair (15 of 45) is checked, each with
+  // the same bar: the gold standard's bundle adjustment and the estimation
+  // of all 45 pairs take minutes under ASan.
+  const size_t pair_stride = test::SmallOr(1, 3);
 
   TwoViewGeometryOptions options;
   std::map<TwoViewConfig, int> configs;
   double worst_rotation_gap = 0, worst_translation_gap = 0;
   size_t num_verified = 0;
-  for (const ImagePairMatches& pair : scene.features.pairs) {
+  for (size_t p = 0; p < scene.features.pairs.size(); p += pair_stride) {
+    const ImagePairMatches& pair = scene.features.pairs[p];
     const Image& image1 = scene.truth.images.at(pair.image_id1);
     const Image& image2 = scene.truth.images.at(pair.image_id2);
     const Camera& camera1 = scene.truth.cameras.at(image1.camera_id);

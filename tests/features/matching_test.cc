@@ -7,6 +7,7 @@
 #include "lib/features/pair_selection.h"
 #include "lib/features/sift.h"
 #include "tests/eval/rendered_scene.h"
+#include "tests/small_run.h"
 #include "tests/test_util.h"
 
 namespace mvg {
@@ -99,12 +100,15 @@ FeatureMatches ExtractScene(const std::string& trajectory, const std::string& si
 }
 
 // Cascade hashing finds nearly every brute-force match and adds few of its
-// own, on real descriptors of a rendered scene.
+// own, on real descriptors of a rendered scene. Under MVG_TEST_SMALL the 5
+// neighbouring pairs of the same 6 views instead of all 15 (brute force
+// over 15 pairs of 640x480 images is most of the test's time under ASan);
+// the same bars, which the neighbours, sharing the most, clear as well.
 TEST(Matching, CascadeHashingAgreesWithBruteForce) {
   FeatureMatches features = ExtractScene("forward", "640x480");
   std::vector<image_t> ids;
   for (const auto& [id, image] : features.images) ids.push_back(id);
-  const ImagePairs pairs = ExhaustivePairs(ids);
+  const ImagePairs pairs = test::SmallRun() ? SequentialPairs(ids, 1) : ExhaustivePairs(ids);
   FeatureMatches brute = features, cascade = features;
   MatchPairs(BruteForce(), pairs, 2, &brute);
   MatchPairs(MatchingOptions(), pairs, 2, &cascade);

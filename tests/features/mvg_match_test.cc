@@ -8,6 +8,7 @@
 #include "lib/io/colmap_database.h"
 #include "lib/io/features.h"
 #include "tests/eval/rendered_scene.h"
+#include "tests/small_run.h"
 #include "tests/test_util.h"
 
 namespace mvg {
@@ -18,9 +19,11 @@ std::string Match() { return test::ToolPath("match"); }
 bool Exists(const std::string& path) { return std::ifstream(path).good(); }
 
 // Verified matches on a rendered scene with known cameras are >= 99%
-// correct, and the outputs are byte-identical for 1 and 2 threads.
+// correct, and the outputs are byte-identical for 1 and 2 threads. Under
+// MVG_TEST_SMALL 4 views (6 pairs) instead of 6 (15), with the same bars.
 TEST(MvgMatch, VerifiedMatchesAreCorrectAndDeterministic) {
-  const std::string scene = test::RenderedScene("forward", 6, "640x480");
+  const size_t views = test::SmallOr(6, 4);
+  const std::string scene = test::RenderedScene("forward", static_cast<int>(views), "640x480");
   const std::string dir = test::MakeTempDir();
   std::string outputs[2];
   for (int threads : {1, 2}) {
@@ -38,9 +41,9 @@ TEST(MvgMatch, VerifiedMatchesAreCorrectAndDeterministic) {
   std::string error;
   ASSERT_TRUE(ReadFeatureMatches(dir + "/m1.bin", &features, &error)) << error;
   ASSERT_TRUE(ReadTwoViewGeometries(dir + "/g1.bin", &geometries, &error)) << error;
-  EXPECT_EQ(features.images.size(), 6u);
-  EXPECT_EQ(features.pairs.size(), 15u);
-  ASSERT_EQ(geometries.size(), 15u);
+  EXPECT_EQ(features.images.size(), views);
+  EXPECT_EQ(features.pairs.size(), views * (views - 1) / 2);
+  ASSERT_EQ(geometries.size(), views * (views - 1) / 2);
   FeatureMatches verified = features;
   for (size_t p = 0; p < geometries.size(); ++p) verified.pairs[p].matches = geometries[p].inlier_matches;
   RigTruth truth;

@@ -10,6 +10,7 @@
 #include "lib/io/colmap_model.h"
 #include "lib/io/features.h"
 #include "tests/sfm/sfm_scenes.h"
+#include "tests/small_run.h"
 
 namespace mvg {
 namespace {
@@ -121,6 +122,19 @@ TEST(MvgSfm, UnrelatedImagesFail) {
   FeatureMatches random;
   std::string error;
   ASSERT_TRUE(ReadFeatureMatches(f.matches, &random, &error)) << error;
+  if (test::SmallRun()) {
+    // Under MVG_TEST_SMALL the first 4 images and the pairs among them, not
+    // all 12 and their pairs: RANSAC runs every pair of random matches to
+    // its trial limit, which takes minutes under ASan.
+    while (random.images.size() > 4) random.images.erase(std::prev(random.images.end()));
+    random.pairs.erase(std::remove_if(random.pairs.begin(), random.pairs.end(),
+                                      [&](const ImagePairMatches& pair) {
+                                        return !random.images.count(pair.image_id1) ||
+                                               !random.images.count(pair.image_id2);
+                                      }),
+                       random.pairs.end());
+    ASSERT_FALSE(random.pairs.empty());
+  }
   std::mt19937_64 rng(5);
   for (ImagePairMatches& pair : random.pairs) {
     const size_t n1 = random.images.at(pair.image_id1).keypoints.size();
