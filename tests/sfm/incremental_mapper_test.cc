@@ -24,6 +24,16 @@ constexpr double kMaxMedianCenterErrorRelative = 0.001;
 constexpr double kSigmaPx = 0.5;
 constexpr double kOutlierRatio = 0.2;
 
+// Under MVG_TEST_SMALL (the sanitizer suite, #16) every rendered orbit has
+// half its views, through the same mapper and against the same bars: at full
+// size these tests were 30 of the ASan suite's 45 minutes.
+std::string Views(int normal) { return "--views " + std::to_string(test::SmallOr(normal, normal / 2)); }
+std::string Orbit30() { return Views(30) + " --image-size 640x480 --seed 5 --points-per-view 300"; }
+std::string Duck() {
+  return "--scene " + test::DataPath("gltf/Duck/Duck.glb") + " --trajectory orbit " + Views(24) +
+         " --image-size 640x480 --seed 7 --points-per-view 300";
+}
+
 MapperInput KnownCameras(const Reconstruction& truth, const test::SceneMatches& scene) {
   MapperInput input;
   input.features = &scene.features;
@@ -57,7 +67,7 @@ MapperResult Map(const MapperInput& input, int threads = 2, IncrementalMapperOpt
 }
 
 TEST(IncrementalMapper, Builtin30ViewsKnownCamera) {
-  const Reconstruction truth = RenderedTruth("orbit30", "--views 30 --image-size 640x480 --seed 5 --points-per-view 300");
+  const Reconstruction truth = RenderedTruth("orbit30", Orbit30());
   const auto scene = CachedNoisyVerifiedMatches("m1", truth, kSigmaPx, kOutlierRatio, true, 1);
   ExpectAccurate(Map(KnownCameras(truth, scene)), truth, "builtin_30");
 }
@@ -68,7 +78,7 @@ TEST(IncrementalMapper, Builtin30ViewsKnownCamera) {
 // The dense scene of 200 per view (23000 points, 970000 observations) is a
 // measured script instead (scripts/sfm-scale; docs/sfm.md).
 TEST(IncrementalMapper, Builtin100Views) {
-  const Reconstruction truth = RenderedTruth("orbit100t", "--views 100 --image-size 480x360 --seed 6 --points-per-view 30");
+  const Reconstruction truth = RenderedTruth("orbit100t", Views(100) + " --image-size 480x360 --seed 6 --points-per-view 30");
   // Sequential pairs (each view with its 4 neighbours on either side of the
   // closed orbit): exhaustive verification of 100 views would dominate the
   // test's time.
@@ -77,8 +87,7 @@ TEST(IncrementalMapper, Builtin100Views) {
 }
 
 TEST(IncrementalMapper, GltfDuck) {
-  const Reconstruction truth = RenderedTruth(
-      "duck", "--scene " + test::DataPath("gltf/Duck/Duck.glb") + " --trajectory orbit --views 24 --image-size 640x480 --seed 7 --points-per-view 300");
+  const Reconstruction truth = RenderedTruth("duck", Duck());
   const auto scene = CachedNoisyVerifiedMatches("m3", truth, kSigmaPx, kOutlierRatio, true, 3);
   ExpectAccurate(Map(KnownCameras(truth, scene)), truth, "gltf_duck");
 }
@@ -88,6 +97,8 @@ TEST(IncrementalMapper, GltfDuck) {
 // EXIF) and refines focal lengths and distortion in bundle adjustment. (A
 // two-focal model started from 1.2 x the larger side can let fx and fy drift
 // apart: docs/sfm.md; the focal-unknown case is the SIMPLE_RADIAL test below.)
+// Kept at 30 views under MVG_TEST_SMALL: on 15 views the model misses the bar
+// (0.062 deg), on 20 it registers 15 and is 21 degrees off (docs/sfm.md).
 TEST(IncrementalMapper, OpencvDistortionUnknown) {
   const Reconstruction truth =
       RenderedTruth("opencv", "--views 30 --image-size 640x480 --seed 8 --points-per-view 300 --camera-model OPENCV "
@@ -111,7 +122,7 @@ TEST(IncrementalMapper, OpencvDistortionUnknown) {
 }
 
 TEST(IncrementalMapper, FocalUnknownSimpleRadial) {
-  const Reconstruction truth = RenderedTruth("orbit30", "--views 30 --image-size 640x480 --seed 5 --points-per-view 300");
+  const Reconstruction truth = RenderedTruth("orbit30", Orbit30());
   const auto scene = CachedNoisyVerifiedMatches("m5", truth, kSigmaPx, kOutlierRatio, false, 5);
   MapperInput input;
   input.features = &scene.features;
@@ -128,7 +139,7 @@ TEST(IncrementalMapper, FocalUnknownSimpleRadial) {
 // correspondence has no other, except the initial pair's (triangulated
 // whole); without the option such points exist (the test can fail).
 TEST(IncrementalMapper, IgnoresTwoViewTracks) {
-  const Reconstruction truth = RenderedTruth("orbit30", "--views 30 --image-size 640x480 --seed 5 --points-per-view 300");
+  const Reconstruction truth = RenderedTruth("orbit30", Orbit30());
   const auto scene = CachedNoisyVerifiedMatches("m1", truth, kSigmaPx, kOutlierRatio, true, 1);
   const CorrespondenceGraph graph = BuildCorrespondenceGraph(scene.features, scene.geometries);
   auto count_two_view_points = [&](const MapperResult& result) {
@@ -156,7 +167,7 @@ TEST(IncrementalMapper, IgnoresTwoViewTracks) {
 }
 
 TEST(IncrementalMapper, IdenticalForAnyThreadCount) {
-  const Reconstruction truth = RenderedTruth("orbit30", "--views 30 --image-size 640x480 --seed 5 --points-per-view 300");
+  const Reconstruction truth = RenderedTruth("orbit30", Orbit30());
   const auto scene = CachedNoisyVerifiedMatches("m1", truth, kSigmaPx, kOutlierRatio, true, 1);
   const MapperResult one = Map(KnownCameras(truth, scene), 1);
   const MapperResult three = Map(KnownCameras(truth, scene), 3);
@@ -169,9 +180,8 @@ TEST(IncrementalMapper, IdenticalForAnyThreadCount) {
 }
 
 TEST(IncrementalMapper, TwoScenesGiveTwoModels) {
-  const Reconstruction orbit = RenderedTruth("orbit30", "--views 30 --image-size 640x480 --seed 5 --points-per-view 300");
-  const Reconstruction duck = RenderedTruth(
-      "duck", "--scene " + test::DataPath("gltf/Duck/Duck.glb") + " --trajectory orbit --views 24 --image-size 640x480 --seed 7 --points-per-view 300");
+  const Reconstruction orbit = RenderedTruth("orbit30", Orbit30());
+  const Reconstruction duck = RenderedTruth("duck", Duck());
   auto a = CachedNoisyVerifiedMatches("m1", orbit, kSigmaPx, kOutlierRatio, true, 1);
   const auto b = CachedNoisyVerifiedMatches("m8", duck, kSigmaPx, kOutlierRatio, true, 8, 1000);
   // Both scenes' truth cameras have id 1: the duck's becomes camera 2.
@@ -209,16 +219,16 @@ TEST(IncrementalMapper, TwoScenesGiveTwoModels) {
 }
 
 // A first model that cannot grow must not keep its images from a later,
-// larger one. Three neighbouring views of the 30-view orbit become an island
+// larger one. Three neighbouring views of the orbit become an island
 // whose model is stuck at 3 images: their pairs keep every inlier (and are
 // tried first: every other pair loses half of its inliers), while their
 // pairs with the other views keep only the matches of points that one island
 // view alone sees, so no point the island triangulates is seen outside it.
 // Kept as it was, that model held its 3 views away from the model of the
-// other 27; set aside, the larger model takes the island's outer views in
+// others; set aside, the larger model takes the island's outer views in
 // (by the points they share with the rest).
 TEST(IncrementalMapper, AStuckSmallModelLeavesItsImagesToALargerOne) {
-  const Reconstruction truth = RenderedTruth("orbit30", "--views 30 --image-size 640x480 --seed 5 --points-per-view 300");
+  const Reconstruction truth = RenderedTruth("orbit30", Orbit30());
   auto scene = CachedNoisyVerifiedMatches("m1", truth, kSigmaPx, kOutlierRatio, true, 1);
   std::vector<image_t> ids;
   for (const auto& [id, image] : truth.images) ids.push_back(id);
@@ -250,7 +260,7 @@ TEST(IncrementalMapper, AStuckSmallModelLeavesItsImagesToALargerOne) {
   });
   EXPECT_GE(set_aside, 1) << "the island's model was not the stuck first one: the test no longer tests the rule";
   EXPECT_TRUE(largest.images.count(ids[10]) && largest.images.count(ids[12])) << largest.images.size() << " images";
-  EXPECT_GE(largest.images.size(), 29u);
+  EXPECT_GE(largest.images.size(), truth.images.size() - 1);
   const ModelComparison c = CompareWithTruth(largest, truth);
   EXPECT_LT(c.median_rotation_error_deg, kMaxMedianRotationErrorDeg);
 }
@@ -276,7 +286,7 @@ TEST(IncrementalMapper, FailsWithOneImage) {
 // Unrelated images: matches between two different scenes' images are random
 // (outliers only), verification finds no geometry.
 TEST(IncrementalMapper, FailsWithUnrelatedImages) {
-  const Reconstruction truth = RenderedTruth("orbit30", "--views 30 --image-size 640x480 --seed 5 --points-per-view 300");
+  const Reconstruction truth = RenderedTruth("orbit30", Orbit30());
   auto scene = CachedNoisyVerifiedMatches("m1", truth, kSigmaPx, kOutlierRatio, true, 1);
   std::mt19937_64 rng(3);
   for (ImagePairMatches& pair : scene.features.pairs) {
@@ -298,7 +308,7 @@ TEST(IncrementalMapper, FailsWithUnrelatedImages) {
 
 // Every pair verified DEGENERATE (no inliers): nothing to start from.
 TEST(IncrementalMapper, FailsWhenAllPairsDegenerate) {
-  const Reconstruction truth = RenderedTruth("orbit30", "--views 30 --image-size 640x480 --seed 5 --points-per-view 300");
+  const Reconstruction truth = RenderedTruth("orbit30", Orbit30());
   auto scene = CachedNoisyVerifiedMatches("m1", truth, kSigmaPx, kOutlierRatio, true, 1);
   for (TwoViewGeometry& g : scene.geometries) g.config = TwoViewConfig::kDegenerate, g.inlier_matches.clear();
   MapperResult result;

@@ -19,6 +19,7 @@
 #include "lib/io/colmap_model.h"
 #include "lib/io/features.h"
 #include "lib/sfm/jobs.h"
+#include "tests/small_run.h"
 #include "tests/test_util.h"
 
 namespace mvg::test {
@@ -28,10 +29,11 @@ namespace mvg::test {
 // made once and reused, written to a temporary name and renamed into place
 // so concurrent processes never read half a scene.
 // It lives in the build tree (beside bin/), so a new build directory starts
-// afresh.
+// afresh; MVG_TEST_SMALL's smaller scenes have a folder of their own.
 inline std::string SceneCacheDir() {
   const std::string render = ToolPath("render");
-  const std::string dir = render.substr(0, render.rfind('/')) + "/../tests/sfm_scene_cache";
+  const std::string dir =
+      render.substr(0, render.rfind('/')) + "/../tests/sfm_scene_cache" + (SmallRun() ? "_small" : "");
   RunCommand("mkdir -p '" + dir + "'");
   return dir;
 }
