@@ -435,7 +435,10 @@ Reconstruction WithPointIdsReversed(const Reconstruction& reconstruction) {
 // 1/2 sum rho(|r|^2) in plain doubles, in point-id order.
 double NaiveCost(const Reconstruction& reconstruction, const ceres::LossFunction* loss) {
   double sum = 0;
-  for (const auto& [point3D_id, point3D] : reconstruction.points3D) {
+  for (const auto& entry : reconstruction.points3D) {
+    // A named reference, not a structured binding: C++17 lambdas cannot
+    // capture those (clang refuses; gcc allows it as an extension).
+    const Point3D& point3D = entry.second;
     for (const TrackElement& element : point3D.track) {
       const Image& image = reconstruction.images.at(element.image_id);
       const Camera& camera = reconstruction.cameras.at(image.camera_id);
