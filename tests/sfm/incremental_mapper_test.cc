@@ -11,6 +11,7 @@
 
 #include "lib/scene/correspondence_graph.h"
 #include "tests/sfm/sfm_scenes.h"
+#include "tests/small_run.h"
 
 namespace mvg {
 namespace {
