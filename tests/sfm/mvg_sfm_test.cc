@@ -124,8 +124,9 @@ TEST(MvgSfm, UnrelatedImagesFail) {
   ASSERT_TRUE(ReadFeatureMatches(f.matches, &random, &error)) << error;
   if (test::SmallRun()) {
     // Under MVG_TEST_SMALL the first 4 images and the pairs among them, not
-    // all 12 and their pairs: RANSAC runs every pair of random matches to
-    // its trial limit, which takes minutes under ASan.
+    // all 12 and their pairs: a pair of random matches verifies nothing, so
+    // each of its RANSACs runs to the trials that would find a model of
+    // min_num_inliers (about 20000 a pair in all), minutes under ASan.
     while (random.images.size() > 4) random.images.erase(std::prev(random.images.end()));
     random.pairs.erase(std::remove_if(random.pairs.begin(), random.pairs.end(),
                                       [&](const ImagePairMatches& pair) {
