@@ -177,10 +177,11 @@ TEST(GroundTruthModel, TracksProjectOntoWhatIsDrawn) {
       ASSERT_GE(xy.y(), 0);
       ASSERT_LT(xy.y(), 300);
       const RgbImage& image = images.at(element.image_id);
+      const auto& colour = point.color;  // a lambda may not capture a structured binding in C++17
       const auto colour_diff = [&](double x, double y) {
         const int col = std::clamp(static_cast<int>(x), 0, 399), row = std::clamp(static_cast<int>(y), 0, 299);
         int d = 0;
-        for (int c = 0; c < 3; ++c) d += std::abs(int(image.rgb[(row * 400 + col) * 3 + c]) - int(point.color[c]));
+        for (int c = 0; c < 3; ++c) d += std::abs(int(image.rgb[(row * 400 + col) * 3 + c]) - int(colour[c]));
         return d;
       };
       at_truth.push_back(colour_diff(xy.x(), xy.y()));
