@@ -18,7 +18,8 @@ std::vector<SurfaceSample> SampleVisibleSurface(const ViewTruth& view, const std
                         static_cast<int>(samples.size()) < options.points_per_view;
        ++attempt) {
     // Pixel centres, where the depth is exact (no interpolation).
-    const Eigen::Vector2d xy(rng.UniformInt(0, width - 1) + 0.5, rng.UniformInt(0, height - 1) + 0.5);
+    const int row = rng.UniformInt(0, height - 1), col = rng.UniformInt(0, width - 1);
+    const Eigen::Vector2d xy(col + 0.5, row + 0.5);
     const std::optional<Eigen::Vector3d> point = UnprojectPixel(view, xy, options.visibility_tolerance);
     if (!point) continue;
     SurfaceSample sample;

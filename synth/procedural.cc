@@ -51,7 +51,8 @@ Texture MakeRichTexture(SceneRng& rng, int width, int height, const std::string&
     cv::Mat grid(gh, gw, CV_32FC3);
     for (int y = 0; y < gh; ++y) {
       for (int x = 0; x < gw; ++x) {
-        grid.at<cv::Vec3f>(y, x) = cv::Vec3f(rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1));
+        const float c2 = rng.Uniform(-1, 1), c1 = rng.Uniform(-1, 1), c0 = rng.Uniform(-1, 1);
+        grid.at<cv::Vec3f>(y, x) = cv::Vec3f(c0, c1, c2);
       }
     }
     cv::Mat up;
@@ -67,7 +68,8 @@ Texture MakeRichTexture(SceneRng& rng, int width, int height, const std::string&
   for (int s = 0; s < num_shapes; ++s) {
     // Log-uniform sizes: small shapes are many, big ones few.
     const double size = std::exp(rng.Uniform(std::log(2.0), std::log(max_size)));
-    const cv::Point center(rng.UniformInt(0, width - 1), rng.UniformInt(0, height - 1));
+    const int center_y = rng.UniformInt(0, height - 1), center_x = rng.UniformInt(0, width - 1);
+    const cv::Point center(center_x, center_y);
     const cv::Scalar color = RandomColor(rng);
     const int kind = rng.UniformInt(0, 4);
     if (kind == 0) {
@@ -78,8 +80,9 @@ Texture MakeRichTexture(SceneRng& rng, int width, int height, const std::string&
                           center.y + static_cast<int>(2 * size * std::sin(angle)));
       cv::line(image, center, end, color, std::max(1, static_cast<int>(size / 4)), cv::LINE_AA);
     } else if (kind == 2) {
-      cv::ellipse(image, center, cv::Size(std::max(1, int(size)), std::max(1, int(size * rng.Uniform(0.2, 1)))),
-                  rng.Uniform(0, 180), 0, 360, color, cv::FILLED, cv::LINE_AA);
+      const double angle_deg = rng.Uniform(0, 180), aspect = rng.Uniform(0.2, 1);
+      cv::ellipse(image, center, cv::Size(std::max(1, int(size)), std::max(1, int(size * aspect))), angle_deg, 0, 360,
+                  color, cv::FILLED, cv::LINE_AA);
     } else if (kind == 3) {
       std::vector<cv::Point> polygon;
       const int n = rng.UniformInt(3, 6);
@@ -103,7 +106,8 @@ Texture MakeRichTexture(SceneRng& rng, int width, int height, const std::string&
     cv::Mat grid(gh, gw, CV_32FC3);
     for (int y = 0; y < gh; ++y) {
       for (int x = 0; x < gw; ++x) {
-        grid.at<cv::Vec3f>(y, x) = cv::Vec3f(rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1));
+        const float c2 = rng.Uniform(-1, 1), c1 = rng.Uniform(-1, 1), c0 = rng.Uniform(-1, 1);
+        grid.at<cv::Vec3f>(y, x) = cv::Vec3f(c0, c1, c2);
       }
     }
     cv::Mat up, grain;

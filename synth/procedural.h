@@ -68,7 +68,12 @@ Scene MakeCharucoCubeScene(int squares_x, int squares_y, double square, double m
                            const std::string& dictionary_name, int px_per_square = 64);
 
 // A deterministic generator for the procedural content: uniform in [0, 1)
-// from the top 53 bits of a splitmix64 stream.
+// from the top 53 bits of a splitmix64 stream. Never make two draws in the
+// arguments of one call: C++ leaves their order unspecified (gcc evaluates a
+// call's arguments last to first, clang first to last), so the same --seed
+// would render another dataset with another compiler. Where several draws
+// feed one value they are named, in statements of their own, in the order
+// gcc made them, which every dataset so far was rendered with.
 class SceneRng {
  public:
   explicit SceneRng(uint64_t seed) : state_(seed) {}

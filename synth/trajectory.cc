@@ -85,7 +85,8 @@ Rigid3d RandomPose(const Scene& scene, SceneRng& rng) {
   const double el = std::asin(rng.Uniform(std::sin(5 * M_PI / 180), std::sin(60 * M_PI / 180)));
   const Eigen::Vector3d center =
       hint.center + r * (std::cos(el) * (std::cos(az) * e1 + std::sin(az) * e2) + std::sin(el) * up);
-  const Eigen::Vector3d jitter(rng.Uniform(-1, 1), rng.Uniform(-1, 1), rng.Uniform(-1, 1));
+  const double jitter_z = rng.Uniform(-1, 1), jitter_y = rng.Uniform(-1, 1), jitter_x = rng.Uniform(-1, 1);
+  const Eigen::Vector3d jitter(jitter_x, jitter_y, jitter_z);
   const Eigen::Vector3d target = hint.center + 0.1 * hint.shell_min * jitter / std::sqrt(3.0);
   return RollAboutOpticalAxis(LookAt(center, target, up), rng.Uniform(-1, 1) * 10 * M_PI / 180);
 }
@@ -454,7 +455,8 @@ std::optional<std::vector<Rigid3d>> ChessboardTrajectory(const Scene& scene, con
     if (board.NumFaces() == 1) {
       center_in_target = board_center + distance * Eigen::Vector3d(std::sin(tilt) * std::cos(azimuth),
                                                                    std::sin(tilt) * std::sin(azimuth), -std::cos(tilt));
-      target = board_center + Eigen::Vector3d(rng.Uniform(-0.35, 0.35) * extent, rng.Uniform(-0.35, 0.35) * extent, 0);
+      const double offset_y = rng.Uniform(-0.35, 0.35) * extent, offset_x = rng.Uniform(-0.35, 0.35) * extent;
+      target = board_center + Eigen::Vector3d(offset_x, offset_y, 0);
     } else {
       center_in_target = board_center + distance * (std::sin(tilt) * (std::cos(azimuth) * side_a +
                                                                       std::sin(azimuth) * side_b) +
@@ -515,10 +517,14 @@ std::optional<std::vector<Rigid3d>> CoveringBoardTrajectory(const Scene& scene, 
     const int kind = k % 10;
     bool found = false;
     for (int attempt = 0; attempt < 20000 && !found; ++attempt) {
-      const Eigen::Vector2d anchor =
-          kind < 8 ? anchors[kind] : Eigen::Vector2d(rng.Uniform(0.15, 0.85) * w, rng.Uniform(0.15, 0.85) * h);
-      const Eigen::Vector3d on_board(rng.Uniform(1.5, board.CornerCols() - 2.5) * board.Square(),
-                                     rng.Uniform(1.5, board.CornerRows() - 2.5) * board.Square(), 0);
+      Eigen::Vector2d anchor = kind < 8 ? anchors[kind] : Eigen::Vector2d::Zero();
+      if (kind >= 8) {
+        anchor.y() = rng.Uniform(0.15, 0.85) * h;
+        anchor.x() = rng.Uniform(0.15, 0.85) * w;
+      }
+      const double on_board_y = rng.Uniform(1.5, board.CornerRows() - 2.5) * board.Square();
+      const double on_board_x = rng.Uniform(1.5, board.CornerCols() - 2.5) * board.Square();
+      const Eigen::Vector3d on_board(on_board_x, on_board_y, 0);
       const double distance = camera.FocalLengthX() * board.Square() / rng.Uniform(25, 55);
       const Eigen::Vector3d ray = camera.CamFromImg(anchor).normalized();
       const double tilt_axis = rng.Uniform(0, 2 * M_PI);
