@@ -118,10 +118,12 @@ bool WriteDistortionPlot(const std::string& path, const Camera& camera, std::str
       }
     }
   }
-  // Arrows on a coarse grid; magnified only if the field is too small to see.
+  // Arrows on a coarse grid; magnified only if the field is too small to see,
+  // but not a field under a thousandth of a pixel (no distortion to speak of:
+  // magnified it would be rounding noise, by a factor past any int).
   const int grid = 16;
   const double grid_step_px = double(camera.width) / grid;
-  const double magnification = max_displacement > 0 && max_displacement < 0.3 * grid_step_px
+  const double magnification = max_displacement >= 1e-3 && max_displacement < 0.3 * grid_step_px
                                    ? std::max(1.0, std::floor(0.8 * grid_step_px / max_displacement))
                                    : 1.0;
   for (int gy = 0; gy <= grid * int(camera.height) / int(camera.width); ++gy) {
@@ -135,11 +137,11 @@ bool WriteDistortionPlot(const std::string& path, const Camera& camera, std::str
                       cv::Scalar(255, 255, 255), 1, cv::LINE_AA, 0, 0.25);
     }
   }
-  char line1[160], line2[160];
+  char line1[160], line2[160], magnified[48] = " (true length)";
+  if (magnification > 1) std::snprintf(magnified, sizeof(magnified), ", magnified %.0fx", magnification);
   std::snprintf(line1, sizeof(line1), "%s distortion: pixel displacement from the pinhole image, max %.2f px",
                 camera.ModelName().c_str(), max_displacement);
-  std::snprintf(line2, sizeof(line2), "arrows from pinhole to distorted position%s",
-                magnification > 1 ? (", magnified " + std::to_string(int(magnification)) + "x").c_str() : " (true length)");
+  std::snprintf(line2, sizeof(line2), "arrows from pinhole to distorted position%s", magnified);
   Caption(&heat, {line1, line2});
   return WritePngAtomic(path, heat, error);
 }
