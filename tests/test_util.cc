@@ -27,14 +27,14 @@ double Uniform(std::mt19937_64& rng, double lo, double hi) {
 
 Eigen::Quaterniond RandomRotation(std::mt19937_64& rng) {
   std::normal_distribution<double> normal;
-  Eigen::Quaterniond q(normal(rng), normal(rng), normal(rng), normal(rng));
-  return q.normalized();
+  const double z = normal(rng), y = normal(rng), x = normal(rng), w = normal(rng);  // gcc's order (test_util.h)
+  return Eigen::Quaterniond(w, x, y, z).normalized();
 }
 
 Rigid3d RandomRigid3d(std::mt19937_64& rng, double translation_scale) {
-  return Rigid3d(RandomRotation(rng),
-                 translation_scale * Eigen::Vector3d(Uniform(rng, -1, 1), Uniform(rng, -1, 1),
-                                                     Uniform(rng, -1, 1)));
+  const Eigen::Vector3d translation = translation_scale * UniformVector3(rng, -Eigen::Vector3d::Ones(),
+                                                                         Eigen::Vector3d::Ones());
+  return Rigid3d(RandomRotation(rng), translation);
 }
 
 std::string MakeTempDir() {
@@ -105,7 +105,7 @@ Reconstruction RandomReconstruction(std::mt19937_64& rng, int num_images, int nu
   }
   std::vector<Eigen::Vector3d> points;
   for (int i = 0; i < num_points; ++i) {
-    points.emplace_back(Uniform(rng, -2, 2), Uniform(rng, -2, 2), Uniform(rng, -2, 2));
+    points.push_back(UniformVector3(rng, Eigen::Vector3d::Constant(-2), Eigen::Vector3d::Constant(2)));
   }
   for (int i = 0; i < num_images; ++i) {
     Image image;
@@ -144,7 +144,7 @@ Reconstruction RandomReconstruction(std::mt19937_64& rng, int num_images, int nu
   for (auto& [image_id, image] : reconstruction.images) {
     for (int k = 0; k < 5; ++k) {
       Point2D point2D;
-      point2D.xy = Eigen::Vector2d(Uniform(rng, 0, 1024), Uniform(rng, 0, 768));
+      point2D.xy = UniformVector2(rng, {0, 0}, {1024, 768});
       image.points2D.push_back(point2D);
     }
   }

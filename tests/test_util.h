@@ -22,6 +22,30 @@ std::mt19937_64 TestRng();
 
 // Uniform in [lo, hi].
 double Uniform(std::mt19937_64& rng, double lo, double hi);
+
+// Never two draws in the arguments of one call: C++ leaves their order
+// unspecified (gcc evaluates a call's arguments last to first, clang first to
+// last), so the test data, and whether a bar is met, would depend on the
+// compiler. Vectors are drawn with these, coordinate by coordinate in the
+// order gcc drew them (last first), the data every bar was set on; other
+// draws go in statements of their own, in that order.
+// Uniform in [lo(i), hi(i)] for each coordinate i. Inline, as
+// tests/robust/synthetic.h and others use them without this library.
+inline Eigen::Vector2d UniformVector2(std::mt19937_64& rng, const Eigen::Vector2d& lo, const Eigen::Vector2d& hi) {
+  const double y = std::uniform_real_distribution<double>(lo.y(), hi.y())(rng);
+  return Eigen::Vector2d(std::uniform_real_distribution<double>(lo.x(), hi.x())(rng), y);
+}
+inline Eigen::Vector3d UniformVector3(std::mt19937_64& rng, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
+  const double z = std::uniform_real_distribution<double>(lo.z(), hi.z())(rng);
+  const double y = std::uniform_real_distribution<double>(lo.y(), hi.y())(rng);
+  return Eigen::Vector3d(std::uniform_real_distribution<double>(lo.x(), hi.x())(rng), y, z);
+}
+// Each coordinate from `distribution` (a std::normal_distribution, say).
+template <typename Distribution>
+Eigen::Vector2d DrawVector2(Distribution& distribution, std::mt19937_64& rng) {
+  const double y = distribution(rng);
+  return Eigen::Vector2d(distribution(rng), y);
+}
 Eigen::Quaterniond RandomRotation(std::mt19937_64& rng);
 Rigid3d RandomRigid3d(std::mt19937_64& rng, double translation_scale = 1.0);
 

@@ -27,7 +27,7 @@ inline Rigid3d RandomBoardPose(std::mt19937_64& rng, const Camera& camera, const
   // strongest and least constrained), the rest anywhere.
   const int region = static_cast<int>(rng() % 8);
   for (int attempt = 0; attempt < 100000; ++attempt) {
-    Eigen::Vector2d center_px(Uniform(rng, 0, camera.width), Uniform(rng, 0, camera.height));
+    Eigen::Vector2d center_px = UniformVector2(rng, {0, 0}, {camera.width, camera.height});
     if (region < 4 && attempt < 50000) {
       const double fx = Uniform(rng, 0, 0.3), fy = Uniform(rng, 0, 0.3);
       center_px = Eigen::Vector2d((region & 1 ? 1 - fx : fx) * camera.width, (region & 2 ? 1 - fy : fy) * camera.height);
@@ -37,7 +37,8 @@ inline Rigid3d RandomBoardPose(std::mt19937_64& rng, const Camera& camera, const
     const double depth = Uniform(rng, min_depth, max_depth);
     // Target z along the ray, then tilt and spin.
     const Eigen::Quaterniond facing = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), ray);
-    const Eigen::Vector3d tilt_axis(Uniform(rng, -1, 1), Uniform(rng, -1, 1), 0);
+    const Eigen::Vector2d tilt_axis_xy = UniformVector2(rng, {-1, -1}, {1, 1});
+    const Eigen::Vector3d tilt_axis(tilt_axis_xy.x(), tilt_axis_xy.y(), 0);
     const Eigen::Quaterniond tilt(Eigen::AngleAxisd(DegToRad(Uniform(rng, min_tilt_deg, max_tilt_deg)), tilt_axis.normalized()));
     const Eigen::Quaterniond spin(Eigen::AngleAxisd(Uniform(rng, -0.5, 0.5), Eigen::Vector3d::UnitZ()));
     const Eigen::Quaterniond rotation = (facing * tilt * spin).normalized();
@@ -124,13 +125,15 @@ inline std::vector<Rigid3d> CoveringCharucoPoses(std::mt19937_64& rng, const Cam
     const int kind = v % 10;
     bool found = false;
     for (int attempt = 0; attempt < 20000 && !found; ++attempt) {
-      Eigen::Vector2d anchor(Uniform(rng, 0.15 * w, 0.85 * w), Uniform(rng, 0.15 * h, 0.85 * h));
+      Eigen::Vector2d anchor = UniformVector2(rng, {0.15 * w, 0.15 * h}, {0.85 * w, 0.85 * h});
       if (kind < 8) anchor = anchors[kind];
       // The point of the board at the anchor, at least 1.5 squares inside.
-      const Eigen::Vector3d on_board(Uniform(rng, 1.5, board.CornerCols() - 2.5) * board.square,
-                                     Uniform(rng, 1.5, board.CornerRows() - 2.5) * board.square, 0);
-      const Rigid3d pose = BoardPoseThrough(camera, anchor, on_board, Uniform(rng, min_distance, max_distance),
-                                            Uniform(rng, min_tilt_deg, max_tilt_deg), Uniform(rng, 0, 2 * M_PI), Uniform(rng, -0.6, 0.6));
+      const Eigen::Vector2d on_board_xy =
+          board.square * UniformVector2(rng, {1.5, 1.5}, {board.CornerCols() - 2.5, board.CornerRows() - 2.5});
+      const Eigen::Vector3d on_board(on_board_xy.x(), on_board_xy.y(), 0);
+      const double spin = Uniform(rng, -0.6, 0.6), tilt_axis = Uniform(rng, 0, 2 * M_PI);  // gcc's order (test_util.h)
+      const double tilt_deg = Uniform(rng, min_tilt_deg, max_tilt_deg), distance = Uniform(rng, min_distance, max_distance);
+      const Rigid3d pose = BoardPoseThrough(camera, anchor, on_board, distance, tilt_deg, tilt_axis, spin);
       const std::vector<int> visible = VisibleCorners(camera, corners, pose, margin_px);
       if (static_cast<int>(visible.size()) < min_corners) continue;
       if (kind < 8) {
@@ -183,7 +186,7 @@ inline std::vector<CalibrationView> SyntheticViews(std::mt19937_64& rng, const C
     view.target_points = board.CornerPoints();
     for (const Eigen::Vector3d& X : view.target_points) {
       const Eigen::Vector2d xy = *camera.ImgFromCam(pose * X);
-      view.points2D_px.push_back(xy + (noise_px > 0 ? Eigen::Vector2d(noise(rng), noise(rng)) : Eigen::Vector2d::Zero()));
+      view.points2D_px.push_back(xy + (noise_px > 0 ? DrawVector2(noise, rng) : Eigen::Vector2d::Zero()));
     }
     views.push_back(view);
   }

@@ -69,7 +69,8 @@ TEST(Camera, ProjectThenUnprojectGivesTheRay) {
   auto rng = test::TestRng();
   for (const Camera& camera : TestCameras()) {
     for (int i = 0; i < 200; ++i) {
-      const Eigen::Vector3d point_in_cam(test::Uniform(rng, -0.6, 0.6), test::Uniform(rng, -0.45, 0.45), 1.0);
+      const Eigen::Vector2d on_plane = test::UniformVector2(rng, {-0.6, -0.45}, {0.6, 0.45});
+      const Eigen::Vector3d point_in_cam(on_plane.x(), on_plane.y(), 1.0);
       const Eigen::Vector3d scaled = point_in_cam * test::Uniform(rng, 0.5, 20);
       const auto xy = camera.ImgFromCam(scaled);
       ASSERT_TRUE(xy);
@@ -103,7 +104,8 @@ TEST(Camera, MatchesOpenCVProjection) {
   auto rng = test::TestRng();
   std::vector<cv::Point3d> points;
   for (int i = 0; i < 100; ++i) {
-    points.emplace_back(test::Uniform(rng, -0.7, 0.7), test::Uniform(rng, -0.5, 0.5), 1.0);
+    const Eigen::Vector2d xy = test::UniformVector2(rng, {-0.7, -0.5}, {0.7, 0.5});
+    points.emplace_back(xy.x(), xy.y(), 1.0);
   }
   const cv::Mat zero = cv::Mat::zeros(3, 1, CV_64F);
   for (const Camera& camera : TestCameras()) {

@@ -62,7 +62,8 @@ TEST(KeypointAccuracy, ReferenceTracksAndSampson) {
     features.images[id].name = image.name;
   }
   for (int p = 0; p < 50; ++p) {
-    const Eigen::Vector3d xyz(uniform(rng), uniform(rng), 5 + uniform(rng));
+    const double z = 5 + uniform(rng), y = uniform(rng), x = uniform(rng);  // gcc's order (tests/test_util.h)
+    const Eigen::Vector3d xyz(x, y, z);
     std::vector<TrackElement> track;
     for (auto& [id, image] : reference.images) {
       const Eigen::Vector2d xy = *camera.ImgFromCam(image.cam_from_world * xyz);

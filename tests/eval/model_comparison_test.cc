@@ -26,7 +26,7 @@ Reconstruction Transformed(const Reconstruction& reconstruction, const Sim3d& b_
 Eigen::Vector3d RandomUnit(std::mt19937_64& rng) {
   Eigen::Vector3d v;
   do {
-    v = Eigen::Vector3d(test::Uniform(rng, -1, 1), test::Uniform(rng, -1, 1), test::Uniform(rng, -1, 1));
+    v = test::UniformVector3(rng, {-1, -1, -1}, {1, 1, 1});
   } while (v.norm() < 0.1 || v.norm() > 1);
   return v.normalized();
 }
@@ -139,7 +139,8 @@ TEST(ModelComparison, FlagsNearlyCollinearCenters) {
   Reconstruction walk = test::RandomReconstruction(rng, 10, 20);
   int k = 0;
   for (auto& [id, image] : walk.images) {
-    const Eigen::Vector3d center(k++, test::Uniform(rng, -0.05, 0.05), test::Uniform(rng, -0.05, 0.05));
+    const Eigen::Vector2d yz = test::UniformVector2(rng, {-0.05, -0.05}, {0.05, 0.05});
+    const Eigen::Vector3d center(k++, yz.x(), yz.y());
     image.cam_from_world.translation = -(image.cam_from_world.rotation * center);
   }
   const ModelComparison c = Compare(Transformed(walk, Sim3d(2, test::RandomRotation(rng), Eigen::Vector3d(1, 2, 3))),

@@ -54,7 +54,7 @@ FeatureMatches AllPairs(std::mt19937_64& rng) {
     image.has_shape = true;
     image.descriptor_dim = 4;
     for (int k = 0; k < 20; ++k) {
-      image.keypoints.push_back(Keypoint{Eigen::Vector2d(pixel(rng), pixel(rng)), 1.5 + k, 0.1 * k});
+      image.keypoints.push_back(Keypoint{test::DrawVector2(pixel, rng), 1.5 + k, 0.1 * k});
       for (int d = 0; d < 4; ++d) image.descriptors.push_back(byte(rng));
     }
   }

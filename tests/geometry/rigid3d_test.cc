@@ -56,8 +56,13 @@ TEST(Rigid3d, CameraCentreMapsToOrigin) {
 TEST(Sim3d, GroupAxiomsAndAction) {
   auto rng = test::TestRng();
   for (int i = 0; i < 300; ++i) {
-    const Sim3d a(test::Uniform(rng, 0.1, 10), test::RandomRotation(rng), Eigen::Vector3d::Random());
-    const Sim3d b(test::Uniform(rng, 0.1, 10), test::RandomRotation(rng), Eigen::Vector3d::Random());
+    // Drawn in gcc's order (tests/test_util.h): translation, rotation, scale.
+    const Eigen::Vector3d ta = Eigen::Vector3d::Random();
+    const Eigen::Quaterniond ra = test::RandomRotation(rng);
+    const Sim3d a(test::Uniform(rng, 0.1, 10), ra, ta);
+    const Eigen::Vector3d tb = Eigen::Vector3d::Random();
+    const Eigen::Quaterniond rb = test::RandomRotation(rng);
+    const Sim3d b(test::Uniform(rng, 0.1, 10), rb, tb);
     const Eigen::Vector3d x = Eigen::Vector3d::Random();
     EXPECT_LT((a.Inverse() * (a * x) - x).norm(), 1e-12);
     EXPECT_LT(((a * b) * x - a * (b * x)).norm(), 1e-11);

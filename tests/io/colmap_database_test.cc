@@ -30,8 +30,7 @@ ColmapDatabase SmallDatabase(std::mt19937_64& rng) {
     for (int k = 0; k < n; ++k) {
       // Values a float32 holds exactly, so the round trip is bit-exact.
       Keypoint keypoint;
-      keypoint.xy = Eigen::Vector2d(static_cast<float>(test::Uniform(rng, 0, 640)),
-                                    static_cast<float>(test::Uniform(rng, 0, 480)));
+      keypoint.xy = test::UniformVector2(rng, {0, 0}, {640, 480}).cast<float>().cast<double>();
       if (shape) {
         keypoint.scale = static_cast<float>(test::Uniform(rng, 1, 20));
         keypoint.orientation = static_cast<float>(test::Uniform(rng, -3, 3));

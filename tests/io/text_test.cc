@@ -13,7 +13,8 @@ namespace {
 TEST(Text, FormatDoubleRoundTripsEveryBit) {
   auto rng = test::TestRng();
   for (int i = 0; i < 10000; ++i) {
-    const double value = std::ldexp(test::Uniform(rng, -1, 1), int(rng() % 200) - 100);
+    const int exponent = int(rng() % 200) - 100;  // gcc's order (tests/test_util.h)
+    const double value = std::ldexp(test::Uniform(rng, -1, 1), exponent);
     EXPECT_EQ(std::strtod(FormatDouble(value).c_str(), nullptr), value);
   }
 }

@@ -60,7 +60,9 @@ TEST(BundleReprojectionAnalyticCost, MatchesAutodiffForEveryModel) {
     for (int trial = 0; trial < 50; ++trial) {
       const Rigid3d cam_from_world = test::RandomRigid3d(rng, 1.0);
       const bool behind = IsPerspectiveModel<Model>() && trial % 5 == 0;
-      const Eigen::Vector3d in_cam(Uniform(rng, -1, 1), Uniform(rng, -1, 1), (behind ? -1 : 1) * Uniform(rng, 2, 5));
+      const double depth = (behind ? -1 : 1) * Uniform(rng, 2, 5);  // gcc's order (tests/test_util.h)
+      const Eigen::Vector2d xy_in_cam = test::UniformVector2(rng, {-1, -1}, {1, 1});
+      const Eigen::Vector3d in_cam(xy_in_cam.x(), xy_in_cam.y(), depth);
       Eigen::Vector3d point = cam_from_world.Inverse() * in_cam;
       std::vector<double> params(Model::kNumParams);
       params[0] = Uniform(rng, 400, 900);
@@ -68,7 +70,7 @@ TEST(BundleReprojectionAnalyticCost, MatchesAutodiffForEveryModel) {
       params[Model::kFocalCount] = Uniform(rng, 300, 500);
       params[Model::kFocalCount + 1] = Uniform(rng, 200, 400);
       for (int k = Model::kFocalCount + 2; k < Model::kNumParams; ++k) params[k] = Uniform(rng, -0.02, 0.02);
-      const Eigen::Vector2d xy(Uniform(rng, 0, 800), Uniform(rng, 0, 600));
+      const Eigen::Vector2d xy = test::UniformVector2(rng, {0, 0}, {800, 600});
       Eigen::Vector4d q = cam_from_world.rotation.coeffs();
       Eigen::Vector3d t = cam_from_world.translation;
       const double* parameters[4] = {q.data(), t.data(), point.data(), params.data()};
@@ -308,7 +310,7 @@ TEST(BundleAdjust, RobustLossResistsOutliers) {
   size_t n = 0;
   for (auto& [image_id, image] : start.images) {
     for (Point2D& point2D : image.points2D) {
-      if (++n % 20 == 0) point2D.xy += Eigen::Vector2d(Uniform(rng, 20, 40), Uniform(rng, -40, -20));
+      if (++n % 20 == 0) point2D.xy += test::UniformVector2(rng, {20, -40}, {40, -20});
     }
   }
   BundleAdjustmentOptions options;

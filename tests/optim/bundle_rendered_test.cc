@@ -59,7 +59,7 @@ TEST_P(BundleOnRenderedTruth, ConvergesToRotationErrorsBelowBar) {
   std::mt19937_64 rng = test::TestRng();
   std::normal_distribution<double> noise(0.0, kNoisePx);
   for (auto& [image_id, image] : start.images) {
-    for (Point2D& point2D : image.points2D) point2D.xy += Eigen::Vector2d(noise(rng), noise(rng));
+    for (Point2D& point2D : image.points2D) point2D.xy += test::DrawVector2(noise, rng);
   }
   const Reconstruction noisy = start;
   bench::PerturbBundleProblem(11, Extent(truth), 1.0, 0.02, 0.01, 0.01, &start);

@@ -12,12 +12,12 @@ namespace {
 using test::Uniform;
 
 Eigen::Vector3d RandomPointInFront(std::mt19937_64& rng, const Rigid3d& cam_from_world) {
-  const Eigen::Vector3d in_cam(Uniform(rng, -2, 2), Uniform(rng, -1.5, 1.5), Uniform(rng, 4, 8));
+  const Eigen::Vector3d in_cam = test::UniformVector3(rng, {-2, -1.5, 4}, {2, 1.5, 8});
   return cam_from_world.Inverse() * in_cam;
 }
 
 Rigid3d Perturb(std::mt19937_64& rng, const Rigid3d& pose, double angle_rad, double shift) {
-  const Eigen::Vector3d aa(Uniform(rng, -1, 1), Uniform(rng, -1, 1), Uniform(rng, -1, 1));
+  const Eigen::Vector3d aa = test::UniformVector3(rng, {-1, -1, -1}, {1, 1, 1});
   const Eigen::Quaterniond dq(RotationFromAngleAxis(aa.normalized() * angle_rad));
   return Rigid3d((dq * pose.rotation).normalized(),
                  pose.translation + shift * Eigen::Vector3d::Random());
@@ -25,7 +25,7 @@ Rigid3d Perturb(std::mt19937_64& rng, const Rigid3d& pose, double angle_rad, dou
 
 Eigen::Vector2d Noise(std::mt19937_64& rng, double sigma) {
   std::normal_distribution<double> n(0, sigma);
-  return Eigen::Vector2d(n(rng), n(rng));
+  return test::DrawVector2(n, rng);
 }
 
 TEST(RefineAbsolutePose, ExactAtTruthAndConvergesFromNoise) {
@@ -75,7 +75,7 @@ TEST(RefineAbsolutePose, RobustLossIgnoresOutliers) {
   for (int i = 0; i < 200; ++i) {
     points.push_back(RandomPointInFront(rng, truth));
     Eigen::Vector2d xy = *camera.ImgFromCam(truth * points.back()) + Noise(rng, 0.3);
-    if (i % 10 == 0) xy += Eigen::Vector2d(Uniform(rng, 20, 60), Uniform(rng, -60, -20));
+    if (i % 10 == 0) xy += test::UniformVector2(rng, {20, -60}, {60, -20});
     observed.push_back(xy);
   }
   AbsolutePoseRefineOptions options;
@@ -169,7 +169,7 @@ TEST(RefineHomography, RecoversPlaneHomography) {
   H_truth /= H_truth.norm();
   std::vector<Eigen::Vector2d> p1, p2, p2_exact;
   for (int i = 0; i < 100; ++i) {
-    const Eigen::Vector2d x(Uniform(rng, 0, 640), Uniform(rng, 0, 480));
+    const Eigen::Vector2d x = test::UniformVector2(rng, {0, 0}, {640, 480});
     p1.push_back(x);
     p2_exact.push_back((H_truth * x.homogeneous()).hnormalized());
     p2.push_back(p2_exact.back() + Noise(rng, 0.2));

@@ -83,11 +83,11 @@ TEST(FundamentalAndHomographyEstimators, InliersFound) {
   std::vector<Eigen::Vector2d> a, b;
   std::vector<char> truth;
   for (int i = 0; i < 200; ++i) {
-    const Eigen::Vector2d x(synthetic::Uniform(rng, 0, 640), synthetic::Uniform(rng, 0, 480));
+    const Eigen::Vector2d x = test::UniformVector2(rng, {0, 0}, {640, 480});
     const bool inlier = i % 5 >= 2;
     a.push_back(x);
     b.push_back(inlier ? Eigen::Vector2d((H * x.homogeneous()).hnormalized() + synthetic::PixelNoise(rng, 0.3))
-                       : Eigen::Vector2d(synthetic::Uniform(rng, 0, 640), synthetic::Uniform(rng, 0, 480)));
+                       : test::UniformVector2(rng, {0, 0}, {640, 480}));
     truth.push_back(inlier);
   }
   const auto h = LoRansac<HomographyEstimator>(options).Estimate(a, b);

@@ -219,8 +219,7 @@ TEST(LoRansac, Sim3dWithProsacAndScores) {
   std::vector<Eigen::Vector3d> X, Y;
   std::vector<double> scores;
   for (int i = 0; i < 300; ++i) {
-    const Eigen::Vector3d xa(test::Uniform(rng, -1, 1), test::Uniform(rng, -1, 1),
-                             test::Uniform(rng, -1, 1));
+    const Eigen::Vector3d xa = test::UniformVector3(rng, {-1, -1, -1}, {1, 1, 1});
     const bool inlier = i % 10 < 3;  // 70% outliers.
     X.push_back(xa);
     Y.push_back(inlier ? Eigen::Vector3d(b_from_a * xa + 0.001 * Eigen::Vector3d::Random())

@@ -12,6 +12,7 @@
 #include "lib/geometry/rigid3d.h"
 #include "lib/geometry/rotation.h"
 #include "lib/scene/two_view_geometry.h"
+#include "tests/test_util.h"
 
 namespace mvg::synthetic {
 
@@ -29,7 +30,7 @@ inline Eigen::Vector2d PixelNoise(std::mt19937_64& rng, double sigma_px) {
 }
 
 inline Eigen::Quaterniond SmallRotation(std::mt19937_64& rng, double max_angle_deg) {
-  const Eigen::Vector3d axis = Eigen::Vector3d(Uniform(rng, -1, 1), Uniform(rng, -1, 1), Uniform(rng, -1, 1)).normalized();
+  const Eigen::Vector3d axis = test::UniformVector3(rng, {-1, -1, -1}, {1, 1, 1}).normalized();
   return Eigen::Quaterniond(RotationFromAngleAxis(axis * DegToRad(Uniform(rng, 0, max_angle_deg))));
 }
 
@@ -48,22 +49,22 @@ inline TwoViewProblem MakeTwoViewProblem(std::mt19937_64& rng, int num_matches, 
   TwoViewProblem problem;
   problem.camera1 = Camera::Create(1, CameraModelId::kSimpleRadial, 640, 480, {500, 320, 240, 0});
   problem.camera2 = Camera::Create(2, CameraModelId::kSimpleRadial, 640, 480, {520, 322, 238, 0});
-  const Eigen::Vector3d t = Eigen::Vector3d(Uniform(rng, -1, 1), Uniform(rng, -0.3, 0.3), Uniform(rng, -0.3, 0.3)).normalized();
+  const Eigen::Vector3d t = test::UniformVector3(rng, {-1, -0.3, -0.3}, {1, 0.3, 0.3}).normalized();
   problem.cam2_from_cam1 = Rigid3d(SmallRotation(rng, 15), t);
   const int num_outliers = static_cast<int>(std::round(outlier_ratio * num_matches));
   while (static_cast<int>(problem.keypoints1.size()) < num_matches) {
     const bool inlier = static_cast<int>(problem.keypoints1.size()) >= num_outliers;
     Eigen::Vector2d k1, k2;
     if (inlier) {
-      const Eigen::Vector2d xy1(Uniform(rng, 0, 640), Uniform(rng, 0, 480));
+      const Eigen::Vector2d xy1 = test::UniformVector2(rng, {0, 0}, {640, 480});
       const Eigen::Vector3d X1 = problem.camera1.CamFromImg(xy1) * Uniform(rng, 3, 8);
       const auto xy2 = problem.camera2.ImgFromCam(problem.cam2_from_cam1 * X1);
       if (!xy2 || xy2->x() < 0 || xy2->x() > 640 || xy2->y() < 0 || xy2->y() > 480) continue;
       k1 = xy1 + PixelNoise(rng, noise_px);
       k2 = *xy2 + PixelNoise(rng, noise_px);
     } else {
-      k1 = Eigen::Vector2d(Uniform(rng, 0, 640), Uniform(rng, 0, 480));
-      k2 = Eigen::Vector2d(Uniform(rng, 0, 640), Uniform(rng, 0, 480));
+      k1 = test::UniformVector2(rng, {0, 0}, {640, 480});
+      k2 = test::UniformVector2(rng, {0, 0}, {640, 480});
     }
     problem.matches.push_back({static_cast<uint32_t>(problem.keypoints1.size()),
                                static_cast<uint32_t>(problem.keypoints1.size())});
@@ -97,18 +98,18 @@ struct PnPProblem {
 inline PnPProblem MakePnPProblem(std::mt19937_64& rng, int num_points, double outlier_ratio, double noise_px) {
   PnPProblem problem;
   problem.camera = Camera::Create(1, CameraModelId::kPinhole, 640, 480, {500, 500, 320, 240});
-  const Eigen::Vector3d axis = Eigen::Vector3d(Uniform(rng, -1, 1), Uniform(rng, -1, 1), Uniform(rng, -1, 1)).normalized();
+  const Eigen::Vector3d axis = test::UniformVector3(rng, {-1, -1, -1}, {1, 1, 1}).normalized();
   problem.cam_from_world = Rigid3d(Eigen::Quaterniond(RotationFromAngleAxis(axis * Uniform(rng, 0, M_PI))),
-                                   Eigen::Vector3d(Uniform(rng, -2, 2), Uniform(rng, -2, 2), Uniform(rng, -2, 2)));
+                                   test::UniformVector3(rng, {-2, -2, -2}, {2, 2, 2}));
   const Rigid3d world_from_cam = problem.cam_from_world.Inverse();
   const int num_outliers = static_cast<int>(std::round(outlier_ratio * num_points));
   for (int i = 0; i < num_points; ++i) {
-    const Eigen::Vector2d xy(Uniform(rng, 0, 640), Uniform(rng, 0, 480));
+    const Eigen::Vector2d xy = test::UniformVector2(rng, {0, 0}, {640, 480});
     const Eigen::Vector3d X = world_from_cam * (problem.camera.CamFromImg(xy) * Uniform(rng, 2, 10));
     const bool inlier = i >= num_outliers;
     problem.points3D.push_back(X);
     problem.points2D.push_back(inlier ? Eigen::Vector2d(xy + PixelNoise(rng, noise_px))
-                                      : Eigen::Vector2d(Uniform(rng, 0, 640), Uniform(rng, 0, 480)));
+                                      : test::UniformVector2(rng, {0, 0}, {640, 480}));
     problem.is_inlier.push_back(inlier);
   }
   return problem;

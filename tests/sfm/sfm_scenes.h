@@ -90,7 +90,7 @@ inline SceneMatches NoisyVerifiedMatches(const Reconstruction& truth, double sig
   std::normal_distribution<double> noise(0, sigma_px);
   SceneMatches scene;
   for (auto& [id, image] : exact.images) {
-    for (Keypoint& kp : image.keypoints) kp.xy += Eigen::Vector2d(noise(rng), noise(rng));
+    for (Keypoint& kp : image.keypoints) kp.xy += test::DrawVector2(noise, rng);
     image.image_id = id + id_offset;
     scene.features.images[id + id_offset] = image;
   }

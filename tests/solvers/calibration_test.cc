@@ -113,19 +113,20 @@ ZhangProblem RandomZhang(std::mt19937_64& rng, int num_views, bool with_skew, do
   const Eigen::Vector3d center(0.12, 0.09, 0);
   std::normal_distribution<double> normal(0.0, noise_px);
   while (static_cast<int>(z.cams_from_target.size()) < num_views) {
-    const Eigen::Vector3d tilt_axis(test::Uniform(rng, -1, 1), test::Uniform(rng, -1, 1), 0);
-    const Eigen::Quaterniond R =
-        Eigen::Quaterniond(Eigen::AngleAxisd(test::Uniform(rng, -M_PI, M_PI), Eigen::Vector3d::UnitZ())) *
-        Eigen::Quaterniond(Eigen::AngleAxisd(DegToRad(test::Uniform(rng, 10, 50)), tilt_axis.normalized()));
-    const Eigen::Vector3d t = Eigen::Vector3d(test::Uniform(rng, -0.05, 0.05), test::Uniform(rng, -0.05, 0.05),
-                                              test::Uniform(rng, 0.4, 1.2)) - R * center;
+    const Eigen::Vector2d tilt_axis_xy = test::UniformVector2(rng, {-1, -1}, {1, 1});
+    const Eigen::Vector3d tilt_axis(tilt_axis_xy.x(), tilt_axis_xy.y(), 0);
+    const double tilt_deg = test::Uniform(rng, 10, 50), spin = test::Uniform(rng, -M_PI, M_PI);  // gcc's order (tests/test_util.h)
+    const Eigen::Quaterniond R = Eigen::Quaterniond(Eigen::AngleAxisd(spin, Eigen::Vector3d::UnitZ())) *
+                                 Eigen::Quaterniond(Eigen::AngleAxisd(DegToRad(tilt_deg), tilt_axis.normalized()));
+    const Eigen::Vector3d t =
+        test::UniformVector3(rng, {-0.05, -0.05, 0.4}, {0.05, 0.05, 1.2}) - R * center;
     const Rigid3d cam_from_target(R, t);
     std::vector<Eigen::Vector2d> px;
     bool ok = true;
     for (const auto& xy : target) {
       const Eigen::Vector3d X = cam_from_target * Eigen::Vector3d(xy.x(), xy.y(), 0);
       if (X.z() < 0.1) ok = false;
-      px.push_back((z.K * X).hnormalized() + (noise_px > 0 ? Eigen::Vector2d(normal(rng), normal(rng)) : Eigen::Vector2d::Zero()));
+      px.push_back((z.K * X).hnormalized() + (noise_px > 0 ? test::DrawVector2(normal, rng) : Eigen::Vector2d::Zero()));
     }
     if (!ok) continue;
     z.cams_from_target.push_back(cam_from_target);

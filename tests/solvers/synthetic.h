@@ -25,7 +25,8 @@ constexpr double kExactTolerance = 1e-8;
 inline Eigen::Vector3d RandomPointInFrustum(std::mt19937_64& rng) {
   const double h = std::tan(DegToRad(kHalfFovDeg));
   const double depth = Uniform(rng, 1, 10);
-  return depth * Eigen::Vector3d(Uniform(rng, -h, h), Uniform(rng, -h, h), 1.0);
+  const Eigen::Vector2d xy = UniformVector2(rng, {-h, -h}, {h, h});
+  return depth * Eigen::Vector3d(xy.x(), xy.y(), 1.0);
 }
 
 // Normalized coordinates with Gaussian pixel noise (sigma noise_px at f = 1000).
@@ -33,7 +34,7 @@ inline Eigen::Vector2d Observe(std::mt19937_64& rng, const Eigen::Vector3d& poin
   Eigen::Vector2d x = point_in_cam.hnormalized();
   if (noise_px > 0) {
     std::normal_distribution<double> normal(0.0, noise_px / kFocalPx);
-    x += Eigen::Vector2d(normal(rng), normal(rng));
+    x += test::DrawVector2(normal, rng);
   }
   return x;
 }
@@ -51,9 +52,9 @@ struct TwoViewProblem {
 inline TwoViewProblem RandomTwoView(std::mt19937_64& rng, int num_points, double noise_px = 0,
                                     double baseline = 1.0, double max_rotation_deg = 30) {
   TwoViewProblem p;
-  const Eigen::Vector3d axis = Eigen::Vector3d(Uniform(rng, -1, 1), Uniform(rng, -1, 1), Uniform(rng, -1, 1)).normalized();
+  const Eigen::Vector3d axis = test::UniformVector3(rng, {-1, -1, -1}, {1, 1, 1}).normalized();
   const double angle = DegToRad(Uniform(rng, 0, max_rotation_deg));
-  Eigen::Vector3d t(Uniform(rng, -1, 1), Uniform(rng, -1, 1), Uniform(rng, -1, 1));
+  Eigen::Vector3d t = test::UniformVector3(rng, {-1, -1, -1}, {1, 1, 1});
   t = baseline * t.normalized();
   p.cam2_from_cam1 = Rigid3d(Eigen::Quaterniond(Eigen::AngleAxisd(angle, axis)), t);
   while (static_cast<int>(p.points_in_cam1.size()) < num_points) {
@@ -84,7 +85,8 @@ inline AbsolutePoseProblem RandomAbsolutePose(std::mt19937_64& rng, int num_poin
   p.cam_from_world = RandomRigid3d(rng, 5.0);
   const Rigid3d world_from_cam = p.cam_from_world.Inverse();
   // A plane through a point at depth 5 with a normal within 60 deg of the axis.
-  Eigen::Vector3d normal(Uniform(rng, -0.9, 0.9), Uniform(rng, -0.9, 0.9), 1.0);
+  const Eigen::Vector2d normal_xy = UniformVector2(rng, {-0.9, -0.9}, {0.9, 0.9});
+  Eigen::Vector3d normal(normal_xy.x(), normal_xy.y(), 1.0);
   normal.normalize();
   const Eigen::Vector3d on_plane(0, 0, Uniform(rng, 3, 7));
   while (static_cast<int>(p.points3D_in_world.size()) < num_points) {

@@ -23,7 +23,7 @@ struct MultiView {
 // Seeded (Eigen's Random() uses the global rand() state, which depends on
 // the tests that ran before).
 Eigen::Vector3d RandomUnit(std::mt19937_64& rng) {
-  return Eigen::Vector3d(test::Uniform(rng, -1, 1), test::Uniform(rng, -1, 1), test::Uniform(rng, -1, 1)).normalized();
+  return test::UniformVector3(rng, {-1, -1, -1}, {1, 1, 1}).normalized();
 }
 
 // A point at depth 1..10 in the first camera, seen by num_views cameras
@@ -36,9 +36,13 @@ MultiView RandomMultiView(std::mt19937_64& rng, int num_views, double noise_px =
   while (static_cast<int>(mv.cams_from_world.size()) < num_views) {
     Rigid3d cam_from_world = cam1_from_world;
     if (!mv.cams_from_world.empty()) {
-      const Rigid3d cam_from_cam1(
-          Eigen::Quaterniond(Eigen::AngleAxisd(DegToRad(test::Uniform(rng, 0, 20)), RandomUnit(rng))),
-          RandomUnit(rng) * test::Uniform(rng, 0.2, 1.0));
+      // Drawn in gcc's order (tests/test_util.h): the translation, then the
+      // rotation's axis, then its angle.
+      const Eigen::Vector3d translation_direction = RandomUnit(rng);
+      const Eigen::Vector3d translation = translation_direction * test::Uniform(rng, 0.2, 1.0);
+      const Eigen::Vector3d axis = RandomUnit(rng);
+      const Rigid3d cam_from_cam1(Eigen::Quaterniond(Eigen::AngleAxisd(DegToRad(test::Uniform(rng, 0, 20)), axis)),
+                                  translation);
       cam_from_world = cam_from_cam1 * cam1_from_world;
     }
     const Eigen::Vector3d X = cam_from_world * mv.point3D_in_world;

@@ -448,7 +448,8 @@ struct PlanarTwoView {
 PlanarTwoView RandomPlanarTwoView(std::mt19937_64& rng, int n, double noise_px = 0) {
   PlanarTwoView out;
   out.views = test::RandomTwoView(rng, 1);
-  out.normal = Eigen::Vector3d(test::Uniform(rng, -0.5, 0.5), test::Uniform(rng, -0.5, 0.5), 1).normalized();
+  const Eigen::Vector2d normal_xy = test::UniformVector2(rng, {-0.5, -0.5}, {0.5, 0.5});
+  out.normal = Eigen::Vector3d(normal_xy.x(), normal_xy.y(), 1).normalized();
   out.distance = test::Uniform(rng, 2, 8);
   auto& v = out.views;
   v.points_in_cam1.clear();

@@ -39,7 +39,7 @@ TEST(GlProjection, WindowPositionEqualsImgFromCam) {
     view.far_z = 100;
     const Camera camera = Camera::Create(1, CameraModelId::kPinhole, view.width, view.height,
                                          {view.fx, view.fy, view.cx, view.cy});
-    const Eigen::Vector3d point(Uniform(rng, -5, 5), Uniform(rng, -5, 5), Uniform(rng, 0.1, 50));
+    const Eigen::Vector3d point = mvg::test::UniformVector3(rng, {-5, -5, 0.1}, {5, 5, 50});
     double m[16];
     PinholeClipFromCam(view, m);
     const Eigen::Map<const Eigen::Matrix4d> clip_from_cam(m);

@@ -109,7 +109,7 @@ TEST(DepthTruth, UnprojectionLandsOnTheMeshAndTransferIsConsistent) {
     double max_surface_distance = 0, max_round_trip_px = 0;
     for (int trial = 0; trial < 3000; ++trial) {
       const size_t i = trial % views.size(), j = (i + 1) % views.size();
-      const Eigen::Vector2d xy(Uniform(rng, 1, 319), Uniform(rng, 1, 239));
+      const Eigen::Vector2d xy = mvg::test::UniformVector2(rng, {1, 1}, {319, 239});
       const std::optional<Eigen::Vector3d> point = UnprojectPixel(views[i], xy);
       if (!point) continue;
       ++on_surface;
@@ -207,7 +207,7 @@ TEST(CornerTruthFile, RoundTripIsExact) {
     view.image_id = v + 1;
     view.name = "00000" + std::to_string(v + 1) + ".png";
     view.cam_from_target = mvg::test::RandomRigid3d(rng);
-    for (int k = 0; k < 35; k += 1 + v) view.corners.push_back({k, Eigen::Vector2d(Uniform(rng, 0, 1280), Uniform(rng, 0, 960))});
+    for (int k = 0; k < 35; k += 1 + v) view.corners.push_back({k, mvg::test::UniformVector2(rng, {0, 0}, {1280, 960})});
     truth.views.push_back(view);
   }
   const std::string path = MakeTempDir() + "/corners.txt";

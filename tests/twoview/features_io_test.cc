@@ -21,7 +21,7 @@ FeatureMatches RandomFeatures(std::mt19937_64& rng, bool shape, uint32_t dim) {
     image.descriptor_dim = dim;
     for (int k = 0; k < 20; ++k) {
       Keypoint kp;
-      kp.xy = Eigen::Vector2d(Uniform(rng, 0, 1000), Uniform(rng, 0, 700));
+      kp.xy = test::UniformVector2(rng, {0, 0}, {1000, 700});
       if (shape) {
         kp.scale = Uniform(rng, 1, 5);
         kp.orientation = Uniform(rng, -3, 3);
@@ -222,7 +222,7 @@ TEST(CorrespondencesIo, RoundTripTextAndBinary) {
     images[i].name = "v" + std::to_string(i) + ".jpg";
     for (int k = 0; k < 9; ++k) {
       Correspondence2D3D c;
-      c.xy = Eigen::Vector2d(Uniform(rng, 0, 100), Uniform(rng, 0, 100));
+      c.xy = test::UniformVector2(rng, {0, 0}, {100, 100});
       c.xyz = Eigen::Vector3d::Random();
       c.point3D_id = k % 3 == 0 ? -1 : k;
       images[i].correspondences.push_back(c);

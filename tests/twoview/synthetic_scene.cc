@@ -8,6 +8,7 @@
 #include "lib/geometry/rotation.h"
 #include "lib/io/colmap_model.h"
 #include "lib/util/atomic_file.h"
+#include "tests/test_util.h"
 
 namespace mvg::synthetic {
 namespace {
@@ -49,9 +50,9 @@ Scene Populate(const SceneOptions& options, const std::vector<Eigen::Vector3d>& 
     for (int p : owner) {
       Point2D point2D;
       if (p >= 0) {
-        point2D.xy = *camera.ImgFromCam(image.cam_from_world * points[p]) + Eigen::Vector2d(noise(rng), noise(rng));
+        point2D.xy = *camera.ImgFromCam(image.cam_from_world * points[p]) + test::DrawVector2(noise, rng);
       } else {
-        point2D.xy = Eigen::Vector2d(U(rng, 0, camera.width), U(rng, 0, camera.height));
+        point2D.xy = test::UniformVector2(rng, {0, 0}, {camera.width, camera.height});
       }
       image.points2D.push_back(point2D);
     }
@@ -115,7 +116,7 @@ Scene Populate(const SceneOptions& options, const std::vector<Eigen::Vector3d>& 
         std::round(options.outlier_ratio / (1 - options.outlier_ratio) * corr.correspondences.size()));
     for (size_t o = 0; o < num_outliers; ++o) {
       const Camera& camera = truth.cameras.at(image.camera_id);
-      corr.correspondences.push_back({Eigen::Vector2d(U(rng, 0, camera.width), U(rng, 0, camera.height)),
+      corr.correspondences.push_back({test::UniformVector2(rng, {0, 0}, {camera.width, camera.height}),
                                       points[rng() % points.size()], -1});
     }
     std::shuffle(corr.correspondences.begin(), corr.correspondences.end(), rng);
@@ -133,7 +134,7 @@ Scene MakeScene(const SceneOptions& options) {
   const Camera& camera = cameras[1];
   // Points in an 8 x 4 x 8 box; cameras on a 120-degree arc of radius 9 around it.
   std::vector<Eigen::Vector3d> points;
-  for (int i = 0; i < options.num_points; ++i) points.emplace_back(U(rng, -4, 4), U(rng, -2, 2), U(rng, -4, 4));
+  for (int i = 0; i < options.num_points; ++i) points.push_back(test::UniformVector3(rng, {-4, -2, -4}, {4, 2, 4}));
   std::map<image_t, Image> images;
   std::map<image_t, std::vector<int>> visible;
   for (int v = 0; v < options.num_images; ++v) {
@@ -143,7 +144,7 @@ Scene MakeScene(const SceneOptions& options) {
     image.name = "view_" + std::to_string(v) + ".png";
     const double angle = DegToRad(-60 + 120.0 * v / std::max(1, options.num_images - 1));
     const Eigen::Vector3d center(9 * std::sin(angle), U(rng, -2, 2), -9 * std::cos(angle));
-    const Eigen::Vector3d target(U(rng, -0.5, 0.5), U(rng, -0.5, 0.5), U(rng, -0.5, 0.5));
+    const Eigen::Vector3d target = test::UniformVector3(rng, {-0.5, -0.5, -0.5}, {0.5, 0.5, 0.5});
     const Eigen::Vector3d z = (target - center).normalized();
     const Eigen::Vector3d x = Eigen::Vector3d::UnitY().cross(z).normalized();
     const Eigen::Vector3d y = z.cross(x);

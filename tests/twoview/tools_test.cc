@@ -331,7 +331,7 @@ TEST(TwoViewTools, HelpBadInputAndNoSolution) {
     image.image_id = id;
     image.camera_id = 1;
     image.name = "n" + std::to_string(id);
-    for (int k = 0; k < 50; ++k) image.keypoints.push_back({Eigen::Vector2d(test::Uniform(rng, 0, 640), test::Uniform(rng, 0, 480)), 0, 0});
+    for (int k = 0; k < 50; ++k) image.keypoints.push_back({test::UniformVector2(rng, {0, 0}, {640, 480}), 0, 0});
   }
   ImagePairMatches pair{1, 2, {}};
   for (uint32_t k = 0; k < 50; ++k) pair.matches.push_back({k, k});  // Independent random points.

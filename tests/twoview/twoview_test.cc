@@ -146,7 +146,7 @@ TEST(TwoViewGeometry, UncalibratedPanoramicPlanarAndDegenerate) {
   std::vector<Eigen::Vector2d> k1, k2;
   std::vector<FeatureMatch> matches;
   for (int i = 0; i < 300; ++i) {
-    const Eigen::Vector2d xy(synthetic::Uniform(rng, 0, 640), synthetic::Uniform(rng, 0, 480));
+    const Eigen::Vector2d xy = test::UniformVector2(rng, {0, 0}, {640, 480});
     const auto xy2 = camera.ImgFromCam(rotation * camera.CamFromImg(xy));
     if (!xy2) continue;
     matches.push_back({uint32_t(k1.size()), uint32_t(k1.size())});
@@ -164,7 +164,7 @@ TEST(TwoViewGeometry, UncalibratedPanoramicPlanarAndDegenerate) {
   k2.clear();
   matches.clear();
   for (int i = 0; i < 300; ++i) {
-    const Eigen::Vector2d xy(synthetic::Uniform(rng, 0, 640), synthetic::Uniform(rng, 0, 480));
+    const Eigen::Vector2d xy = test::UniformVector2(rng, {0, 0}, {640, 480});
     const Eigen::Vector3d ray = camera.CamFromImg(xy);
     const Eigen::Vector3d X = ray * (4.0 / ray.z());  // The plane z = 4.
     const auto xy2 = camera.ImgFromCam(cam2_from_cam1 * X);
@@ -178,7 +178,7 @@ TEST(TwoViewGeometry, UncalibratedPanoramicPlanarAndDegenerate) {
   EXPECT_LT(RotationErrorDeg(planar.cam2_from_cam1.rotation, cam2_from_cam1.rotation), 0.5);
 
   // Pure noise: degenerate, no inliers.
-  for (auto& k : k2) k = Eigen::Vector2d(synthetic::Uniform(rng, 0, 640), synthetic::Uniform(rng, 0, 480));
+  for (auto& k : k2) k = test::UniformVector2(rng, {0, 0}, {640, 480});
   const auto noise = EstimateTwoViewGeometry(options, &camera, k1, &camera, k2, matches);
   EXPECT_EQ(noise.config, TwoViewConfig::kDegenerate);
   EXPECT_TRUE(noise.inlier_matches.empty());
@@ -194,7 +194,7 @@ TEST(TwoViewGeometry, WatermarkDetected) {
   std::vector<FeatureMatch> matches;
   // A logo in the bottom-left corner, identical in both images.
   for (int i = 0; i < 100; ++i) {
-    const Eigen::Vector2d xy(synthetic::Uniform(rng, 5, 50), synthetic::Uniform(rng, 440, 475));
+    const Eigen::Vector2d xy = test::UniformVector2(rng, {5, 440}, {50, 475});
     matches.push_back({uint32_t(k1.size()), uint32_t(k1.size())});
     k1.push_back(xy);
     k2.push_back(xy + synthetic::PixelNoise(rng, 0.2));
@@ -290,7 +290,7 @@ TEST(TrackTriangulation, MethodsFiltersAndThreadsAgree) {
   reconstruction.cameras[1] = Camera::Create(1, CameraModelId::kSimpleRadial, 640, 480, {500, 320, 240, -0.02});
   std::vector<Eigen::Vector3d> truth;
   for (int i = 0; i < 200; ++i) {
-    truth.emplace_back(synthetic::Uniform(rng, -1, 1), synthetic::Uniform(rng, -1, 1), synthetic::Uniform(rng, -1, 1));
+    truth.push_back(test::UniformVector3(rng, {-1, -1, -1}, {1, 1, 1}));
   }
   for (image_t id = 1; id <= 4; ++id) {
     Image image;
