@@ -5,6 +5,8 @@
 #include <cmath>
 #include <optional>
 #include <stdexcept>
+#include <utility>
+#include <vector>
 
 #include "lib/geometry/rotation.h"
 #include "lib/optim/refine.h"
@@ -488,36 +490,67 @@ void EstimateRelativePose(const TwoViewGeometryOptions& options, const Camera& c
   if (geometry->config == TwoViewConfig::kPlanarOrPanoramic && have_pose) geometry->config = TwoViewConfig::kPlanar;
 }
 
-// One geometry from the matches: points, the three robust models, the
-// configuration, the watermark test, the relative pose, the inliers.
-// Inliers spread across an image line less than this fraction of their
-// spread along it are collinear.
-constexpr double kMaxCollinearWidthRatio = 0.01;
+// A point is on the dominant image line when within the larger of the
+// inlier threshold and this fraction of the points' spread along it.
+constexpr double kCollinearBandRatio = 0.02;
+// Inliers with fewer than this fraction of them off that line are collinear.
+constexpr double kMinOffLineFraction = 0.1;
 
-// True when the masked keypoints (of the first or second image of each
-// match) lie on one image line: their 3D points are on a line, or on a plane
-// through both centres, and a whole family of E, F and H fits them, so the
-// pose found is arbitrary (#16: points on a 3D line gave CALIBRATED pairs
-// 179 degrees off, and mvg-sfm a model from them).
-bool NearlyCollinear(const std::vector<Eigen::Vector2d>& keypoints, const std::vector<FeatureMatch>& matches,
-                     const std::vector<char>& mask, bool first) {
-  Eigen::Vector2d sum = Eigen::Vector2d::Zero();
-  Eigen::Matrix2d sum_outer = Eigen::Matrix2d::Zero();
-  double n = 0;
-  for (size_t i = 0; i < matches.size(); ++i) {
-    if (!mask[i]) continue;
-    const Eigen::Vector2d& xy = keypoints[first ? matches[i].point2D_idx1 : matches[i].point2D_idx2];
-    sum += xy;
-    sum_outer += xy * xy.transpose();
-    ++n;
-  }
-  if (n < 3) return true;
-  const Eigen::Vector2d mean = sum / n;
-  const Eigen::Matrix2d covariance = sum_outer / n - mean * mean.transpose();
-  const Eigen::Vector2d variances = Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(covariance).eigenvalues();
-  return std::sqrt(std::max(variances(0), 0.0)) < kMaxCollinearWidthRatio * std::sqrt(std::max(variances(1), 0.0));
+// The line through `points` (least squares: their mean and principal
+// direction), as the unit normal, the offset along it and the standard
+// deviation of the points along the line.
+struct ImageLine {
+  Eigen::Vector2d normal = Eigen::Vector2d::UnitY();
+  double offset = 0, spread = 0;
+  double Distance(const Eigen::Vector2d& xy) const { return std::abs(normal.dot(xy) - offset); }
+};
+ImageLine FitImageLine(const std::vector<Eigen::Vector2d>& points) {
+  Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+  for (const Eigen::Vector2d& xy : points) mean += xy;
+  mean /= static_cast<double>(points.size());
+  Eigen::Matrix2d covariance = Eigen::Matrix2d::Zero();
+  for (const Eigen::Vector2d& xy : points) covariance += (xy - mean) * (xy - mean).transpose();
+  covariance /= static_cast<double>(points.size());
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eigen(covariance);
+  ImageLine line;
+  line.normal = eigen.eigenvectors().col(0);  // the smaller eigenvalue's
+  line.offset = line.normal.dot(mean);
+  line.spread = std::sqrt(std::max(eigen.eigenvalues()(1), 0.0));
+  return line;
 }
 
+// True when the masked keypoints (of the first or second image of each
+// match) lie on one image line but for a few: their 3D points are on a line,
+// or on a plane through both centres, and a whole family of E, F and H fits
+// them, so the pose found is arbitrary (#16: points on a 3D line gave
+// CALIBRATED pairs 179 degrees off, and mvg-sfm a model from them). The few
+// off the line are outliers that the family member RANSAC chose happens to
+// explain, so the line is fitted to the half of the points nearest to a
+// first fit (a spread measured over all of them would count those outliers
+// as width: with one build's rounding, a line of points gave a pair 179
+// degrees off again).
+bool NearlyCollinear(const std::vector<Eigen::Vector2d>& keypoints, const std::vector<FeatureMatch>& matches,
+                     const std::vector<char>& mask, bool first, double max_error_px) {
+  std::vector<Eigen::Vector2d> points;
+  for (size_t i = 0; i < matches.size(); ++i) {
+    if (mask[i]) points.push_back(keypoints[first ? matches[i].point2D_idx1 : matches[i].point2D_idx2]);
+  }
+  if (points.size() < 3) return true;
+  const ImageLine rough = FitImageLine(points);
+  std::vector<std::pair<double, size_t>> by_distance;
+  for (size_t i = 0; i < points.size(); ++i) by_distance.push_back({rough.Distance(points[i]), i});
+  std::sort(by_distance.begin(), by_distance.end());
+  std::vector<Eigen::Vector2d> nearest;
+  for (size_t i = 0; i < (points.size() + 1) / 2; ++i) nearest.push_back(points[by_distance[i].second]);
+  const ImageLine line = FitImageLine(nearest);
+  const double band = std::max(max_error_px, kCollinearBandRatio * line.spread);
+  size_t off = 0;
+  for (const Eigen::Vector2d& xy : points) off += line.Distance(xy) > band;
+  return static_cast<double>(off) < kMinOffLineFraction * static_cast<double>(points.size());
+}
+
+// One geometry from the matches: points, the three robust models, the
+// configuration, the watermark test, the relative pose, the inliers.
 TwoViewGeometry EstimateSingleTwoViewGeometry(const TwoViewGeometryOptions& options,
                                               const Camera* camera1, const std::vector<Eigen::Vector2d>& keypoints1,
                                               const Camera* camera2, const std::vector<Eigen::Vector2d>& keypoints2,
@@ -542,7 +575,8 @@ TwoViewGeometry EstimateSingleTwoViewGeometry(const TwoViewGeometryOptions& opti
   const ModelReports reports = EstimateModels(options, calibrated, points, max_error_normalized, camera1, camera2, &st);
   const std::vector<char>* mask = Classify(options, calibrated, reports, &geometry.config);
   if (mask == nullptr) return geometry;  // Degenerate.
-  if (NearlyCollinear(keypoints1, matches, *mask, true) || NearlyCollinear(keypoints2, matches, *mask, false)) {
+  if (NearlyCollinear(keypoints1, matches, *mask, true, options.max_error_px) ||
+      NearlyCollinear(keypoints2, matches, *mask, false, options.max_error_px)) {
     geometry.config = TwoViewConfig::kDegenerate;
     return geometry;
   }

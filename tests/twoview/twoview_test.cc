@@ -187,6 +187,63 @@ TEST(TwoViewGeometry, UncalibratedPanoramicPlanarAndDegenerate) {
   EXPECT_EQ(EstimateTwoViewGeometry(options, &camera, k1, &camera, k2, few).config, TwoViewConfig::kDegenerate);
 }
 
+// Points on a 3D line fit a whole family of E (and of H): the member
+// RANSAC picks explains a few outliers too, which must not pass for the
+// width that would fix the pose (#16: one build's rounding gave a pair 179
+// degrees off). Every draw is DEGENERATE; the same line with half the
+// inliers off it fixes the pose, and gets it (with an eighth off, H explains
+// most of E's inliers and COLMAP's rule makes the pair PLANAR).
+TEST(TwoViewGeometry, PointsOnALineAreDegenerateWhateverTheOutliersFit) {
+  auto rng = test::TestRng();
+  const Camera camera = Camera::Create(1, CameraModelId::kSimplePinhole, 640, 480, {500, 320, 240});
+  TwoViewGeometryOptions options;
+  const int num_trials = 20;
+  for (int trial = 0; trial < num_trials; ++trial) {
+    const Eigen::Quaterniond rotation = synthetic::SmallRotation(rng, 10);
+    const double ty = synthetic::Uniform(rng, -0.3, 0.3);
+    const Rigid3d cam2_from_cam1(rotation, Eigen::Vector3d(1, ty, 0.1).normalized());
+    const Eigen::Vector3d middle = test::UniformVector3(rng, {-0.5, -0.5, 6}, {0.5, 0.5, 6});
+    const Eigen::Vector3d direction = test::UniformVector3(rng, {-1, -1, -1}, {1, 1, 1}).normalized();
+    for (const int num_off_line : {0, 120}) {
+      SCOPED_TRACE("trial " + std::to_string(trial) + ", " + std::to_string(num_off_line) + " points off the line");
+      std::vector<Eigen::Vector2d> k1, k2;
+      std::vector<FeatureMatch> matches;
+      int num_off = 0;
+      for (int i = 0; i < 1000 && matches.size() < 300; ++i) {
+        Eigen::Vector2d xy1, xy2;
+        if (i % 5 == 0) {  // an outlier: 20%
+          xy1 = test::UniformVector2(rng, {0, 0}, {640, 480});
+          xy2 = test::UniformVector2(rng, {0, 0}, {640, 480});
+        } else {
+          const bool off = num_off < num_off_line;
+          const Eigen::Vector3d X = off ? test::UniformVector3(rng, {-3, -2, 4}, {3, 2, 9})
+                                        : Eigen::Vector3d(middle + 2 * synthetic::Uniform(rng, -1, 1) * direction);
+          const auto p1 = camera.ImgFromCam(X), p2 = camera.ImgFromCam(cam2_from_cam1 * X);
+          if (X.z() <= 0 || (cam2_from_cam1 * X).z() <= 0 || !p1 || !p2 || p1->x() < 0 || p1->x() > 640 ||
+              p1->y() < 0 || p1->y() > 480 || p2->x() < 0 || p2->x() > 640 || p2->y() < 0 || p2->y() > 480) {
+            continue;
+          }
+          num_off += off;
+          xy1 = *p1 + synthetic::PixelNoise(rng, 0.5);
+          xy2 = *p2 + synthetic::PixelNoise(rng, 0.5);
+        }
+        matches.push_back({uint32_t(k1.size()), uint32_t(k1.size())});
+        k1.push_back(xy1);
+        k2.push_back(xy2);
+      }
+      ASSERT_EQ(matches.size(), 300u);
+      const TwoViewGeometry g = EstimateTwoViewGeometry(options, &camera, k1, &camera, k2, matches);
+      if (num_off_line == 0) {
+        EXPECT_EQ(g.config, TwoViewConfig::kDegenerate)
+            << "rotation error " << RotationErrorDeg(g.cam2_from_cam1.rotation, cam2_from_cam1.rotation) << " deg";
+      } else {
+        EXPECT_EQ(g.config, TwoViewConfig::kCalibrated);
+        EXPECT_LT(RotationErrorDeg(g.cam2_from_cam1.rotation, cam2_from_cam1.rotation), 1.0);
+      }
+    }
+  }
+}
+
 TEST(TwoViewGeometry, WatermarkDetected) {
   auto rng = test::TestRng();
   const Camera camera = Camera::Create(1, CameraModelId::kSimplePinhole, 640, 480, {500, 320, 240});
