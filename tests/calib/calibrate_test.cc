@@ -4,11 +4,14 @@
 
 #include <opencv2/aruco/charuco.hpp>
 #include <opencv2/calib3d.hpp>
+#include <opencv2/imgcodecs.hpp>
 
 #include "lib/calib/charuco.h"
 #include "lib/calib/chessboard.h"
+#include "lib/calib/plots.h"
 #include "lib/calib/target.h"
 #include "tests/calib/synthetic_board.h"
+#include "tests/test_util.h"
 
 namespace mvg {
 namespace {
@@ -186,7 +189,7 @@ TEST(Calibrate, AgreesWithOpenCVCalibrateCameraCharuco) {
     ids.emplace_back();
     corners.emplace_back();
     for (int k : test::VisibleCorners(truth, targets, pose, 4)) {
-      const Eigen::Vector2d xy = *truth.ImgFromCam(pose * targets[k]) + Eigen::Vector2d(noise(rng), noise(rng));
+      const Eigen::Vector2d xy = *truth.ImgFromCam(pose * targets[k]) + test::DrawVector2(noise, rng);
       view.points2D_px.push_back(xy);
       view.target_points.push_back(targets[k]);
       ids.back().push_back(k);
@@ -397,7 +400,7 @@ TEST(Calibrate, DltPathRecoversIntrinsicsAndPoses) {
       const auto xy = truth.ImgFromCam(cam_from_target * X);
       if (!xy || xy->x() < 0 || xy->y() < 0 || xy->x() > 1280 || xy->y() > 960) continue;
       view.target_points.push_back(X);
-      view.points2D_px.push_back(*xy + Eigen::Vector2d(noise(rng), noise(rng)));
+      view.points2D_px.push_back(*xy + test::DrawVector2(noise, rng));
     }
     views.push_back(view);
   }
@@ -619,6 +622,24 @@ TEST(PointsSpanPlane, CollinearCornersDoNot) {
   EXPECT_FALSE(PointsSpanPlane(diagonal, 0.015));
   diagonal.emplace_back(0.03, 0, 0);
   EXPECT_TRUE(PointsSpanPlane(diagonal, 0.015));
+}
+
+// A camera with next to no distortion: the arrows are drawn at true length
+// (the magnification that would make them visible overflowed an int; UBSan
+// caught it under clang), and one with distortion is magnified as before.
+TEST(DistortionPlot, NearlyPinholeCameraIsDrawnWithoutOverflow) {
+  const std::string dir = test::MakeTempDir();
+  for (const double k1 : {1e-13, 0.0, -0.2}) {
+    SCOPED_TRACE("k1 = " + std::to_string(k1));
+    const Camera camera =
+        Camera::Create(1, CameraModelId::kOpenCV, 640, 480, {500, 500, 320, 240, k1, 0, 0, 0});
+    const std::string path = dir + "/distortion.png";
+    std::string error;
+    ASSERT_TRUE(WriteDistortionPlot(path, camera, &error)) << error;
+    const cv::Mat image = cv::imread(path);
+    ASSERT_FALSE(image.empty());
+    EXPECT_GT(image.cols, 0);
+  }
 }
 
 }  // namespace
