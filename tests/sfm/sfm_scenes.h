@@ -9,6 +9,8 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <filesystem>
+#include <functional>
 #include <map>
 #include <random>
 #include <string>
@@ -28,14 +30,36 @@ namespace mvg::test {
 // test case in its own process): scenes and their verified matches are
 // made once and reused, written to a temporary name and renamed into place
 // so concurrent processes never read half a scene.
-// It lives in the build tree (beside bin/), so a new build directory starts
-// afresh; MVG_TEST_SMALL's smaller scenes have a folder of their own.
+// It lives in the build tree (beside bin/), under the test binary's name and
+// a fingerprint of it and of mvg-render (size and modification time): a
+// rebuild of either (a change to lib/, which the test links statically, or
+// to the renderer or to these scenes) starts afresh instead of mapping the
+// geometries an older build verified, and removes that build's folders.
+// MVG_TEST_SMALL's smaller scenes have a folder of their own.
 inline std::string SceneCacheDir() {
+  namespace fs = std::filesystem;
   const std::string render = ToolPath("render");
-  const std::string dir =
-      render.substr(0, render.rfind('/')) + "/../tests/sfm_scene_cache" + (SmallRun() ? "_small" : "");
-  RunCommand("mkdir -p '" + dir + "'");
-  return dir;
+  const fs::path self = fs::read_symlink("/proc/self/exe");
+  std::string stamp;
+  for (const fs::path& file : {self, fs::path(render)}) {
+    std::error_code ec;
+    stamp += std::to_string(fs::file_size(file, ec)) + ":" +
+             std::to_string(fs::last_write_time(file, ec).time_since_epoch().count()) + ";";
+  }
+  char hex[17];
+  std::snprintf(hex, sizeof(hex), "%016zx", std::hash<std::string>()(stamp));
+  const std::string parent = render.substr(0, render.rfind('/')) + "/../tests/sfm_scene_cache" +
+                             (SmallRun() ? "_small" : "");
+  const std::string name = self.filename().string() + "-" + hex;
+  std::error_code ec;
+  fs::create_directories(parent + "/" + name, ec);
+  std::vector<fs::path> stale;
+  for (const fs::directory_entry& entry : fs::directory_iterator(parent, ec)) {
+    const std::string other = entry.path().filename().string();
+    if (other != name && other.rfind(self.filename().string() + "-", 0) == 0) stale.push_back(entry.path());
+  }
+  for (const fs::path& path : stale) fs::remove_all(path, ec);
+  return parent + "/" + name;
 }
 
 // mvg-render's truth (gt/) for `args` (its scene/trajectory/camera flags),
