@@ -16,7 +16,10 @@ Eigen::Vector3d RandomDirection(std::mt19937_64& rng) {
   std::normal_distribution<double> normal(0, 1);
   Eigen::Vector3d v;
   do {
-    v = Eigen::Vector3d(normal(rng), normal(rng), normal(rng));
+    // Never two draws in one call's arguments (their order is the
+    // compiler's): drawn last coordinate first, as gcc evaluated them.
+    const double z = normal(rng), y = normal(rng), x = normal(rng);
+    v = Eigen::Vector3d(x, y, z);
   } while (v.norm() < 1e-6);
   return v.normalized();
 }
@@ -83,7 +86,8 @@ void AddPoint(const BundleProblemOptions& options, const Eigen::Vector3d& xyz,
   for (const auto& [image_id, xy] : seen) {
     Image& image = truth->images.at(image_id);
     Point2D point2D;
-    point2D.xy = xy + Eigen::Vector2d(noise(*rng), noise(*rng));
+    const double dy = noise(*rng), dx = noise(*rng);  // gcc's order, as in RandomDirection
+    point2D.xy = xy + Eigen::Vector2d(dx, dy);
     point2D.point3D_id = point3D_id;
     point3D.track.push_back({image_id, static_cast<point2D_t>(image.points2D.size())});
     image.points2D.push_back(point2D);
@@ -117,7 +121,8 @@ void MakeOrbit(const BundleProblemOptions& options, std::mt19937_64* rng, Bundle
   for (int n = 0; n < options.points_per_image; ++n) {
     Eigen::Vector3d xyz;
     do {
-      xyz = Eigen::Vector3d(uniform(*rng), uniform(*rng), uniform(*rng));
+      const double z = uniform(*rng), y = uniform(*rng), x = uniform(*rng);  // gcc's order, as in RandomDirection
+      xyz = Eigen::Vector3d(x, y, z);
     } while (xyz.norm() > kBall);
     AddPoint(options, xyz, ids, rng, &truth);
     lo = lo.cwiseMin(xyz);
@@ -163,8 +168,9 @@ BundleProblem MakeBundleProblem(const BundleProblemOptions& options) {
   const int reach = static_cast<int>(std::ceil(footprint)) + 1;
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e300), hi = -lo;
   for (size_t n = 0; n < num_candidates; ++n) {
-    const Eigen::Vector3d xyz(x0 + (x1 - x0) * uniform(rng), y0 + (y1 - y0) * uniform(rng),
-                              options.max_point_height * uniform(rng));
+    const double z = options.max_point_height * uniform(rng);  // gcc's order, as in RandomDirection
+    const double y = y0 + (y1 - y0) * uniform(rng), x = x0 + (x1 - x0) * uniform(rng);
+    const Eigen::Vector3d xyz(x, y, z);
     const int cx = static_cast<int>(std::lround(xyz.x())), cy = static_cast<int>(std::lround(xyz.y()));
     std::vector<image_t> candidates;
     for (int gy = std::max(0, cy - reach); gy <= std::min(ny - 1, cy + reach); ++gy) {
