@@ -111,7 +111,8 @@ struct CharucoData {
       ids.emplace_back();
       corners.emplace_back();
       for (int k : test::VisibleCorners(truth, targets, pose, 4)) {
-        const Eigen::Vector2d xy = *truth.ImgFromCam(pose * targets[k]) + Eigen::Vector2d(noise(rng), noise(rng));
+        const double dy = noise(rng), dx = noise(rng);  // gcc's order (tests/lint/one_draw_per_call.py)
+        const Eigen::Vector2d xy = *truth.ImgFromCam(pose * targets[k]) + Eigen::Vector2d(dx, dy);
         view.points2D_px.push_back(xy);
         view.target_points.push_back(targets[k]);
         ids.back().push_back(k);

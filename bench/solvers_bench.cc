@@ -33,10 +33,12 @@ double Uniform(std::mt19937_64& rng, double lo, double hi) {
 }
 Eigen::Vector3d RandomPointInFrustum(std::mt19937_64& rng) {
   const double h = std::tan(DegToRad(37.5));
-  return Uniform(rng, 1, 10) * Eigen::Vector3d(Uniform(rng, -h, h), Uniform(rng, -h, h), 1.0);
+  const double y = Uniform(rng, -h, h), x = Uniform(rng, -h, h), depth = Uniform(rng, 1, 10);  // gcc's order (tests/lint/one_draw_per_call.py)
+  return depth * Eigen::Vector3d(x, y, 1.0);
 }
 Eigen::Quaterniond RandomRotation(std::mt19937_64& rng, double max_angle_deg) {
-  const Eigen::Vector3d axis(Uniform(rng, -1, 1), Uniform(rng, -1, 1), Uniform(rng, -1, 1));
+  const double z = Uniform(rng, -1, 1), y = Uniform(rng, -1, 1), x = Uniform(rng, -1, 1);  // gcc's order (tests/lint/one_draw_per_call.py)
+  const Eigen::Vector3d axis(x, y, z);
   return Eigen::Quaterniond(Eigen::AngleAxisd(DegToRad(Uniform(rng, 0, max_angle_deg)), axis.normalized()));
 }
 
@@ -51,10 +53,12 @@ struct TwoView {
 
 TwoView MakeTwoView(std::mt19937_64& rng, int n, bool planar = false) {
   TwoView v;
-  Eigen::Vector3d t(Uniform(rng, -1, 1), Uniform(rng, -1, 1), Uniform(rng, -1, 1));
+  const double tz = Uniform(rng, -1, 1), ty = Uniform(rng, -1, 1), tx = Uniform(rng, -1, 1);  // gcc's order (tests/lint/one_draw_per_call.py)
+  Eigen::Vector3d t(tx, ty, tz);
   v.cam2_from_cam1 = Rigid3d(RandomRotation(rng, 30), t.normalized());
   v.E = EssentialFromRelativePose(v.cam2_from_cam1);
-  const Eigen::Vector3d normal = Eigen::Vector3d(Uniform(rng, -0.5, 0.5), Uniform(rng, -0.5, 0.5), 1).normalized();
+  const double ny = Uniform(rng, -0.5, 0.5), nx = Uniform(rng, -0.5, 0.5);  // gcc's order (tests/lint/one_draw_per_call.py)
+  const Eigen::Vector3d normal = Eigen::Vector3d(nx, ny, 1).normalized();
   const double d = Uniform(rng, 2, 8);
   v.H = v.cam2_from_cam1.rotation.toRotationMatrix() + v.cam2_from_cam1.translation * normal.transpose() / d;
   while (static_cast<int>(v.rays1.size()) < n) {
@@ -82,8 +86,8 @@ struct AbsPose {
 
 AbsPose MakeAbsPose(std::mt19937_64& rng, int n) {
   AbsPose p;
-  p.cam_from_world = Rigid3d(RandomRotation(rng, 180),
-                             5.0 * Eigen::Vector3d(Uniform(rng, -1, 1), Uniform(rng, -1, 1), Uniform(rng, -1, 1)));
+  const double tz = Uniform(rng, -1, 1), ty = Uniform(rng, -1, 1), tx = Uniform(rng, -1, 1);  // gcc's order (tests/lint/one_draw_per_call.py)
+  p.cam_from_world = Rigid3d(RandomRotation(rng, 180), 5.0 * Eigen::Vector3d(tx, ty, tz));
   const Rigid3d world_from_cam = p.cam_from_world.Inverse();
   for (int i = 0; i < n; ++i) {
     const Eigen::Vector3d X = RandomPointInFrustum(rng);
@@ -583,7 +587,8 @@ const std::vector<ZhangInstance>& ZhangData() {
       ZhangInstance z;
       for (int view = 0; view < 5; ++view) {
         const Eigen::Quaterniond R = RandomRotation(rng, 40);
-        const Eigen::Vector3d t(Uniform(rng, -0.1, 0.1), Uniform(rng, -0.1, 0.1), Uniform(rng, 0.4, 1.0));
+        const double tz = Uniform(rng, 0.4, 1.0), ty = Uniform(rng, -0.1, 0.1), tx = Uniform(rng, -0.1, 0.1);  // gcc's order (tests/lint/one_draw_per_call.py)
+        const Eigen::Vector3d t(tx, ty, tz);
         z.cams_from_target.emplace_back(R, t);
         std::vector<Eigen::Vector2d> px;
         std::vector<cv::Point3f> obj;

@@ -42,3 +42,7 @@ endforeach()
 
 # The layering of lib/ (docs/architecture.md): no folder includes one above it.
 add_test(NAME LayerIncludes COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/layers/check_layers.cmake)
+# No two draws from a generator whose order is the compiler's (the arguments
+# of one call, the operands of one operator): the same seed must give the
+# same data under gcc and clang (docs/reliability.md).
+add_test(NAME Lint.OneDrawPerCall COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/lint/one_draw_per_call.py ${CMAKE_SOURCE_DIR})

@@ -99,8 +99,8 @@ inline PnPProblem MakePnPProblem(std::mt19937_64& rng, int num_points, double ou
   PnPProblem problem;
   problem.camera = Camera::Create(1, CameraModelId::kPinhole, 640, 480, {500, 500, 320, 240});
   const Eigen::Vector3d axis = test::UniformVector3(rng, {-1, -1, -1}, {1, 1, 1}).normalized();
-  problem.cam_from_world = Rigid3d(Eigen::Quaterniond(RotationFromAngleAxis(axis * Uniform(rng, 0, M_PI))),
-                                   test::UniformVector3(rng, {-2, -2, -2}, {2, 2, 2}));
+  const Eigen::Vector3d translation = test::UniformVector3(rng, {-2, -2, -2}, {2, 2, 2});  // first: gcc's order
+  problem.cam_from_world = Rigid3d(Eigen::Quaterniond(RotationFromAngleAxis(axis * Uniform(rng, 0, M_PI))), translation);
   const Rigid3d world_from_cam = problem.cam_from_world.Inverse();
   const int num_outliers = static_cast<int>(std::round(outlier_ratio * num_points));
   for (int i = 0; i < num_points; ++i) {
