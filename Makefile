@@ -50,16 +50,22 @@ install: build
 clean:
 	rm -rf $(BUILD)
 
-# The whole suite under AddressSanitizer + UndefinedBehaviorSanitizer (gcc),
-# in its own build folder; any report fails the test that caused it.
+# The whole suite under AddressSanitizer + UndefinedBehaviorSanitizer, in its
+# own build folder; any report fails the test that caused it. clang, because
+# its cold ASan build is a third of gcc's (docs/reliability.md).
 ASAN_BUILD ?= build-asan
-SANITIZER_ENV = ASAN_OPTIONS=detect_leaks=1:abort_on_error=0:detect_stack_use_after_return=0:check_initialization_order=1 \
+ASAN_CXX ?= clang++-15
+# llvm-15's symbolizer, the runtime's own version: with llvm-14's (first on
+# PATH) a leak report's symbolization warned on stderr of tools whose
+# tests require a quiet stderr.
+SANITIZER_ENV = ASAN_SYMBOLIZER_PATH=/usr/lib/llvm-15/bin/llvm-symbolizer \
+	ASAN_OPTIONS=detect_leaks=1:abort_on_error=0:detect_stack_use_after_return=0:check_initialization_order=1 \
 	LSAN_OPTIONS=suppressions=$(CURDIR)/scripts/sanitizer/lsan.supp:print_suppressions=0 \
 	UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 MVG_TEST_SMALL=1
 
 test-asan: deps
-	cmake -S . -B $(ASAN_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Release -DMVG_SANITIZE=address,undefined \
-	  -DMVG_BUILD_BENCH=OFF $(CMAKE_FLAGS)
+	cmake -S . -B $(ASAN_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER=$(ASAN_CXX) \
+	  -DMVG_SANITIZE=address,undefined -DMVG_BUILD_BENCH=OFF $(CMAKE_FLAGS)
 	$(SANITIZER_ENV) cmake --build $(ASAN_BUILD) -j $(JOBS)
 	cd $(ASAN_BUILD) && $(SANITIZER_ENV) ctest --output-on-failure -j $(JOBS)
 
