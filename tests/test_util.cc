@@ -21,10 +21,6 @@ std::mt19937_64 TestRng() {
   return std::mt19937_64(seed);
 }
 
-double Uniform(std::mt19937_64& rng, double lo, double hi) {
-  return std::uniform_real_distribution<double>(lo, hi)(rng);
-}
-
 Eigen::Quaterniond RandomRotation(std::mt19937_64& rng) {
   std::normal_distribution<double> normal;
   const double z = normal(rng), y = normal(rng), x = normal(rng), w = normal(rng);  // gcc's order (test_util.h)

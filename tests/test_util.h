@@ -20,8 +20,11 @@ constexpr double kLooseTolerance = 1e-8;
 // reproduces exactly.
 std::mt19937_64 TestRng();
 
-// Uniform in [lo, hi].
-double Uniform(std::mt19937_64& rng, double lo, double hi);
+// Uniform in [lo, hi]. Inline, as are the vectors below, because
+// tests/robust/synthetic.h and others use them without this library.
+inline double Uniform(std::mt19937_64& rng, double lo, double hi) {
+  return std::uniform_real_distribution<double>(lo, hi)(rng);
+}
 
 // Never two draws in the arguments of one call: C++ leaves their order
 // unspecified (gcc evaluates a call's arguments last to first, clang first to
@@ -29,16 +32,15 @@ double Uniform(std::mt19937_64& rng, double lo, double hi);
 // compiler. Vectors are drawn with these, coordinate by coordinate in the
 // order gcc drew them (last first), the data every bar was set on; other
 // draws go in statements of their own, in that order.
-// Uniform in [lo(i), hi(i)] for each coordinate i. Inline, as
-// tests/robust/synthetic.h and others use them without this library.
+// Uniform in [lo(i), hi(i)] for each coordinate i.
 inline Eigen::Vector2d UniformVector2(std::mt19937_64& rng, const Eigen::Vector2d& lo, const Eigen::Vector2d& hi) {
-  const double y = std::uniform_real_distribution<double>(lo.y(), hi.y())(rng);
-  return Eigen::Vector2d(std::uniform_real_distribution<double>(lo.x(), hi.x())(rng), y);
+  const double y = Uniform(rng, lo.y(), hi.y());
+  return Eigen::Vector2d(Uniform(rng, lo.x(), hi.x()), y);
 }
 inline Eigen::Vector3d UniformVector3(std::mt19937_64& rng, const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
-  const double z = std::uniform_real_distribution<double>(lo.z(), hi.z())(rng);
-  const double y = std::uniform_real_distribution<double>(lo.y(), hi.y())(rng);
-  return Eigen::Vector3d(std::uniform_real_distribution<double>(lo.x(), hi.x())(rng), y, z);
+  const double z = Uniform(rng, lo.z(), hi.z());
+  const double y = Uniform(rng, lo.y(), hi.y());
+  return Eigen::Vector3d(Uniform(rng, lo.x(), hi.x()), y, z);
 }
 // Each coordinate from `distribution` (a std::normal_distribution, say).
 template <typename Distribution>

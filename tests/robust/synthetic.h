@@ -16,9 +16,7 @@
 
 namespace mvg::synthetic {
 
-inline double Uniform(std::mt19937_64& rng, double lo, double hi) {
-  return std::uniform_real_distribution<double>(lo, hi)(rng);
-}
+using test::Uniform;
 
 // Draws two standard normals whatever sigma_px (zero included), in a fixed
 // order, so that a problem regenerated without noise has the same geometry.
