@@ -35,8 +35,9 @@ namespace mvg::test {
 // rebuild of either (a change to lib/, which the test links statically, or
 // to the renderer or to these scenes) starts afresh instead of mapping the
 // geometries an older build verified, and removes that build's folders.
-// MVG_TEST_SMALL's smaller scenes have a folder of their own.
-inline std::string SceneCacheDir() {
+// MVG_TEST_SMALL's smaller scenes have a folder of their own. Made (and the
+// stale folders removed) once per process.
+inline std::string MakeSceneCacheDir() {
   namespace fs = std::filesystem;
   const std::string render = ToolPath("render");
   const fs::path self = fs::read_symlink("/proc/self/exe");
@@ -60,6 +61,10 @@ inline std::string SceneCacheDir() {
   }
   for (const fs::path& path : stale) fs::remove_all(path, ec);
   return parent + "/" + name;
+}
+inline const std::string& SceneCacheDir() {
+  static const std::string dir = MakeSceneCacheDir();
+  return dir;
 }
 
 // mvg-render's truth (gt/) for `args` (its scene/trajectory/camera flags),
