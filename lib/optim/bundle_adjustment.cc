@@ -30,7 +30,9 @@ double SecondsSince(Clock::time_point start) {
 // With `image_blocks` (every camera belongs to one image; UseImageBlocks),
 // each image is one block instead: rotation, translation and its camera's
 // params side by side, `rotation` pointing at the block, `translation` and
-// the camera's entry of `cameras` into it.
+// the camera's entry of `cameras` into it. With `pose_blocks` (the analytic
+// cost, cameras shared) each pose is one block of 7, `rotation` pointing at
+// it and `translation` into it.
 struct PoseBlock {
   double* rotation = nullptr;
   double* translation = nullptr;
@@ -44,15 +46,18 @@ struct BundleProblem {
   std::map<camera_t, double*> cameras;
   std::set<camera_t> free_cameras;  // Used by at least one free image.
   bool image_blocks = false;
+  bool pose_blocks = false;
 };
 
 ceres::CostFunction* CreateBundleCost(CameraModelId model_id, const Eigen::Vector2d& xy, bool analytic,
-                                      bool image_blocks) {
+                                      const BundleProblem& bundle) {
   ceres::CostFunction* cost = nullptr;
   VisitCameraModel(model_id, [&](auto model) {
     using Model = decltype(model);
-    if (image_blocks) {
+    if (bundle.image_blocks) {
       cost = new BundleImageBlockAnalyticCost<Model>(xy);
+    } else if (bundle.pose_blocks) {
+      cost = new BundlePoseBlockAnalyticCost<Model>(xy);
     } else if (analytic) {
       cost = new BundleReprojectionAnalyticCost<Model>(xy);
     } else {
@@ -198,6 +203,15 @@ struct ScaleGaugeCost {
   double distance_;
 };
 
+// ScaleGaugeCost on a pose block (rotation, translation).
+struct PoseBlockScaleGaugeCost {
+  ScaleGaugeCost cost;
+  template <typename T>
+  bool operator()(const T* pose, T* residual) const {
+    return cost(pose, pose + 4, residual);
+  }
+};
+
 // ScaleGaugeCost on an image block (rotation, translation, camera params).
 struct ImageBlockScaleGaugeCost {
   ScaleGaugeCost cost;
@@ -292,6 +306,11 @@ ceres::ResidualBlockId FixGauge(const BundleAdjustmentOptions& options, const Re
     return problem->AddResidualBlock(
         ImageBlockGaugeCost(new ImageBlockScaleGaugeCost{ScaleGaugeCost(center1, distance)}, block_size(second), 1),
         nullptr, block.rotation);
+  }
+  if (bundle->pose_blocks) {
+    return problem->AddResidualBlock(new ceres::AutoDiffCostFunction<PoseBlockScaleGaugeCost, 1, 7>(
+                                         new PoseBlockScaleGaugeCost{ScaleGaugeCost(center1, distance)}),
+                                     nullptr, block.rotation);
   }
   return problem->AddResidualBlock(
       new ceres::AutoDiffCostFunction<ScaleGaugeCost, 1, 4, 3>(new ScaleGaugeCost(center1, distance)), nullptr,
@@ -671,12 +690,13 @@ std::vector<ceres::ResidualBlockId> AddReprojectionResiduals(const BundleAdjustm
       const Eigen::Map<const Eigen::Quaterniond> q(pose->second.rotation);
       const Eigen::Map<const Eigen::Vector3d> t(pose->second.translation);
       if ((q * Eigen::Map<const Eigen::Vector3d>(xyz) + t).z() <= 0) ++report->num_observations_behind_camera;
-      ceres::CostFunction* cost = CreateBundleCost(reconstruction.cameras.at(image.camera_id).model_id, xy,
-                                                   options.analytic_jacobians, bundle.image_blocks);
-      blocks.push_back(bundle.image_blocks
-                           ? problem->AddResidualBlock(cost, loss, pose->second.rotation, xyz)
-                           : problem->AddResidualBlock(cost, loss, pose->second.rotation, pose->second.translation,
-                                                       xyz, bundle.cameras.at(image.camera_id)));
+      ceres::CostFunction* cost =
+          CreateBundleCost(reconstruction.cameras.at(image.camera_id).model_id, xy, options.analytic_jacobians, bundle);
+      double* camera = bundle.cameras.at(image.camera_id);
+      blocks.push_back(bundle.image_blocks  ? problem->AddResidualBlock(cost, loss, pose->second.rotation, xyz)
+                       : bundle.pose_blocks ? problem->AddResidualBlock(cost, loss, pose->second.rotation, xyz, camera)
+                                            : problem->AddResidualBlock(cost, loss, pose->second.rotation,
+                                                                        pose->second.translation, xyz, camera));
     }
   }
   report->num_observations = blocks.size();
@@ -713,7 +733,15 @@ void SetConstantsAndManifolds(const BundleAdjustmentOptions& options, const Reco
     return;
   }
   for (const auto& [image_id, block] : bundle.poses) {
-    if (block.constant) {
+    if (bundle.pose_blocks) {
+      if (block.constant) {
+        problem->SetParameterBlockConstant(block.rotation);
+      } else {
+        problem->SetManifold(block.rotation,
+                             new ceres::ProductManifold<ceres::EigenQuaternionManifold, ceres::EuclideanManifold<3>>(
+                                 ceres::EigenQuaternionManifold(), ceres::EuclideanManifold<3>()));
+      }
+    } else if (block.constant) {
       problem->SetParameterBlockConstant(block.rotation);
       problem->SetParameterBlockConstant(block.translation);
     } else {
@@ -737,8 +765,8 @@ std::shared_ptr<ceres::ParameterBlockOrdering> SchurOrdering(const BundleProblem
   auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
   for (const auto& [point3D_id, xyz] : bundle.points) ordering->AddElementToGroup(xyz, 0);
   for (const auto& [image_id, block] : bundle.poses) {
-    ordering->AddElementToGroup(block.rotation, 1);  // The whole block with image_blocks.
-    if (!bundle.image_blocks) ordering->AddElementToGroup(block.translation, 1);
+    ordering->AddElementToGroup(block.rotation, 1);  // The whole block with image or pose blocks.
+    if (!bundle.image_blocks && !bundle.pose_blocks) ordering->AddElementToGroup(block.translation, 1);
   }
   if (bundle.image_blocks) return ordering;
   for (const auto& [camera_id, params] : bundle.cameras) ordering->AddElementToGroup(params, 1);
@@ -812,6 +840,7 @@ BundleAdjustmentReport BundleAdjust(const BundleAdjustmentOptions& options, Reco
   BundleProblem bundle;
   SelectBlocks(options, *reconstruction, &bundle);
   bundle.image_blocks = UseImageBlocks(options, *reconstruction, bundle);
+  bundle.pose_blocks = !bundle.image_blocks && options.analytic_jacobians;
   PackBlocks(*reconstruction, &bundle);
   std::unique_ptr<ceres::LossFunction> loss(CreateLoss(options.loss, options.loss_scale_px));
   ceres::Problem::Options problem_options;

@@ -384,6 +384,44 @@ class BundleReprojectionAnalyticCost
   Eigen::Vector2d xy_;
 };
 
+// The same residual with the pose in one block: [0] the pose (rotation x y z
+// w, then translation: 7), [1] point3D_in_world (3), [2] camera params.
+// Bundle adjustment uses it when cameras are shared between images: with
+// one f-block per pose instead of two, Ceres's Schur eliminator updates a
+// quarter as many cells per pair of images of a track (each under a lock),
+// and with a constant camera every f-block has 6 tangent dimensions, so it
+// takes its fixed-size <2, 3, 6> path.
+template <typename CameraModel>
+class BundlePoseBlockAnalyticCost : public ceres::SizedCostFunction<2, 7, 3, CameraModel::kNumParams> {
+ public:
+  explicit BundlePoseBlockAnalyticCost(const Eigen::Vector2d& xy) : xy_(xy) {}
+
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
+    const double* pose = parameters[0];
+    if (jacobians == nullptr) {
+      return BundleReprojectionWithJacobians<CameraModel>(xy_, pose, pose + 4, parameters[1], parameters[2],
+                                                          residuals, nullptr, nullptr, nullptr, nullptr);
+    }
+    double dq[8], dt[6];
+    const bool pose_jacobian = jacobians[0] != nullptr;
+    if (!BundleReprojectionWithJacobians<CameraModel>(xy_, pose, pose + 4, parameters[1], parameters[2], residuals,
+                                                      pose_jacobian ? dq : nullptr, pose_jacobian ? dt : nullptr,
+                                                      jacobians[1], jacobians[2])) {
+      return false;
+    }
+    if (pose_jacobian) {
+      for (int row = 0; row < 2; ++row) {
+        std::copy_n(dq + 4 * row, 4, jacobians[0] + 7 * row);
+        std::copy_n(dt + 3 * row, 3, jacobians[0] + 7 * row + 4);
+      }
+    }
+    return true;
+  }
+
+ private:
+  Eigen::Vector2d xy_;
+};
+
 // The same residual with one parameter block per image: [0] the image block
 // (rotation x y z w, translation, then the camera params: 7 + kNumParams),
 // [1] point3D_in_world (3). Bundle adjustment uses it when every camera

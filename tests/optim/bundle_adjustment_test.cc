@@ -50,8 +50,9 @@ bench::BundleProblem PerturbedProblem(CameraModelId model_id, int num_images, Re
 
 double MaxOf(const std::vector<double>& v) { return *std::max_element(v.begin(), v.end()); }
 
-// The analytic cost against autodiff of the same residual, for every camera
-// model, points in front and (perspective models: mirrored) behind.
+// The analytic cost (and its pose- and image-block forms) against autodiff
+// of the same residual, for every camera model, points in front and
+// (perspective models: mirrored) behind.
 TEST(BundleReprojectionAnalyticCost, MatchesAutodiffForEveryModel) {
   auto rng = test::TestRng();
   ForEachCameraModel([&](auto model) {
@@ -123,6 +124,31 @@ TEST(BundleReprojectionAnalyticCost, MatchesAutodiffForEveryModel) {
         }
         for (int k = 0; k < 3; ++k) EXPECT_EQ(j_point[row * 3 + k], ja[2][row * 3 + k]);
       }
+      // One block per pose: [q t], the point and the camera; and with the
+      // camera's Jacobian not asked for (a constant camera), the others
+      // unchanged.
+      const double* pose_parameters[3] = {block.data(), point.data(), params.data()};
+      BundlePoseBlockAnalyticCost<Model> pose_block(xy);
+      std::vector<double> j_pose(14), j_pose_point(6), j_pose_camera(2 * Model::kNumParams);
+      for (const bool camera_jacobian : {true, false}) {
+        double* pe[3] = {j_pose.data(), j_pose_point.data(), camera_jacobian ? j_pose_camera.data() : nullptr};
+        double re[2];
+        ASSERT_TRUE(pose_block.Evaluate(pose_parameters, re, pe));
+        EXPECT_EQ(re[0], ra[0]);
+        EXPECT_EQ(re[1], ra[1]);
+        for (int row = 0; row < 2; ++row) {
+          for (int k = 0; k < 4; ++k) EXPECT_EQ(j_pose[row * 7 + k], ja[0][row * 4 + k]);
+          for (int k = 0; k < 3; ++k) EXPECT_EQ(j_pose[row * 7 + 4 + k], ja[1][row * 3 + k]);
+          for (int k = 0; k < 3; ++k) EXPECT_EQ(j_pose_point[row * 3 + k], ja[2][row * 3 + k]);
+          for (int k = 0; camera_jacobian && k < Model::kNumParams; ++k) {
+            EXPECT_EQ(j_pose_camera[row * Model::kNumParams + k], ja[3][row * Model::kNumParams + k]);
+          }
+        }
+      }
+      double rf[2];
+      ASSERT_TRUE(pose_block.Evaluate(pose_parameters, rf, nullptr));
+      EXPECT_EQ(rf[0], ra[0]);
+      EXPECT_EQ(rf[1], ra[1]);
     }
   });
 }
