@@ -5,6 +5,7 @@
 #include <set>
 #include <sstream>
 #include <stdexcept>
+#include <tuple>
 
 namespace mvg {
 
@@ -59,63 +60,76 @@ std::vector<std::string> Reconstruction::Problems() const {
     const std::string error = camera.Validate();
     if (!error.empty()) add("camera " + std::to_string(camera_id) + ": " + error);
   }
+  // The names are built only for a problem found: this runs before every
+  // bundle adjustment, over every observation of the model.
   for (const auto& [image_id, image] : images) {
-    const std::string name = "image " + std::to_string(image_id) + " (" + image.name + ")";
-    if (image.image_id != image_id) add(name + " has id mismatch");
+    const auto name = [&, image_id = image_id] {
+      return "image " + std::to_string(image_id) + " (" + image.name + ")";
+    };
+    if (image.image_id != image_id) add(name() + " has id mismatch");
     if (!cameras.count(image.camera_id)) {
-      add(name + " refers to missing camera " + std::to_string(image.camera_id));
+      add(name() + " refers to missing camera " + std::to_string(image.camera_id));
     }
-    if (!image.cam_from_world.AllFinite()) add(name + " has a non-finite cam_from_world");
+    if (!image.cam_from_world.AllFinite()) add(name() + " has a non-finite cam_from_world");
     if (std::abs(image.cam_from_world.rotation.norm() - 1) > 1e-6) {
-      add(name + " has a non-unit quaternion");
+      add(name() + " has a non-unit quaternion");
     }
     for (size_t idx = 0; idx < image.points2D.size(); ++idx) {
       const Point2D& point2D = image.points2D[idx];
-      if (!point2D.xy.allFinite()) add(name + " point2D " + std::to_string(idx) + " is not finite");
+      if (!point2D.xy.allFinite()) add(name() + " point2D " + std::to_string(idx) + " is not finite");
       if (!point2D.HasPoint3D()) continue;
       if (!image.registered) {
-        add(name + " is not registered but its point2D " + std::to_string(idx) + " observes point3D " +
+        add(name() + " is not registered but its point2D " + std::to_string(idx) + " observes point3D " +
             std::to_string(point2D.point3D_id));
         continue;
       }
       auto point3D = points3D.find(point2D.point3D_id);
       if (point3D == points3D.end()) {
-        add(name + " point2D " + std::to_string(idx) + " refers to missing point3D " +
+        add(name() + " point2D " + std::to_string(idx) + " refers to missing point3D " +
             std::to_string(point2D.point3D_id));
         continue;
       }
       const TrackElement element{image_id, static_cast<point2D_t>(idx)};
       const auto& track = point3D->second.track;
       if (std::find(track.begin(), track.end(), element) == track.end()) {
-        add(name + " point2D " + std::to_string(idx) + " refers to point3D " +
+        add(name() + " point2D " + std::to_string(idx) + " refers to point3D " +
             std::to_string(point2D.point3D_id) + " whose track does not contain it");
       }
     }
   }
+  const auto track_order = [](const TrackElement& a, const TrackElement& b) {
+    return std::tie(a.image_id, a.point2D_idx) < std::tie(b.image_id, b.point2D_idx);
+  };
+  std::vector<TrackElement> sorted;  // One buffer for every track.
   for (const auto& [point3D_id, point3D] : points3D) {
-    const std::string name = "point3D " + std::to_string(point3D_id);
-    if (!point3D.xyz.allFinite()) add(name + " is not finite");
-    if (point3D.track.empty()) add(name + " has an empty track");
-    std::set<std::pair<image_t, point2D_t>> seen;
+    const auto name = [point3D_id = point3D_id] { return "point3D " + std::to_string(point3D_id); };
+    if (!point3D.xyz.allFinite()) add(name() + " is not finite");
+    if (point3D.track.empty()) add(name() + " has an empty track");
+    sorted.assign(point3D.track.begin(), point3D.track.end());
+    std::sort(sorted.begin(), sorted.end(), track_order);
+    const bool duplicates = std::adjacent_find(sorted.begin(), sorted.end()) != sorted.end();
+    std::set<std::pair<image_t, point2D_t>> seen;  // Only with duplicates: each one after the first is named.
     for (const TrackElement& element : point3D.track) {
-      const std::string entry = name + " track entry (" + std::to_string(element.image_id) + ", " +
-                                std::to_string(element.point2D_idx) + ")";
-      if (!seen.insert({element.image_id, element.point2D_idx}).second) {
-        add(entry + " is duplicated");
+      const auto entry = [&] {
+        return name() + " track entry (" + std::to_string(element.image_id) + ", " +
+               std::to_string(element.point2D_idx) + ")";
+      };
+      if (duplicates && !seen.insert({element.image_id, element.point2D_idx}).second) {
+        add(entry() + " is duplicated");
       }
       auto image = images.find(element.image_id);
       if (image == images.end()) {
-        add(entry + " refers to missing image");
+        add(entry() + " refers to missing image");
         continue;
       }
       if (element.point2D_idx >= image->second.points2D.size()) {
-        add(entry + " refers to missing point2D (image has " +
+        add(entry() + " refers to missing point2D (image has " +
             std::to_string(image->second.points2D.size()) + ")");
         continue;
       }
       const point3D_t linked = image->second.points2D[element.point2D_idx].point3D_id;
       if (linked != point3D_id) {
-        add(entry + " refers to a point2D linked to " +
+        add(entry() + " refers to a point2D linked to " +
             (linked == kInvalidPoint3DId ? std::string("no point3D") : std::to_string(linked)));
       }
     }
