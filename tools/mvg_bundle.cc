@@ -347,7 +347,7 @@ int Main(int argc, char** argv) {
   app.add_option("--max-iterations", args.max_iterations,
                  WithDefault("Levenberg-Marquardt iteration limit; 0 only evaluates", kDefaults.max_num_iterations));
   app.add_option("--function-tolerance", args.function_tolerance,
-                 WithDefault("Stop when the cost's relative decrease (evaluated in extended precision) over a "
+                 WithDefault("Stop when the cost's relative decrease (a compensated sum) over a "
                              "step, or the one predicted for the next step, falls below this; 1e-16 iterates "
                              "to the optimum in double precision, as colmap bundle_adjuster does",
                              kDefaults.function_tolerance));

@@ -382,13 +382,15 @@ struct CostSums {
   }
 };
 
-// Adds one observation's residual, computed in long double from the block
-// values (rotation x y z w, normalized here; translation; point; camera
-// params), to `sums`.
+// Adds one observation's residual, computed in `Real` from the block values
+// (rotation x y z w, normalized here; translation; point; camera params), to
+// `sums`. The stopping rule evaluates in double unless its tolerance is tiny:
+// each term's rounding is a fixed function of the values (not of the order
+// of the terms), at 1e-16 of the term; the costs reported are in long double.
+template <typename Real>
 void AddObservationCost(CameraModelId model_id, const Eigen::Vector2d& xy, const double* rotation,
                         const double* translation, const double* point3D, const double* params,
                         const ceres::LossFunction* loss, CostSums* sums) {
-  using Real = long double;
   Eigen::Quaternion<Real> q(Eigen::Map<const Eigen::Quaterniond>(rotation).cast<Real>());
   q.coeffs() /= std::sqrt(q.coeffs().squaredNorm());
   const Real t[3] = {translation[0], translation[1], translation[2]};
@@ -440,11 +442,13 @@ std::vector<Observation> ProblemObservations(const Reconstruction& reconstructio
   return observations;
 }
 
-// The cost of the problem's observations at the values in its buffer.
+// The cost of the problem's observations at the values in its buffer, each
+// term computed in `Real`.
+template <typename Real = long double>
 BundleCost ProblemCost(const std::vector<Observation>& observations, const ceres::LossFunction* loss) {
   CostSums sums;
   for (const Observation& o : observations) {
-    AddObservationCost(o.model_id, *o.xy, o.rotation, o.translation, o.point3D, o.params, loss, &sums);
+    AddObservationCost<Real>(o.model_id, *o.xy, o.rotation, o.translation, o.point3D, o.params, loss, &sums);
   }
   return sums.Result();
 }
@@ -452,14 +456,18 @@ BundleCost ProblemCost(const std::vector<Observation>& observations, const ceres
 // The stopping rule on the cost, in place of Ceres's function tolerance
 // (which compares its double sums, noisy at ~1e-14 relative, so that near
 // the optimum it stops or rejects steps on rounding): after each accepted
-// step the problem's cost is evaluated in extended precision (ProblemCost,
-// Ceres updating the buffer every iteration) and the solve stops when it
-// fell, or is predicted to fall at the next step, by at most
-// function_tolerance times its value (a rise, from a step Ceres accepted on
-// its rounding, also stops it). Keeps a copy of the lowest-cost iterate,
-// which the solve returns.
+// step the solve stops when the cost fell, or is predicted to fall at the
+// next step, by at most function_tolerance times its value (a rise, from a
+// step Ceres accepted on its rounding, also stops it). The cost is Ceres's
+// own where the tolerance is far above its noise (the mapper's 1e-5), else
+// the problem's evaluated with a compensated sum, independent of the order of
+// its terms (ProblemCost, Ceres updating the buffer every iteration): terms in
+// double, or below 1e-12 in long double. Keeps a copy of the lowest-cost
+// iterate, which the solve returns.
 class CostTolerance {
  public:
+  static constexpr double kCeresCostTolerance = 1e-8;
+  static constexpr double kDoubleTermsTolerance = 1e-12;
   CostTolerance(const std::vector<Observation>& observations, BundleProblem* bundle,
                 const ceres::LossFunction* loss, double function_tolerance)
       : observations_(observations), bundle_(bundle), loss_(loss), function_tolerance_(function_tolerance) {}
@@ -467,7 +475,9 @@ class CostTolerance {
   // True when the solve should stop after this iteration.
   bool Converged(const ceres::IterationSummary& summary) {
     if (summary.iteration > 0 && !summary.step_is_successful) return false;
-    const double cost = ProblemCost(observations_, loss_).cost;
+    const double cost = function_tolerance_ >= kCeresCostTolerance     ? summary.cost
+                        : function_tolerance_ >= kDoubleTermsTolerance ? ProblemCost<double>(observations_, loss_).cost
+                                                                       : ProblemCost(observations_, loss_).cost;
     bool converged = false;
     if (summary.iteration > 0 && !(previous_cost_ > 0)) {
       converged = true;  // Zero cost: nothing left to decrease.
@@ -845,6 +855,9 @@ BundleAdjustmentReport BundleAdjust(const BundleAdjustmentOptions& options, Reco
   std::unique_ptr<ceres::LossFunction> loss(CreateLoss(options.loss, options.loss_scale_px));
   ceres::Problem::Options problem_options;
   problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  // The blocks are built above, each once (Ceres's checks of every block
+  // added took 1% of the mapper's run).
+  problem_options.disable_all_safety_checks = true;
   ceres::Problem problem(problem_options);
   AddReprojectionResiduals(options, *reconstruction, bundle, loss.get(), &problem, &report);
   FixGauge(options, *reconstruction, &bundle, &problem);
@@ -859,29 +872,34 @@ BundleAdjustmentReport BundleAdjust(const BundleAdjustmentOptions& options, Reco
   IterationRecorder recorder(start, &report.iterations, callback, &tolerance);
   solver_options.callbacks.push_back(&recorder);
 
-  const BundleCost initial = ProblemCost(observations, loss.get());
+  const auto report_cost = [&] {
+    return options.extended_precision_report ? ProblemCost(observations, loss.get())
+                                             : ProblemCost<double>(observations, loss.get());
+  };
+  const BundleCost initial = report_cost();
   ceres::Solver::Summary summary;
   ceres::Solve(solver_options, &problem, &summary);
   CopySummary(summary, &report);
   if (summary.termination_type == ceres::USER_SUCCESS) {
     char message[200];
     std::snprintf(message, sizeof(message),
-                  "Function tolerance reached. Relative cost decrease (extended precision): last step %e, "
+                  "Function tolerance reached. Relative cost decrease (compensated sum): last step %e, "
                   "predicted for the next %e <= %e",
                   tolerance.relative_decrease(), tolerance.next_decrease(), options.function_tolerance);
     report.message = message;
   }
   if (report.success) tolerance.RestoreBest();
   // The costs reported are those of the model's values (the gauge residuals
-  // left out), evaluated in extended precision rather than Ceres's double
-  // sums, whose last digits depend on the order of the terms.
+  // left out), with a compensated sum (extended_precision_report: terms in
+  // long double) rather than Ceres's double sums, whose last digits depend
+  // on the order of the terms.
   report.initial_cost = initial.cost;
   report.initial_rms_px = initial.rms_px;
   report.final_cost = initial.cost;
   report.final_rms_px = initial.rms_px;
   if (report.success) {
     WriteBack(&bundle, reconstruction);
-    const BundleCost final = ProblemCost(observations, loss.get());
+    const BundleCost final = report_cost();
     report.final_cost = final.cost;
     report.final_rms_px = final.rms_px;
   }
@@ -896,7 +914,7 @@ BundleCost EvaluateBundleCost(const Reconstruction& reconstruction, BundleLoss l
     for (const TrackElement& element : point3D.track) {
       const Image& image = reconstruction.images.at(element.image_id);
       const Camera& camera = reconstruction.cameras.at(image.camera_id);
-      AddObservationCost(camera.model_id, image.points2D[element.point2D_idx].xy,
+      AddObservationCost<long double>(camera.model_id, image.points2D[element.point2D_idx].xy,
                          image.cam_from_world.rotation.coeffs().data(), image.cam_from_world.translation.data(),
                          point3D.xyz.data(), camera.params.data(), loss_function.get(), &sums);
     }

@@ -83,11 +83,12 @@ struct BundleAdjustmentOptions {
   int num_threads = 1;
   bool deterministic = true;
   int max_num_iterations = 100;
-  // Stop when the cost, evaluated in extended precision (EvaluateBundleCost)
-  // after each step, fell or is predicted to fall at the next step by at most
-  // this times its value. Unlike Ceres's test on its double sums, this works
-  // down to ~1e-16: COLMAP's bundle_adjuster (tolerances 0, i.e. until the
-  // cost stops changing in double) is matched at 1e-16 (docs/bundle.md).
+  // Stop when the cost after a step fell or is predicted to fall at the next
+  // step by at most this times its value: Ceres's cost from 1e-8 up, below
+  // it the cost evaluated with a compensated sum (terms in double, or in long
+  // double as EvaluateBundleCost below 1e-12). Unlike Ceres's test on its double sums, this works down to
+  // ~1e-16: COLMAP's bundle_adjuster (tolerances 0, i.e. until the cost stops
+  // changing in double) is matched at 1e-16 (docs/bundle.md).
   double function_tolerance = 1e-10;
   double gradient_tolerance = 1e-10;
   double parameter_tolerance = 1e-10;
@@ -98,6 +99,10 @@ struct BundleAdjustmentOptions {
   // BundleReprojectionAnalyticCost, or autodiff of ReprojectionErrorCost
   // (same values; for the benchmark and the tests).
   bool analytic_jacobians = true;
+  // The report's initial and final costs evaluated as EvaluateBundleCost
+  // does (terms in long double), or with double terms (the mapper, which only
+  // logs them: two long-double evaluations cost about 3% of its run).
+  bool extended_precision_report = true;
 
   // Throws std::invalid_argument naming the bad field and value.
   void Check() const;

@@ -857,6 +857,7 @@ class Mapper {
     ba.parameter_tolerance = 1e-8;
     ba.deterministic = true;
     ba.num_threads = 1;
+    ba.extended_precision_report = false;
     ba.refine_cameras = options_.refine_cameras;
     for (const auto& [camera_id, camera] : model_.cameras) {
       if (input_.fixed_cameras.count(camera_id) ||
