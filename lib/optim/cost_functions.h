@@ -303,11 +303,63 @@ class PoseReprojectionAnalyticCost : public ceres::SizedCostFunction<2, 4, 3> {
   double params_[CameraModel::kNumParams];
 };
 
+// The Jacobians of ImgFromCam(params, p) with respect to the camera point p
+// (2x3) and the params (2 x kNumParams); false where ImgFromCam fails. A
+// perspective model (x = f (n + d(n)) + c, n = (u / w, v / w)) is chained by
+// hand around its distortion d, which alone runs on Jets, of 2 + its number
+// of distortion parameters (SIMPLE_RADIAL: 3 instead of 7); any other model
+// runs ImgFromCam on Jets of 3 + kNumParams.
+template <typename CameraModel>
+bool ProjectionJacobians(const double* params, const Eigen::Vector3d& p, Eigen::Matrix<double, 2, 3>* dp,
+                         Eigen::Matrix<double, 2, CameraModel::kNumParams, Eigen::RowMajor>* dparams) {
+  constexpr int kN = CameraModel::kNumParams;
+  if constexpr (std::is_base_of<camera_internal::PerspectiveModel<CameraModel, CameraModel::kFocalCount>,
+                                CameraModel>::value) {
+    constexpr int kF = CameraModel::kFocalCount;
+    constexpr int kNumExtra = kN - kF - 2;
+    if (!(p.z() > 0)) return false;
+    using Jet = ceres::Jet<double, 2 + kNumExtra>;
+    const double xn = p.x() / p.z(), yn = p.y() / p.z();
+    Jet extra[kNumExtra > 0 ? kNumExtra : 1];
+    for (int k = 0; k < kNumExtra; ++k) extra[k] = Jet(params[kF + 2 + k], 2 + k);
+    Jet dx, dy;
+    CameraModel::Distortion(extra, Jet(xn, 0), Jet(yn, 1), &dx, &dy);
+    const double fx = params[0], fy = params[kF - 1];
+    // d(x, y)/dn = diag(f) (I + dd/dn); dn/dp = [I / w, -n / w].
+    Eigen::Matrix2d dn;
+    dn << fx * (1 + dx.v[0]), fx * dx.v[1], fy * dy.v[0], fy * (1 + dy.v[1]);
+    Eigen::Matrix<double, 2, 3> n_by_p;
+    n_by_p << 1 / p.z(), 0, -xn / p.z(), 0, 1 / p.z(), -yn / p.z();
+    *dp = dn * n_by_p;
+    dparams->setZero();
+    (*dparams)(0, 0) = xn + dx.a;
+    (*dparams)(1, kF - 1) = yn + dy.a;
+    (*dparams)(0, kF) = 1;
+    (*dparams)(1, kF + 1) = 1;
+    for (int k = 0; k < kNumExtra; ++k) {
+      (*dparams)(0, kF + 2 + k) = fx * dx.v[2 + k];
+      (*dparams)(1, kF + 2 + k) = fy * dy.v[2 + k];
+    }
+    return true;
+  } else {
+    using Jet = ceres::Jet<double, 3 + kN>;
+    Jet jet_params[kN];
+    for (int k = 0; k < kN; ++k) jet_params[k] = Jet(params[k], 3 + k);
+    Jet x, y;
+    if (!CameraModel::ImgFromCam(jet_params, Jet(p[0], 0), Jet(p[1], 1), Jet(p[2], 2), &x, &y)) return false;
+    dp->row(0) = x.v.template head<3>().transpose();
+    dp->row(1) = y.v.template head<3>().transpose();
+    dparams->row(0) = x.v.template tail<kN>().transpose();
+    dparams->row(1) = y.v.template tail<kN>().transpose();
+    return true;
+  }
+}
+
 // ReprojectionErrorCost<CameraModel, kMirrorBehind = true> (bundle
 // adjustment) with the rigid part in closed form: p = R(q) X + t, dp/dt = I,
 // dp/dX = R, dp/dq_k = dR_k X, negated where p is mirrored (p -> -p behind a
-// perspective camera); only the projection runs on Jets, of 3 +
-// kNumParams dimensions instead of 10 + kNumParams. Writes the residual and
+// perspective camera); only the projection runs on Jets (ProjectionJacobians:
+// of a perspective model only its distortion). Writes the residual and
 // each Jacobian block whose pointer is non-null (row-major, 2 rows): dq 2x4
 // (x y z w), dt 2x3, dX 2x3, dc 2 x kNumParams. The tests compare it with
 // autodiff; bench/bundle_bench.cc measures the difference.
@@ -332,21 +384,17 @@ bool BundleReprojectionWithJacobians(const Eigen::Vector2d& xy, const double* q,
     residuals[1] = y - xy.y();
     return true;
   }
-  using Jet = ceres::Jet<double, 3 + kN>;
-  Jet jet_params[kN];
-  for (int k = 0; k < kN; ++k) jet_params[k] = Jet(params[k], 3 + k);
-  Jet x, y;
-  if (!CameraModel::ImgFromCam(jet_params, Jet(p[0], 0), Jet(p[1], 1), Jet(p[2], 2), &x, &y)) return false;
+  // d(residual)/dp and d(residual)/d(params).
+  Eigen::Matrix<double, 2, 3> J;
+  Eigen::Matrix<double, 2, kN, Eigen::RowMajor> camera_jacobian;
+  if (!ProjectionJacobians<CameraModel>(params, p, &J, &camera_jacobian)) return false;
   // The residual in doubles, as without Jacobians: Jet arithmetic rounds
   // differently (a / b is a * (1 / b)), and Ceres compares costs of both kinds.
-  double xd = 0, yd = 0;  // ImgFromCam succeeds: the Jet call did.
+  double xd = 0, yd = 0;  // ImgFromCam succeeds: the Jacobians' call did.
   CameraModel::ImgFromCam(params, p[0], p[1], p[2], &xd, &yd);
   residuals[0] = xd - xy.x();
   residuals[1] = yd - xy.y();
-  // d(residual)/dp, with the mirror's sign folded in.
-  Eigen::Matrix<double, 2, 3> J;
-  J.row(0) = sign * x.v.template head<3>().transpose();
-  J.row(1) = sign * y.v.template head<3>().transpose();
+  J *= sign;  // The mirror's sign folded in.
   using Matrix23 = Eigen::Matrix<double, 2, 3, Eigen::RowMajor>;
   if (dq != nullptr) {
     Eigen::Matrix3d dR[4];
@@ -356,11 +404,7 @@ bool BundleReprojectionWithJacobians(const Eigen::Vector2d& xy, const double* q,
   }
   if (dt != nullptr) Eigen::Map<Matrix23>{dt} = J;
   if (dX != nullptr) Eigen::Map<Matrix23>{dX} = J * R;
-  if (dc != nullptr) {
-    Eigen::Map<Eigen::Matrix<double, 2, kN, Eigen::RowMajor>> dc_map(dc);
-    dc_map.row(0) = x.v.template tail<kN>().transpose();
-    dc_map.row(1) = y.v.template tail<kN>().transpose();
-  }
+  if (dc != nullptr) Eigen::Map<Eigen::Matrix<double, 2, kN, Eigen::RowMajor>>{dc} = camera_jacobian;
   return true;
 }
 
