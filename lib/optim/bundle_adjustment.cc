@@ -840,7 +840,7 @@ BundleAdjustmentReport BundleAdjust(const BundleAdjustmentOptions& options, Reco
   const Clock::time_point start = Clock::now();
   options.Check();
   BundleAdjustmentReport report;
-  report.message = ValidateForBundleAdjustment(*reconstruction);
+  if (options.validate_input) report.message = ValidateForBundleAdjustment(*reconstruction);
   if (!report.message.empty()) {
     report.termination = "invalid_input";
     report.time_s = SecondsSince(start);

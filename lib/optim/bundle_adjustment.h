@@ -103,6 +103,11 @@ struct BundleAdjustmentOptions {
   // does (terms in long double), or with double terms (the mapper, which only
   // logs them: two long-double evaluations cost about 3% of its run).
   bool extended_precision_report = true;
+  // ValidateForBundleAdjustment before the solve (an invalid model is then
+  // reported, not adjusted). The mapper, which keeps its model consistent and
+  // checks it once as it closes it, turns it off: 29 checks of the whole
+  // model were 2% of its run on a 30-view orbit.
+  bool validate_input = true;
 
   // Throws std::invalid_argument naming the bad field and value.
   void Check() const;

@@ -149,6 +149,10 @@ class Mapper {
 
  private:
   void KeepModel(int model_index) {
+    // The adjustments do not validate the model (BaseBundleOptions): once
+    // here instead, as a check of the mapper's own bookkeeping.
+    const std::string problem = ValidateForBundleAdjustment(model_);
+    if (!problem.empty()) throw std::logic_error("mapper: inconsistent model: " + problem);
     for (const auto& [id, image] : model_.images) used_in_model_.insert(id);
     Emit(MapperEvent::Kind::kModelClosed, model_index, kInvalidImageId, kInvalidImageId, 0);
     result_->models.push_back(std::move(model_));
@@ -858,6 +862,7 @@ class Mapper {
     ba.deterministic = true;
     ba.num_threads = 1;
     ba.extended_precision_report = false;
+    ba.validate_input = false;  // KeepModel checks the model.
     ba.refine_cameras = options_.refine_cameras;
     for (const auto& [camera_id, camera] : model_.cameras) {
       if (input_.fixed_cameras.count(camera_id) ||
