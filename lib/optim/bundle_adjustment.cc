@@ -384,9 +384,9 @@ struct CostSums {
 
 // Adds one observation's residual, computed in `Real` from the block values
 // (rotation x y z w, normalized here; translation; point; camera params), to
-// `sums`. The stopping rule evaluates in double unless its tolerance is tiny:
-// each term's rounding is a fixed function of the values (not of the order
-// of the terms), at 1e-16 of the term; the costs reported are in long double.
+// `sums`. Terms in double (CostTolerance at moderate tolerances, the mapper's
+// reports) still sum independently of their order: each term's rounding is a
+// fixed function of the values, at 1e-16 of the term.
 template <typename Real>
 void AddObservationCost(CameraModelId model_id, const Eigen::Vector2d& xy, const double* rotation,
                         const double* translation, const double* point3D, const double* params,

@@ -86,9 +86,10 @@ struct BundleAdjustmentOptions {
   // Stop when the cost after a step fell or is predicted to fall at the next
   // step by at most this times its value: Ceres's cost from 1e-8 up, below
   // it the cost evaluated with a compensated sum (terms in double, or in long
-  // double as EvaluateBundleCost below 1e-12). Unlike Ceres's test on its double sums, this works down to
-  // ~1e-16: COLMAP's bundle_adjuster (tolerances 0, i.e. until the cost stops
-  // changing in double) is matched at 1e-16 (docs/bundle.md).
+  // double as EvaluateBundleCost below 1e-12). Unlike Ceres's test on its
+  // double sums, this works down to ~1e-16: COLMAP's bundle_adjuster
+  // (tolerances 0, i.e. until the cost stops changing in double) is matched
+  // at 1e-16 (docs/bundle.md).
   double function_tolerance = 1e-10;
   double gradient_tolerance = 1e-10;
   double parameter_tolerance = 1e-10;
