@@ -63,8 +63,8 @@ std::vector<std::string> Reconstruction::Problems() const {
   // The names are built only for a problem found: this runs before every
   // bundle adjustment, over every observation of the model.
   for (const auto& [image_id, image] : images) {
-    const auto name = [&, image_id = image_id] {
-      return "image " + std::to_string(image_id) + " (" + image.name + ")";
+    const auto name = [image_id = image_id, &image_name = image.name] {
+      return "image " + std::to_string(image_id) + " (" + image_name + ")";
     };
     if (image.image_id != image_id) add(name() + " has id mismatch");
     if (!cameras.count(image.camera_id)) {
