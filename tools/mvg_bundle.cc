@@ -129,6 +129,7 @@ nlohmann::json ReportToJson(const BundleAdjustmentReport& report, const BundleAd
           {"loss", BundleLossName(options.loss)},
           {"loss_scale_px", options.loss_scale_px},
           {"linear_solver", report.linear_solver},
+          {"minimizer", report.minimizer},
           {"images", report.num_images},
           {"points3D", report.num_points3D},
           {"observations", report.num_observations},
@@ -169,6 +170,7 @@ struct Args {
   double parameter_tolerance = kDefaults.parameter_tolerance;
   double initial_trust_region_radius = kDefaults.initial_trust_region_radius;
   std::string linear_solver = BundleLinearSolverName(kDefaults.linear_solver), preconditioner = "schur_jacobi";
+  std::string minimizer = BundleMinimizerName(kDefaults.minimizer);
   int threads = 0;
   bool nondeterministic = false;
   bool drop_behind_camera = false;
@@ -194,6 +196,7 @@ BundleAdjustmentOptions MakeOptions(const Args& args) {
   options.fixed_point3D_ids = ParseIds<point3D_t>(args.fix_points, "--fix-points");
   options.local_image_ids = ParseIds<image_t>(args.local_images, "--local-images");
   BundleLinearSolverFromName(args.linear_solver, &options.linear_solver);
+  BundleMinimizerFromName(args.minimizer, &options.minimizer);  // Checked by CLI11.
   options.preconditioner =
       args.preconditioner == "cluster_jacobi" ? BundlePreconditioner::kClusterJacobi : BundlePreconditioner::kSchurJacobi;
   if (args.max_iterations < 0) throw UsageError("--max-iterations must be >= 0: " + std::to_string(args.max_iterations));
@@ -291,11 +294,11 @@ int Run(const Args& args) {
 
   Log(1, "%s: %zu images, %zu points3D, %zu observations (%zu behind their camera at the start), %s\n",
       args.in.c_str(), report.num_images, report.num_points3D, report.num_observations,
-      report.num_observations_behind_camera, report.linear_solver.c_str());
+      report.num_observations_behind_camera, (report.linear_solver + ", " + report.minimizer).c_str());
   Log(1, "cost %.9g -> %.9g, RMS %.6f -> %.6f px, %d iterations, %.3f s: %s\n", report.initial_cost,
       report.final_cost, report.initial_rms_px, report.final_rms_px, report.num_iterations, report.time_s,
       report.termination.c_str());
-  Log(2, "ceres time: preprocessor %.3f s, residuals %.3f s, jacobians %.3f s, linear solver %.3f s\n",
+  Log(2, "solver time: preprocessor %.3f s, residuals %.3f s, jacobians %.3f s, linear solver %.3f s\n",
       report.preprocessor_time_s, report.residual_time_s, report.jacobian_time_s, report.linear_solver_time_s);
   if (args.filter_px > 0) {
     Log(1, "filtered %zu observations above %g px, %zu points3D\n", filtered_observations, args.filter_px,
@@ -367,8 +370,13 @@ int Main(int argc, char** argv) {
   app.add_option("--preconditioner", args.preconditioner,
                  "For iterative_schur: schur_jacobi or cluster_jacobi (default: schur_jacobi)")
       ->check(CLI::IsMember({"schur_jacobi", "cluster_jacobi"}));
+  app.add_option("--minimizer", args.minimizer,
+                 "ceres, or schur_lm: our Levenberg-Marquardt with the same steps and stopping rules, faster on "
+                 "problems of up to 50 images (dense_schur; larger ones go to Ceres) and on every thread with "
+                 "the same result (default: ceres)")
+      ->check(CLI::IsMember({"ceres", "schur_lm"}));
   AddThreadsOption(app, &args.threads,
-                   "the solve runs on one thread unless --nondeterministic-threads (Ceres's parallel reductions sum "
+                   "schur_lm uses them all; Ceres runs on one thread unless --nondeterministic-threads (Ceres's parallel reductions sum "
                    "in scheduling order)")
       ->capture_default_str();
   app.add_flag("--nondeterministic-threads", args.nondeterministic,

@@ -10,6 +10,7 @@
 #include <stdexcept>
 
 #include "lib/optim/cost_functions.h"
+#include "lib/optim/schur_lm.h"
 
 namespace mvg {
 namespace {
@@ -259,62 +260,86 @@ ceres::CostFunction* ImageBlockGaugeCost(Functor* functor, int block_size, int n
   return cost;
 }
 
-// Fixes the similarity gauge (see the header): marks the first pose constant
-// (image blocks: holds it by a PoseGaugeCost) and adds a ScaleGaugeCost on a
-// second image; returns that residual block (nullptr when the gauge is fixed
-// otherwise).
-ceres::ResidualBlockId FixGauge(const BundleAdjustmentOptions& options, const Reconstruction& reconstruction,
-                                BundleProblem* bundle, ceres::Problem* problem) {
-  if (!options.refine_poses || !options.refine_points || !options.local_image_ids.empty()) return nullptr;
-  if (bundle->poses.size() < 2) return nullptr;
+// The similarity gauge (see the header): the first image, held fixed, and a
+// second whose distance from it ScaleGaugeCost holds.
+struct Gauge {
+  image_t first = kInvalidImageId;
+  bool hold_first_by_residual = false;  // Image blocks: PoseGaugeCost instead of a constant block.
+  image_t second = kInvalidImageId;
+  Eigen::Vector3d center1 = Eigen::Vector3d::Zero();
+  double distance = 0;
+};
+
+// Chooses the gauge and marks the first pose constant (image blocks: leaves
+// it to a PoseGaugeCost). No image when the gauge is fixed otherwise.
+Gauge ChooseGauge(const BundleAdjustmentOptions& options, const Reconstruction& reconstruction,
+                  BundleProblem* bundle) {
+  Gauge gauge;
+  if (!options.refine_poses || !options.refine_points || !options.local_image_ids.empty()) return gauge;
+  if (bundle->poses.size() < 2) return gauge;
   std::vector<image_t> fixed;
   for (const auto& [image_id, block] : bundle->poses) {
     if (block.constant) fixed.push_back(image_id);
   }
-  if (fixed.size() >= 2) return nullptr;
+  if (fixed.size() >= 2) return gauge;
   const image_t first = fixed.empty() ? bundle->poses.begin()->first : fixed.front();
-  const auto block_size = [&](image_t image_id) {
-    return 7 + static_cast<int>(reconstruction.cameras.at(reconstruction.images.at(image_id).camera_id).params.size());
-  };
+  gauge.first = first;
   if (!bundle->image_blocks) {
     bundle->poses.at(first).constant = true;
-  } else if (fixed.empty()) {
-    const Rigid3d& cam_from_world = reconstruction.images.at(first).cam_from_world;
-    problem->AddResidualBlock(
-        ImageBlockGaugeCost(new PoseGaugeCost(cam_from_world.rotation.normalized(), cam_from_world.translation),
-                            block_size(first), 6),
-        nullptr, bundle->poses.at(first).rotation);
+  } else {
+    gauge.hold_first_by_residual = fixed.empty();
   }
   // The second image: the one sharing most points with the first (lowest id
   // on ties) at a nonzero distance from it.
-  const Eigen::Vector3d center1 = reconstruction.images.at(first).CenterInWorld();
-  image_t second = kInvalidImageId;
+  gauge.center1 = reconstruction.images.at(first).CenterInWorld();
   size_t best_shared = 0;
   for (const auto& [image_id, block] : bundle->poses) {
     if (image_id == first) continue;
-    if (!((reconstruction.images.at(image_id).CenterInWorld() - center1).norm() > 0)) continue;
+    if (!((reconstruction.images.at(image_id).CenterInWorld() - gauge.center1).norm() > 0)) continue;
     const size_t shared = NumSharedPoints(reconstruction, first, image_id);
-    if (second == kInvalidImageId || shared > best_shared) {
-      second = image_id;
+    if (gauge.second == kInvalidImageId || shared > best_shared) {
+      gauge.second = image_id;
       best_shared = shared;
     }
   }
-  if (second == kInvalidImageId) return nullptr;
-  PoseBlock& block = bundle->poses.at(second);
-  const double distance = (reconstruction.images.at(second).CenterInWorld() - center1).norm();
-  if (bundle->image_blocks) {
-    return problem->AddResidualBlock(
-        ImageBlockGaugeCost(new ImageBlockScaleGaugeCost{ScaleGaugeCost(center1, distance)}, block_size(second), 1),
-        nullptr, block.rotation);
+  if (gauge.second != kInvalidImageId) {
+    gauge.distance = (reconstruction.images.at(gauge.second).CenterInWorld() - gauge.center1).norm();
   }
-  if (bundle->pose_blocks) {
-    return problem->AddResidualBlock(new ceres::AutoDiffCostFunction<PoseBlockScaleGaugeCost, 1, 7>(
-                                         new PoseBlockScaleGaugeCost{ScaleGaugeCost(center1, distance)}),
-                                     nullptr, block.rotation);
+  return gauge;
+}
+
+// The scale gauge's cost on a pose block (bundle.pose_blocks).
+ceres::CostFunction* PoseBlockGaugeCost(const Gauge& gauge) {
+  return new ceres::AutoDiffCostFunction<PoseBlockScaleGaugeCost, 1, 7>(
+      new PoseBlockScaleGaugeCost{ScaleGaugeCost(gauge.center1, gauge.distance)});
+}
+
+// Adds the gauge's residuals to a Ceres problem.
+void AddGaugeResiduals(const Gauge& gauge, const Reconstruction& reconstruction, const BundleProblem& bundle,
+                       ceres::Problem* problem) {
+  const auto block_size = [&](image_t image_id) {
+    return 7 + static_cast<int>(reconstruction.cameras.at(reconstruction.images.at(image_id).camera_id).params.size());
+  };
+  if (gauge.hold_first_by_residual) {
+    const Rigid3d& cam_from_world = reconstruction.images.at(gauge.first).cam_from_world;
+    problem->AddResidualBlock(
+        ImageBlockGaugeCost(new PoseGaugeCost(cam_from_world.rotation.normalized(), cam_from_world.translation),
+                            block_size(gauge.first), 6),
+        nullptr, bundle.poses.at(gauge.first).rotation);
   }
-  return problem->AddResidualBlock(
-      new ceres::AutoDiffCostFunction<ScaleGaugeCost, 1, 4, 3>(new ScaleGaugeCost(center1, distance)), nullptr,
-      block.rotation, block.translation);
+  if (gauge.second == kInvalidImageId) return;
+  const PoseBlock& block = bundle.poses.at(gauge.second);
+  const ScaleGaugeCost scale(gauge.center1, gauge.distance);
+  if (bundle.image_blocks) {
+    problem->AddResidualBlock(
+        ImageBlockGaugeCost(new ImageBlockScaleGaugeCost{scale}, block_size(gauge.second), 1), nullptr,
+        block.rotation);
+  } else if (bundle.pose_blocks) {
+    problem->AddResidualBlock(PoseBlockGaugeCost(gauge), nullptr, block.rotation);
+  } else {
+    problem->AddResidualBlock(new ceres::AutoDiffCostFunction<ScaleGaugeCost, 1, 4, 3>(new ScaleGaugeCost(scale)),
+                              nullptr, block.rotation, block.translation);
+  }
 }
 
 // The constant parameter indices of a camera under `refinement`.
@@ -639,6 +664,20 @@ bool BundleLinearSolverFromName(const std::string& name, BundleLinearSolver* sol
   return false;
 }
 
+std::string BundleMinimizerName(BundleMinimizer minimizer) {
+  return minimizer == BundleMinimizer::kSchurLm ? "schur_lm" : "ceres";
+}
+
+bool BundleMinimizerFromName(const std::string& name, BundleMinimizer* minimizer) {
+  for (const BundleMinimizer m : {BundleMinimizer::kCeres, BundleMinimizer::kSchurLm}) {
+    if (BundleMinimizerName(m) == name) {
+      *minimizer = m;
+      return true;
+    }
+  }
+  return false;
+}
+
 void BundleAdjustmentOptions::Check() const {
   auto fail = [](const std::string& what, double value) {
     throw std::invalid_argument("BundleAdjustmentOptions: " + what + " (got " + std::to_string(value) + ")");
@@ -801,6 +840,60 @@ void CopySummary(const ceres::Solver::Summary& summary, BundleAdjustmentReport* 
   report->termination = !report->success ? "failure" : report->converged ? "convergence" : "no_convergence";
 }
 
+// The index of an image's pose among the problem's (id order).
+int PoseIndex(const BundleProblem& bundle, image_t image_id) {
+  return static_cast<int>(std::distance(bundle.poses.begin(), bundle.poses.find(image_id)));
+}
+
+// The problem for SolveSchurLm: the same blocks, observations in the order
+// of AddReprojectionResiduals, and the same constants (a camera no free
+// image uses is constant; otherwise the parameters its refinement frees).
+SchurLmProblem SchurLmProblemOf(const BundleAdjustmentOptions& options, const Reconstruction& reconstruction,
+                                const BundleProblem& bundle, BundleAdjustmentReport* report) {
+  SchurLmProblem problem;
+  std::map<image_t, int> pose_index;
+  for (const auto& [image_id, block] : bundle.poses) {
+    pose_index[image_id] = static_cast<int>(problem.poses.size());
+    problem.poses.push_back(block.rotation);
+    problem.pose_constant.push_back(block.constant);
+  }
+  std::map<camera_t, int> camera_index;
+  for (const auto& [camera_id, params] : bundle.cameras) {
+    const Camera& camera = reconstruction.cameras.at(camera_id);
+    camera_index[camera_id] = static_cast<int>(problem.cameras.size());
+    problem.cameras.push_back(params);
+    problem.camera_models.push_back(camera.model_id);
+    std::vector<int> free;
+    if (bundle.free_cameras.count(camera_id) > 0) {
+      const std::vector<int> constant = ConstantCameraParams(camera, options.RefinementOf(camera_id));
+      for (int k = 0; k < static_cast<int>(camera.params.size()); ++k) {
+        if (std::find(constant.begin(), constant.end(), k) == constant.end()) free.push_back(k);
+      }
+    }
+    problem.camera_free_params.push_back(std::move(free));
+  }
+  for (const auto& [point3D_id, xyz] : bundle.points) {
+    const int point = static_cast<int>(problem.points.size());
+    problem.points.push_back(xyz);
+    problem.point_constant.push_back(!options.refine_points || options.fixed_point3D_ids.count(point3D_id) > 0);
+    for (const TrackElement& element : reconstruction.points3D.at(point3D_id).track) {
+      const auto pose = bundle.poses.find(element.image_id);
+      if (pose == bundle.poses.end()) continue;
+      const Image& image = reconstruction.images.at(element.image_id);
+      const Eigen::Map<const Eigen::Quaterniond> q(pose->second.rotation);
+      const Eigen::Map<const Eigen::Vector3d> t(pose->second.translation);
+      if ((q * Eigen::Map<const Eigen::Vector3d>(xyz) + t).z() <= 0) ++report->num_observations_behind_camera;
+      problem.observations.push_back(
+          {image.points2D[element.point2D_idx].xy, pose_index.at(element.image_id), point,
+           camera_index.at(image.camera_id)});
+    }
+  }
+  report->num_observations = problem.observations.size();
+  report->num_images = bundle.poses.size();
+  report->num_points3D = bundle.points.size();
+  return problem;
+}
+
 // Poses (quaternions renormalized, and copied back into the buffer so that
 // the final RMS is that of the written values), cameras, points, and each
 // point's error: the mean of the residual norms the solve minimized
@@ -849,36 +942,55 @@ BundleAdjustmentReport BundleAdjust(const BundleAdjustmentOptions& options, Reco
 
   BundleProblem bundle;
   SelectBlocks(options, *reconstruction, &bundle);
-  bundle.image_blocks = UseImageBlocks(options, *reconstruction, bundle);
-  bundle.pose_blocks = !bundle.image_blocks && options.analytic_jacobians;
+  const BundleLinearSolver solver = ChooseLinearSolver(options, bundle.poses.size());
+  const bool schur_lm = options.minimizer == BundleMinimizer::kSchurLm && solver == BundleLinearSolver::kDenseSchur;
+  bundle.image_blocks = !schur_lm && UseImageBlocks(options, *reconstruction, bundle);
+  bundle.pose_blocks = schur_lm || (!bundle.image_blocks && options.analytic_jacobians);
   PackBlocks(*reconstruction, &bundle);
   std::unique_ptr<ceres::LossFunction> loss(CreateLoss(options.loss, options.loss_scale_px));
-  ceres::Problem::Options problem_options;
-  problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-  // The blocks are built above, each once (Ceres's checks of every block
-  // added took 1% of the mapper's run).
-  problem_options.disable_all_safety_checks = true;
-  ceres::Problem problem(problem_options);
-  AddReprojectionResiduals(options, *reconstruction, bundle, loss.get(), &problem, &report);
-  FixGauge(options, *reconstruction, &bundle, &problem);
-  SetConstantsAndManifolds(options, *reconstruction, bundle, &problem);
-
-  const BundleLinearSolver solver = ChooseLinearSolver(options, bundle.poses.size());
+  const Gauge gauge = ChooseGauge(options, *reconstruction, &bundle);
   report.linear_solver = BundleLinearSolverName(solver);
-  ceres::Solver::Options solver_options = SolverOptions(options, solver);
-  solver_options.linear_solver_ordering = SchurOrdering(bundle);
+  report.minimizer = BundleMinimizerName(schur_lm ? BundleMinimizer::kSchurLm : BundleMinimizer::kCeres);
   const std::vector<Observation> observations = ProblemObservations(*reconstruction, bundle);
   CostTolerance tolerance(observations, &bundle, loss.get(), options.function_tolerance);
   IterationRecorder recorder(start, &report.iterations, callback, &tolerance);
-  solver_options.callbacks.push_back(&recorder);
-
   const auto report_cost = [&] {
     return options.extended_precision_report ? ProblemCost(observations, loss.get())
                                              : ProblemCost<double>(observations, loss.get());
   };
   const BundleCost initial = report_cost();
   ceres::Solver::Summary summary;
-  ceres::Solve(solver_options, &problem, &summary);
+  if (schur_lm) {
+    std::unique_ptr<ceres::CostFunction> gauge_cost;
+    SchurLmProblem problem = SchurLmProblemOf(options, *reconstruction, bundle, &report);
+    if (gauge.second != kInvalidImageId) {
+      gauge_cost.reset(PoseBlockGaugeCost(gauge));
+      problem.pose_residuals.push_back({gauge_cost.get(), PoseIndex(bundle, gauge.second)});
+    }
+    problem.loss = loss.get();
+    SchurLmOptions lm_options;
+    lm_options.max_num_iterations = options.max_num_iterations;
+    lm_options.gradient_tolerance = options.gradient_tolerance;
+    lm_options.parameter_tolerance = options.parameter_tolerance;
+    lm_options.initial_trust_region_radius = options.initial_trust_region_radius;
+    lm_options.num_threads = options.num_threads;
+    lm_options.callbacks.push_back(&recorder);
+    SolveSchurLm(lm_options, &problem, &summary);
+  } else {
+    ceres::Problem::Options problem_options;
+    problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    // The blocks are built above, each once (Ceres's checks of every block
+    // added took 1% of the mapper's run).
+    problem_options.disable_all_safety_checks = true;
+    ceres::Problem problem(problem_options);
+    AddReprojectionResiduals(options, *reconstruction, bundle, loss.get(), &problem, &report);
+    AddGaugeResiduals(gauge, *reconstruction, bundle, &problem);
+    SetConstantsAndManifolds(options, *reconstruction, bundle, &problem);
+    ceres::Solver::Options solver_options = SolverOptions(options, solver);
+    solver_options.linear_solver_ordering = SchurOrdering(bundle);
+    solver_options.callbacks.push_back(&recorder);
+    ceres::Solve(solver_options, &problem, &summary);
+  }
   CopySummary(summary, &report);
   if (summary.termination_type == ceres::USER_SUCCESS) {
     char message[200];

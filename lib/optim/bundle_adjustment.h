@@ -34,12 +34,19 @@ namespace mvg {
 enum class BundleLoss { kTrivial, kHuber, kCauchy, kSoftL1 };
 enum class BundleLinearSolver { kAuto, kDenseSchur, kSparseSchur, kIterativeSchur };
 enum class BundlePreconditioner { kSchurJacobi, kClusterJacobi };
+// Ceres's trust-region solver, or our Levenberg-Marquardt with a dense
+// reduced camera system (lib/optim/schur_lm.h), which follows Ceres's steps
+// and stopping rules, skips building a ceres::Problem, and runs on
+// num_threads threads with a result independent of their number.
+enum class BundleMinimizer { kCeres, kSchurLm };
 
 // "trivial", "huber", ... and back; nullopt-like false for an unknown name.
 std::string BundleLossName(BundleLoss loss);
 bool BundleLossFromName(const std::string& name, BundleLoss* loss);
 std::string BundleLinearSolverName(BundleLinearSolver solver);
 bool BundleLinearSolverFromName(const std::string& name, BundleLinearSolver* solver);
+std::string BundleMinimizerName(BundleMinimizer minimizer);
+bool BundleMinimizerFromName(const std::string& name, BundleMinimizer* minimizer);
 
 // Which parameters of one camera move.
 struct CameraRefinement {
@@ -78,8 +85,13 @@ struct BundleAdjustmentOptions {
   static constexpr size_t kMaxDenseImages = 50;
   static constexpr size_t kMaxSparseImages = 5000;
 
+  // kSchurLm applies to problems the dense Schur solver takes (at most
+  // kMaxDenseImages images with kAuto); larger ones go to Ceres.
+  BundleMinimizer minimizer = BundleMinimizer::kCeres;
+
   // Threads for Ceres, used only when `deterministic` is false: Ceres's
-  // parallel reductions are not order-stable (see BundleAdjust).
+  // parallel reductions are not order-stable (see BundleAdjust). kSchurLm
+  // always uses them: its sums are fixed per chunk of points.
   int num_threads = 1;
   bool deterministic = true;
   int max_num_iterations = 100;
@@ -133,6 +145,7 @@ struct BundleAdjustmentReport {
   std::string termination;    // "convergence", "no_convergence", "failure", "invalid_input".
   std::string message;        // Ceres's or ours.
   std::string linear_solver;  // "dense_schur", "sparse_schur", "iterative_schur".
+  std::string minimizer;      // "ceres", "schur_lm": the one that ran.
   // 1/2 sum rho(|r|^2) over the observations in the problem at the values
   // read and written (the gauge residuals excluded), evaluated as
   // EvaluateBundleCost does: comparable between models to the last digit.

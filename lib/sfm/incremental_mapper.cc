@@ -859,8 +859,12 @@ class Mapper {
     ba.max_num_iterations = max_iterations;
     ba.function_tolerance = 1e-5;
     ba.parameter_tolerance = 1e-8;
+    // Our LM with a dense reduced camera system (lib/optim/schur_lm.h):
+    // deterministic on every thread; problems of more than 50 images go to
+    // Ceres on one thread.
+    ba.minimizer = BundleMinimizer::kSchurLm;
     ba.deterministic = true;
-    ba.num_threads = 1;
+    ba.num_threads = options_.num_threads;
     ba.extended_precision_report = false;
     ba.validate_input = false;  // KeepModel checks the model.
     ba.refine_cameras = options_.refine_cameras;

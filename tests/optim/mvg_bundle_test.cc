@@ -94,6 +94,28 @@ TEST(MvgBundle, ByteIdenticalForAnyThreadCount) {
   EXPECT_EQ(test::ReadFile(dir + "/txt/cameras.txt").rfind("# mvg-bundle", 0), 0u);
 }
 
+// --minimizer schur_lm on real data: Ceres's optimum (the same iterations, the
+// cost to 1e-12), and the same bytes on 1 and 2 threads.
+TEST(MvgBundle, SchurLmMinimizerMatchesCeresOnLadybug) {
+  const std::string dir = test::MakeTempDir();
+  for (const std::string run : {"ceres 1", "schur_lm 1", "schur_lm 2"}) {
+    const std::string minimizer = run.substr(0, run.find(' ')), threads = run.substr(run.find(' ') + 1);
+    const std::string name = minimizer + threads;
+    const auto result = RunCommand(Bundle() + " -q " + kLadybug + " " + dir + "/" + name + ".txt --minimizer " +
+                                   minimizer + " --threads " + threads + " --report " + dir + "/" + name + ".json");
+    ASSERT_EQ(result.exit_code, 0) << result.err;
+  }
+  const nlohmann::json ceres = ReadJson(dir + "/ceres1.json"), ours = ReadJson(dir + "/schur_lm1.json");
+  EXPECT_EQ(ceres["minimizer"], "ceres");
+  EXPECT_EQ(ours["minimizer"], "schur_lm");
+  EXPECT_EQ(ours["termination"], "convergence");
+  EXPECT_EQ(ours["iterations"], ceres["iterations"]);
+  EXPECT_NEAR(ours["final_cost"].get<double>(), ceres["final_cost"].get<double>(),
+              1e-12 * ceres["final_cost"].get<double>());
+  EXPECT_EQ(test::ReadFile(dir + "/schur_lm1.txt"), test::ReadFile(dir + "/schur_lm2.txt"));
+  EXPECT_EQ(RunCommand(Bundle() + " --minimizer nonsense " + kLadybug + " " + dir + "/x.txt").exit_code, 2);
+}
+
 TEST(MvgBundle, IterationLimitWritesTheBestModelAndSaysSo) {
   const std::string dir = test::MakeTempDir();
   const std::string model = WriteProblem(dir, ModelFormat::kText);
