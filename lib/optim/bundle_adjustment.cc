@@ -450,20 +450,53 @@ struct Observation {
   const double* params;
 };
 
-// The problem's observations in point id and track order, looked up once so
-// that evaluating the cost every iteration costs no map lookups.
-std::vector<Observation> ProblemObservations(const Reconstruction& reconstruction, const BundleProblem& bundle) {
-  std::vector<Observation> observations;
+// Calls visit(point3D_id, xyz, image_id, pose, image, point2D) for every
+// observation of the problem's points by the problem's images, in point id
+// order and each track in order: the order of every residual list (and so
+// of every floating-point sum over them) depends on the input only.
+template <typename Visit>
+void ForEachProblemObservation(const Reconstruction& reconstruction, const BundleProblem& bundle, Visit&& visit) {
   for (const auto& [point3D_id, xyz] : bundle.points) {
     for (const TrackElement& element : reconstruction.points3D.at(point3D_id).track) {
       const auto pose = bundle.poses.find(element.image_id);
       if (pose == bundle.poses.end()) continue;
       const Image& image = reconstruction.images.at(element.image_id);
-      observations.push_back({reconstruction.cameras.at(image.camera_id).model_id,
-                              &image.points2D[element.point2D_idx].xy, pose->second.rotation,
-                              pose->second.translation, xyz, bundle.cameras.at(image.camera_id)});
+      visit(point3D_id, xyz, element.image_id, pose->second, image, image.points2D[element.point2D_idx]);
     }
   }
+}
+
+// Counts the problem's size into the report, and the observations behind
+// their camera at the start.
+void CountObservations(const Reconstruction& reconstruction, const BundleProblem& bundle,
+                       BundleAdjustmentReport* report) {
+  report->num_observations = 0;
+  report->num_observations_behind_camera = 0;
+  ForEachProblemObservation(reconstruction, bundle,
+                            [&](point3D_t, const double* xyz, image_t, const PoseBlock& pose, const Image&,
+                                const Point2D&) {
+                              const Eigen::Map<const Eigen::Quaterniond> q(pose.rotation);
+                              const Eigen::Map<const Eigen::Vector3d> t(pose.translation);
+                              if ((q * Eigen::Map<const Eigen::Vector3d>(xyz) + t).z() <= 0) {
+                                ++report->num_observations_behind_camera;
+                              }
+                              ++report->num_observations;
+                            });
+  report->num_images = bundle.poses.size();
+  report->num_points3D = bundle.points.size();
+}
+
+// The problem's observations, looked up once so that evaluating the cost
+// every iteration costs no map lookups.
+std::vector<Observation> ProblemObservations(const Reconstruction& reconstruction, const BundleProblem& bundle) {
+  std::vector<Observation> observations;
+  ForEachProblemObservation(reconstruction, bundle,
+                            [&](point3D_t, const double* xyz, image_t, const PoseBlock& pose, const Image& image,
+                                const Point2D& point2D) {
+                              observations.push_back({reconstruction.cameras.at(image.camera_id).model_id,
+                                                      &point2D.xy, pose.rotation, pose.translation, xyz,
+                                                      bundle.cameras.at(image.camera_id)});
+                            });
   return observations;
 }
 
@@ -722,36 +755,23 @@ std::string ValidateForBundleAdjustment(const Reconstruction& reconstruction) {
 
 namespace {
 
-// One residual block per observation of the problem's points, in point id
-// order and each track in order: the problem's layout (and so every
-// floating-point sum Ceres does serially) depends on the input only.
-std::vector<ceres::ResidualBlockId> AddReprojectionResiduals(const BundleAdjustmentOptions& options,
-                                                             const Reconstruction& reconstruction,
-                                                             const BundleProblem& bundle, ceres::LossFunction* loss,
-                                                             ceres::Problem* problem, BundleAdjustmentReport* report) {
-  std::vector<ceres::ResidualBlockId> blocks;
-  for (const auto& [point3D_id, xyz] : bundle.points) {
-    for (const TrackElement& element : reconstruction.points3D.at(point3D_id).track) {
-      const auto pose = bundle.poses.find(element.image_id);
-      if (pose == bundle.poses.end()) continue;
-      const Image& image = reconstruction.images.at(element.image_id);
-      const Eigen::Vector2d& xy = image.points2D[element.point2D_idx].xy;
-      const Eigen::Map<const Eigen::Quaterniond> q(pose->second.rotation);
-      const Eigen::Map<const Eigen::Vector3d> t(pose->second.translation);
-      if ((q * Eigen::Map<const Eigen::Vector3d>(xyz) + t).z() <= 0) ++report->num_observations_behind_camera;
-      ceres::CostFunction* cost =
-          CreateBundleCost(reconstruction.cameras.at(image.camera_id).model_id, xy, options.analytic_jacobians, bundle);
-      double* camera = bundle.cameras.at(image.camera_id);
-      blocks.push_back(bundle.image_blocks  ? problem->AddResidualBlock(cost, loss, pose->second.rotation, xyz)
-                       : bundle.pose_blocks ? problem->AddResidualBlock(cost, loss, pose->second.rotation, xyz, camera)
-                                            : problem->AddResidualBlock(cost, loss, pose->second.rotation,
-                                                                        pose->second.translation, xyz, camera));
-    }
-  }
-  report->num_observations = blocks.size();
-  report->num_images = bundle.poses.size();
-  report->num_points3D = bundle.points.size();
-  return blocks;
+// One residual block per observation (ForEachProblemObservation's order).
+void AddReprojectionResiduals(const BundleAdjustmentOptions& options, const Reconstruction& reconstruction,
+                              const BundleProblem& bundle, ceres::LossFunction* loss, ceres::Problem* problem) {
+  ForEachProblemObservation(
+      reconstruction, bundle,
+      [&](point3D_t, double* xyz, image_t, const PoseBlock& pose, const Image& image, const Point2D& point2D) {
+        ceres::CostFunction* cost = CreateBundleCost(reconstruction.cameras.at(image.camera_id).model_id, point2D.xy,
+                                                     options.analytic_jacobians, bundle);
+        double* camera = bundle.cameras.at(image.camera_id);
+        if (bundle.image_blocks) {
+          problem->AddResidualBlock(cost, loss, pose.rotation, xyz);
+        } else if (bundle.pose_blocks) {
+          problem->AddResidualBlock(cost, loss, pose.rotation, xyz, camera);
+        } else {
+          problem->AddResidualBlock(cost, loss, pose.rotation, pose.translation, xyz, camera);
+        }
+      });
 }
 
 // Constant blocks, the quaternion manifold, and SubsetManifolds on the camera
@@ -845,11 +865,11 @@ int PoseIndex(const BundleProblem& bundle, image_t image_id) {
   return static_cast<int>(std::distance(bundle.poses.begin(), bundle.poses.find(image_id)));
 }
 
-// The problem for SolveSchurLm: the same blocks, observations in the order
-// of AddReprojectionResiduals, and the same constants (a camera no free
-// image uses is constant; otherwise the parameters its refinement frees).
+// The problem for SolveSchurLm: the same blocks and observations
+// (ForEachProblemObservation's order), and the same constants (a camera no
+// free image uses is constant; otherwise the parameters its refinement frees).
 SchurLmProblem SchurLmProblemOf(const BundleAdjustmentOptions& options, const Reconstruction& reconstruction,
-                                const BundleProblem& bundle, BundleAdjustmentReport* report) {
+                                const BundleProblem& bundle) {
   SchurLmProblem problem;
   std::map<image_t, int> pose_index;
   for (const auto& [image_id, block] : bundle.poses) {
@@ -873,24 +893,19 @@ SchurLmProblem SchurLmProblemOf(const BundleAdjustmentOptions& options, const Re
     problem.camera_free_params.push_back(std::move(free));
   }
   for (const auto& [point3D_id, xyz] : bundle.points) {
-    const int point = static_cast<int>(problem.points.size());
     problem.points.push_back(xyz);
     problem.point_constant.push_back(!options.refine_points || options.fixed_point3D_ids.count(point3D_id) > 0);
-    for (const TrackElement& element : reconstruction.points3D.at(point3D_id).track) {
-      const auto pose = bundle.poses.find(element.image_id);
-      if (pose == bundle.poses.end()) continue;
-      const Image& image = reconstruction.images.at(element.image_id);
-      const Eigen::Map<const Eigen::Quaterniond> q(pose->second.rotation);
-      const Eigen::Map<const Eigen::Vector3d> t(pose->second.translation);
-      if ((q * Eigen::Map<const Eigen::Vector3d>(xyz) + t).z() <= 0) ++report->num_observations_behind_camera;
-      problem.observations.push_back(
-          {image.points2D[element.point2D_idx].xy, pose_index.at(element.image_id), point,
-           camera_index.at(image.camera_id)});
-    }
   }
-  report->num_observations = problem.observations.size();
-  report->num_images = bundle.poses.size();
-  report->num_points3D = bundle.points.size();
+  // The observations come in point order: the point's index follows along.
+  auto point = bundle.points.begin();
+  int point_index = 0;
+  ForEachProblemObservation(reconstruction, bundle,
+                            [&](point3D_t point3D_id, const double*, image_t image_id, const PoseBlock&,
+                                const Image& image, const Point2D& point2D) {
+                              for (; point->first != point3D_id; ++point) ++point_index;
+                              problem.observations.push_back({point2D.xy, pose_index.at(image_id), point_index,
+                                                              camera_index.at(image.camera_id)});
+                            });
   return problem;
 }
 
@@ -951,6 +966,7 @@ BundleAdjustmentReport BundleAdjust(const BundleAdjustmentOptions& options, Reco
   const Gauge gauge = ChooseGauge(options, *reconstruction, &bundle);
   report.linear_solver = BundleLinearSolverName(solver);
   report.minimizer = BundleMinimizerName(schur_lm ? BundleMinimizer::kSchurLm : BundleMinimizer::kCeres);
+  CountObservations(*reconstruction, bundle, &report);
   const std::vector<Observation> observations = ProblemObservations(*reconstruction, bundle);
   CostTolerance tolerance(observations, &bundle, loss.get(), options.function_tolerance);
   IterationRecorder recorder(start, &report.iterations, callback, &tolerance);
@@ -962,7 +978,7 @@ BundleAdjustmentReport BundleAdjust(const BundleAdjustmentOptions& options, Reco
   ceres::Solver::Summary summary;
   if (schur_lm) {
     std::unique_ptr<ceres::CostFunction> gauge_cost;
-    SchurLmProblem problem = SchurLmProblemOf(options, *reconstruction, bundle, &report);
+    SchurLmProblem problem = SchurLmProblemOf(options, *reconstruction, bundle);
     if (gauge.second != kInvalidImageId) {
       gauge_cost.reset(PoseBlockGaugeCost(gauge));
       problem.pose_residuals.push_back({gauge_cost.get(), PoseIndex(bundle, gauge.second)});
@@ -983,7 +999,7 @@ BundleAdjustmentReport BundleAdjust(const BundleAdjustmentOptions& options, Reco
     // added took 1% of the mapper's run).
     problem_options.disable_all_safety_checks = true;
     ceres::Problem problem(problem_options);
-    AddReprojectionResiduals(options, *reconstruction, bundle, loss.get(), &problem, &report);
+    AddReprojectionResiduals(options, *reconstruction, bundle, loss.get(), &problem);
     AddGaugeResiduals(gauge, *reconstruction, bundle, &problem);
     SetConstantsAndManifolds(options, *reconstruction, bundle, &problem);
     ceres::Solver::Options solver_options = SolverOptions(options, solver);

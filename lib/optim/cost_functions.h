@@ -19,12 +19,21 @@
 
 namespace mvg {
 
-// Whether a camera model divides by the depth (every model but the fisheye):
-// for those, projecting (u, v, w) with w < 0 as (-u, -v, -w) gives the same
-// u/w, v/w, the mirrored projection BAL's and COLMAP's bundle adjusters use.
+namespace camera_internal {
+template <typename Derived, int kNumFocal>
+std::true_type DerivesFromPerspectiveModel(const PerspectiveModel<Derived, kNumFocal>*);
+std::false_type DerivesFromPerspectiveModel(const void*);
+}  // namespace camera_internal
+
+// Whether a camera model is one of the perspective models (x = f (n + d(n))
+// + c, n = (u / w, v / w): built on camera_internal::PerspectiveModel, every
+// model but the fisheye). Such a model divides by the depth, so projecting
+// (u, v, w) with w < 0 as (-u, -v, -w) gives the same u/w, v/w, the mirrored
+// projection BAL's and COLMAP's bundle adjusters use; and ProjectionJacobians
+// chains its Jacobians by hand around the distortion.
 template <typename CameraModel>
 constexpr bool IsPerspectiveModel() {
-  return !std::is_same<CameraModel, OpenCVFisheyeModel>::value;
+  return decltype(camera_internal::DerivesFromPerspectiveModel(static_cast<const CameraModel*>(nullptr)))::value;
 }
 
 // Pixel reprojection error of a world point through cam_from_world and a
@@ -313,8 +322,7 @@ template <typename CameraModel>
 bool ProjectionJacobians(const double* params, const Eigen::Vector3d& p, Eigen::Matrix<double, 2, 3>* dp,
                          Eigen::Matrix<double, 2, CameraModel::kNumParams, Eigen::RowMajor>* dparams) {
   constexpr int kN = CameraModel::kNumParams;
-  if constexpr (std::is_base_of<camera_internal::PerspectiveModel<CameraModel, CameraModel::kFocalCount>,
-                                CameraModel>::value) {
+  if constexpr (IsPerspectiveModel<CameraModel>()) {
     constexpr int kF = CameraModel::kFocalCount;
     constexpr int kNumExtra = kN - kF - 2;
     if (!(p.z() > 0)) return false;

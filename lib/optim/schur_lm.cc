@@ -57,6 +57,14 @@ struct Linearized {
   Matrix2C columns;
 };
 
+// 1/2 rho(s), s = |r|^2 (s / 2 without a loss): an observation's cost.
+double HalfLoss(const ceres::LossFunction* loss, double sq_norm) {
+  if (loss == nullptr) return sq_norm / 2;
+  double rho[3];
+  loss->Evaluate(sq_norm, rho);
+  return rho[0] / 2;
+}
+
 // Ceres's Corrector (ceres/internal/corrector.cc): the residual and
 // Jacobian rescaled so that the Gauss-Newton model of 1/2 rho(|r|^2)
 // matches its first two derivatives.
@@ -287,9 +295,7 @@ bool SchurLmSolver::Evaluate(bool linearize, double* cost) {
                                                                   nullptr, nullptr, nullptr, nullptr);
           });
           if (!ok) break;
-          double term = 0;
-          LossCorrection(p.loss, r.squaredNorm(), &term);
-          chunk_cost += term;
+          chunk_cost += HalfLoss(p.loss, r.squaredNorm());
           continue;
         }
         const Columns& columns = columns_[k];

@@ -50,6 +50,16 @@ bench::BundleProblem PerturbedProblem(CameraModelId model_id, int num_images, Re
 
 double MaxOf(const std::vector<double>& v) { return *std::max_element(v.begin(), v.end()); }
 
+// The one test of which models are perspective (mirrored behind the camera,
+// Jacobians chained around the distortion): every model but the fisheye.
+TEST(IsPerspectiveModel, EveryModelButTheFisheye) {
+  ForEachCameraModel([&](auto model) {
+    using Model = decltype(model);
+    EXPECT_EQ(IsPerspectiveModel<Model>(), Model::kModelId != CameraModelId::kOpenCVFisheye) << Model::kName;
+  });
+  static_assert(IsPerspectiveModel<SimpleRadialModel>() && !IsPerspectiveModel<OpenCVFisheyeModel>());
+}
+
 // The analytic cost (and its pose- and image-block forms) against autodiff
 // of the same residual, for every camera model, points in front and
 // (perspective models: mirrored) behind.
