@@ -161,6 +161,9 @@ class SchurLmSolver {
   double ApplyStep();
   void RestoreSaved();
   double StateNorm() const;
+  // visit(values, n) for every free block's values: poses, cameras, points.
+  template <typename Visit>
+  void ForEachFreeBlock(Visit&& visit) const;
   double GradientMaxNorm() const;
   int NumThreads() const { return options_.num_threads; }
 
@@ -502,85 +505,64 @@ bool SchurLmSolver::ComputeStep(double radius, double* model_cost_change) {
   return std::isfinite(model);
 }
 
+template <typename Visit>
+void SchurLmSolver::ForEachFreeBlock(Visit&& visit) const {
+  const SchurLmProblem& p = problem_;
+  for (size_t i = 0; i < p.poses.size(); ++i) {
+    if (pose_column_[i] >= 0) visit(p.poses[i], 7);
+  }
+  for (size_t i = 0; i < p.cameras.size(); ++i) {
+    if (camera_column_[i] >= 0) visit(p.cameras[i], camera_num_params_[i]);
+  }
+  for (size_t j = 0; j < p.points.size(); ++j) {
+    if (!p.point_constant[j]) visit(p.points[j], 3);
+  }
+}
+
 double SchurLmSolver::ApplyStep() {
   const SchurLmProblem& p = problem_;
   saved_.clear();
-  double step_sq = 0;
-  const auto save = [&](const double* values, int n) { saved_.insert(saved_.end(), values, values + n); };
+  ForEachFreeBlock([&](const double* values, int n) { saved_.insert(saved_.end(), values, values + n); });
   for (size_t i = 0; i < p.poses.size(); ++i) {
     if (pose_column_[i] < 0) continue;
     double* pose = p.poses[i];
-    save(pose, 7);
     double rotation[4];
     ceres::EigenQuaternionManifold().Plus(pose, step_c_.data() + pose_column_[i], rotation);
-    for (int k = 0; k < 4; ++k) {
-      step_sq += (rotation[k] - pose[k]) * (rotation[k] - pose[k]);
-      pose[k] = rotation[k];
-    }
-    for (int k = 0; k < 3; ++k) {
-      const double before = pose[4 + k];
-      pose[4 + k] += step_c_[pose_column_[i] + 3 + k];
-      step_sq += (pose[4 + k] - before) * (pose[4 + k] - before);
-    }
+    std::copy_n(rotation, 4, pose);
+    for (int k = 0; k < 3; ++k) pose[4 + k] += step_c_[pose_column_[i] + 3 + k];
   }
   for (size_t i = 0; i < p.cameras.size(); ++i) {
     if (camera_column_[i] < 0) continue;
-    double* params = p.cameras[i];
-    save(params, camera_num_params_[i]);
     int column = camera_column_[i];
-    for (int f : p.camera_free_params[i]) {
-      const double before = params[f];
-      params[f] += step_c_[column++];
-      step_sq += (params[f] - before) * (params[f] - before);
-    }
+    for (int f : p.camera_free_params[i]) p.cameras[i][f] += step_c_[column++];
   }
   for (size_t j = 0; j < p.points.size(); ++j) {
-    if (p.point_constant[j]) continue;
-    double* xyz = p.points[j];
-    save(xyz, 3);
-    for (int k = 0; k < 3; ++k) {
-      const double before = xyz[k];
-      xyz[k] += step_p_[j][k];
-      step_sq += (xyz[k] - before) * (xyz[k] - before);
-    }
+    if (!p.point_constant[j]) Eigen::Map<Eigen::Vector3d>(p.points[j]) += step_p_[j];
   }
+  // |x + step - x| in the values' space (Ceres's step_norm).
+  double step_sq = 0;
+  const double* before = saved_.data();
+  ForEachFreeBlock([&](const double* values, int n) {
+    for (int k = 0; k < n; ++k) step_sq += (values[k] - before[k]) * (values[k] - before[k]);
+    before += n;
+  });
   return std::sqrt(step_sq);
 }
 
 void SchurLmSolver::RestoreSaved() {
-  const SchurLmProblem& p = problem_;
   const double* next = saved_.data();
-  const auto restore = [&](double* values, int n) {
+  ForEachFreeBlock([&](double* values, int n) {
     std::copy_n(next, n, values);
     next += n;
-  };
-  for (size_t i = 0; i < p.poses.size(); ++i) {
-    if (pose_column_[i] >= 0) restore(p.poses[i], 7);
-  }
-  for (size_t i = 0; i < p.cameras.size(); ++i) {
-    if (camera_column_[i] >= 0) restore(p.cameras[i], camera_num_params_[i]);
-  }
-  for (size_t j = 0; j < p.points.size(); ++j) {
-    if (!p.point_constant[j]) restore(p.points[j], 3);
-  }
+  });
 }
 
 // |x| over the free blocks (Ceres's x_norm, in the values' space).
 double SchurLmSolver::StateNorm() const {
-  const SchurLmProblem& p = problem_;
   double sq = 0;
-  const auto add = [&](const double* values, int n) {
+  ForEachFreeBlock([&](const double* values, int n) {
     for (int k = 0; k < n; ++k) sq += values[k] * values[k];
-  };
-  for (size_t i = 0; i < p.poses.size(); ++i) {
-    if (pose_column_[i] >= 0) add(p.poses[i], 7);
-  }
-  for (size_t i = 0; i < p.cameras.size(); ++i) {
-    if (camera_column_[i] >= 0) add(p.cameras[i], camera_num_params_[i]);
-  }
-  for (size_t j = 0; j < p.points.size(); ++j) {
-    if (!p.point_constant[j]) add(p.points[j], 3);
-  }
+  });
   return std::sqrt(sq);
 }
 

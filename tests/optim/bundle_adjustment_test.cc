@@ -225,28 +225,35 @@ INSTANTIATE_TEST_SUITE_P(Models, BundleConvergence,
                            return name;
                          });
 
+// Both minimizers (Ceres and schur_lm) hold the same gauge.
 TEST(BundleAdjust, GaugeFixedWhenNothingIsFixed) {
   Reconstruction start;
   PerturbedProblem(CameraModelId::kPinhole, 9, &start);
-  Reconstruction estimate = start;
-  const BundleAdjustmentReport report = BundleAdjust(BundleAdjustmentOptions(), &estimate);
-  ASSERT_TRUE(report.success);
-  const Image& first_before = start.images.begin()->second;
-  const Image& first_after = estimate.images.begin()->second;
-  EXPECT_EQ(first_before.cam_from_world.translation, first_after.cam_from_world.translation);
-  EXPECT_EQ(first_before.cam_from_world.rotation.coeffs(), first_after.cam_from_world.rotation.coeffs());
-  // Some second camera keeps its distance to the first (the scale gauge).
-  double best = 1e300;
-  for (const auto& [image_id, image] : start.images) {
-    if (image_id == first_before.image_id) continue;
-    const double before = (image.CenterInWorld() - first_before.CenterInWorld()).norm();
-    const double after = (estimate.images.at(image_id).CenterInWorld() - first_after.CenterInWorld()).norm();
-    best = std::min(best, std::abs(after / before - 1));
+  for (const BundleMinimizer minimizer : {BundleMinimizer::kCeres, BundleMinimizer::kSchurLm}) {
+    SCOPED_TRACE(BundleMinimizerName(minimizer));
+    BundleAdjustmentOptions options;
+    options.minimizer = minimizer;
+    Reconstruction estimate = start;
+    const BundleAdjustmentReport report = BundleAdjust(options, &estimate);
+    ASSERT_TRUE(report.success);
+    EXPECT_EQ(report.minimizer, BundleMinimizerName(minimizer));
+    const Image& first_before = start.images.begin()->second;
+    const Image& first_after = estimate.images.begin()->second;
+    EXPECT_EQ(first_before.cam_from_world.translation, first_after.cam_from_world.translation);
+    EXPECT_EQ(first_before.cam_from_world.rotation.coeffs(), first_after.cam_from_world.rotation.coeffs());
+    // Some second camera keeps its distance to the first (the scale gauge).
+    double best = 1e300;
+    for (const auto& [image_id, image] : start.images) {
+      if (image_id == first_before.image_id) continue;
+      const double before = (image.CenterInWorld() - first_before.CenterInWorld()).norm();
+      const double after = (estimate.images.at(image_id).CenterInWorld() - first_after.CenterInWorld()).norm();
+      best = std::min(best, std::abs(after / before - 1));
+    }
+    EXPECT_LT(best, 1e-6);
+    // The first pose is constant (8 of 9 images free) and the scale is held by
+    // a residual, not a parameter: 8 x 6 pose, 3 per point, the PINHOLE's fx, fy.
+    EXPECT_EQ(report.num_parameters, 8 * 6 + 3 * estimate.points3D.size() + 2);
   }
-  EXPECT_LT(best, 1e-6);
-  // The first pose is constant (8 of 9 images free) and the scale is held by
-  // a residual, not a parameter: 8 x 6 pose, 3 per point, the PINHOLE's fx, fy.
-  EXPECT_EQ(report.num_parameters, 8 * 6 + 3 * estimate.points3D.size() + 2);
 }
 
 TEST(BundleAdjust, FixedImagesPointsAndCamerasStayPut) {

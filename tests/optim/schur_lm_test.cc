@@ -200,16 +200,16 @@ TEST(SchurLm, ByteIdenticalForAnyThreadCount) {
   }
 }
 
-// The iteration limit, the callbacks (iteration 0 and each step), and the
-// gauge: first pose constant, a second image's distance held.
-TEST(SchurLm, IterationLimitCallbacksAndGauge) {
+// The iteration limit and the callbacks (iteration 0 and each step). The
+// gauge: BundleAdjust.GaugeFixedWhenNothingIsFixed runs both minimizers.
+TEST(SchurLm, IterationLimitAndCallbacks) {
   const Reconstruction start = PerturbedStart(SmallProblem(CameraModelId::kPinhole));
   BundleAdjustmentOptions options;
   options.minimizer = BundleMinimizer::kSchurLm;
   options.max_num_iterations = 2;
   std::vector<BundleIteration> seen;
   Reconstruction estimate = start;
-  BundleAdjustmentReport report =
+  const BundleAdjustmentReport report =
       BundleAdjust(options, &estimate, [&](const BundleIteration& it) { seen.push_back(it); });
   EXPECT_TRUE(report.success);
   EXPECT_EQ(report.termination, "no_convergence");
@@ -219,22 +219,6 @@ TEST(SchurLm, IterationLimitCallbacksAndGauge) {
   EXPECT_LT(seen[2].cost, seen[0].cost);
   EXPECT_LT(report.final_cost, report.initial_cost);
 
-  options.max_num_iterations = 100;
-  estimate = start;
-  report = BundleAdjust(options, &estimate);
-  ASSERT_TRUE(report.success) << report.message;
-  const Image& first_before = start.images.begin()->second;
-  const Image& first_after = estimate.images.begin()->second;
-  EXPECT_EQ(first_before.cam_from_world.translation, first_after.cam_from_world.translation);
-  EXPECT_EQ(first_before.cam_from_world.rotation.coeffs(), first_after.cam_from_world.rotation.coeffs());
-  double best = 1e300;
-  for (const auto& [image_id, image] : start.images) {
-    if (image_id == first_before.image_id) continue;
-    const double before = (image.CenterInWorld() - first_before.CenterInWorld()).norm();
-    const double after = (estimate.images.at(image_id).CenterInWorld() - first_after.CenterInWorld()).norm();
-    best = std::min(best, std::abs(after / before - 1));
-  }
-  EXPECT_LT(best, 1e-6);
 }
 
 // A problem our minimizer does not take (more images than the dense limit)
