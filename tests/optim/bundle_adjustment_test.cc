@@ -376,21 +376,28 @@ TEST(BundleAdjust, RobustLossResistsOutliers) {
   for (const auto& [point3D_id, point3D] : robust.points3D) EXPECT_GE(point3D.track.size(), 2u);
 }
 
+// Both minimizers: the limit, the callbacks (iteration 0, then each step).
 TEST(BundleAdjust, IterationLimitKeepsTheBestIterate) {
   Reconstruction start;
   PerturbedProblem(CameraModelId::kPinhole, 9, &start);
-  BundleAdjustmentOptions options;
-  options.max_num_iterations = 2;
-  std::vector<BundleIteration> seen;
-  Reconstruction estimate = start;
-  const BundleAdjustmentReport report =
-      BundleAdjust(options, &estimate, [&](const BundleIteration& it) { seen.push_back(it); });
-  EXPECT_TRUE(report.success);
-  EXPECT_FALSE(report.converged);
-  EXPECT_EQ(report.termination, "no_convergence");
-  EXPECT_EQ(report.num_iterations, 2);
-  EXPECT_EQ(seen.size(), 3u);  // Iteration 0 (the start) and two steps.
-  EXPECT_LT(report.final_cost, report.initial_cost);
+  for (const BundleMinimizer minimizer : {BundleMinimizer::kCeres, BundleMinimizer::kSchurLm}) {
+    SCOPED_TRACE(BundleMinimizerName(minimizer));
+    BundleAdjustmentOptions options;
+    options.minimizer = minimizer;
+    options.max_num_iterations = 2;
+    std::vector<BundleIteration> seen;
+    Reconstruction estimate = start;
+    const BundleAdjustmentReport report =
+        BundleAdjust(options, &estimate, [&](const BundleIteration& it) { seen.push_back(it); });
+    EXPECT_TRUE(report.success);
+    EXPECT_FALSE(report.converged);
+    EXPECT_EQ(report.termination, "no_convergence");
+    EXPECT_EQ(report.num_iterations, 2);
+    ASSERT_EQ(seen.size(), 3u);  // Iteration 0 (the start) and two steps.
+    EXPECT_EQ(seen[0].iteration, 0);
+    EXPECT_LT(seen[2].cost, seen[0].cost);
+    EXPECT_LT(report.final_cost, report.initial_cost);
+  }
 }
 
 TEST(BundleAdjust, InvalidInputLeavesTheModelUntouched) {

@@ -200,27 +200,6 @@ TEST(SchurLm, ByteIdenticalForAnyThreadCount) {
   }
 }
 
-// The iteration limit and the callbacks (iteration 0 and each step). The
-// gauge: BundleAdjust.GaugeFixedWhenNothingIsFixed runs both minimizers.
-TEST(SchurLm, IterationLimitAndCallbacks) {
-  const Reconstruction start = PerturbedStart(SmallProblem(CameraModelId::kPinhole));
-  BundleAdjustmentOptions options;
-  options.minimizer = BundleMinimizer::kSchurLm;
-  options.max_num_iterations = 2;
-  std::vector<BundleIteration> seen;
-  Reconstruction estimate = start;
-  const BundleAdjustmentReport report =
-      BundleAdjust(options, &estimate, [&](const BundleIteration& it) { seen.push_back(it); });
-  EXPECT_TRUE(report.success);
-  EXPECT_EQ(report.termination, "no_convergence");
-  EXPECT_EQ(report.num_iterations, 2);
-  ASSERT_EQ(seen.size(), 3u);
-  EXPECT_EQ(seen[0].iteration, 0);
-  EXPECT_LT(seen[2].cost, seen[0].cost);
-  EXPECT_LT(report.final_cost, report.initial_cost);
-
-}
-
 // A problem our minimizer does not take (more images than the dense limit)
 // goes to Ceres.
 TEST(SchurLm, LargeProblemsGoToCeres) {
