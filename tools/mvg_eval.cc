@@ -221,8 +221,8 @@ int Models(const ModelsArgs& args) {
   }
   PrintComparison(comparison);
   if (comparison.centers_nearly_collinear && comparison.alignment != AlignmentMode::kNone) {
-    Log(1, "warning: the reference camera centres lie nearly on a line: the rotation about it is poorly "
-           "determined by the alignment, and the per-image rotation errors include that freedom\n");
+    Log(1, "note: the reference camera centres lie nearly on a line: the alignment's rotation about it is taken "
+           "from the camera orientations (the median over the images of the angle that aligns each)\n");
   }
   if (!args.json.empty()) WriteText(args.json, ComparisonJson(comparison, args).dump(2) + "\n");
   if (!args.csv.empty()) WriteText(args.csv, ComparisonCsv(comparison));

@@ -5,6 +5,7 @@
 #include <memory>
 #include <unordered_map>
 
+#include "lib/geometry/rotation.h"
 #include "lib/solvers/triangulation.h"
 
 namespace mvg {
@@ -55,12 +56,6 @@ class KeypointGrid {
 
 bool SameScale(double a, double b, double max_ratio) {
   return a > 0 && b > 0 && std::max(a, b) <= max_ratio * std::min(a, b);
-}
-
-Eigen::Matrix3d Skew(const Eigen::Vector3d& v) {
-  Eigen::Matrix3d m;
-  m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
-  return m;
 }
 
 }  // namespace
@@ -192,7 +187,8 @@ std::vector<double> ReferenceSampsonErrorsPx(const Reconstruction& reference, co
     const Camera& camera1 = reference.cameras.at(image1.camera_id);
     const Camera& camera2 = reference.cameras.at(image2.camera_id);
     const Rigid3d cam2_from_cam1 = image2.cam_from_world * image1.cam_from_world.Inverse();
-    const Eigen::Matrix3d E = Skew(cam2_from_cam1.translation.normalized()) * cam2_from_cam1.rotation.toRotationMatrix();
+    const Eigen::Matrix3d E =
+        CrossMatrix(cam2_from_cam1.translation.normalized()) * cam2_from_cam1.rotation.toRotationMatrix();
     const double focal = 0.5 * (camera1.MeanFocalLength() + camera2.MeanFocalLength());
     for (const FeatureMatch& match : geometry.inlier_matches) {
       const Eigen::Vector3d x1 = camera1.CamFromImg(k1->second.keypoints.at(match.point2D_idx1).xy).hnormalized().homogeneous();

@@ -125,6 +125,40 @@ bool Align(const std::vector<Eigen::Vector3d>& model_centers, const std::vector<
   return true;
 }
 
+// With the reference centres nearly on a line, a centre-based alignment
+// leaves the rotation about that line to noise. This takes it from the
+// cameras' orientations instead: reference_from_model is rotated about the
+// line (through the reference centres' mean, along their main direction) by
+// the median over the images of the angle that best aligns each image's
+// orientation, theta_i = atan2(tr([a]x C_i), tr C_i - a^T C_i a) with
+// C_i = R_0 (R_ref,i^T R_model,i)^T, the maximizer of tr(R_a(theta) C_i).
+void RotateAboutCenterLine(const Reconstruction& model, const Reconstruction& reference,
+                           const std::map<image_t, image_t>& model_of_reference,
+                           const std::vector<Eigen::Vector3d>& reference_centers, Sim3d* reference_from_model) {
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3d& c : reference_centers) mean += c;
+  mean /= static_cast<double>(reference_centers.size());
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+  for (const Eigen::Vector3d& c : reference_centers) covariance += (c - mean) * (c - mean).transpose();
+  const Eigen::Vector3d axis = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(covariance).eigenvectors().col(2);
+  const Eigen::Matrix3d R0 = reference_from_model->rotation.toRotationMatrix();
+  std::vector<double> angles;
+  for (const auto& [reference_id, model_id] : model_of_reference) {
+    // The alignment rotation this image alone asks for: R_ref^T R_model.
+    const Eigen::Matrix3d wanted = (reference.images.at(reference_id).cam_from_world.rotation.conjugate() *
+                                    model.images.at(model_id).cam_from_world.rotation)
+                                       .toRotationMatrix();
+    const Eigen::Matrix3d C = R0 * wanted.transpose();
+    const double along = axis.dot(C * axis);
+    const double sine = (CrossMatrix(axis) * C).trace();
+    angles.push_back(std::atan2(sine, C.trace() - along));
+  }
+  const double angle = Median(angles);
+  const Eigen::Quaterniond about_line(Eigen::AngleAxisd(angle, axis));
+  reference_from_model->rotation = (about_line * reference_from_model->rotation).normalized();
+  reference_from_model->translation = about_line * (reference_from_model->translation - mean) + mean;
+}
+
 void ComputeRelativePoseErrors(const Reconstruction& model, const Reconstruction& reference,
                                const std::map<image_t, image_t>& model_of_reference,
                                const ModelComparisonOptions& options, ModelComparison* out) {
@@ -315,6 +349,9 @@ bool CompareModels(const Reconstruction& model, const Reconstruction& reference,
     out.centers_nearly_collinear = !(std::sqrt(std::max(0.0, spread(1))) > 0.1 * std::sqrt(spread(2)));
   }
   if (!Align(model_centers, reference_centers, options, out.extent, &out, error)) return false;
+  if (out.centers_nearly_collinear && options.alignment != AlignmentMode::kNone) {
+    RotateAboutCenterLine(model, reference, model_of_reference, reference_centers, &out.reference_from_model);
+  }
 
   const double inlier_distance = options.max_center_error_relative * out.extent;
   std::vector<double> rotation_errors, center_errors, center_errors_relative;

@@ -79,7 +79,9 @@ struct ModelComparison {
   double extent = 0;
   // The common reference centres lie nearly on a line (second principal
   // spread below 10% of the first, e.g. a straight walk): a centre-based
-  // alignment leaves the rotation about that line poorly determined.
+  // alignment leaves the rotation about that line poorly determined, so the
+  // alignment takes it from the cameras' orientations (the median over the
+  // images of the angle about the line that aligns each image's rotation).
   bool centers_nearly_collinear = false;
   double registered_fraction = 0;  // num_common_images / num_reference_images.
   std::vector<ImageComparison> images;  // Common images in reference id order.

@@ -149,6 +149,31 @@ TEST(ModelComparison, FlagsNearlyCollinearCenters) {
   EXPECT_LT(c.max_rotation_error_deg, 1e-6);  // Noise-free, so still exact.
 }
 
+// Centres 1% of the spacing off, on a walk 0.05 wide: the centres alone
+// would set the rotation about the walk's line to within about 10 degrees;
+// the orientations (exact here) set it, so the rotation errors stay at the
+// size the centre noise gives the other two axes.
+TEST(ModelComparison, NearlyCollinearCentersTakeTheRotationAboutTheLineFromOrientations) {
+  std::mt19937_64 rng = test::TestRng();
+  Reconstruction walk = test::RandomReconstruction(rng, 10, 20);
+  int k = 0;
+  for (auto& [id, image] : walk.images) {
+    const Eigen::Vector2d yz = test::UniformVector2(rng, {-0.05, -0.05}, {0.05, 0.05});
+    const Eigen::Vector3d center(k++, yz.x(), yz.y());
+    image.cam_from_world.translation = -(image.cam_from_world.rotation * center);
+  }
+  Reconstruction model = walk;
+  for (auto& [id, image] : model.images) {
+    const Eigen::Vector3d noise = test::UniformVector3(rng, {-0.01, -0.01, -0.01}, {0.01, 0.01, 0.01});
+    image.cam_from_world.translation = -(image.cam_from_world.rotation * (image.CenterInWorld() + noise));
+  }
+  const ModelComparison c = Compare(Transformed(model, Sim3d(2, test::RandomRotation(rng), Eigen::Vector3d(1, 2, 3))),
+                                    walk, AlignmentMode::kSim3);
+  EXPECT_TRUE(c.centers_nearly_collinear);
+  EXPECT_LT(c.max_rotation_error_deg, 0.3);
+  EXPECT_LT(c.max_center_error, 0.03);
+}
+
 TEST(ModelComparison, PoseAucMatchesTheBenchmarksFormula) {
   // errors [0, 0.5, 1.5, inf]: recall 1/4 at 0, 2/4 at 0.5; at t = 1 the area
   // is 0.5 (0.25 + 0.5) 0.5 + 0.5 * 0.5 = 0.4375 (np.trapz of the benchmarks).
