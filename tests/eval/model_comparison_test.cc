@@ -134,8 +134,8 @@ TEST(ModelComparison, RobustAlignmentIgnoresGrossOutliers) {
   }
 }
 
-TEST(ModelComparison, FlagsNearlyCollinearCenters) {
-  std::mt19937_64 rng = test::TestRng();
+// Ten cameras 1 apart along x, within 0.05 of the line: nearly collinear.
+Reconstruction NarrowWalk(std::mt19937_64& rng) {
   Reconstruction walk = test::RandomReconstruction(rng, 10, 20);
   int k = 0;
   for (auto& [id, image] : walk.images) {
@@ -143,6 +143,12 @@ TEST(ModelComparison, FlagsNearlyCollinearCenters) {
     const Eigen::Vector3d center(k++, yz.x(), yz.y());
     image.cam_from_world.translation = -(image.cam_from_world.rotation * center);
   }
+  return walk;
+}
+
+TEST(ModelComparison, FlagsNearlyCollinearCenters) {
+  std::mt19937_64 rng = test::TestRng();
+  Reconstruction walk = NarrowWalk(rng);
   const ModelComparison c = Compare(Transformed(walk, Sim3d(2, test::RandomRotation(rng), Eigen::Vector3d(1, 2, 3))),
                                     walk, AlignmentMode::kSim3);
   EXPECT_TRUE(c.centers_nearly_collinear);
@@ -155,13 +161,7 @@ TEST(ModelComparison, FlagsNearlyCollinearCenters) {
 // size the centre noise gives the other two axes.
 TEST(ModelComparison, NearlyCollinearCentersTakeTheRotationAboutTheLineFromOrientations) {
   std::mt19937_64 rng = test::TestRng();
-  Reconstruction walk = test::RandomReconstruction(rng, 10, 20);
-  int k = 0;
-  for (auto& [id, image] : walk.images) {
-    const Eigen::Vector2d yz = test::UniformVector2(rng, {-0.05, -0.05}, {0.05, 0.05});
-    const Eigen::Vector3d center(k++, yz.x(), yz.y());
-    image.cam_from_world.translation = -(image.cam_from_world.rotation * center);
-  }
+  Reconstruction walk = NarrowWalk(rng);
   Reconstruction model = walk;
   for (auto& [id, image] : model.images) {
     const Eigen::Vector3d noise = test::UniformVector3(rng, {-0.01, -0.01, -0.01}, {0.01, 0.01, 0.01});
