@@ -440,6 +440,10 @@ int Main(int argc, char** argv) {
                  "Observations reprojecting farther are removed (and not triangulated), pixels");
   app.add_option("--min-tri-angle-deg", options.min_tri_angle_deg, "Points seen under a smaller largest angle are "
                                                                    "removed, degrees");
+  bool unweighted = false;
+  app.add_flag("--no-scale-weights", unweighted,
+               "Weigh every observation alike in bundle adjustment (COLMAP's way), not by 1 / its keypoint's scale "
+               "(SIFT's localization error grows with the scale; docs/sfm.md)");
   app.add_flag("--ignore-two-view-tracks", options.ignore_two_view_tracks,
                "Start no point from a keypoint matched in one other image only, whose match has no other (COLMAP's "
                "ignore_two_view_tracks)");
@@ -451,11 +455,12 @@ int Main(int argc, char** argv) {
                  "A model that stops below this many images (or 0.8 of the images left) is set aside while other "
                  "initial pairs are tried, and kept only if no larger model takes its images; >= 2");
   app.add_option("--seed", options.seed, "Random seed (each RANSAC's seed is mixed from it and the image ids)");
-  AddThreadsOption(app, &options.num_threads, "candidate scoring and triangulation");
+  AddThreadsOption(app, &options.num_threads, "candidate scoring, triangulation and bundle adjustment");
   AddVerbosityFlags(app, &quiet, &verbose, "Print every failed registration, camera and global adjustment");
   return ParseAndRun(app, argc, argv, quiet, verbose, [&] {
     options.triangulation.max_reprojection_error_px = options.max_reprojection_error_px;
     options.two_view_registration = !no_pair_registration;
+    options.weight_by_keypoint_scale = !unweighted;
     CheckOptions([&] { options.Check(); }, {{"init_min_num_inliers", "--init-min-inliers"},
                                             {"init_min_tri_angle_deg", "--init-min-tri-angle-deg"},
                                             {"max_error_px", "--pnp-max-error-px"},

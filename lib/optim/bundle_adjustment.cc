@@ -68,6 +68,33 @@ ceres::CostFunction* CreateBundleCost(CameraModelId model_id, const Eigen::Vecto
   return cost;
 }
 
+// A cost function's residuals and Jacobians times a weight (an observation
+// of BundleAdjustmentOptions::point2D_weights); owns the inner cost.
+class WeightedCost : public ceres::CostFunction {
+ public:
+  WeightedCost(ceres::CostFunction* cost, double weight) : cost_(cost), weight_(weight) {
+    set_num_residuals(cost->num_residuals());
+    *mutable_parameter_block_sizes() = cost->parameter_block_sizes();
+  }
+
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
+    if (!cost_->Evaluate(parameters, residuals, jacobians)) return false;
+    const int num_residuals = this->num_residuals();
+    for (int k = 0; k < num_residuals; ++k) residuals[k] *= weight_;
+    if (jacobians == nullptr) return true;
+    for (size_t block = 0; block < parameter_block_sizes().size(); ++block) {
+      if (jacobians[block] == nullptr) continue;
+      const int size = num_residuals * parameter_block_sizes()[block];
+      for (int k = 0; k < size; ++k) jacobians[block][k] *= weight_;
+    }
+    return true;
+  }
+
+ private:
+  std::unique_ptr<ceres::CostFunction> cost_;
+  double weight_;
+};
+
 // The bundle-adjustment residual in doubles (mirrored behind the camera);
 // false where the cost function fails.
 bool BundleResidual(CameraModelId model_id, const double* params, const double* rotation,
@@ -412,9 +439,10 @@ struct CostSums {
 // `sums`. Terms in double (CostTolerance at moderate tolerances, the mapper's
 // reports) still sum independently of their order: each term's rounding is a
 // fixed function of the values, at 1e-16 of the term.
+// The residual is multiplied by `weight` for the cost, not for the RMS.
 template <typename Real>
 void AddObservationCost(CameraModelId model_id, const Eigen::Vector2d& xy, const double* rotation,
-                        const double* translation, const double* point3D, const double* params,
+                        const double* translation, const double* point3D, const double* params, double weight,
                         const ceres::LossFunction* loss, CostSums* sums) {
   Eigen::Quaternion<Real> q(Eigen::Map<const Eigen::Quaterniond>(rotation).cast<Real>());
   q.coeffs() /= std::sqrt(q.coeffs().squaredNorm());
@@ -430,11 +458,12 @@ void AddObservationCost(CameraModelId model_id, const Eigen::Vector2d& xy, const
   });
   const Real squared = ok ? r[0] * r[0] + r[1] * r[1] : std::numeric_limits<Real>::infinity();
   sums->squared.Add(squared);
+  const Real weighted = weight == 1 ? squared : squared * (static_cast<Real>(weight) * static_cast<Real>(weight));
   if (loss == nullptr) {
-    sums->cost.Add(squared / 2);
+    sums->cost.Add(weighted / 2);
   } else {
     double rho[3];
-    loss->Evaluate(static_cast<double>(squared), rho);
+    loss->Evaluate(static_cast<double>(weighted), rho);
     sums->cost.Add(static_cast<Real>(rho[0]) / 2);
   }
   ++sums->count;
@@ -448,9 +477,10 @@ struct Observation {
   const double* translation;
   const double* point3D;
   const double* params;
+  double weight;
 };
 
-// Calls visit(point3D_id, xyz, image_id, pose, image, point2D) for every
+// Calls visit(point3D_id, xyz, element, pose, image, point2D) for every
 // observation of the problem's points by the problem's images, in point id
 // order and each track in order: the order of every residual list (and so
 // of every floating-point sum over them) depends on the input only.
@@ -461,7 +491,7 @@ void ForEachProblemObservation(const Reconstruction& reconstruction, const Bundl
       const auto pose = bundle.poses.find(element.image_id);
       if (pose == bundle.poses.end()) continue;
       const Image& image = reconstruction.images.at(element.image_id);
-      visit(point3D_id, xyz, element.image_id, pose->second, image, image.points2D[element.point2D_idx]);
+      visit(point3D_id, xyz, element, pose->second, image, image.points2D[element.point2D_idx]);
     }
   }
 }
@@ -473,8 +503,8 @@ void CountObservations(const Reconstruction& reconstruction, const BundleProblem
   report->num_observations = 0;
   report->num_observations_behind_camera = 0;
   ForEachProblemObservation(reconstruction, bundle,
-                            [&](point3D_t, const double* xyz, image_t, const PoseBlock& pose, const Image&,
-                                const Point2D&) {
+                            [&](point3D_t, const double* xyz, const TrackElement&, const PoseBlock& pose,
+                                const Image&, const Point2D&) {
                               const Eigen::Map<const Eigen::Quaterniond> q(pose.rotation);
                               const Eigen::Map<const Eigen::Vector3d> t(pose.translation);
                               if ((q * Eigen::Map<const Eigen::Vector3d>(xyz) + t).z() <= 0) {
@@ -488,14 +518,16 @@ void CountObservations(const Reconstruction& reconstruction, const BundleProblem
 
 // The problem's observations, looked up once so that evaluating the cost
 // every iteration costs no map lookups.
-std::vector<Observation> ProblemObservations(const Reconstruction& reconstruction, const BundleProblem& bundle) {
+std::vector<Observation> ProblemObservations(const BundleAdjustmentOptions& options,
+                                             const Reconstruction& reconstruction, const BundleProblem& bundle) {
   std::vector<Observation> observations;
   ForEachProblemObservation(reconstruction, bundle,
-                            [&](point3D_t, const double* xyz, image_t, const PoseBlock& pose, const Image& image,
-                                const Point2D& point2D) {
+                            [&](point3D_t, const double* xyz, const TrackElement& element, const PoseBlock& pose,
+                                const Image& image, const Point2D& point2D) {
                               observations.push_back({reconstruction.cameras.at(image.camera_id).model_id,
                                                       &point2D.xy, pose.rotation, pose.translation, xyz,
-                                                      bundle.cameras.at(image.camera_id)});
+                                                      bundle.cameras.at(image.camera_id),
+                                                      options.WeightOf(element.image_id, element.point2D_idx)});
                             });
   return observations;
 }
@@ -506,7 +538,8 @@ template <typename Real = long double>
 BundleCost ProblemCost(const std::vector<Observation>& observations, const ceres::LossFunction* loss) {
   CostSums sums;
   for (const Observation& o : observations) {
-    AddObservationCost<Real>(o.model_id, *o.xy, o.rotation, o.translation, o.point3D, o.params, loss, &sums);
+    AddObservationCost<Real>(o.model_id, *o.xy, o.rotation, o.translation, o.point3D, o.params, o.weight, loss,
+                             &sums);
   }
   return sums.Result();
 }
@@ -729,6 +762,21 @@ void BundleAdjustmentOptions::Check() const {
       !ceres::IsSparseLinearAlgebraLibraryTypeAvailable(ceres::SUITE_SPARSE)) {
     throw std::invalid_argument("BundleAdjustmentOptions: sparse_schur needs Ceres built with SuiteSparse");
   }
+  if (point2D_weights != nullptr) {
+    for (const auto& [image_id, weights] : *point2D_weights) {
+      for (const double weight : weights) {
+        if (!(weight > 0) || !std::isfinite(weight)) {
+          fail("point2D_weights of image " + std::to_string(image_id) + " must be > 0 and finite", weight);
+        }
+      }
+    }
+  }
+}
+
+double BundleAdjustmentOptions::WeightOf(image_t image_id, point2D_t point2D_idx) const {
+  if (point2D_weights == nullptr) return 1.0;
+  const auto it = point2D_weights->find(image_id);
+  return it == point2D_weights->end() || point2D_idx >= it->second.size() ? 1.0 : it->second[point2D_idx];
 }
 
 CameraRefinement BundleAdjustmentOptions::RefinementOf(camera_t camera_id) const {
@@ -760,9 +808,12 @@ void AddReprojectionResiduals(const BundleAdjustmentOptions& options, const Reco
                               const BundleProblem& bundle, ceres::LossFunction* loss, ceres::Problem* problem) {
   ForEachProblemObservation(
       reconstruction, bundle,
-      [&](point3D_t, double* xyz, image_t, const PoseBlock& pose, const Image& image, const Point2D& point2D) {
+      [&](point3D_t, double* xyz, const TrackElement& element, const PoseBlock& pose, const Image& image,
+          const Point2D& point2D) {
         ceres::CostFunction* cost = CreateBundleCost(reconstruction.cameras.at(image.camera_id).model_id, point2D.xy,
                                                      options.analytic_jacobians, bundle);
+        const double weight = options.WeightOf(element.image_id, element.point2D_idx);
+        if (weight != 1) cost = new WeightedCost(cost, weight);
         double* camera = bundle.cameras.at(image.camera_id);
         if (bundle.image_blocks) {
           problem->AddResidualBlock(cost, loss, pose.rotation, xyz);
@@ -900,11 +951,13 @@ SchurLmProblem SchurLmProblemOf(const BundleAdjustmentOptions& options, const Re
   auto point = bundle.points.begin();
   int point_index = 0;
   ForEachProblemObservation(reconstruction, bundle,
-                            [&](point3D_t point3D_id, const double*, image_t image_id, const PoseBlock&,
+                            [&](point3D_t point3D_id, const double*, const TrackElement& element, const PoseBlock&,
                                 const Image& image, const Point2D& point2D) {
                               for (; point->first != point3D_id; ++point) ++point_index;
-                              problem.observations.push_back({point2D.xy, pose_index.at(image_id), point_index,
-                                                              camera_index.at(image.camera_id)});
+                              problem.observations.push_back(
+                                  {point2D.xy, pose_index.at(element.image_id), point_index,
+                                   camera_index.at(image.camera_id),
+                                   options.WeightOf(element.image_id, element.point2D_idx)});
                             });
   return problem;
 }
@@ -967,7 +1020,7 @@ BundleAdjustmentReport BundleAdjust(const BundleAdjustmentOptions& options, Reco
   report.linear_solver = BundleLinearSolverName(solver);
   report.minimizer = BundleMinimizerName(schur_lm ? BundleMinimizer::kSchurLm : BundleMinimizer::kCeres);
   CountObservations(*reconstruction, bundle, &report);
-  const std::vector<Observation> observations = ProblemObservations(*reconstruction, bundle);
+  const std::vector<Observation> observations = ProblemObservations(options, *reconstruction, bundle);
   CostTolerance tolerance(observations, &bundle, loss.get(), options.function_tolerance);
   IterationRecorder recorder(start, &report.iterations, callback, &tolerance);
   const auto report_cost = [&] {
@@ -1044,7 +1097,7 @@ BundleCost EvaluateBundleCost(const Reconstruction& reconstruction, BundleLoss l
       const Camera& camera = reconstruction.cameras.at(image.camera_id);
       AddObservationCost<long double>(camera.model_id, image.points2D[element.point2D_idx].xy,
                          image.cam_from_world.rotation.coeffs().data(), image.cam_from_world.translation.data(),
-                         point3D.xyz.data(), camera.params.data(), loss_function.get(), &sums);
+                         point3D.xyz.data(), camera.params.data(), /*weight=*/1.0, loss_function.get(), &sums);
     }
   }
   return sums.Result();

@@ -85,6 +85,16 @@ struct BundleAdjustmentOptions {
   static constexpr size_t kMaxDenseImages = 50;
   static constexpr size_t kMaxSparseImages = 5000;
 
+  // Per-observation weights, for keypoints of unequal precision: when set,
+  // the residual of point2D k of image i is multiplied by
+  // (*point2D_weights).at(i)[k] (1 where the map has no entry), so that the
+  // solve is the maximum-likelihood estimate for a position error of sigma_0
+  // / weight px. The loss's scale applies to the weighted residual; the
+  // reported RMS and Point3D::error stay unweighted pixels. The map must
+  // outlive the call. The mapper weights by 1 / keypoint scale
+  // (IncrementalMapperOptions::weight_by_keypoint_scale).
+  const std::map<image_t, std::vector<double>>* point2D_weights = nullptr;
+
   // kSchurLm applies to problems the dense Schur solver takes (at most
   // kMaxDenseImages images with kAuto); larger ones go to Ceres.
   BundleMinimizer minimizer = BundleMinimizer::kCeres;
@@ -126,6 +136,8 @@ struct BundleAdjustmentOptions {
   void Check() const;
   // The refinement of camera `camera_id` (per_camera entry or the default).
   CameraRefinement RefinementOf(camera_t camera_id) const;
+  // The weight of an observation (point2D_weights, or 1).
+  double WeightOf(image_t image_id, point2D_t point2D_idx) const;
 };
 
 struct BundleIteration {
@@ -146,9 +158,10 @@ struct BundleAdjustmentReport {
   std::string message;        // Ceres's or ours.
   std::string linear_solver;  // "dense_schur", "sparse_schur", "iterative_schur".
   std::string minimizer;      // "ceres", "schur_lm": the one that ran.
-  // 1/2 sum rho(|r|^2) over the observations in the problem at the values
-  // read and written (the gauge residuals excluded), evaluated as
-  // EvaluateBundleCost does: comparable between models to the last digit.
+  // 1/2 sum rho(|w r|^2) over the observations in the problem at the values
+  // read and written (the gauge residuals excluded; w the point2D_weights,
+  // 1 without), evaluated as EvaluateBundleCost does: comparable between
+  // models to the last digit.
   double initial_cost = 0;
   double final_cost = 0;
   double initial_rms_px = 0;  // sqrt(mean |r|^2) over the observations in the problem.

@@ -9,6 +9,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "lib/geometry/rotation.h"
 #include "lib/optim/cost_functions.h"
 #include "lib/util/thread_pool.h"
 
@@ -298,6 +299,7 @@ bool SchurLmSolver::Evaluate(bool linearize, double* cost) {
                                                                   nullptr, nullptr, nullptr, nullptr);
           });
           if (!ok) break;
+          if (o.weight != 1) r *= o.weight;
           chunk_cost += HalfLoss(p.loss, r.squaredNorm());
           continue;
         }
@@ -318,9 +320,7 @@ bool SchurLmSolver::Evaluate(bool linearize, double* cost) {
         if (columns.pose >= 0) {
           const Eigen::Vector3d rotated =
               Eigen::Map<const Eigen::Quaterniond>(pose) * Eigen::Map<const Eigen::Vector3d>(xyz);
-          Eigen::Matrix3d skew;
-          skew << 0, -rotated.z(), rotated.y(), rotated.z(), 0, -rotated.x(), -rotated.y(), rotated.x(), 0;
-          lin.columns.leftCols<3>() = -2 * dt * skew;
+          lin.columns.leftCols<3>() = -2 * dt * CrossMatrix(rotated);
           lin.columns.middleCols<3>(3) = dt;
           col = 6;
         }
@@ -333,6 +333,11 @@ bool SchurLmSolver::Evaluate(bool linearize, double* cost) {
           }
         }
         lin.point = dX;
+        if (o.weight != 1) {
+          r *= o.weight;
+          lin.columns *= o.weight;
+          lin.point *= o.weight;
+        }
         double term = 0;
         const LossCorrection correction(p.loss, r.squaredNorm(), &term);
         chunk_cost += term;

@@ -4,11 +4,11 @@
 // mapper's problems of up to a few dozen images. It is internal to lib/optim;
 // BundleAdjust builds its problem.
 //
-// It minimizes 1/2 sum rho(|r_ij|^2) + 1/2 sum r_g^2 over the free poses
+// It minimizes 1/2 sum rho(|w_ij r_ij|^2) + 1/2 sum r_g^2 over the free poses
 // (rotation x y z w and translation, moved by Ceres's EigenQuaternionManifold
 // on the rotation), points and free camera parameters, r_ij the residual of
-// BundleReprojectionWithJacobians and r_g extra residuals on single poses (the
-// scale gauge). Each iteration follows Ceres 2.1's trust-region minimizer
+// BundleReprojectionWithJacobians, w_ij its observation's weight, and r_g
+// extra residuals on single poses (the scale gauge). Each iteration follows Ceres 2.1's trust-region minimizer
 // with LEVENBERG_MARQUARDT, DENSE_SCHUR and Jacobi scaling in what it
 // computes:
 //   - the robust loss enters through Ceres's Corrector (Triggs et al.,
@@ -50,6 +50,7 @@ struct SchurLmObservation {
   int pose = 0;    // Index into SchurLmProblem::poses.
   int point = 0;   // Index into SchurLmProblem::points.
   int camera = 0;  // Index into SchurLmProblem::cameras.
+  double weight = 1;  // The residual (and its Jacobian) is multiplied by it.
 };
 
 // A residual on one pose's 7 values (rotation x y z w, translation).

@@ -79,6 +79,16 @@ class Mapper {
       : options_(options), input_(input), result_(result), on_event_(on_event), start_(Clock::now()) {
     graph_ = BuildCorrespondenceGraph(*input.features, *input.geometries);
     cameras_ = input.cameras;
+    if (options.weight_by_keypoint_scale) {
+      for (const auto& [image_id, keypoints] : input.features->images) {
+        if (!keypoints.has_shape) continue;
+        std::vector<double>& weights = point2D_weights_[image_id];
+        weights.reserve(keypoints.keypoints.size());
+        for (const Keypoint& keypoint : keypoints.keypoints) {
+          weights.push_back(1.0 / std::max(1.0, static_cast<double>(keypoint.scale)));
+        }
+      }
+    }
     for (const TwoViewGeometry& g : *input.geometries) {
       if (!g.inlier_matches.empty()) {
         geometry_of_[PairKey(std::min(g.image_id1, g.image_id2), std::max(g.image_id1, g.image_id2))] = &g;
@@ -867,6 +877,7 @@ class Mapper {
     ba.num_threads = options_.num_threads;
     ba.extended_precision_report = false;
     ba.validate_input = false;  // KeepModel checks the model.
+    if (!point2D_weights_.empty()) ba.point2D_weights = &point2D_weights_;
     ba.refine_cameras = options_.refine_cameras;
     for (const auto& [camera_id, camera] : model_.cameras) {
       if (input_.fixed_cameras.count(camera_id) ||
@@ -1091,6 +1102,10 @@ class Mapper {
   CorrespondenceGraph graph_;
   std::map<uint64_t, const TwoViewGeometry*> geometry_of_;  // (smaller id, larger id) -> geometry with inliers.
   std::map<camera_t, Camera> cameras_;                       // Current estimates.
+  // 1 / max(1, scale) per keypoint (weight_by_keypoint_scale), for every
+  // adjustment; a local adjustment's copy of the model keeps the image ids
+  // and keypoint indices, so the same map serves it.
+  std::map<image_t, std::vector<double>> point2D_weights_;
   std::set<image_t> used_in_model_;
   std::set<image_t> in_set_aside_model_;  // Images of the models Run set aside.
   std::set<uint64_t> tried_pairs_;

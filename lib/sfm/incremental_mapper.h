@@ -103,6 +103,12 @@ struct IncrementalMapperOptions {
   // tolerances.
   int intermediate_ba_max_iterations = 10;
   int global_ba_max_iterations = 50;
+  // Every adjustment weights an observation's residual by 1 / max(1, s), s
+  // its keypoint's scale (sigma, px): SIFT's localization error grows in
+  // proportion to the scale (median 0.065 s px on the rig's orbits), so this
+  // is the maximum-likelihood weighting, where COLMAP weights all alike.
+  // Keypoints without a shape weigh 1. The filters stay in pixels.
+  bool weight_by_keypoint_scale = true;
   // When a model closes: retriangulation, track completion and merge, the
   // final global adjustment and the filters, repeated while a round changes
   // at least this fraction of the observations (COLMAP: 5 rounds, 0.0005).

@@ -8,8 +8,11 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
+#include <random>
 
 #include "bench/bundle_problem.h"
 #include "lib/optim/bundle_adjustment.h"
@@ -198,6 +201,54 @@ TEST(SchurLm, ByteIdenticalForAnyThreadCount) {
     EXPECT_EQ(runs[0].report.final_cost, runs[i].report.final_cost);
     EXPECT_EQ(runs[0].report.num_iterations, runs[i].report.num_iterations);
   }
+}
+
+// Observation weights (BundleAdjustmentOptions::point2D_weights): every
+// third keypoint 8 times noisier (4 px), weighted 1/8. Both minimizers reach
+// the same optimum, and it is the better estimate: the maximum-likelihood one.
+TEST(SchurLm, WeightsGiveTheMaximumLikelihoodEstimateOnBothMinimizers) {
+  bench::BundleProblemOptions problem = SmallProblem(CameraModelId::kSimpleRadial);
+  problem.orbit = true;  // An object-centred capture, as BundleConvergence's.
+  problem.num_images = 12;
+  problem.points_per_image = 1000;
+  const bench::BundleProblem truth = bench::MakeBundleProblem(problem);
+  Reconstruction start = truth.truth;
+  bench::PerturbBundleProblem(problem.seed + 1, truth.extent, 1.0, 0.02, 0.01, 0.01, &start);
+  auto rng = test::TestRng();
+  std::normal_distribution<double> noise(0.0, 4.0);
+  std::map<image_t, std::vector<double>> weights;
+  for (auto& [image_id, image] : start.images) {
+    std::vector<double>& w = weights[image_id];
+    for (size_t k = 0; k < image.points2D.size(); ++k) {
+      const bool noisy = k % 3 == 0;
+      if (noisy) image.points2D[k].xy += test::DrawVector2(noise, rng);
+      w.push_back(noisy ? 1.0 / 8 : 1.0);
+    }
+  }
+  BundleAdjustmentOptions options = Tight({});
+  options.refine_cameras = {true, false, true};
+  const Solved unweighted = Solve(options, BundleMinimizer::kSchurLm, start);
+  options.point2D_weights = &weights;
+  const Solved ceres = Solve(options, BundleMinimizer::kCeres, start);
+  const Solved ours = Solve(options, BundleMinimizer::kSchurLm, start);
+  ExpectSameOptimum(ceres, ours, 1e-10, 1e-6);
+  ASSERT_TRUE(unweighted.report.success);
+  const std::vector<double> weighted_errors = bench::AlignedRotationErrorsDeg(truth.truth, ours.model);
+  const std::vector<double> unweighted_errors = bench::AlignedRotationErrorsDeg(truth.truth, unweighted.model);
+  const double weighted_max = *std::max_element(weighted_errors.begin(), weighted_errors.end());
+  const double unweighted_max = *std::max_element(unweighted_errors.begin(), unweighted_errors.end());
+  EXPECT_LT(weighted_max, 0.7 * unweighted_max) << weighted_max << " vs " << unweighted_max;
+  // The reported RMS stays in unweighted pixels: the noisy third dominates it.
+  EXPECT_GT(ours.report.final_rms_px, 1.5);
+  // Weights of 1 are no weights, to the byte.
+  for (auto& [image_id, w] : weights) std::fill(w.begin(), w.end(), 1.0);
+  const Solved ones = Solve(options, BundleMinimizer::kSchurLm, start);
+  std::vector<std::string> differences;
+  EXPECT_TRUE(ReconstructionsEqual(ones.model, unweighted.model, 0, &differences))
+      << (differences.empty() ? "" : differences.front());
+  // A weight that is not positive is a programmer error.
+  weights.begin()->second[0] = 0;
+  EXPECT_THROW(options.Check(), std::invalid_argument);
 }
 
 // A problem our minimizer does not take (more images than the dense limit)

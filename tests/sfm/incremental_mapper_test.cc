@@ -7,6 +7,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
+#include <random>
 #include <set>
 
 #include "lib/scene/correspondence_graph.h"
@@ -134,6 +136,37 @@ TEST(IncrementalMapper, FocalUnknownSimpleRadial) {
   const MapperResult result = Map(input);
   ExpectAccurate(result, truth, "focal_unknown");
   EXPECT_NEAR(result.models.at(0).cameras.begin()->second.params[0], truth.cameras.begin()->second.params[0], 5.0);
+}
+
+// Keypoints of unequal precision, as SIFT's (localization error in
+// proportion to scale): every third keypoint of the orbit gets scale 6 and 6
+// times the noise (3 px); the rest scale 1 and the scene's 0.5 px. Weighting
+// by 1 / scale (the default) is the maximum-likelihood estimate and must beat
+// weighing all alike (the test can fail: it compares the two).
+TEST(IncrementalMapper, ScaleWeightsBeatUniformWeightsOnUnequalKeypoints) {
+  const Reconstruction truth = RenderedTruth("orbit30", Orbit30());
+  auto scene = CachedNoisyVerifiedMatches("m1", truth, kSigmaPx, kOutlierRatio, true, 1);
+  auto rng = test::TestRng();
+  std::normal_distribution<double> extra(0.0, std::sqrt(6.0 * 6.0 - 1.0) * kSigmaPx);
+  for (auto& [image_id, keypoints] : scene.features.images) {
+    keypoints.has_shape = true;
+    for (size_t k = 0; k < keypoints.keypoints.size(); ++k) {
+      Keypoint& keypoint = keypoints.keypoints[k];
+      keypoint.scale = k % 3 == 0 ? 6.0 : 1.0;
+      if (k % 3 == 0) keypoint.xy += test::DrawVector2(extra, rng);
+    }
+  }
+  IncrementalMapperOptions options;
+  const MapperResult weighted = Map(KnownCameras(truth, scene), 2, options);
+  options.weight_by_keypoint_scale = false;
+  const MapperResult uniform = Map(KnownCameras(truth, scene), 2, options);
+  ExpectAccurate(weighted, truth, "scale_weights");
+  ASSERT_EQ(uniform.models.size(), 1u);
+  const ModelComparison w = CompareWithTruth(weighted.models[0], truth);
+  const ModelComparison u = CompareWithTruth(uniform.models[0], truth);
+  std::printf("scale weights: median rotation %.4f deg, AUC@1 %.4f; uniform: %.4f deg, %.4f\n",
+              w.median_rotation_error_deg, w.auc[0], u.median_rotation_error_deg, u.auc[0]);
+  EXPECT_LT(w.median_rotation_error_deg, 0.8 * u.median_rotation_error_deg);
 }
 
 // COLMAP's ignore_two_view_tracks: no point starts from a keypoint whose one
