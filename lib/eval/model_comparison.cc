@@ -125,6 +125,26 @@ bool Align(const std::vector<Eigen::Vector3d>& model_centers, const std::vector<
   return true;
 }
 
+// The mean of camera centres and the principal axes of their spread
+// (eigenvalues ascending, eigenvectors the matching columns of `axes`).
+struct CenterSpread {
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  Eigen::Vector3d eigenvalues = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d axes = Eigen::Matrix3d::Identity();
+};
+
+CenterSpread SpreadOf(const std::vector<Eigen::Vector3d>& centers) {
+  CenterSpread spread;
+  for (const Eigen::Vector3d& c : centers) spread.mean += c;
+  spread.mean /= static_cast<double>(centers.size());
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+  for (const Eigen::Vector3d& c : centers) covariance += (c - spread.mean) * (c - spread.mean).transpose();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(covariance);
+  spread.eigenvalues = solver.eigenvalues();
+  spread.axes = solver.eigenvectors();
+  return spread;
+}
+
 // With the reference centres nearly on a line, a centre-based alignment
 // leaves the rotation about that line to noise. This takes it from the
 // cameras' orientations instead: reference_from_model is rotated about the
@@ -133,14 +153,10 @@ bool Align(const std::vector<Eigen::Vector3d>& model_centers, const std::vector<
 // orientation, theta_i = atan2(tr([a]x C_i), tr C_i - a^T C_i a) with
 // C_i = R_0 (R_ref,i^T R_model,i)^T, the maximizer of tr(R_a(theta) C_i).
 void RotateAboutCenterLine(const Reconstruction& model, const Reconstruction& reference,
-                           const std::map<image_t, image_t>& model_of_reference,
-                           const std::vector<Eigen::Vector3d>& reference_centers, Sim3d* reference_from_model) {
-  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-  for (const Eigen::Vector3d& c : reference_centers) mean += c;
-  mean /= static_cast<double>(reference_centers.size());
-  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
-  for (const Eigen::Vector3d& c : reference_centers) covariance += (c - mean) * (c - mean).transpose();
-  const Eigen::Vector3d axis = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(covariance).eigenvectors().col(2);
+                           const std::map<image_t, image_t>& model_of_reference, const CenterSpread& spread,
+                           Sim3d* reference_from_model) {
+  const Eigen::Vector3d& mean = spread.mean;
+  const Eigen::Vector3d axis = spread.axes.col(2);
   const Eigen::Matrix3d R0 = reference_from_model->rotation.toRotationMatrix();
   std::vector<double> angles;
   for (const auto& [reference_id, model_id] : model_of_reference) {
@@ -339,18 +355,12 @@ bool CompareModels(const Reconstruction& model, const Reconstruction& reference,
     *error = "the reference camera centres of the common images all coincide: no extent to align on";
     return false;
   }
-  {
-    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-    for (const Eigen::Vector3d& c : reference_centers) mean += c;
-    mean /= static_cast<double>(reference_centers.size());
-    Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
-    for (const Eigen::Vector3d& c : reference_centers) covariance += (c - mean) * (c - mean).transpose();
-    const Eigen::Vector3d spread = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(covariance).eigenvalues();
-    out.centers_nearly_collinear = !(std::sqrt(std::max(0.0, spread(1))) > 0.1 * std::sqrt(spread(2)));
-  }
+  const CenterSpread spread = SpreadOf(reference_centers);
+  out.centers_nearly_collinear =
+      !(std::sqrt(std::max(0.0, spread.eigenvalues(1))) > 0.1 * std::sqrt(spread.eigenvalues(2)));
   if (!Align(model_centers, reference_centers, options, out.extent, &out, error)) return false;
   if (out.centers_nearly_collinear && options.alignment != AlignmentMode::kNone) {
-    RotateAboutCenterLine(model, reference, model_of_reference, reference_centers, &out.reference_from_model);
+    RotateAboutCenterLine(model, reference, model_of_reference, spread, &out.reference_from_model);
   }
 
   const double inlier_distance = options.max_center_error_relative * out.extent;

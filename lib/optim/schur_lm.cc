@@ -477,15 +477,23 @@ bool SchurLmSolver::ComputeStep(double radius, double* model_cost_change) {
   // -(r^T J dx + 1/2 |J dx|^2), summed per chunk.
   ParallelFor(kNumChunks, NumThreads(), [&](size_t c) {
     double model = 0;
+    std::vector<Eigen::Vector2d> camera_part;
     for (size_t j = chunk_begin_[c]; j < chunk_begin_[c + 1]; ++j) {
       const size_t begin = point_begin_[j], end = point_begin_[j + 1];
       const bool point_free = !p.point_constant[j];
+      // J_c dy per observation, used by both the point's step and the model.
+      camera_part.resize(end - begin);
+      for (size_t k = begin; k < end; ++k) {
+        camera_part[k - begin] = columns_[k].size() > 0 ? Eigen::Vector2d(linearized_[k].columns *
+                                                                          Gather(columns_[k], step_c_))
+                                                        : Eigen::Vector2d::Zero();
+      }
       Eigen::Vector3d dp = Eigen::Vector3d::Zero();
       if (point_free) {
         Eigen::Vector3d q = point_gradient_[j];
         for (size_t k = begin; k < end; ++k) {
           if (columns_[k].size() == 0) continue;
-          q.noalias() += linearized_[k].point.transpose() * (linearized_[k].columns * Gather(columns_[k], step_c_));
+          q.noalias() += linearized_[k].point.transpose() * camera_part[k - begin];
         }
         dp = -(point_inverse_[j] * q);
       }
@@ -493,7 +501,7 @@ bool SchurLmSolver::ComputeStep(double radius, double* model_cost_change) {
       for (size_t k = begin; k < end; ++k) {
         const Linearized& lin = linearized_[k];
         Eigen::Vector2d m = lin.point * dp;
-        if (columns_[k].size() > 0) m.noalias() += lin.columns * Gather(columns_[k], step_c_);
+        if (columns_[k].size() > 0) m += camera_part[k - begin];
         model += lin.residual.dot(m) + 0.5 * m.squaredNorm();
       }
     }
