@@ -372,7 +372,7 @@ int Main(int argc, char** argv) {
       ->check(CLI::IsMember({"schur_jacobi", "cluster_jacobi"}));
   app.add_option("--minimizer", args.minimizer,
                  "ceres, or schur_lm: our Levenberg-Marquardt with the same steps and stopping rules, faster on "
-                 "problems of up to 50 images (dense_schur; larger ones go to Ceres) and on every thread with "
+                 "problems of up to 200 images (a dense reduced system; larger ones go to Ceres) and on every thread with "
                  "the same result (default: ceres)")
       ->check(CLI::IsMember({"ceres", "schur_lm"}));
   AddThreadsOption(app, &args.threads,

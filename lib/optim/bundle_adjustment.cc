@@ -650,6 +650,15 @@ BundleLinearSolver ChooseLinearSolver(const BundleAdjustmentOptions& options, si
   return BundleLinearSolver::kIterativeSchur;
 }
 
+// Whether BundleMinimizer::kSchurLm takes the problem (bundle_adjustment.h).
+bool UsesSchurLm(const BundleAdjustmentOptions& options, size_t num_images) {
+  if (options.minimizer != BundleMinimizer::kSchurLm) return false;
+  if (options.linear_solver == BundleLinearSolver::kAuto) {
+    return num_images <= BundleAdjustmentOptions::kMaxSchurLmImages;
+  }
+  return options.linear_solver == BundleLinearSolver::kDenseSchur;
+}
+
 ceres::Solver::Options SolverOptions(const BundleAdjustmentOptions& options, BundleLinearSolver solver) {
   ceres::Solver::Options solver_options;
   solver_options.minimizer_type = ceres::TRUST_REGION;
@@ -1010,8 +1019,9 @@ BundleAdjustmentReport BundleAdjust(const BundleAdjustmentOptions& options, Reco
 
   BundleProblem bundle;
   SelectBlocks(options, *reconstruction, &bundle);
-  const BundleLinearSolver solver = ChooseLinearSolver(options, bundle.poses.size());
-  const bool schur_lm = options.minimizer == BundleMinimizer::kSchurLm && solver == BundleLinearSolver::kDenseSchur;
+  const bool schur_lm = UsesSchurLm(options, bundle.poses.size());
+  const BundleLinearSolver solver =
+      schur_lm ? BundleLinearSolver::kDenseSchur : ChooseLinearSolver(options, bundle.poses.size());
   bundle.image_blocks = !schur_lm && UseImageBlocks(options, *reconstruction, bundle);
   bundle.pose_blocks = schur_lm || (!bundle.image_blocks && options.analytic_jacobians);
   PackBlocks(*reconstruction, &bundle);

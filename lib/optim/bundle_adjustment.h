@@ -95,9 +95,14 @@ struct BundleAdjustmentOptions {
   // (IncrementalMapperOptions::weight_by_keypoint_scale).
   const std::map<image_t, std::vector<double>>* point2D_weights = nullptr;
 
-  // kSchurLm applies to problems the dense Schur solver takes (at most
-  // kMaxDenseImages images with kAuto); larger ones go to Ceres.
+  // kSchurLm takes problems of up to kMaxSchurLmImages images with kAuto
+  // (any size with kDenseSchur; never with the sparse or iterative solvers,
+  // which go to Ceres). Its reduced camera system is dense, and each of its 8
+  // fixed chunks of points sums into its own copy: at 200 images of 6 + 4
+  // columns that is 9 x 32 MB, and the dense Cholesky of 2000 columns about
+  // 3e9 flops an iteration, where Ceres's sparse Schur solver takes over.
   BundleMinimizer minimizer = BundleMinimizer::kCeres;
+  static constexpr size_t kMaxSchurLmImages = 200;
 
   // Threads for Ceres, used only when `deterministic` is false: Ceres's
   // parallel reductions are not order-stable (see BundleAdjust). kSchurLm

@@ -870,7 +870,7 @@ class Mapper {
     ba.function_tolerance = 1e-5;
     ba.parameter_tolerance = 1e-8;
     // Our LM with a dense reduced camera system (lib/optim/schur_lm.h):
-    // deterministic on every thread; problems of more than 50 images go to
+    // deterministic on every thread; problems of more than 200 images go to
     // Ceres on one thread.
     ba.minimizer = BundleMinimizer::kSchurLm;
     ba.deterministic = true;

@@ -251,18 +251,31 @@ TEST(SchurLm, WeightsGiveTheMaximumLikelihoodEstimateOnBothMinimizers) {
   EXPECT_THROW(options.Check(), std::invalid_argument);
 }
 
-// A problem our minimizer does not take (more images than the dense limit)
-// goes to Ceres.
-TEST(SchurLm, LargeProblemsGoToCeres) {
-  bench::BundleProblemOptions problem = SmallProblem(CameraModelId::kPinhole);
-  problem.num_images = BundleAdjustmentOptions::kMaxDenseImages + 1;
-  problem.points_per_image = 60;
+// Beyond Ceres's dense limit our minimizer still takes the problem (to
+// kMaxSchurLmImages) and reaches Ceres's optimum (sparse_schur there);
+// beyond that, and with a sparse solver asked for, it goes to Ceres.
+TEST(SchurLm, ProblemsUpToItsLimitThenCeres) {
+  bench::BundleProblemOptions problem = SmallProblem(CameraModelId::kSimpleRadial);
+  problem.num_images = BundleAdjustmentOptions::kMaxDenseImages + 10;
+  problem.points_per_image = 100;
   const Reconstruction start = PerturbedStart(problem);
-  BundleAdjustmentOptions options;
+  BundleAdjustmentOptions options = Tight({});
+  options.refine_cameras = {false, false, false};
+  const Solved ceres = Solve(options, BundleMinimizer::kCeres, start);
+  const Solved ours = Solve(options, BundleMinimizer::kSchurLm, start);
+  EXPECT_EQ(ceres.report.linear_solver, "sparse_schur");
+  EXPECT_EQ(ours.report.linear_solver, "dense_schur");
+  ExpectSameOptimum(ceres, ours, 1e-10, 1e-6);
+  options.linear_solver = BundleLinearSolver::kSparseSchur;
+  EXPECT_EQ(Solve(options, BundleMinimizer::kSchurLm, start).report.minimizer, "ceres");
+
+  problem.num_images = BundleAdjustmentOptions::kMaxSchurLmImages + 1;
+  problem.points_per_image = 20;
+  Reconstruction large = PerturbedStart(problem);
+  options = {};
   options.minimizer = BundleMinimizer::kSchurLm;
   options.max_num_iterations = 3;
-  Reconstruction estimate = start;
-  const BundleAdjustmentReport report = BundleAdjust(options, &estimate);
+  const BundleAdjustmentReport report = BundleAdjust(options, &large);
   EXPECT_TRUE(report.success) << report.message;
   EXPECT_EQ(report.minimizer, "ceres");
   EXPECT_NE(report.linear_solver, "dense_schur");
