@@ -10,6 +10,8 @@ add_dependencies(bundle_tool_test mvg-bundle)
 mvg_add_test(bundle_rendered_test SOURCES optim/bundle_rendered_test.cc ${CMAKE_SOURCE_DIR}/bench/bundle_problem.cc
   LIBS mvg_optim mvg_io mvg_test_util)
 add_dependencies(bundle_rendered_test mvg-render)
-# Our Levenberg-Marquardt (lib/optim/schur_lm.h) against Ceres.
-mvg_add_test(schur_lm_test SOURCES optim/schur_lm_test.cc ${CMAKE_SOURCE_DIR}/bench/bundle_problem.cc
+# Our Levenberg-Marquardt (lib/optim/schur_lm.h) against Ceres, and the
+# camera parameters' manifold both use (lib/optim/camera_manifold.h).
+mvg_add_test(schur_lm_test SOURCES optim/schur_lm_test.cc optim/camera_manifold_test.cc
+  ${CMAKE_SOURCE_DIR}/bench/bundle_problem.cc
   LIBS mvg_optim mvg_io mvg_test_util)

@@ -174,6 +174,7 @@ struct Args {
   int threads = 0;
   bool nondeterministic = false;
   bool drop_behind_camera = false;
+  bool fix_aspect_ratio = false;
 };
 
 BundleAdjustmentOptions MakeOptions(const Args& args) {
@@ -189,6 +190,7 @@ BundleAdjustmentOptions MakeOptions(const Args& args) {
   options.refine_cameras.focal_length = has("focal");
   options.refine_cameras.principal_point = has("principal-point");
   options.refine_cameras.extra_params = has("extra");
+  options.refine_cameras.aspect_ratio = !args.fix_aspect_ratio;
   for (const camera_t camera_id : ParseIds<camera_t>(args.fix_cameras, "--fix-cameras")) {
     options.per_camera[camera_id] = CameraRefinement{false, false, false};
   }
@@ -370,6 +372,9 @@ int Main(int argc, char** argv) {
   app.add_option("--preconditioner", args.preconditioner,
                  "For iterative_schur: schur_jacobi or cluster_jacobi (default: schur_jacobi)")
       ->check(CLI::IsMember({"schur_jacobi", "cluster_jacobi"}));
+  app.add_flag("--fix-aspect-ratio", args.fix_aspect_ratio,
+               "With focal in --refine: a camera's fy moves with its fx, keeping fy / fx as in the input "
+               "(PINHOLE, OPENCV, OPENCV_FISHEYE, FULL_OPENCV; COLMAP refines them apart)");
   app.add_option("--minimizer", args.minimizer,
                  "ceres, or schur_lm: our Levenberg-Marquardt with the same steps and stopping rules, faster on "
                  "problems of up to 200 images (a dense reduced system; larger ones go to Ceres) and on every thread with "

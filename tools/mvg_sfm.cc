@@ -440,6 +440,10 @@ int Main(int argc, char** argv) {
                  "Observations reprojecting farther are removed (and not triangulated), pixels");
   app.add_option("--min-tri-angle-deg", options.min_tri_angle_deg, "Points seen under a smaller largest angle are "
                                                                    "removed, degrees");
+  bool refine_aspect_ratio = false;
+  app.add_flag("--refine-aspect-ratio", refine_aspect_ratio,
+               "Refine a two-focal camera's fx and fy apart (COLMAP's way), not fy following fx at the ratio it "
+               "starts with (square pixels; on an orbit the ratio is nearly unobservable: docs/sfm.md)");
   bool unweighted = false;
   app.add_flag("--no-scale-weights", unweighted,
                "Weigh every observation alike in bundle adjustment (COLMAP's way), not by 1 / its keypoint's scale "
@@ -461,6 +465,7 @@ int Main(int argc, char** argv) {
     options.triangulation.max_reprojection_error_px = options.max_reprojection_error_px;
     options.two_view_registration = !no_pair_registration;
     options.weight_by_keypoint_scale = !unweighted;
+    options.refine_cameras.aspect_ratio = refine_aspect_ratio;
     CheckOptions([&] { options.Check(); }, {{"init_min_num_inliers", "--init-min-inliers"},
                                             {"init_min_tri_angle_deg", "--init-min-tri-angle-deg"},
                                             {"max_error_px", "--pnp-max-error-px"},

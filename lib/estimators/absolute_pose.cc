@@ -73,6 +73,7 @@ AbsolutePoseResult EstimateAbsolutePose(const AbsolutePoseOptions& options, cons
     refine.function_tolerance = 1e-8;
     refine.refine_focal_length = options.refine_focal_length;
     refine.refine_extra_params = options.refine_extra_params;
+    refine.refine_aspect_ratio = options.refine_aspect_ratio;
     Rigid3d pose = cam_from_world;
     Camera cam = refined_camera;
     if (RefineAbsolutePose(refine, in2D, in3D, &pose, &cam)) {

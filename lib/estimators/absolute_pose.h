@@ -31,6 +31,7 @@ struct AbsolutePoseOptions {
   bool refine = true;
   bool refine_focal_length = false;
   bool refine_extra_params = false;
+  bool refine_aspect_ratio = true;  // AbsolutePoseRefineOptions::refine_aspect_ratio.
 
   // Throws std::invalid_argument naming the bad field and value.
   void Check() const;

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <memory>
 #include <stdexcept>
+#include <utility>
 
 #include "lib/optim/cost_functions.h"
 #include "lib/optim/schur_lm.h"
@@ -369,16 +370,13 @@ void AddGaugeResiduals(const Gauge& gauge, const Reconstruction& reconstruction,
   }
 }
 
-// The constant parameter indices of a camera under `refinement`.
+// The parameter indices of a camera that `refinement` does not move on
+// their own (a tied fy among them: image blocks are not used then).
 std::vector<int> ConstantCameraParams(const Camera& camera, const CameraRefinement& refinement) {
+  const std::vector<int> free = CameraTangentOf(camera, refinement).free;
   std::vector<int> constant;
-  const int num_focal = camera.NumFocalParams();
-  const int num_params = static_cast<int>(camera.params.size());
-  for (int k = 0; k < num_params; ++k) {
-    const bool free = k < num_focal       ? refinement.focal_length
-                      : k < num_focal + 2 ? refinement.principal_point
-                                          : refinement.extra_params;
-    if (!free) constant.push_back(k);
+  for (int k = 0; k < static_cast<int>(camera.params.size()); ++k) {
+    if (!std::binary_search(free.begin(), free.end(), k)) constant.push_back(k);
   }
   return constant;
 }
@@ -394,8 +392,8 @@ bool UseImageBlocks(const BundleAdjustmentOptions& options, const Reconstruction
     const camera_t camera_id = reconstruction.images.at(image_id).camera_id;
     if (!seen.insert(camera_id).second) return false;
     const Camera& camera = reconstruction.cameras.at(camera_id);
-    if (block.constant && bundle.free_cameras.count(camera_id) > 0 &&
-        ConstantCameraParams(camera, options.RefinementOf(camera_id)).size() < camera.params.size()) {
+    const CameraTangent tangent = CameraTangentOf(camera, options.RefinementOf(camera_id));
+    if (bundle.free_cameras.count(camera_id) > 0 && (tangent.fy_per_fx != 0 || (block.constant && !tangent.free.empty()))) {
       return false;
     }
   }
@@ -879,12 +877,12 @@ void SetConstantsAndManifolds(const BundleAdjustmentOptions& options, const Reco
   }
   for (const auto& [camera_id, params] : bundle.cameras) {
     const Camera& camera = reconstruction.cameras.at(camera_id);
-    const std::vector<int> constant = ConstantCameraParams(camera, options.RefinementOf(camera_id));
+    CameraTangent tangent = CameraTangentOf(camera, options.RefinementOf(camera_id));
     const int num_params = static_cast<int>(camera.params.size());
-    if (bundle.free_cameras.count(camera_id) == 0 || static_cast<int>(constant.size()) == num_params) {
+    if (bundle.free_cameras.count(camera_id) == 0 || tangent.free.empty()) {
       problem->SetParameterBlockConstant(params);
-    } else if (!constant.empty()) {
-      problem->SetManifold(params, new ceres::SubsetManifold(num_params, constant));
+    } else if (static_cast<int>(tangent.free.size()) < num_params) {
+      problem->SetManifold(params, new CameraParamsManifold(num_params, std::move(tangent)));
     }
   }
 }
@@ -943,14 +941,9 @@ SchurLmProblem SchurLmProblemOf(const BundleAdjustmentOptions& options, const Re
     camera_index[camera_id] = static_cast<int>(problem.cameras.size());
     problem.cameras.push_back(params);
     problem.camera_models.push_back(camera.model_id);
-    std::vector<int> free;
-    if (bundle.free_cameras.count(camera_id) > 0) {
-      const std::vector<int> constant = ConstantCameraParams(camera, options.RefinementOf(camera_id));
-      for (int k = 0; k < static_cast<int>(camera.params.size()); ++k) {
-        if (std::find(constant.begin(), constant.end(), k) == constant.end()) free.push_back(k);
-      }
-    }
-    problem.camera_free_params.push_back(std::move(free));
+    CameraTangent tangent;
+    if (bundle.free_cameras.count(camera_id) > 0) tangent = CameraTangentOf(camera, options.RefinementOf(camera_id));
+    problem.camera_tangents.push_back(std::move(tangent));
   }
   for (const auto& [point3D_id, xyz] : bundle.points) {
     problem.points.push_back(xyz);

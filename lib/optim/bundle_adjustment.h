@@ -27,6 +27,7 @@
 #include <string>
 #include <vector>
 
+#include "lib/optim/camera_manifold.h"
 #include "lib/scene/reconstruction.h"
 
 namespace mvg {
@@ -49,13 +50,6 @@ std::string BundleMinimizerName(BundleMinimizer minimizer);
 bool BundleMinimizerFromName(const std::string& name, BundleMinimizer* minimizer);
 
 // Which parameters of one camera move.
-struct CameraRefinement {
-  bool focal_length = true;
-  bool principal_point = false;
-  bool extra_params = true;  // Distortion.
-  bool Any() const { return focal_length || principal_point || extra_params; }
-};
-
 struct BundleAdjustmentOptions {
   BundleLoss loss = BundleLoss::kTrivial;
   double loss_scale_px = 1.0;  // Residual norm where the robust loss bends.

@@ -5,7 +5,9 @@
 #include <Eigen/SVD>
 #include <memory>
 #include <stdexcept>
+#include <utility>
 
+#include "lib/optim/camera_manifold.h"
 #include "lib/optim/cost_functions.h"
 
 namespace mvg {
@@ -179,14 +181,14 @@ bool RefineAbsolutePose(const AbsolutePoseRefineOptions& options,
     }
   }
   problem.SetManifold(rotation.coeffs().data(), new ceres::EigenQuaternionManifold);
-  if (refine_camera && !options.refine_extra_params) {
-    std::vector<int> constant;
-    for (int k = camera->NumFocalParams(); k < static_cast<int>(params.size()); ++k) {
-      constant.push_back(k);
-    }
-    if (!constant.empty()) {
-      problem.SetManifold(params.data(),
-                          new ceres::SubsetManifold(static_cast<int>(params.size()), constant));
+  if (refine_camera) {
+    CameraRefinement refinement;
+    refinement.focal_length = true;  // At least one of the two is refined.
+    refinement.principal_point = refinement.extra_params = options.refine_extra_params;
+    refinement.aspect_ratio = options.refine_aspect_ratio;
+    CameraTangent tangent = CameraTangentOf(*camera, refinement);
+    if (tangent.free.size() < params.size()) {
+      problem.SetManifold(params.data(), new CameraParamsManifold(static_cast<int>(params.size()), std::move(tangent)));
     }
   }
   if (!Solve(options, &problem, summary)) return false;

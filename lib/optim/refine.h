@@ -46,6 +46,9 @@ struct AbsolutePoseRefineOptions : RefineOptions {
   // its parameters (principal point and distortion too).
   bool refine_focal_length = false;
   bool refine_extra_params = false;
+  // With either: a model's two focal lengths move apart; false: fy follows
+  // fx at the ratio it has (CameraRefinement::aspect_ratio).
+  bool refine_aspect_ratio = true;
 };
 
 // min over cam_from_world (and optionally camera params) of

@@ -221,12 +221,13 @@ void SchurLmSolver::Layout() {
   camera_num_params_.assign(p.cameras.size(), 0);
   for (size_t i = 0; i < p.cameras.size(); ++i) {
     VisitCameraModel(p.camera_models[i], [&](auto model) { camera_num_params_[i] = decltype(model)::kNumParams; });
-    if (!p.camera_free_params[i].empty()) {
-      if (static_cast<int>(p.camera_free_params[i].size()) > kMaxColumns - 6) {
+    const std::vector<int>& free = p.camera_tangents[i].free;
+    if (!free.empty()) {
+      if (static_cast<int>(free.size()) > kMaxColumns - 6) {
         throw std::logic_error("SolveSchurLm: a camera with more than 12 free parameters");
       }
       camera_column_[i] = num_columns_;
-      num_columns_ += static_cast<int>(p.camera_free_params[i].size());
+      num_columns_ += static_cast<int>(free.size());
     }
   }
   columns_.resize(p.observations.size());
@@ -240,7 +241,7 @@ void SchurLmSolver::Layout() {
     Columns& c = columns_[k];
     c.pose = pose_column_[o.pose];
     c.camera = camera_column_[o.camera];
-    c.num_camera = static_cast<int>(p.camera_free_params[o.camera].size());
+    c.num_camera = static_cast<int>(p.camera_tangents[o.camera].free.size());
   }
   for (size_t j = 0; j < p.points.size(); ++j) point_begin_[j + 1] += point_begin_[j];
   // Chunks of about equal observation counts.
@@ -326,10 +327,17 @@ bool SchurLmSolver::Evaluate(bool linearize, double* cost) {
         }
         if (columns.camera >= 0) {
           const int num_params = camera_num_params_[o.camera];
-          for (int f : p.camera_free_params[o.camera]) {
+          const CameraTangent& tangent = p.camera_tangents[o.camera];
+          const int fx_col = col;
+          for (int f : tangent.free) {
             lin.columns(0, col) = dc[f];
             lin.columns(1, col) = dc[num_params + f];
             ++col;
+          }
+          // A tied fy moves by fy_per_fx times fx's step (CameraParamsManifold).
+          if (tangent.fy_per_fx != 0) {
+            lin.columns(0, fx_col) += tangent.fy_per_fx * dc[1];
+            lin.columns(1, fx_col) += tangent.fy_per_fx * dc[num_params + 1];
           }
         }
         lin.point = dX;
@@ -546,8 +554,9 @@ double SchurLmSolver::ApplyStep() {
   }
   for (size_t i = 0; i < p.cameras.size(); ++i) {
     if (camera_column_[i] < 0) continue;
-    int column = camera_column_[i];
-    for (int f : p.camera_free_params[i]) p.cameras[i][f] += step_c_[column++];
+    const CameraTangent& tangent = p.camera_tangents[i];
+    for (size_t t = 0; t < tangent.free.size(); ++t) p.cameras[i][tangent.free[t]] += step_c_[camera_column_[i] + t];
+    if (tangent.fy_per_fx != 0) p.cameras[i][1] += tangent.fy_per_fx * step_c_[camera_column_[i]];
   }
   for (size_t j = 0; j < p.points.size(); ++j) {
     if (!p.point_constant[j]) Eigen::Map<Eigen::Vector3d>(p.points[j]) += step_p_[j];

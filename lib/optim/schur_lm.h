@@ -42,6 +42,7 @@
 #include <vector>
 
 #include "lib/camera/models.h"
+#include "lib/optim/camera_manifold.h"
 
 namespace mvg {
 
@@ -69,9 +70,9 @@ struct SchurLmProblem {
   std::vector<bool> point_constant;
   std::vector<double*> cameras;
   std::vector<CameraModelId> camera_models;
-  // Per camera, the indices of the parameters that move, ascending (empty:
-  // the camera is constant).
-  std::vector<std::vector<int>> camera_free_params;
+  // Per camera, the parameters that move (none: the camera is constant),
+  // with fy tied to fx where CameraTangent says so.
+  std::vector<CameraTangent> camera_tangents;
   // Grouped by point (a point's observations are contiguous), in the order
   // the sums run.
   std::vector<SchurLmObservation> observations;

@@ -561,6 +561,7 @@ class Mapper {
                                    !input_.cameras_with_prior_focal_length.count(camera_id);
     pose_options.refine_focal_length = refine_intrinsics && options_.refine_cameras.focal_length;
     pose_options.refine_extra_params = refine_intrinsics && options_.refine_cameras.extra_params;
+    pose_options.refine_aspect_ratio = options_.refine_cameras.aspect_ratio;
     const AbsolutePoseResult r = EstimateAbsolutePose(pose_options, cameras_.at(camera_id), points2D, points3D);
     *num_inliers = r.num_inliers;
     if (!r.success || r.num_inliers < static_cast<size_t>(options_.abs_pose.min_num_inliers) ||

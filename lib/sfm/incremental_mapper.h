@@ -115,8 +115,11 @@ struct IncrementalMapperOptions {
   int final_max_refinements = 5;
   double final_refinement_min_change = 0.0005;
   // Intrinsics refined in bundle adjustment for the cameras not in
-  // MapperInput::fixed_cameras (focal length and distortion; COLMAP's default).
-  CameraRefinement refine_cameras;
+  // MapperInput::fixed_cameras: focal length and distortion (COLMAP's
+  // default), and with two focal lengths, fy following fx at the ratio it
+  // starts with (square pixels stay square; COLMAP refines them apart, and on
+  // an orbit the ratio follows the noise: lib/optim/camera_manifold.h).
+  CameraRefinement refine_cameras = {true, false, true, false};
   // A camera's intrinsics are refined only once at least this many
   // registered images use it (two views cannot fix a focal length).
   int min_images_for_camera_refinement = 3;

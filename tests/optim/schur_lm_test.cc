@@ -104,6 +104,32 @@ TEST(SchurLm, ReachesCeresOptimumForEveryModel) {
   });
 }
 
+// fy tied to fx (CameraRefinement::aspect_ratio false) on every model with
+// two focal lengths: both minimizers reach the same optimum, with one
+// parameter fewer than fx and fy apart, and fy / fx ends where it started
+// (1.003, off the truth's 1) to rounding.
+TEST(SchurLm, TiedAspectRatioOnBothMinimizers) {
+  for (const CameraModelId model_id :
+       {CameraModelId::kPinhole, CameraModelId::kOpenCV, CameraModelId::kOpenCVFisheye, CameraModelId::kFullOpenCV}) {
+    SCOPED_TRACE(static_cast<int>(model_id));
+    Reconstruction start = PerturbedStart(SmallProblem(model_id));
+    for (auto& [camera_id, camera] : start.cameras) camera.params[1] = 1.003 * camera.params[0];
+    BundleAdjustmentOptions options = Tight({});
+    options.refine_cameras = {true, false, true, false};
+    const Solved ceres = Solve(options, BundleMinimizer::kCeres, start);
+    const Solved ours = Solve(options, BundleMinimizer::kSchurLm, start);
+    ExpectSameOptimum(ceres, ours, 1e-10, 1e-6);
+    for (const Solved* solved : {&ceres, &ours}) {
+      for (const auto& [camera_id, camera] : solved->model.cameras) {
+        EXPECT_NEAR(camera.params[1] / camera.params[0], 1.003, 1e-13) << solved->report.minimizer;
+        EXPECT_GT(std::abs(camera.params[0] - start.cameras.at(camera_id).params[0]), 1e-3);  // It moved.
+      }
+    }
+    options.refine_cameras.aspect_ratio = true;
+    EXPECT_EQ(Solve(options, BundleMinimizer::kSchurLm, start).report.num_parameters, ours.report.num_parameters + 1);
+  }
+}
+
 // The mapper's setting: a robust loss (through Ceres's Corrector), a fixed
 // image, fixed points; both take the same number of iterations. (With the
 // principal point refined too, or two perturbed images held, this survey

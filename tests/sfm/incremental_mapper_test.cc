@@ -95,32 +95,31 @@ TEST(IncrementalMapper, GltfDuck) {
   ExpectAccurate(Map(KnownCameras(truth, scene)), truth, "gltf_duck");
 }
 
-// OPENCV distortion unknown: the mapper starts from the true focal lengths
-// and principal point with zero distortion (a known focal length, as from
-// EXIF) and refines focal lengths and distortion in bundle adjustment. (A
-// two-focal model started from 1.2 x the larger side can let fx and fy drift
-// apart: docs/sfm.md; the focal-unknown case is the SIMPLE_RADIAL test below.)
-// Kept at 30 views under MVG_TEST_SMALL: on 15 views the model misses the bar
-// (0.062 deg), on 20 it registers 15 and is 21 degrees off (docs/sfm.md).
-TEST(IncrementalMapper, OpencvDistortionUnknown) {
+// OPENCV with the focal length and distortion unknown (square pixels, as
+// real cameras have): the mapper starts from 1.2 x the larger side and zero
+// distortion, and refines the focal length, with fy following fx
+// (IncrementalMapperOptions::refine_cameras), and the distortion in bundle
+// adjustment. With fx and fy refined apart the mapper ended at fx 550, fy 953
+// on such an orbit (docs/sfm.md).
+// Kept at 30 views under MVG_TEST_SMALL: with the true focal length given,
+// 15 views missed the bar (0.062 deg) and 20 registered 15 of 20 (docs/sfm.md).
+TEST(IncrementalMapper, OpencvFocalAndDistortionUnknown) {
   const Reconstruction truth =
-      RenderedTruth("opencv", "--views 30 --image-size 640x480 --seed 8 --points-per-view 300 --camera-model OPENCV "
-                              "--camera-params 520,515,322,238,-0.12,0.03,0.0005,-0.0004");
-  const auto scene = CachedNoisyVerifiedMatches("m4", truth, kSigmaPx, kOutlierRatio, false, 4);
+      RenderedTruth("opencv_square", "--views 30 --image-size 640x480 --seed 8 --points-per-view 300 "
+                                     "--camera-model OPENCV --camera-params 520,520,320,240,-0.12,0.03,0.0005,-0.0004");
+  const auto scene = CachedNoisyVerifiedMatches("m4s", truth, kSigmaPx, kOutlierRatio, false, 4);
   MapperInput input;
   input.features = &scene.features;
   input.geometries = &scene.geometries;
   for (const auto& [id, camera] : truth.cameras) {
-    Camera start = camera;
-    for (size_t k = 4; k < start.params.size(); ++k) start.params[k] = 0;
-    input.cameras[id] = start;
-    input.cameras_with_prior_focal_length.insert(id);
+    input.cameras[id] = Camera::CreateDefault(id, CameraModelId::kOpenCV, 1.2 * 640, 640, 480);
   }
   const MapperResult result = Map(input);
-  ExpectAccurate(result, truth, "opencv_distortion_unknown");
+  ExpectAccurate(result, truth, "opencv_focal_and_distortion_unknown");
   const Camera& estimated = result.models.at(0).cameras.begin()->second;
   const Camera& actual = truth.cameras.begin()->second;
   EXPECT_NEAR(estimated.params[0], actual.params[0], 0.01 * actual.params[0]);
+  EXPECT_EQ(estimated.params[1], estimated.params[0]);  // Started equal, tied.
   EXPECT_NEAR(estimated.params[4], actual.params[4], 0.02);
 }
 
