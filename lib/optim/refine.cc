@@ -7,6 +7,7 @@
 #include <stdexcept>
 #include <utility>
 
+#include "lib/geometry/rotation.h"
 #include "lib/optim/camera_manifold.h"
 #include "lib/optim/cost_functions.h"
 
@@ -113,7 +114,7 @@ bool SampsonEssentialAnalyticCost::Evaluate(double const* const* parameters, dou
   const double x = parameters[0][0], y = parameters[0][1], z = parameters[0][2], w = parameters[0][3];
   const Eigen::Map<const Eigen::Vector3d> t(parameters[1]);
   const Eigen::Matrix3d R = Eigen::Quaterniond(w, x, y, z).toRotationMatrix();
-  const Eigen::Matrix3d tx = (Eigen::Matrix3d() << 0, -t[2], t[1], t[2], 0, -t[0], -t[1], t[0], 0).finished();
+  const Eigen::Matrix3d tx = CrossMatrix(t);
   const Eigen::Matrix3d E = tx * R;
   const Eigen::Vector3d x1(p1_.x(), p1_.y(), 1), x2(p2_.x(), p2_.y(), 1);
   const Eigen::Vector3d Ex1 = E * x1, Etx2 = E.transpose() * x2;
