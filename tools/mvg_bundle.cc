@@ -377,8 +377,8 @@ int Main(int argc, char** argv) {
                "(PINHOLE, OPENCV, OPENCV_FISHEYE, FULL_OPENCV; COLMAP refines them apart)");
   app.add_option("--minimizer", args.minimizer,
                  "ceres, or schur_lm: our Levenberg-Marquardt with the same steps and stopping rules, faster on "
-                 "problems of up to 200 images (a dense reduced system; larger ones go to Ceres) and on every thread with "
-                 "the same result (default: ceres)")
+                 "problems of up to 200 images (a dense reduced system; larger ones go to Ceres) and on every "
+                 "thread with the same result (default: ceres)")
       ->check(CLI::IsMember({"ceres", "schur_lm"}));
   AddThreadsOption(app, &args.threads,
                    "schur_lm uses them all; Ceres runs on one thread unless --nondeterministic-threads (Ceres's parallel reductions sum "

@@ -393,7 +393,8 @@ bool UseImageBlocks(const BundleAdjustmentOptions& options, const Reconstruction
     if (!seen.insert(camera_id).second) return false;
     const Camera& camera = reconstruction.cameras.at(camera_id);
     const CameraTangent tangent = CameraTangentOf(camera, options.RefinementOf(camera_id));
-    if (bundle.free_cameras.count(camera_id) > 0 && (tangent.fy_per_fx != 0 || (block.constant && !tangent.free.empty()))) {
+    const bool camera_moves = bundle.free_cameras.count(camera_id) > 0 && !tangent.free.empty();
+    if (camera_moves && (tangent.fy_per_fx != 0 || block.constant)) {
       return false;
     }
   }

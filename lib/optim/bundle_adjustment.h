@@ -49,7 +49,6 @@ bool BundleLinearSolverFromName(const std::string& name, BundleLinearSolver* sol
 std::string BundleMinimizerName(BundleMinimizer minimizer);
 bool BundleMinimizerFromName(const std::string& name, BundleMinimizer* minimizer);
 
-// Which parameters of one camera move.
 struct BundleAdjustmentOptions {
   BundleLoss loss = BundleLoss::kTrivial;
   double loss_scale_px = 1.0;  // Residual norm where the robust loss bends.
